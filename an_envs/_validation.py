@@ -1,0 +1,61 @@
+"""Input checks shared by the core: every rejection is a ``ValueError`` naming the bad value."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def as_array(name: str, value: object, last_dims: Sequence[int] = (), dtype=float) -> np.ndarray:
+    """``value`` as a float array whose trailing dimensions are ``last_dims``, all finite.
+
+    Raises:
+        ValueError: naming ``name`` if the shape is wrong or an entry is NaN or infinite.
+    """
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric, got {value!r}") from exc
+    want = tuple(last_dims)
+    if want and (arr.ndim < len(want) or arr.shape[arr.ndim - len(want) :] != want):
+        spec = "(..., " + ", ".join(str(k) for k in want) + ")"
+        raise ValueError(f"{name} must have shape {spec}, got shape {arr.shape}")
+    check_finite(name, arr)
+    return arr
+
+
+def check_finite(name: str, arr: np.ndarray) -> None:
+    """Raise ``ValueError`` naming the first non-finite entry of ``arr``."""
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"{name} has a non-finite entry {arr[idx]!r} at index {idx}")
+
+
+def positive(name: str, value: float) -> float:
+    """``value`` as a float, which must be finite and > 0."""
+    v = float(value)
+    if not np.isfinite(v) or v <= 0.0:
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return v
+
+
+def non_negative(name: str, value: float) -> float:
+    """``value`` as a float, which must be finite and >= 0."""
+    v = float(value)
+    if not np.isfinite(v) or v < 0.0:
+        raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
+    return v
+
+
+def choice(name: str, value: str, allowed: Sequence[str]) -> str:
+    """``value`` if it is one of ``allowed``."""
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
+    return value
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to ``[-pi, pi)``."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi

@@ -1,0 +1,151 @@
+"""What every cluster definition provides: ``C = KIN(R)`` (eq 6), its inverse, ``J``, ``J^-1``.
+
+A definition supplies two element-wise functions, ``_forward`` (robot space to cluster space) and
+``_inverse`` (cluster space to robot space), each written once. The Jacobians come from evaluating
+them on dual numbers (:mod:`an_envs.cluster._dual`): ``J(R) = d KIN / dR`` and
+``J^-1(R) = d KIN^-1 / dC`` at ``C = KIN(R)``, exact to rounding, with no matrix inversion.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+from .._validation import as_array, wrap_angle
+from . import _dual
+
+#: A formation closer than this (in sine or cosine of an angle) to degenerate is rejected.
+DEGENERATE_TOL = 1e-6
+
+
+class ClusterKinematics(abc.ABC):
+    """Forward and inverse cluster-space kinematics with a leading batch axis.
+
+    Robot space ``R`` is ``(..., 4 n)``, ordered ``(x, y, z, psi)`` per robot as in eq 5. Cluster
+    space ``C`` is ``(..., 4 n)`` ordered as :attr:`names`.
+    """
+
+    #: Number of robots ``n``.
+    n_robots: int
+    #: Cluster variable names in the paper's order.
+    names: tuple[str, ...]
+    #: Names of the shape-length variables (formation RMS errors are reported for these).
+    length_names: tuple[str, ...]
+    #: Names of the variables that are angles (wrapped when differenced).
+    angle_names: tuple[str, ...]
+
+    def __init__(self) -> None:
+        self._index = {name: i for i, name in enumerate(self.names)}
+        self.angle_mask = np.isin(np.array(self.names), self.angle_names)
+        self.length_index = np.array([self._index[n] for n in self.length_names])
+
+    # --- the two equations, written once by each definition ---------------------------------
+
+    @abc.abstractmethod
+    def _forward(self, r: list) -> list:
+        """Robot-space components (4 n batched scalars) to cluster-space components."""
+
+    @abc.abstractmethod
+    def _inverse(self, c: list) -> list:
+        """Cluster-space components to robot-space components."""
+
+    @abc.abstractmethod
+    def _check_shape(self, C: np.ndarray, name: str) -> None:
+        """Raise ``ValueError`` if the shape angles make the formation degenerate or singular."""
+
+    def _check_cluster(self, C: np.ndarray, name: str) -> None:
+        """Raise ``ValueError`` for a non-positive length or a degenerate or singular formation."""
+        for key in self.length_names:
+            v = C[..., self.index(key)]
+            if np.any(v <= 0.0):
+                raise ValueError(f"{name}: length {key} must be positive, got {float(np.min(v))!r}")
+        phi, theta = C[..., self.index("Phi_C")], C[..., self.index("Theta_C")]
+        if np.any(np.abs(np.cos(theta)) < DEGENERATE_TOL):
+            raise ValueError(
+                f"{name}: Theta_C = {float(theta.flat[np.argmin(np.abs(np.cos(theta)))])!r} rad "
+                "is the roll-pitch-yaw gimbal lock of B20 (|Theta_C| = pi/2)"
+            )
+        # B21's inverse divides by Z_C's vertical component: a cluster frame on edge is singular.
+        if np.any(np.abs(np.cos(phi) * np.cos(theta)) < DEGENERATE_TOL):
+            raise ValueError(
+                f"{name}: Phi_C = {float(phi.flat[0])!r} rad stands Z_C horizontal, where robot "
+                "headings relative to the cluster frame (B21) are undefined"
+            )
+        self._check_shape(C, name)
+
+    # --- public API ---------------------------------------------------------------------------
+
+    @property
+    def dim(self) -> int:
+        """Number of cluster (and robot) variables, ``4 n``."""
+        return 4 * self.n_robots
+
+    def index(self, name: str) -> int:
+        """Position of cluster variable ``name`` in ``C``."""
+        try:
+            return self._index[name]
+        except KeyError:
+            raise ValueError(
+                f"unknown cluster variable {name!r}; known: {list(self.names)}"
+            ) from None
+
+    def forward(self, R: np.ndarray) -> np.ndarray:
+        """Cluster pose ``C = KIN(R)`` (eq 6).
+
+        Raises:
+            ValueError: if ``R`` has the wrong shape, a non-finite entry, or a degenerate formation.
+        """
+        R = as_array("R", R, (self.dim,))
+        with np.errstate(divide="ignore", invalid="ignore"):  # degenerate poses are reported below
+            C = _dual.evaluate(self._forward, R)
+        self._check_finite_result(C, "R", "forward kinematics")
+        self._check_cluster(C, "KIN(R)")
+        return C
+
+    def inverse(self, C: np.ndarray) -> np.ndarray:
+        """Robot pose ``R = KIN^-1(C)``, analytic.
+
+        Raises:
+            ValueError: if ``C`` has the wrong shape, a non-finite entry, a negative length or a
+                degenerate formation.
+        """
+        C = as_array("C", C, (self.dim,))
+        self._check_cluster(C, "C")
+        return _dual.evaluate(self._inverse, C)
+
+    def jacobian(self, R: np.ndarray) -> np.ndarray:
+        """``J(R) = d KIN / dR`` (eq 7), shape ``(..., 4n, 4n)``."""
+        R = as_array("R", R, (self.dim,))
+        self.forward(R)  # validates the formation
+        return _dual.jacobian(self._forward, R)[1]
+
+    def inverse_jacobian(self, R: np.ndarray) -> np.ndarray:
+        """``J^-1(R)``, the Jacobian of the inverse kinematics at ``C = KIN(R)`` (eq 8)."""
+        C = self.forward(R)
+        return _dual.jacobian(self._inverse, C)[1]
+
+    # --- hot path: no validation, one tangent ----------------------------------------------------
+
+    def forward_jvp(self, R: np.ndarray, R_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(KIN(R), J(R) R_dot)`` without input checks (the simulator's inner loop)."""
+        return _dual.jvp(self._forward, R, R_dot)
+
+    def forward_unchecked(self, R: np.ndarray) -> np.ndarray:
+        """``KIN(R)`` without input checks."""
+        return _dual.evaluate(self._forward, R)
+
+    def inverse_jvp(self, C: np.ndarray, C_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(KIN^-1(C), J^-1 C_dot)`` without input checks (eq 8's ``J^-1 . C_dot_com``)."""
+        return _dual.jvp(self._inverse, C, C_dot)
+
+    # --- helpers -------------------------------------------------------------------------------
+
+    def difference(self, C_a: np.ndarray, C_b: np.ndarray) -> np.ndarray:
+        """``C_a - C_b`` with angle variables wrapped to ``[-pi, pi)`` (eq 8's error terms)."""
+        diff = np.asarray(C_a) - np.asarray(C_b)
+        return np.where(self.angle_mask, wrap_angle(diff), diff)
+
+    def _check_finite_result(self, C: np.ndarray, name: str, what: str) -> None:
+        if not np.all(np.isfinite(C)):
+            raise ValueError(f"{name} is a degenerate formation: {what} is undefined there")

@@ -1,0 +1,150 @@
+"""The resolved-rate cluster-space controller (eq 8) and the vehicle-input stage.
+
+Eq 8::
+
+    R_dot_com = J^-1 Kp [ Q (C_des - C_act) + Q' (C_dot_des - C_dot_act) ]
+
+``Q'`` (``velocity_mask``) marks velocity-controlled cluster variables and ``Q = I - Q'`` the
+position-controlled ones. Angle errors are wrapped to ``[-pi, pi)``. ``C_act`` and ``C_dot_act``
+come from the measured robot state (footnote 3). ``Kp`` is diagonal; because a variable's right
+gain depends on whether its position or its velocity is controlled, we keep two diagonals and use
+``position_gains`` where ``Q`` selects and ``velocity_gains`` where ``Q'`` does.
+
+``mode="paper"`` chains the controller's output straight into eq 2 as the vehicle command
+``u = F(psi)^T R_dot_com`` (as the paper does). ``mode="velocity_tracking"`` instead treats
+``R_dot_com`` as a velocity setpoint, adds the velocity setpoint ``Q' C_dot_des`` as feed-forward,
+and tracks it with an onboard compensator, ``u = Ku^-1 (Kv v_ref + K_c (v_ref - v_est))``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import choice
+from .cluster import ClusterKinematics
+from .dynamics import VehicleParams, to_body
+
+#: Default position gains by cluster-variable kind (a variable's name overrides its kind), tuned
+#: under the paper's noise and wind so that the formation length RMS errors of a 300 s hover fall
+#: inside 0.5-2 sigma of the GPS noise (docs/paper-notes.md). The z-dominated lengths (LB4; L_C6
+#: and L_C8, vertical in the nominal prism) get higher gains because eq 2's vertical channel is
+#: heavily damped (Kv_z = 7.56) and saturates at 0.88 m/s. Every default converges with noise and
+#: wind off (tests/test_controller.py).
+POSITION_GAINS = {
+    "tetrahedron": {
+        "position": 0.15, "attitude": 0.15, "length": 0.1, "angle": 0.15, "yaw": 0.5,
+        "LB4": 0.5,
+    },
+    "prism": {
+        "position": 0.15, "attitude": 0.15, "length": 0.1, "angle": 0.15, "yaw": 0.5,
+        "L_C6": 1.5, "L_C8": 1.5,
+    },
+}  # fmt: skip
+#: Default velocity gains (the Q' channels).
+VELOCITY_GAINS = {"position": 0.6, "attitude": 0.6, "length": 0.6, "angle": 0.6, "yaw": 0.6}
+
+
+def variable_kinds(kin: ClusterKinematics) -> list[str]:
+    """The kind of each cluster variable: position, attitude, length, angle or yaw."""
+    kinds = []
+    for i, name in enumerate(kin.names):
+        if i < 3:
+            kinds.append("position")
+        elif i < 6:
+            kinds.append("attitude")
+        elif name in kin.length_names:
+            kinds.append("length")
+        elif name.startswith("psi_"):
+            kinds.append("yaw")
+        else:
+            kinds.append("angle")
+    return kinds
+
+
+def gains_by_kind(kin: ClusterKinematics, table: dict[str, float]) -> np.ndarray:
+    """A ``(4 n,)`` gain diagonal from per-kind gains; a variable's own name overrides its kind."""
+    return np.array([table.get(name, table[k]) for name, k in zip(kin.names, variable_kinds(kin))])
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Cluster-space controller settings.
+
+    Args:
+        position_gains: ``Kp`` diagonal (4 n,) for position-controlled variables; None for the
+            cluster's tuned defaults.
+        velocity_gains: ``Kp`` diagonal (4 n,) for velocity-controlled variables; None for the
+            defaults.
+        mode: ``"paper"`` or ``"velocity_tracking"`` (see the module docstring).
+        compensator_gain: ``K_c`` of the velocity-tracking compensator, per (x, y, z, psi).
+    """
+
+    position_gains: tuple[float, ...] | None = None
+    velocity_gains: tuple[float, ...] | None = None
+    mode: str = "paper"
+    compensator_gain: tuple[float, float, float, float] = (2.0, 2.0, 2.0, 2.0)
+
+    def __post_init__(self) -> None:
+        choice("ControllerConfig.mode", self.mode, ("paper", "velocity_tracking"))
+        for name in ("position_gains", "velocity_gains", "compensator_gain"):
+            vals = getattr(self, name)
+            if vals is not None and not all(np.isfinite(v) and v >= 0 for v in vals):
+                raise ValueError(f"ControllerConfig.{name} must be finite and >= 0, got {vals!r}")
+        if len(self.compensator_gain) != 4:
+            raise ValueError(
+                f"ControllerConfig.compensator_gain needs 4 entries, got {self.compensator_gain!r}"
+            )
+
+
+class ClusterController:
+    """Eq 8 for one cluster definition, batched."""
+
+    def __init__(self, kin: ClusterKinematics, config: ControllerConfig, vehicle: VehicleParams):
+        self.kin = kin
+        self.config = config
+        family = "prism" if kin.n_robots == 9 else "tetrahedron"
+        self.position_gains = self._gains(config.position_gains, POSITION_GAINS[family], "position")
+        self.velocity_gains = self._gains(config.velocity_gains, VELOCITY_GAINS, "velocity")
+        self._ku = np.asarray(vehicle.ku, float)
+        self._kv = np.asarray(vehicle.kv, float)
+        self._kc = np.asarray(config.compensator_gain, float)
+
+    def _gains(self, given, table, what) -> np.ndarray:
+        if given is None:
+            return gains_by_kind(self.kin, table)
+        g = np.asarray(given, float)
+        if g.shape != (self.kin.dim,):
+            raise ValueError(
+                f"ControllerConfig.{what}_gains must have {self.kin.dim} entries, got {g.shape}"
+            )
+        return g
+
+    def cluster_rates(self, C_act, C_dot_act, C_des, C_dot_des, velocity_mask) -> np.ndarray:
+        """``C_dot_com`` of eq 8 (before ``J^-1``)."""
+        pos_err = self.kin.difference(C_des, C_act)
+        if self.config.mode == "paper":
+            vel_err = C_dot_des - C_dot_act
+            return np.where(
+                velocity_mask, self.velocity_gains * vel_err, self.position_gains * pos_err
+            )
+        return np.where(velocity_mask, C_dot_des, self.position_gains * pos_err)
+
+    def robot_rates(self, C_act: np.ndarray, C_dot_com: np.ndarray) -> np.ndarray:
+        """``R_dot_com = J^-1 C_dot_com`` as a Jacobian-vector product of the inverse kinematics."""
+        return self.kin.inverse_jvp(C_act, C_dot_com)[1]
+
+    def vehicle_input(
+        self, R_dot_com: np.ndarray, yaw_meas: np.ndarray, rates_meas: np.ndarray
+    ) -> np.ndarray:
+        """Body-frame autopilot command ``u`` (B, n, 4) for world-frame commands ``(B, n, 4)``.
+
+        ``yaw_meas`` (B, n) rotates into the body frame; ``rates_meas`` (B, n, 4) are the onboard
+        velocity and yaw-rate estimates used by the velocity-tracking compensator.
+        """
+        v_ref = to_body(R_dot_com, yaw_meas)
+        if self.config.mode == "paper":
+            return v_ref
+        v_est = to_body(rates_meas, yaw_meas)
+        return (self._kv * v_ref + self._kc * (v_ref - v_est)) / self._ku

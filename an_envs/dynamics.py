@@ -1,0 +1,168 @@
+"""The AR.Drone 4-DOF vehicle model (eqs 1-3, App. A), integrated exactly.
+
+Eq 2 with the identified gains of App. A. As in the model the paper cites ([51]-[53]), ``Ku`` and
+``Kv`` act in the vehicle's yaw-rotated body frame on normalised autopilot commands
+``u`` in ``[-1, 1]^4``::
+
+    accel_world = F(psi) (Ku u - Kv v_body) + D / M,      v_body = F(psi)^T v_world
+
+with ``F(psi)`` the rotation by ``psi`` about ``z`` (identity on the yaw channel). Saturating ``u``
+to the autopilot's range caps the steady speeds at ``Ku / Kv``: 8.8 m/s forward, 9.1 m/s sideways,
+**0.88 m/s climb or descent**, 3.5 rad/s yaw.
+
+Drag (eq 3, Table II) is ram drag on the ``P`` propellers, ``D = P k rho A sqrt(tau / (2 rho A))
+V``, about 0.451 kg/s times the wind velocity ``V`` (``drag="wind"``, the paper's default). The
+physically fuller ``drag="airspeed"`` uses the air-relative velocity ``V - v`` instead.
+
+Within one physics substep ``h`` the heading used by ``F`` is held at its value at the start of the
+substep, and ``u`` and the wind are held too. Each body-frame channel is then the linear ODE
+``w' = f - k w``, which we integrate in closed form: any ``h`` is stable and the result is exact for
+a constant heading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import choice, positive
+
+#: Table II.
+PROPELLERS = 4
+CORRECTION_K = 0.8
+AIR_DENSITY = 1.2260  # kg/m^3
+DISC_AREA = 0.0314  # m^2
+HOVER_THRUST = 1.03  # N
+
+
+def ram_drag_coefficient(
+    propellers: int = PROPELLERS,
+    k: float = CORRECTION_K,
+    rho: float = AIR_DENSITY,
+    area: float = DISC_AREA,
+    thrust: float = HOVER_THRUST,
+) -> float:
+    """Eq 3's ``P k m_f`` per unit wind speed: ``P k rho A sqrt(tau / (2 rho A))`` in kg/s."""
+    return propellers * k * rho * area * math.sqrt(thrust / (2.0 * rho * area))
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Parameters of eq 2 and eq 3.
+
+    Args:
+        mass: ``M`` in kg (0.42, Sec. II).
+        ku: diagonal of ``Ku`` (A1) for (x, y, z, psi).
+        kv: diagonal of ``Kv`` (A2) for (x, y, z, psi).
+        saturate: clip the autopilot command ``u`` to ``[-1, 1]``.
+        drag: ``"wind"`` (eq 3 as written: ``D`` proportional to the wind velocity) or
+            ``"airspeed"`` (``D`` proportional to wind minus vehicle velocity).
+        drag_coefficient: kg/s; eq 3 with Table II gives 0.4506.
+    """
+
+    mass: float = 0.42
+    ku: tuple[float, float, float, float] = (12.63, 7.61, 6.63, 1.89)
+    kv: tuple[float, float, float, float] = (1.43, 0.84, 7.56, 0.54)
+    saturate: bool = True
+    drag: str = "wind"
+    drag_coefficient: float = ram_drag_coefficient()
+
+    def __post_init__(self) -> None:
+        positive("VehicleParams.mass", self.mass)
+        for name in ("ku", "kv"):
+            vals = getattr(self, name)
+            if len(vals) != 4:
+                raise ValueError(f"VehicleParams.{name} needs 4 entries, got {vals!r}")
+            for v in vals:
+                positive(f"VehicleParams.{name} entry", v)
+        choice("VehicleParams.drag", self.drag, ("wind", "airspeed"))
+        if not (math.isfinite(self.drag_coefficient) and self.drag_coefficient >= 0.0):
+            raise ValueError(
+                f"VehicleParams.drag_coefficient must be >= 0, got {self.drag_coefficient!r}"
+            )
+
+    @property
+    def max_speeds(self) -> np.ndarray:
+        """Steady speeds at full command, ``Ku / Kv`` (m/s, m/s, m/s, rad/s)."""
+        return np.asarray(self.ku) / np.asarray(self.kv)
+
+
+@dataclass
+class DroneState:
+    """True state of B clusters of n drones (eq 1)."""
+
+    pos: np.ndarray  # (B, n, 3) m, global frame
+    yaw: np.ndarray  # (B, n) rad
+    vel: np.ndarray  # (B, n, 3) m/s, global frame
+    yaw_rate: np.ndarray  # (B, n) rad/s
+
+    @classmethod
+    def at_rest(cls, pos: np.ndarray, yaw: np.ndarray) -> DroneState:
+        """Drones hovering at ``pos`` with headings ``yaw``."""
+        return cls(pos.copy(), yaw.copy(), np.zeros_like(pos), np.zeros_like(yaw))
+
+    def copy(self) -> DroneState:
+        """A deep copy."""
+        return DroneState(self.pos.copy(), self.yaw.copy(), self.vel.copy(), self.yaw_rate.copy())
+
+    @property
+    def robot_space(self) -> np.ndarray:
+        """``R`` of eq 5, ``(B, 4 n)``: (x, y, z, psi) per robot."""
+        return np.concatenate([self.pos, self.yaw[..., None]], axis=-1).reshape(
+            self.pos.shape[0], -1
+        )
+
+
+def to_body(vec_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """``F(psi)^T v``: a ``(..., 3 or 4)`` world-frame vector in the yaw-rotated body frame."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = vec_world.copy()
+    out[..., 0] = c * vec_world[..., 0] + s * vec_world[..., 1]
+    out[..., 1] = -s * vec_world[..., 0] + c * vec_world[..., 1]
+    return out
+
+
+def to_world(vec_body: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """``F(psi) v``: a ``(..., 3 or 4)`` body-frame vector in the world frame."""
+    return to_body(vec_body, -yaw)
+
+
+class VehicleModel:
+    """Exact substep integration of eq 2 for a fixed substep ``h``."""
+
+    def __init__(self, params: VehicleParams, h: float) -> None:
+        self.params = params
+        self.h = positive("physics substep", h)
+        k = np.asarray(params.kv, float).copy()
+        self._drag_per_mass = params.drag_coefficient / params.mass
+        if params.drag == "airspeed":
+            k[:3] += self._drag_per_mass
+        decay = np.exp(-k * h)
+        self._decay = decay  # e^{-k h}
+        self._gain = (1.0 - decay) / k  # integral of e^{-k s} over the substep
+        self._pos_gain = (h - self._gain) / k  # its double integral
+        self._ku = np.asarray(params.ku, float)
+
+    def saturate(self, u: np.ndarray) -> np.ndarray:
+        """The autopilot command clipped to ``[-1, 1]`` if the vehicle saturates."""
+        return np.clip(u, -1.0, 1.0) if self.params.saturate else u
+
+    def step(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
+        """Advance one substep under a held command ``u_body`` (B, n, 4) and wind (B, n, 3)."""
+        yaw0 = state.yaw
+        w0 = to_body(np.concatenate([state.vel, state.yaw_rate[..., None]], axis=-1), yaw0)
+        forcing = self._ku * u_body
+        if self._drag_per_mass:
+            forcing[..., :3] += self._drag_per_mass * to_body(wind, yaw0)
+        w1 = w0 * self._decay + forcing * self._gain
+        disp = w0 * self._gain + forcing * self._pos_gain
+        disp_world = to_world(disp, yaw0)
+        v1 = to_world(w1, yaw0)
+        return DroneState(
+            pos=state.pos + disp_world[..., :3],
+            yaw=state.yaw + disp_world[..., 3],
+            vel=v1[..., :3],
+            yaw_rate=v1[..., 3],
+        )

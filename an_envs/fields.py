@@ -1,0 +1,355 @@
+"""Scalar fields: the plume of eq D1 (App. D), composition, and the paper's seven parameter sets.
+
+A field is anything with ``value(pos, t)`` and ``gradient(pos, t)``, where ``pos`` is ``(..., 3)``
+and ``t`` is a scalar or an array broadcastable to ``pos.shape[:-1]``. :func:`as_field` also takes a
+plain callable ``f(pos, t) -> (...)`` (its gradient is then a central finite difference) or the name
+of one of the paper's fields (:func:`paper_field`).
+
+Eq D1, for robot position ``(x, y, z)``::
+
+    S = p1 * exp(-|0.001 z| (sign z + 1)) / ( (r / (p4 (0.1 z + 1)))^2 + 1 ),
+    r = sqrt((x - (x_p + p2))^2 + (y - (y_p + p3))^2)
+
+D1 is singular at ``0.1 z + 1 = 0`` (``z = -10 m``), where the plume width vanishes. Every
+:class:`D1Plume` therefore evaluates at ``z`` clamped to ``[z_min, z_max]`` (default ``[-9, 5000]``
+m): below ``z_min`` the field is continued as constant in ``z``, so values and gradients stay
+finite everywhere. ``z_max`` keeps ``exp(k z)`` parameters from overflowing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ._validation import as_array
+
+
+@runtime_checkable
+class ScalarField(Protocol):
+    """What the simulator needs of a field."""
+
+    def value(self, pos: np.ndarray, t: np.ndarray | float = 0.0) -> np.ndarray:
+        """Field value at ``pos`` ``(..., 3)``, shape ``(...)``."""
+        ...
+
+    def gradient(self, pos: np.ndarray, t: np.ndarray | float = 0.0) -> np.ndarray:
+        """Field gradient at ``pos``, shape ``(..., 3)``."""
+        ...
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A parameter that varies with one variable ``u``: time ``t`` or altitude ``z``.
+
+    ::
+
+        value(u) = offset + rate u + amplitude sin(2 pi u / period + phase)
+                   + exp_scale e^(exp_rate u)
+
+    It covers every dependence App. D uses: constants, ``p1 = 250 + t``, ``p3 = e^(0.035 z)``, and a
+    source drifting and oscillating in time.
+    """
+
+    offset: float = 0.0
+    rate: float = 0.0
+    amplitude: float = 0.0
+    period: float = math.inf
+    phase: float = 0.0
+    exp_scale: float = 0.0
+    exp_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("offset", "rate", "amplitude", "phase", "exp_scale", "exp_rate"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"Profile.{name} must be finite, got {getattr(self, name)!r}")
+        if not self.period > 0.0:
+            raise ValueError(f"Profile.period must be positive, got {self.period!r}")
+
+    @classmethod
+    def of(cls, value: float | Profile) -> Profile:
+        """A constant profile for a number; a profile unchanged."""
+        if isinstance(value, Profile):
+            return value
+        return cls(offset=float(value))
+
+    @property
+    def is_constant(self) -> bool:
+        """True if the profile does not vary."""
+        return self.rate == 0.0 and self.amplitude == 0.0 and self.exp_scale == 0.0
+
+    def __call__(self, u):
+        """The profile's value at ``u``."""
+        out = self.offset + self.rate * u
+        if self.amplitude:
+            out = out + self.amplitude * np.sin(2.0 * np.pi * u / self.period + self.phase)
+        if self.exp_scale:
+            out = out + self.exp_scale * np.exp(self.exp_rate * u)
+        return out
+
+    def derivative(self, u):
+        """``d value / d u``."""
+        out = self.rate + 0.0 * u
+        if self.amplitude:
+            w = 2.0 * np.pi / self.period
+            out = out + self.amplitude * w * np.cos(w * u + self.phase)
+        if self.exp_scale:
+            out = out + self.exp_scale * self.exp_rate * np.exp(self.exp_rate * u)
+        return out
+
+
+class Field:
+    """Base of the fields shipped here: composition by ``+`` and scaling by ``*``."""
+
+    def value(self, pos, t=0.0) -> np.ndarray:
+        """Field value at ``pos`` ``(..., 3)``."""
+        pos = as_array("pos", pos, (3,))
+        return self._value(pos, np.asarray(t, float))
+
+    def gradient(self, pos, t=0.0) -> np.ndarray:
+        """Analytic gradient at ``pos``, shape ``(..., 3)``."""
+        pos = as_array("pos", pos, (3,))
+        return self._gradient(pos, np.asarray(t, float))
+
+    def _value(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _gradient(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def __add__(self, other: object) -> Field:
+        if not isinstance(other, Field):
+            return NotImplemented
+        return SumField((self, other))
+
+    def __mul__(self, k: object) -> Field:
+        if not isinstance(k, int | float):
+            return NotImplemented
+        return ScaledField(self, float(k))
+
+    __rmul__ = __mul__
+
+
+@dataclass(frozen=True, eq=False)
+class D1Plume(Field):
+    """One plume of eq D1.
+
+    Args:
+        p1: amplitude, constant or a :class:`Profile` in time ``t``.
+        p2: x offset of the plume axis, constant or a :class:`Profile` in altitude ``z``.
+        p3: y offset of the plume axis, constant or a :class:`Profile` in altitude ``z``.
+        p4: width scale (m) at ``z = 0``; the width grows as ``p4 (0.1 z + 1)``.
+        x_p: source x, constant or a :class:`Profile` in time.
+        y_p: source y, constant or a :class:`Profile` in time.
+        z_min: the field is evaluated at ``max(z, z_min)``; must exceed -10 m (D1's singularity).
+        z_max: the field is evaluated at ``min(z, z_max)``.
+    """
+
+    p1: Profile | float = 1.0
+    p2: Profile | float = 0.0
+    p3: Profile | float = 0.0
+    p4: float = 1.0
+    x_p: Profile | float = 0.0
+    y_p: Profile | float = 0.0
+    z_min: float = -9.0
+    z_max: float = 5000.0
+    _p: tuple = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.p4) and self.p4 > 0.0):
+            raise ValueError(f"D1Plume.p4 (plume width) must be positive, got {self.p4!r}")
+        if not (self.z_min > -10.0 and self.z_max > self.z_min and math.isfinite(self.z_max)):
+            raise ValueError(
+                f"D1Plume needs -10 < z_min < z_max < inf (D1 is singular at z = -10 m), "
+                f"got z_min={self.z_min!r}, z_max={self.z_max!r}"
+            )
+        profiles = tuple(Profile.of(getattr(self, n)) for n in ("p1", "p2", "p3", "x_p", "y_p"))
+        object.__setattr__(self, "_p", profiles)
+
+    def _parts(self, pos, t):
+        p1, p2, p3, xp, yp = self._p
+        z = np.clip(pos[..., 2], self.z_min, self.z_max)
+        amp = p1(t)
+        decay = np.exp(-0.002 * np.maximum(z, 0.0))  # exp(-|0.001 z| (sign z + 1))
+        width = self.p4 * (0.1 * z + 1.0)
+        dx = pos[..., 0] - (xp(t) + p2(z))
+        dy = pos[..., 1] - (yp(t) + p3(z))
+        q = (dx * dx + dy * dy) / (width * width)
+        return z, amp, decay, width, dx, dy, q
+
+    def _value(self, pos, t):
+        _, amp, decay, _, _, _, q = self._parts(pos, t)
+        return amp * decay / (q + 1.0)
+
+    def _gradient(self, pos, t):
+        z, amp, decay, width, dx, dy, q = self._parts(pos, t)
+        _, p2, p3, _, _ = self._p
+        s_over = amp * decay / (q + 1.0) ** 2  # -dS/dq
+        w2 = width * width
+        gx = -s_over * 2.0 * dx / w2
+        gy = -s_over * 2.0 * dy / w2
+        dq_dz = (-2.0 * dx * p2.derivative(z) - 2.0 * dy * p3.derivative(z)) / w2 - 2.0 * q * (
+            0.1 * self.p4
+        ) / width
+        d_decay = np.where(z > 0.0, -0.002 * decay, 0.0)
+        gz = amp * d_decay / (q + 1.0) - s_over * dq_dz
+        inside = (pos[..., 2] > self.z_min) & (pos[..., 2] < self.z_max)
+        gz = np.where(inside, gz, 0.0)
+        return np.stack(np.broadcast_arrays(gx, gy, gz), axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class SumField(Field):
+    """The sum of fields (overlapping plumes, Sec. V.D scenario B)."""
+
+    terms: tuple
+
+    def _value(self, pos, t):
+        return sum(_raw_value(f, pos, t) for f in self.terms)
+
+    def _gradient(self, pos, t):
+        return sum(_raw_gradient(f, pos, t) for f in self.terms)
+
+
+@dataclass(frozen=True, eq=False)
+class ScaledField(Field):
+    """A field times a constant."""
+
+    base: object
+    k: float
+
+    def _value(self, pos, t):
+        return self.k * _raw_value(self.base, pos, t)
+
+    def _gradient(self, pos, t):
+        return self.k * _raw_gradient(self.base, pos, t)
+
+
+@dataclass(frozen=True, eq=False)
+class CallableField(Field):
+    """Any callable ``f(pos, t) -> (...)``; its gradient is a central finite difference.
+
+    Args:
+        fn: the field function, vectorised over ``pos`` ``(..., 3)``.
+        step: finite-difference step (m).
+    """
+
+    fn: Callable
+    step: float = 1e-3
+
+    def _value(self, pos, t):
+        out = np.asarray(self.fn(pos, t), float)
+        if out.shape != pos.shape[:-1]:
+            raise ValueError(
+                f"field callable returned shape {out.shape}, expected {pos.shape[:-1]} "
+                f"for pos of shape {pos.shape}"
+            )
+        return out
+
+    def _gradient(self, pos, t):
+        grads = []
+        for i in range(3):
+            e = np.zeros(3)
+            e[i] = self.step
+            grads.append((self._value(pos + e, t) - self._value(pos - e, t)) / (2 * self.step))
+        return np.stack(grads, axis=-1)
+
+
+def _raw_value(f, pos, t):
+    return f._value(pos, t) if isinstance(f, Field) else np.asarray(f.value(pos, t), float)
+
+
+def _raw_gradient(f, pos, t):
+    return f._gradient(pos, t) if isinstance(f, Field) else np.asarray(f.gradient(pos, t), float)
+
+
+# --- the paper's parameter sets (App. D) --------------------------------------------------------
+
+#: Source motion for ``seek_moving`` (Sec. IV.D.2, Fig. 8): the source drifts along +x and
+#: oscillates in y in the z = 0 plane. Its speed lies in [1.25, 2.93] m/s with a time-mean of
+#: 2.21 m/s, 74 % of the cluster's 3 m/s ("approximately 75 %"), and it stays inside the 800 m
+#: workspace for 600 s (x from -375 m to +375 m). See docs/paper-notes.md.
+MOVING_SOURCE = {
+    "x_p": Profile(offset=-375.0, rate=1.25),
+    "y_p": Profile(amplitude=160.0, period=380.0),
+}
+
+#: Plume centres for ``iso_overlapping``: two 15/0/0/10 plumes 200 m apart along x, so that the
+#: s = 7 isosurface of their sum is one connected surface above z ~ 50 m (Fig. 18).
+OVERLAP_CENTRES = (-100.0, 100.0)
+
+
+def _paper_fields() -> dict[str, tuple[Callable[[], Field], float, str]]:
+    exp = Profile
+    return {
+        "seek_static": (lambda: D1Plume(250.0, 0.0, 0.0, 25.0), 1.0, "Sec. IV.D.1"),
+        "seek_moving": (
+            lambda: D1Plume(Profile(offset=250.0, rate=1.0), 0.0, 0.0, 25.0, **MOVING_SOURCE),
+            1.0,
+            "Sec. IV.D.2",
+        ),
+        "iso_symmetric": (lambda: D1Plume(30.0, 0.0, 0.0, 8.0), 0.1, "Secs. V.B, V.D"),
+        "iso_asymmetric": (
+            lambda: D1Plume(300.0, 0.0, exp(exp_scale=1.0, exp_rate=0.03), 30.0),
+            0.1,
+            "Sec. V.D",
+        ),
+        "iso_overlapping": (
+            lambda: SumField(tuple(D1Plume(15.0, 0.0, 0.0, 10.0, x_p=x) for x in OVERLAP_CENTRES)),
+            0.1,
+            "Sec. V.D scenario B",
+        ),
+        "plume_1": (
+            lambda: D1Plume(300.0, 0.0, exp(exp_scale=1.0, exp_rate=0.035), 10.0),
+            0.5,
+            "Sec. VI.D scenario 1",
+        ),
+        "plume_2": (
+            lambda: D1Plume(1000.0, exp(exp_scale=1.0, exp_rate=0.035), 0.0, 10.0),
+            1.0,
+            "Sec. VI.D scenario 2",
+        ),
+    }
+
+
+_PAPER = _paper_fields()
+
+#: Names accepted by :func:`paper_field`.
+PAPER_FIELD_NAMES = tuple(_PAPER)
+
+
+def paper_field(name: str) -> Field:
+    """One of App. D's seven parameter sets, by name (see ``PAPER_FIELD_NAMES``).
+
+    Raises:
+        ValueError: for an unknown name.
+    """
+    try:
+        return _PAPER[name][0]()
+    except KeyError:
+        raise ValueError(f"unknown field name {name!r}; known: {list(PAPER_FIELD_NAMES)}") from None
+
+
+def default_sensor_sigma(name: str) -> float:
+    """Our default scalar-sensor noise sigma (field units) for a paper field.
+
+    The paper gives none; these are about 0.3 % of each field's peak (see docs/paper-notes.md).
+    """
+    paper_field(name)  # validates the name
+    return _PAPER[name][1]
+
+
+def as_field(spec: object) -> ScalarField:
+    """A field from a paper name, a field object, or a callable ``f(pos, t)``."""
+    if isinstance(spec, str):
+        return paper_field(spec)
+    if isinstance(spec, Field) or isinstance(spec, ScalarField):
+        return spec
+    if callable(spec):
+        return CallableField(spec)
+    raise ValueError(
+        f"field must be a paper field name, a field object or a callable, got {spec!r}"
+    )

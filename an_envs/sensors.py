@@ -1,0 +1,126 @@
+"""Sensors: GPS positions, compass headings, scalar readings and the onboard velocity estimate.
+
+Sec. II: position noise is band-limited white noise whose standard deviation is the receiver's
+RMS accuracy, 1.8 m per axis; scalar-sensor noise is scaled the same way from the sensor's
+sigma. Here both are sampled on one sensor clock at ``rate_hz``, by every drone at the same instants
+(as eq 9's synchronised gradient estimate assumes), and held between samples.
+
+The cluster controller (eq 8) also needs the cluster velocity ``C_dot_act``. A finite difference of
+1.8 m GPS noise is useless for that, so, as on the AR.Drone, each vehicle reports its own onboard
+velocity estimate (optical flow fused with inertial sensing): the true velocity plus small white
+noise ``velocity_sigma``, refreshed every control step. Headings come from the compass with
+``yaw_sigma``, on the sensor clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ._validation import non_negative, positive
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Sensor noise and timing.
+
+    Args:
+        gps_sigma: GPS position noise, m per axis (1.8 m, Sec. II).
+        rate_hz: sensor clock (GPS, compass, scalar) in Hz, 1 Hz by default (the usual output
+            rate of consumer GPS receivers); its period must be a whole number of control periods.
+        scalar_sigma: scalar-sensor noise sigma in field units; None takes the field's documented
+            default (``an_envs.fields.default_sensor_sigma``), or 0 for a field without one.
+        velocity_sigma: onboard velocity-estimate noise, m/s per axis.
+        yaw_sigma: compass heading noise, rad.
+        yaw_rate_sigma: gyro yaw-rate noise, rad/s.
+    """
+
+    gps_sigma: float = 1.8
+    rate_hz: float = 1.0
+    scalar_sigma: float | None = None
+    velocity_sigma: float = 0.1
+    yaw_sigma: float = 0.02
+    yaw_rate_sigma: float = 0.01
+
+    def __post_init__(self) -> None:
+        non_negative("SensorConfig.gps_sigma", self.gps_sigma)
+        positive("SensorConfig.rate_hz", self.rate_hz)
+        if self.scalar_sigma is not None:
+            non_negative("SensorConfig.scalar_sigma", self.scalar_sigma)
+        non_negative("SensorConfig.velocity_sigma", self.velocity_sigma)
+        non_negative("SensorConfig.yaw_sigma", self.yaw_sigma)
+        non_negative("SensorConfig.yaw_rate_sigma", self.yaw_rate_sigma)
+
+    @classmethod
+    def noiseless(cls, rate_hz: float = 1.0) -> SensorConfig:
+        """Perfect sensors (still sampled and held at ``rate_hz``)."""
+        return cls(0.0, rate_hz, 0.0, 0.0, 0.0, 0.0)
+
+    def with_scalar_sigma(self, sigma: float) -> SensorConfig:
+        """A copy whose scalar noise is ``sigma``."""
+        return replace(self, scalar_sigma=sigma)
+
+    def period_steps(self, dt: float) -> int:
+        """Control steps per sensor sample; raises ``ValueError`` if not a whole number."""
+        k = 1.0 / (self.rate_hz * dt)
+        steps = round(k)
+        if steps < 1 or abs(k - steps) > 1e-9 * max(1.0, k):
+            raise ValueError(
+                f"SensorConfig.rate_hz={self.rate_hz!r} needs a period that is a whole number of "
+                f"control periods dt={dt!r} (1 / (rate_hz dt) = {k!r})"
+            )
+        return steps
+
+
+@dataclass
+class Measurement:
+    """What the cluster senses, ``(B, n, ...)``. Policies see only this, never the truth."""
+
+    pos: np.ndarray  # (B, n, 3) GPS positions, m
+    yaw: np.ndarray  # (B, n) compass headings, rad
+    reading: np.ndarray  # (B, n) scalar readings
+    vel: np.ndarray  # (B, n, 3) onboard velocity estimates, m/s
+    yaw_rate: np.ndarray  # (B, n) gyro yaw rates, rad/s
+    sample_time: np.ndarray  # (B,) sim time of the last GPS/scalar sample, s
+
+    def copy(self) -> Measurement:
+        """A deep copy."""
+        return Measurement(*(np.array(getattr(self, f)) for f in self.__dataclass_fields__))
+
+    @property
+    def robot_space(self) -> np.ndarray:
+        """Measured ``R`` of eq 5, ``(B, 4 n)``."""
+        return np.concatenate([self.pos, self.yaw[..., None]], axis=-1).reshape(
+            self.pos.shape[0], -1
+        )
+
+    @property
+    def robot_rates(self) -> np.ndarray:
+        """Measured ``R_dot``, ``(B, 4 n)``."""
+        return np.concatenate([self.vel, self.yaw_rate[..., None]], axis=-1).reshape(
+            self.vel.shape[0], -1
+        )
+
+
+class Sensors:
+    """Draws measurements for a batch; every draw comes from the generator passed in."""
+
+    def __init__(self, config: SensorConfig, scalar_sigma: float) -> None:
+        self.config = config
+        self.scalar_sigma = non_negative("scalar sensor sigma", scalar_sigma)
+        c = config
+        self._sample_sigma = np.array([c.gps_sigma] * 3 + [c.yaw_sigma, self.scalar_sigma])
+        self._rate_sigma = np.array([c.velocity_sigma] * 3 + [c.yaw_rate_sigma])
+
+    def sample_noise(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+        """Noise for one GPS/compass/scalar sample: ``(B, n, 5)`` (x, y, z, yaw, scalar)."""
+        if not self._sample_sigma.any():
+            return np.zeros(shape + (5,))
+        return rng.standard_normal(shape + (5,)) * self._sample_sigma
+
+    def rate_noise(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+        """Noise for the onboard rate estimates: ``(B, n, 4)`` (vx, vy, vz, yaw rate)."""
+        if not self._rate_sigma.any():
+            return np.zeros(shape + (4,))
+        return rng.standard_normal(shape + (4,)) * self._rate_sigma

@@ -1,0 +1,259 @@
+"""``ClusterSim``: the one physics loop, batched over B clusters.
+
+One control step composes the layers of Fig. 2 in one direction only::
+
+    setpoint -> controller (eq 8, from *measured* state) -> vehicle input u
+             -> substeps of: wind (eq 3, Von Karman) + dynamics (eq 2, exact)
+             -> true state -> sensors (GPS, compass, scalar, onboard velocity) -> measurement
+
+Every random draw comes from one ``numpy.random.Generator`` (``sim.rng``), a whole batch per call.
+A call that is rejected (``ValueError``) changes nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import as_array, positive, wrap_angle
+from .cluster import ClusterKinematics, Prism, Tetrahedron
+from .controller import ClusterController, ControllerConfig
+from .dynamics import DroneState, VehicleModel, VehicleParams
+from .fields import Field, as_field, default_sensor_sigma
+from .sensors import Measurement, SensorConfig, Sensors
+from .wind import WindConfig, WindField
+
+
+@dataclass(frozen=True)
+class ClusterSetpoint:
+    """What the adaptive-navigation layer asks of the cluster controller (eq 8).
+
+    Args:
+        position: ``C_des``, ``(4 n,)`` or ``(B, 4 n)``.
+        velocity: ``C_dot_des``, same shapes; None means zero.
+        velocity_mask: the diagonal of ``Q'`` as booleans, ``(4 n,)`` or ``(B, 4 n)``; None means
+            every variable is position-controlled (``Q = I``).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray | None = None
+    velocity_mask: np.ndarray | None = None
+
+
+def make_cluster(spec: str | ClusterKinematics) -> ClusterKinematics:
+    """A cluster definition from ``"tetrahedron"``, ``"prism"`` or an instance."""
+    if isinstance(spec, ClusterKinematics):
+        return spec
+    if spec == "tetrahedron":
+        return Tetrahedron()
+    if spec == "prism":
+        return Prism()
+    raise ValueError(f"cluster must be 'tetrahedron', 'prism' or a ClusterKinematics, got {spec!r}")
+
+
+class ClusterSim:
+    """B clusters of n AR.Drones in a scalar field, under wind and sensor noise.
+
+    Args:
+        cluster: ``"tetrahedron"`` (4 robots), ``"prism"`` (9 robots) or a ClusterKinematics.
+        field: a paper field name, a field object or a callable ``f(pos, t)``.
+        batch_size: number of clusters B.
+        dt: control period in s.
+        substeps: physics substeps per control period.
+        vehicle: eq 2-3 parameters.
+        wind: wind and turbulence settings.
+        sensors: sensor noise and timing.
+        controller: eq 8 settings.
+        rng: the generator every draw uses; an int seeds a new one.
+    """
+
+    def __init__(
+        self,
+        cluster: str | ClusterKinematics = "tetrahedron",
+        field: object = "seek_static",
+        *,
+        batch_size: int = 1,
+        dt: float = 0.1,
+        substeps: int = 2,
+        vehicle: VehicleParams | None = None,
+        wind: WindConfig | None = None,
+        sensors: SensorConfig | None = None,
+        controller: ControllerConfig | None = None,
+        rng: np.random.Generator | int | None = None,
+    ) -> None:
+        self.kin = make_cluster(cluster)
+        self.n = self.kin.n_robots
+        if int(batch_size) != batch_size or batch_size < 1:
+            raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
+        self.batch_size = int(batch_size)
+        self.dt = positive("dt", dt)
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        self.substeps = int(substeps)
+        self.field = as_field(field)
+        self.vehicle_params = vehicle or VehicleParams()
+        self.wind_config = wind or WindConfig()
+        self.sensor_config = sensors or SensorConfig()
+        self.controller_config = controller or ControllerConfig()
+        h = self.dt / self.substeps
+        self.vehicle = VehicleModel(self.vehicle_params, h)
+        self.wind = WindField(self.wind_config, self.n, h)
+        scalar_sigma = self.sensor_config.scalar_sigma
+        if scalar_sigma is None:
+            scalar_sigma = default_sensor_sigma(field) if isinstance(field, str) else 0.0
+        self.sensors = Sensors(self.sensor_config, scalar_sigma)
+        self.sample_steps = self.sensor_config.period_steps(self.dt)
+        self.controller = ClusterController(self.kin, self.controller_config, self.vehicle_params)
+        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.state: DroneState | None = None
+        self.measurement: Measurement | None = None
+        self.t = np.zeros(self.batch_size)
+
+    # --- public -----------------------------------------------------------------------------
+
+    def reset(self, R0: np.ndarray, mask: np.ndarray | None = None) -> Measurement:
+        """Place clusters at rest at robot poses ``R0`` ((4 n,) or (B, 4 n)) and take a sample.
+
+        ``mask`` (B,) selects which clusters to reset (all if None; the first reset must reset
+        all). Wind filters start from their stationary distribution.
+        """
+        B, n = self.batch_size, self.n
+        R0 = np.broadcast_to(as_array("R0", R0, (4 * n,)), (B, 4 * n)).copy()
+        mask = np.ones(B, bool) if mask is None else np.asarray(mask, bool)
+        if mask.shape != (B,):
+            raise ValueError(f"mask must have shape ({B},), got {mask.shape}")
+        if self.state is None and not mask.all():
+            raise ValueError("the first reset must reset every cluster (mask all True)")
+        self.kin.forward(R0[mask])  # rejects degenerate formations
+        R0 = R0.reshape(B, n, 4)
+        fresh = DroneState.at_rest(R0[..., :3], wrap_angle(R0[..., 3]))
+        if self.state is None:
+            state, wind_state = fresh, self.wind.initial_state(self.rng, B)
+            t = np.zeros(B)
+        else:
+            state = self.state.copy()
+            for name in ("pos", "yaw", "vel", "yaw_rate"):
+                getattr(state, name)[mask] = getattr(fresh, name)[mask]
+            wind_state = self.wind_state.copy()
+            wind_state[mask] = self.wind.initial_state(self.rng, B)[mask]
+            t = np.where(mask, 0.0, self.t)
+        meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
+        self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
+        self._since_sample = np.where(mask, 0, getattr(self, "_since_sample", np.zeros(B, int)))
+        self.last_input = np.zeros((B, n, 4))
+        self.last_wind = self.wind.velocity(wind_state)
+        return meas
+
+    def step(
+        self,
+        setpoint: ClusterSetpoint | None = None,
+        robot_velocity: np.ndarray | None = None,
+    ) -> Measurement:
+        """Advance one control period.
+
+        Args:
+            setpoint: cluster-space command for eq 8, or None to bypass the cluster controller.
+            robot_velocity: per-drone world-frame velocity commands ``(B, n, 4)`` (x, y, z, yaw
+                rate) added to the controller's ``R_dot_com`` (or used alone).
+
+        Returns:
+            The new measurement.
+        """
+        if self.state is None:
+            raise RuntimeError("ClusterSim.step() called before reset()")
+        B, n, dim = self.batch_size, self.n, self.kin.dim
+        command = np.zeros((B, n, 4))
+        if robot_velocity is not None:
+            command = np.broadcast_to(
+                as_array("robot_velocity", robot_velocity, (n, 4)), (B, n, 4)
+            ).copy()
+        meas = self.measurement
+        if setpoint is not None:
+            c_des = self._batched("setpoint.position", setpoint.position, dim)
+            c_dot_des = (
+                np.zeros((B, dim)) if setpoint.velocity is None
+                else self._batched("setpoint.velocity", setpoint.velocity, dim)
+            )  # fmt: skip
+            mask = (
+                np.zeros((B, dim), bool) if setpoint.velocity_mask is None
+                else np.broadcast_to(np.asarray(setpoint.velocity_mask, bool), (B, dim))
+            )  # fmt: skip
+            c_act, c_dot_act = self.kin.forward_jvp(meas.robot_space, meas.robot_rates)
+            c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des, mask)
+            command = command + self.controller.robot_rates(c_act, c_dot_com).reshape(B, n, 4)
+        rates_meas = np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
+        u = self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
+
+        state, wind_state = self.state, self.wind_state
+        for _ in range(self.substeps):
+            wind = self.wind.velocity(wind_state)
+            state = self.vehicle.step(state, u, wind)
+            wind_state = self.wind.step(wind_state, self.rng)
+        state.yaw = wrap_angle(state.yaw)
+        t = self.t + self.dt
+        since = self._since_sample + 1
+        due = since >= self.sample_steps
+        new_meas = self._measure(state, t, meas, sample=due, rates=np.ones(B, bool))
+        for name in ("pos", "vel"):
+            if not np.all(np.isfinite(getattr(state, name))):
+                raise FloatingPointError(f"simulation produced a non-finite drone {name}")
+        self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
+        self._since_sample = np.where(due, 0, since)
+        self.last_input, self.last_wind = u, wind
+        return new_meas
+
+    @property
+    def robot_space(self) -> np.ndarray:
+        """True ``R`` (B, 4 n)."""
+        return self.state.robot_space
+
+    def true_cluster(self) -> np.ndarray:
+        """True cluster pose ``C = KIN(R_true)`` (B, 4 n), for info and metrics only."""
+        return self.kin.forward_unchecked(self.state.robot_space)
+
+    def true_readings(self) -> np.ndarray:
+        """Noise-free field values at the drones (B, n), for info and metrics only."""
+        return self._field_values(self.state.pos, self.t)
+
+    # --- internals --------------------------------------------------------------------------
+
+    def _batched(self, name: str, value: np.ndarray, dim: int) -> np.ndarray:
+        return np.broadcast_to(as_array(name, value, (dim,)), (self.batch_size, dim))
+
+    def _field_values(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
+        f = self.field
+        raw = f._value(pos, t[:, None]) if isinstance(f, Field) else f.value(pos, t[:, None])
+        values = np.asarray(raw, float)
+        if values.shape != pos.shape[:-1] or not np.all(np.isfinite(values)):
+            raise ValueError(
+                f"field returned shape {values.shape} or non-finite values at drone positions"
+            )
+        return values
+
+    def _measure(self, state, t, prev, *, sample, rates) -> Measurement:
+        B, n = self.batch_size, self.n
+        rate_noise = self.sensors.rate_noise(self.rng, (B, n))
+        vel = state.vel + rate_noise[..., :3]
+        yaw_rate = state.yaw_rate + rate_noise[..., 3]
+        if prev is None:
+            prev = Measurement(
+                np.zeros((B, n, 3)), np.zeros((B, n)), np.zeros((B, n)),
+                np.zeros((B, n, 3)), np.zeros((B, n)), np.zeros(B),
+            )  # fmt: skip
+        pos, yaw, reading, sample_time = prev.pos, prev.yaw, prev.reading, prev.sample_time
+        if sample.any():
+            noise = self.sensors.sample_noise(self.rng, (B, n))
+            s = sample[:, None]
+            pos = np.where(s[..., None], state.pos + noise[..., :3], pos)
+            yaw = np.where(s, wrap_angle(state.yaw + noise[..., 3]), yaw)
+            values = self._field_values(state.pos, t) + noise[..., 4]
+            reading = np.where(s, values, reading)
+            sample_time = np.where(sample, t, sample_time)
+        r = rates[:, None]
+        return Measurement(
+            pos=pos, yaw=yaw, reading=reading,
+            vel=np.where(r[..., None], vel, prev.vel),
+            yaw_rate=np.where(r, yaw_rate, prev.yaw_rate),
+            sample_time=sample_time,
+        )  # fmt: skip

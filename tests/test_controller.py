@@ -1,0 +1,98 @@
+"""The resolved-rate cluster-space controller (eq 8)."""
+
+import numpy as np
+import pytest
+
+from an_envs.cluster import Tetrahedron
+from an_envs.controller import VELOCITY_GAINS, ControllerConfig
+from an_envs.sensors import SensorConfig
+from an_envs.sim import ClusterSetpoint, ClusterSim
+from an_envs.wind import WindConfig
+
+
+def translational_mask(kin):
+    mask = np.zeros(kin.dim, bool)
+    mask[:3] = True  # Q' = diag(1, 1, 1, 0, ...) as in Secs. IV.C and V.A
+    return mask
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_noise_free_formation_converges(cluster):
+    sim = ClusterSim(
+        cluster, "seek_static", batch_size=3, rng=0, wind=WindConfig.off(),
+        sensors=SensorConfig.noiseless(),
+    )  # fmt: skip
+    kin = sim.kin
+    C0 = kin.nominal(position=(0.0, 0.0, 100.0), attitude=(0.0, 0.0, 0.4))
+    rng = np.random.default_rng(5)
+    perturbed = C0 + np.where(
+        kin.angle_mask, rng.normal(0, 0.05, (3, kin.dim)), rng.normal(0, 2.0, (3, kin.dim))
+    )
+    sim.reset(kin.inverse(perturbed))
+    before = np.abs(kin.difference(sim.true_cluster(), C0)[:, 3:]).max()
+    setpoint = ClusterSetpoint(C0, None, translational_mask(kin))
+    for _ in range(3000):  # 300 s
+        sim.step(setpoint)
+    after = np.abs(kin.difference(sim.true_cluster(), C0)[:, 3:]).max()
+    assert before > 0.5
+    assert after < 1e-3
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_hover_in_paper_noise_and_wind_gives_length_rms_in_band(cluster):
+    sim = ClusterSim(cluster, "seek_static", batch_size=4, rng=11)  # defaults: paper's noise, wind
+    kin = sim.kin
+    C0 = kin.nominal(position=(0.0, 0.0, 100.0))
+    sim.reset(kin.inverse(C0))
+    setpoint = ClusterSetpoint(C0, None, translational_mask(kin))
+    errors = []
+    for _ in range(3000):  # 300 s
+        sim.step(setpoint)
+        errors.append(sim.true_cluster()[:, kin.length_index] - C0[kin.length_index])
+    rms = np.sqrt(np.mean(np.square(errors), axis=(0, 1)))
+    sigma = 1.8
+    assert np.all(rms >= 0.5 * sigma), dict(zip(kin.length_names, rms))
+    assert np.all(rms <= 2.0 * sigma), dict(zip(kin.length_names, rms))
+
+
+def velocity_run(mode):
+    sim = ClusterSim(
+        "tetrahedron", "seek_static", rng=0, wind=WindConfig.off(),
+        sensors=SensorConfig.noiseless(), controller=ControllerConfig(mode=mode),
+    )  # fmt: skip
+    C0 = sim.kin.nominal(position=(0.0, 0.0, 100.0))
+    sim.reset(sim.kin.inverse(C0))
+    v_des = np.zeros(16)
+    v_des[0] = 1.0  # 1 m/s along +X_B
+    setpoint = ClusterSetpoint(C0, v_des, translational_mask(sim.kin))
+    for _ in range(300):
+        sim.step(setpoint)
+    _, c_dot = sim.kin.forward_jvp(sim.robot_space, sim.measurement.robot_rates)
+    return c_dot[0, 0]
+
+
+def test_paper_chain_tracks_velocity_with_the_p_loop_ratio():
+    # u = Kp (v_des - v) into eq 2 settles where Ku Kp (v_des - v) = Kv v.
+    k = VELOCITY_GAINS["position"]
+    expected = 12.63 * k / (12.63 * k + 1.43)
+    assert velocity_run("paper") == pytest.approx(expected, rel=1e-3)
+
+
+def test_velocity_tracking_mode_reaches_the_commanded_velocity():
+    assert velocity_run("velocity_tracking") == pytest.approx(1.0, rel=1e-3)
+
+
+def test_angle_errors_are_wrapped():
+    kin = Tetrahedron()
+    a, b = kin.nominal(), kin.nominal()
+    a[5], b[5] = np.pi - 0.05, -np.pi + 0.05
+    assert kin.difference(a, b)[5] == pytest.approx(-0.1)
+
+
+def test_bad_controller_config():
+    with pytest.raises(ValueError, match="mode"):
+        ControllerConfig(mode="pid")
+    with pytest.raises(ValueError, match="position_gains must have 16 entries"):
+        ClusterSim("tetrahedron", controller=ControllerConfig(position_gains=(1.0,) * 15))
+    with pytest.raises(ValueError, match="velocity_gains"):
+        ControllerConfig(velocity_gains=(-1.0,) * 16)

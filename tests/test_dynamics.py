@@ -1,0 +1,91 @@
+"""AR.Drone vehicle model (eq 2, App. A) and ram drag (eq 3)."""
+
+import numpy as np
+import pytest
+
+from an_envs.dynamics import DroneState, VehicleModel, VehicleParams, ram_drag_coefficient
+
+
+def test_eq3_drag_coefficient_from_table_ii():
+    assert ram_drag_coefficient() == pytest.approx(0.4506, abs=1e-4)
+
+
+def test_max_climb_rate_is_ku_over_kv():
+    assert VehicleParams().max_speeds[2] == pytest.approx(6.63 / 7.56)
+    assert VehicleParams().max_speeds[2] == pytest.approx(0.877, abs=1e-3)
+
+
+def run(params, u, wind, h, steps, yaw0=0.3):
+    model = VehicleModel(params, h)
+    state = DroneState.at_rest(np.zeros((1, 1, 3)), np.full((1, 1), yaw0))
+    for _ in range(steps):
+        state = model.step(state, u, wind)
+    return state
+
+
+def test_steady_speed_under_constant_command_matches_the_model():
+    p = VehicleParams()
+    u = np.array([[[0.5, -0.3, 0.4, 0.0]]])
+    s = run(p, u, np.zeros((1, 1, 3)), 0.1, 400, yaw0=0.0)
+    expected = np.asarray(p.ku[:3]) / np.asarray(p.kv[:3]) * u[0, 0, :3]
+    np.testing.assert_allclose(s.vel[0, 0], expected, rtol=1e-9)
+
+
+def test_yaw_rate_settles_at_ku_over_kv():
+    p = VehicleParams()
+    s = run(p, np.array([[[0.0, 0.0, 0.0, 0.2]]]), np.zeros((1, 1, 3)), 0.1, 400)
+    assert s.yaw_rate[0, 0] == pytest.approx(1.89 / 0.54 * 0.2, rel=1e-9)
+
+
+def rk4_reference(params, u, wind, yaw, T, h=1e-3):
+    ku, kv = np.asarray(params.ku), np.asarray(params.kv)
+    c = params.drag_coefficient / params.mass
+    rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+
+    def deriv(x):
+        v = x[3:]
+        vb = rot.T @ v
+        drag = c * (wind - v) if params.drag == "airspeed" else c * wind
+        acc = rot @ (ku[:3] * u[:3] - kv[:3] * vb) + drag
+        return np.concatenate([v, acc])
+
+    x = np.zeros(6)
+    for _ in range(round(T / h)):
+        k1 = deriv(x)
+        k2 = deriv(x + h / 2 * k1)
+        k3 = deriv(x + h / 2 * k2)
+        k4 = deriv(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+@pytest.mark.parametrize("drag", ["wind", "airspeed"])
+def test_exact_integration_matches_fine_step_reference(drag):
+    params = VehicleParams(drag=drag)
+    u = np.array([0.4, -0.7, 0.9, 0.0])
+    wind = np.array([1.5, -2.0, 0.7])
+    ref = rk4_reference(params, u, wind, yaw=0.3, T=4.0)
+    # Two 2 s substeps: the closed form does not care how long a step is.
+    s = run(params, u[None, None], wind[None, None], 2.0, 2, yaw0=0.3)
+    np.testing.assert_allclose(s.pos[0, 0], ref[:3], atol=1e-9)
+    np.testing.assert_allclose(s.vel[0, 0], ref[3:], atol=1e-9)
+
+
+def test_saturation_clips_autopilot_command():
+    u = np.array([[[5.0, -3.0, 0.2, 1.5]]])
+    np.testing.assert_array_equal(
+        VehicleModel(VehicleParams(), 0.1).saturate(u), [[[1, -1, 0.2, 1]]]
+    )
+    free = VehicleModel(VehicleParams(saturate=False), 0.1)
+    np.testing.assert_array_equal(free.saturate(u), u)
+
+
+def test_bad_vehicle_parameters():
+    with pytest.raises(ValueError, match="mass"):
+        VehicleParams(mass=-1.0)
+    with pytest.raises(ValueError, match="drag"):
+        VehicleParams(drag="quadratic")
+    with pytest.raises(ValueError, match="ku"):
+        VehicleParams(ku=(1.0, 2.0, 3.0))
+    with pytest.raises(ValueError, match="substep"):
+        VehicleModel(VehicleParams(), 0.0)

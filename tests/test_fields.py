@@ -1,0 +1,104 @@
+"""Scalar fields of App. D (eq D1)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from an_envs import fields
+from an_envs.fields import D1Plume, Profile, as_field, paper_field
+
+# Values of eq D1 worked out from the formula with the math module (not with this package).
+HAND_VALUES = [
+    ("seek_static", (25.0, 0.0, 0.0), 0.0, 125.0),
+    ("seek_static", (30.0, 40.0, 50.0), 0.0, 203.5884190580909),
+    ("seek_moving", (0.0, 0.0, 0.0), 100.0, 2.4703438835186655),
+    ("iso_symmetric", (8.0, 0.0, 0.0), 0.0, 15.0),
+    ("iso_symmetric", (10.0, -20.0, 100.0), 0.0, 23.072237815996694),
+    ("iso_symmetric", (3.0, 4.0, -5.0), 0.0, 11.707317073170731),
+    ("iso_asymmetric", (0.0, math.exp(3.0), 100.0), 0.0, 245.61922592339454),
+    ("iso_asymmetric", (20.0, 10.0, 50.0), 0.0, 267.8921316345188),
+    ("iso_overlapping", (0.0, 0.0, 100.0), 0.0, 13.447930469108933),
+    ("iso_overlapping", (100.0, 0.0, 0.0), 0.0, 15.037406483790523),
+    ("plume_1", (5.0, 5.0, 20.0), 0.0, 277.76875424980574),
+    ("plume_2", (5.0, 5.0, 20.0), 0.0, 925.8958474993524),
+]
+
+
+@pytest.mark.parametrize("name, pos, t, expected", HAND_VALUES)
+def test_paper_field_values_match_hand_computed_d1(name, pos, t, expected):
+    assert paper_field(name).value(np.array(pos), t) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", fields.PAPER_FIELD_NAMES)
+def test_gradient_matches_central_differences(name):
+    f = paper_field(name)
+    rng = np.random.default_rng(0)
+    pos = rng.uniform([-300, -300, -8.5], [300, 300, 600], (300, 3))
+    t = rng.uniform(0, 600, 300)
+    h = 1e-4
+    fd = np.stack(
+        [(f.value(pos + h * e, t) - f.value(pos - h * e, t)) / (2 * h) for e in np.eye(3)], -1
+    )
+    g = f.gradient(pos, t)
+    np.testing.assert_allclose(g, fd, atol=1e-6 * np.abs(g).max())
+
+
+def test_seven_sets_have_the_app_d_parameters():
+    assert len(fields.PAPER_FIELD_NAMES) == 7
+    p = paper_field("plume_2")
+    # p2 = e^(0.035 z): the axis at z = 40 m is offset by e^1.4 in x.
+    axis = np.array([math.exp(1.4), 0.0, 40.0])
+    assert p.value(axis) == pytest.approx(1000.0 * math.exp(-0.08))
+    moving = paper_field("seek_moving")
+    assert moving.value(np.zeros(3), 0.0) == pytest.approx(250.0 / ((375.0 / 25.0) ** 2 + 1.0))
+
+
+def test_overlapping_isosurface_is_connected_between_plumes():
+    f = paper_field("iso_overlapping")
+    # Along the line joining the plume axes, s >= 7 holds at z = 100 m all the way across.
+    x = np.linspace(-100.0, 100.0, 201)
+    line = np.stack([x, np.zeros_like(x), np.full_like(x, 100.0)], -1)
+    assert f.value(line).min() > 7.0
+
+
+def test_moving_source_speed_is_about_75_percent_of_3_m_s():
+    t = np.linspace(0.0, 600.0, 60001)
+    speed = np.hypot(
+        fields.MOVING_SOURCE["x_p"].derivative(t), fields.MOVING_SOURCE["y_p"].derivative(t)
+    )
+    assert 0.70 < speed.mean() / 3.0 < 0.78
+    assert speed.max() < 3.0
+
+
+def test_never_nan_near_singularity_or_far_away():
+    f = paper_field("iso_asymmetric") + paper_field("seek_static")
+    pos = np.array([[0.0, 0.0, -10.0], [0.0, 0.0, -1e6], [1e12, -1e12, 1e9], [0, 0, -9.999]])
+    assert np.all(np.isfinite(f.value(pos)))
+    assert np.all(np.isfinite(f.gradient(pos)))
+
+
+def test_composition_and_scaling():
+    a, b = paper_field("iso_symmetric"), paper_field("seek_static")
+    pos = np.array([[10.0, 5.0, 30.0], [-4.0, 2.0, 200.0]])
+    np.testing.assert_allclose((a + 2.0 * b).value(pos), a.value(pos) + 2 * b.value(pos))
+    np.testing.assert_allclose((a + 2.0 * b).gradient(pos), a.gradient(pos) + 2 * b.gradient(pos))
+
+
+def test_callable_field_gets_a_finite_difference_gradient():
+    f = as_field(lambda p, t: 3.0 * p[..., 0] - p[..., 2] ** 2)
+    g = f.gradient(np.array([[1.0, 2.0, 3.0]]))
+    np.testing.assert_allclose(g, [[3.0, 0.0, -6.0]], atol=1e-6)
+
+
+def test_bad_field_inputs():
+    with pytest.raises(ValueError, match="unknown field name 'plume_3'"):
+        paper_field("plume_3")
+    with pytest.raises(ValueError, match="z_min"):
+        D1Plume(1.0, z_min=-10.0)
+    with pytest.raises(ValueError, match="p4"):
+        D1Plume(1.0, p4=-2.0)
+    with pytest.raises(ValueError, match="pos must have shape"):
+        paper_field("seek_static").value(np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="period"):
+        Profile(amplitude=1.0, period=0.0)

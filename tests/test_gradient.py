@@ -1,0 +1,46 @@
+"""Gradient estimate of eqs 9-10."""
+
+import numpy as np
+import pytest
+
+from an_envs.cluster import Prism, Tetrahedron
+from an_envs.gradient import estimate_gradient
+
+
+def positions(kin, batch, rng):
+    C = kin.nominal(position=(5.0, 7.0, 40.0), attitude=(0.2, 0.1, 1.0))
+    R = kin.inverse(C + rng.normal(0, 0.02, (batch, kin.dim)))
+    return R.reshape(batch, kin.n_robots, 4)[..., :3]
+
+
+@pytest.mark.parametrize("kin", [Tetrahedron(), Prism()], ids=["4", "9"])
+def test_exact_for_a_linear_field(kin):
+    rng = np.random.default_rng(0)
+    pos = positions(kin, 5, rng)
+    g = rng.normal(size=(5, 3))
+    readings = np.einsum("bni,bi->bn", pos, g) + 4.0
+    np.testing.assert_allclose(estimate_gradient(pos, readings), g, atol=1e-10)
+
+
+def test_equals_literal_eq9_inverse():
+    rng = np.random.default_rng(1)
+    pos = positions(Tetrahedron(), 8, rng)
+    s = rng.normal(size=(8, 4))
+    A = np.concatenate([pos, np.ones((8, 4, 1))], axis=-1)
+    literal = np.linalg.solve(A, s[..., None])[..., :3, 0]  # eq 9: [g; c] = A^-1 S
+    np.testing.assert_allclose(estimate_gradient(pos, s), literal, atol=1e-10)
+
+
+def test_flat_formation_is_rejected():
+    pos = np.array([[0, 0, 0], [30, 0, 0], [0, 30, 0], [10, 10, 0]], float)
+    with pytest.raises(ValueError, match="coplanar"):
+        estimate_gradient(pos, np.arange(4.0))
+
+
+def test_shape_errors():
+    with pytest.raises(ValueError, match="readings"):
+        estimate_gradient(np.zeros((4, 3)), np.zeros(3))
+    with pytest.raises(ValueError, match="at least 4"):
+        estimate_gradient(np.eye(3), np.zeros(3))
+    with pytest.raises(ValueError, match="non-finite"):
+        estimate_gradient(np.full((4, 3), np.nan), np.zeros(4))

@@ -1,0 +1,145 @@
+"""Cluster-space kinematics (eqs 6-8, Apps. B and C)."""
+
+import numpy as np
+import pytest
+from conftest import random_cluster, wrapped
+
+from an_envs.cluster import Prism, Tetrahedron
+
+
+def test_variable_counts_and_order():
+    assert Tetrahedron().names[:12] == (
+        "X_B", "Y_B", "Z_B", "Phi_C", "Theta_C", "Psi_C",
+        "L12", "L13", "LB4", "alpha", "beta", "xi",
+    )  # fmt: skip
+    assert len(Tetrahedron().names) == 16
+    p = Prism()
+    assert len(p.names) == 36
+    assert p.names[6:15] == ("L_C2", "L_23", "L_C4", "L_45", "L_C6", "L_67", "L_C8", "L_89", "zeta")
+    assert p.names[27:] == tuple(f"psi_{i}" for i in range(1, 10))
+
+
+def test_fk_of_ik_is_identity(kin):
+    C = random_cluster(kin, np.random.default_rng(0))
+    back = kin.forward(kin.inverse(C))
+    np.testing.assert_allclose(kin.difference(back, C), 0.0, atol=1e-9)
+
+
+def test_ik_of_fk_is_identity(kin):
+    R = kin.inverse(random_cluster(kin, np.random.default_rng(1)))
+    R = R + np.random.default_rng(2).normal(0.0, 0.5, R.shape)  # generic robot poses
+    back = kin.inverse(kin.forward(R))
+    diff = back - R
+    diff[..., 3::4] = wrapped(diff[..., 3::4])
+    np.testing.assert_allclose(diff, 0.0, atol=1e-9)
+
+
+def test_jacobian_times_inverse_is_identity(kin):
+    R = kin.inverse(random_cluster(kin, np.random.default_rng(3), batch=6))
+    prod = kin.jacobian(R) @ kin.inverse_jacobian(R)
+    np.testing.assert_allclose(prod, np.broadcast_to(np.eye(kin.dim), prod.shape), atol=1e-9)
+
+
+def test_jacobian_matches_central_differences(kin):
+    R = kin.inverse(random_cluster(kin, np.random.default_rng(4), batch=3))
+    h = 1e-6
+    eye = np.eye(kin.dim)
+    fd = np.stack(
+        [kin.difference(kin.forward(R + h * e), kin.forward(R - h * e)) / (2 * h) for e in eye],
+        axis=-1,
+    )
+    np.testing.assert_allclose(kin.jacobian(R), fd, atol=1e-6)
+
+
+def test_hot_path_products_match_full_matrices(kin):
+    rng = np.random.default_rng(5)
+    R = kin.inverse(random_cluster(kin, rng, batch=4))
+    v = rng.normal(size=R.shape)
+    C, c_dot = kin.forward_jvp(R, v)
+    np.testing.assert_allclose(c_dot, np.einsum("bij,bj->bi", kin.jacobian(R), v), atol=1e-10)
+    _, r_dot = kin.inverse_jvp(C, v)
+    np.testing.assert_allclose(
+        r_dot, np.einsum("bij,bj->bi", kin.inverse_jacobian(R), v), atol=1e-10
+    )
+
+
+def test_tetrahedron_nominal_geometry():
+    kin = Tetrahedron()
+    R = kin.inverse(kin.nominal()).reshape(4, 4)
+    p = R[:, :3]
+    np.testing.assert_allclose(p[:3].mean(axis=0), 0.0, atol=1e-12)  # B is the centroid of 1-3
+    assert p[0, 0] > 0 and abs(p[0, 1]) < 1e-12  # X_C points at robot 1
+    assert p[1, 1] > 0 > p[2, 1]  # 1 -> 2 -> 3 counter-clockwise about +Z_C
+    np.testing.assert_allclose(np.linalg.norm(p[1] - p[0]), 30.0)
+    np.testing.assert_allclose(np.linalg.norm(p[3]), 24.5)
+    np.testing.assert_allclose(np.degrees(np.arccos(p[3, 2] / 24.5)), 20.0)  # xi from Z_C
+
+
+def test_prism_nominal_geometry_matches_eq23_sides():
+    kin = Prism()
+    p = kin.inverse(kin.nominal()).reshape(9, 4)[:, :3]
+    L = 35.0
+    expected = {
+        1: (0, 0, 0), 2: (0, L, 0), 4: (0, -L, 0), 6: (0, 0, -L), 8: (0, 0, L),
+        3: (L, L, 0), 5: (L, -L, 0), 7: (L, 0, -L), 9: (L, 0, L),
+    }  # fmt: skip
+    for robot, xyz in expected.items():
+        np.testing.assert_allclose(p[robot - 1], xyz, atol=1e-12)
+
+
+def test_prism_angle_signs_follow_appendix_c():
+    kin = Prism()
+    C = kin.nominal()
+    # alpha_4 > 0 tips robot 4 below the X_C Y_C plane (C20); beta_4 > 0 turns it toward +X_C (C24).
+    for name, axis, sign in (("alpha_4", 2, -1), ("beta_4", 0, 1), ("alpha_6", 1, 1),
+                             ("beta_6", 0, -1), ("beta_3", 1, 1), ("beta_7", 2, -1)):  # fmt: skip
+        robot = int(name[-1])
+        Cm = C.copy()
+        Cm[kin.index(name)] = 0.1
+        moved = (
+            kin.inverse(Cm).reshape(9, 4)[robot - 1, :3]
+            - kin.inverse(C).reshape(9, 4)[robot - 1, :3]
+        )
+        assert np.sign(moved[axis]) == sign, name
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (lambda C: C[:-1], "shape"),
+        (lambda C: np.where(np.arange(16) == 6, -3.0, C), "L12 must be positive"),
+        (lambda C: np.where(np.arange(16) == 11, np.pi / 2, C), "flat tetrahedron"),
+        (lambda C: np.where(np.arange(16) == 10, 0.0, C), "collinear"),
+        (lambda C: np.where(np.arange(16) == 0, np.nan, C), "non-finite"),
+        (lambda C: np.where(np.arange(16) == 4, np.pi / 2, C), "gimbal"),
+    ],
+)
+def test_tetrahedron_rejects_bad_cluster_poses(bad, match):
+    kin = Tetrahedron()
+    with pytest.raises(ValueError, match=match):
+        kin.inverse(bad(kin.nominal()))
+
+
+def test_prism_rejects_bad_cluster_poses():
+    kin = Prism()
+    C = kin.nominal()
+    with pytest.raises(ValueError, match="L_C4 must be positive"):
+        kin.inverse(np.where(np.arange(36) == kin.index("L_C4"), -1.0, C))
+    with pytest.raises(ValueError, match="zeta"):
+        kin.inverse(np.where(np.arange(36) == kin.index("zeta"), np.pi, C))
+    with pytest.raises(ValueError, match="shape"):
+        kin.forward(np.zeros((2, 35)))
+
+
+def test_forward_rejects_degenerate_robot_poses():
+    kin = Tetrahedron()
+    R = np.zeros(16)  # every robot on one point
+    with pytest.raises(ValueError, match="degenerate"):
+        kin.forward(R)
+
+
+def test_nominal_rejects_unknown_shape_variable():
+    with pytest.raises(ValueError, match="unknown tetrahedron shape variable 'L14'"):
+        Tetrahedron().nominal(shape={"L14": 3.0})
+    with pytest.raises(ValueError, match="unknown cluster variable"):
+        Prism().index("L_C9")

@@ -1,0 +1,59 @@
+"""GPS, compass, scalar and onboard velocity sensors (Sec. II)."""
+
+import numpy as np
+import pytest
+
+from an_envs.sensors import SensorConfig
+from an_envs.sim import ClusterSim
+from an_envs.wind import WindConfig
+
+
+def hovering_sim(batch=32, **sensor_kw):
+    sim = ClusterSim(
+        "tetrahedron", "seek_static", batch_size=batch, rng=3, wind=WindConfig.off(),
+        sensors=SensorConfig(**sensor_kw),
+    )  # fmt: skip
+    sim.reset(sim.kin.inverse(sim.kin.nominal(position=(10.0, 0.0, 80.0))))
+    return sim
+
+
+def test_gps_noise_sigma_within_3_percent():
+    sim = hovering_sim(scalar_sigma=0.5)
+    gps_err, scalar_err = [], []
+    for _ in range(400):
+        meas = sim.step()
+        if np.all(meas.sample_time == sim.t):
+            gps_err.append(meas.pos - sim.state.pos)
+            scalar_err.append(meas.reading - sim.true_readings())
+    assert len(gps_err) == 40  # 1 Hz over 40 s
+    sigma = np.stack(gps_err).std(axis=(0, 1, 2))
+    np.testing.assert_allclose(sigma, 1.8, rtol=0.03)
+    assert np.stack(scalar_err).std() == pytest.approx(0.5, rel=0.03)
+
+
+def test_samples_are_synchronised_and_held():
+    sim = hovering_sim(batch=2)
+    held = sim.measurement
+    for k in range(1, 21):
+        meas = sim.step()
+        if k % 10:  # 1 Hz sensor clock, 10 Hz control: held between samples
+            np.testing.assert_array_equal(meas.pos, held.pos)
+            np.testing.assert_array_equal(meas.reading, held.reading)
+        else:
+            assert not np.array_equal(meas.pos, held.pos)
+            np.testing.assert_allclose(meas.sample_time, sim.t)
+        assert not np.array_equal(meas.vel, held.vel)  # onboard velocity refreshes every step
+        held = meas
+
+
+def test_velocity_estimate_noise():
+    sim = hovering_sim(velocity_sigma=0.1)
+    err = [sim.step().vel - sim.state.vel for _ in range(100)]
+    assert np.stack(err).std() == pytest.approx(0.1, rel=0.05)
+
+
+def test_sensor_period_must_divide_into_control_steps():
+    with pytest.raises(ValueError, match="rate_hz=3"):
+        ClusterSim("tetrahedron", "seek_static", sensors=SensorConfig(rate_hz=3.0))
+    with pytest.raises(ValueError, match="gps_sigma"):
+        SensorConfig(gps_sigma=-1.0)

@@ -1,0 +1,148 @@
+"""ClusterSim: one step composes everything; seeded, batched, strict about its inputs."""
+
+import numpy as np
+import pytest
+
+from an_envs.sensors import SensorConfig
+from an_envs.sim import ClusterSetpoint, ClusterSim
+from an_envs.wind import WindConfig
+
+
+def mission_like(sim, steps, seed_shift=0.0):
+    """Fly toward +x with the cluster's translational velocity, as the AN primitives do."""
+    kin = sim.kin
+    C0 = kin.nominal(position=(seed_shift, 0.0, 60.0))
+    v = np.zeros(kin.dim)
+    v[:3] = (3.0, 0.5, -0.2)
+    mask = np.zeros(kin.dim, bool)
+    mask[:3] = True
+    trace = []
+    for _ in range(steps):
+        m = sim.step(ClusterSetpoint(C0, v, mask))
+        trace.append((sim.state.pos.copy(), sim.state.vel.copy(), m.pos.copy(), m.reading.copy()))
+    return trace
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_same_seed_gives_bit_identical_trajectories(cluster):
+    def run(seed):
+        sim = ClusterSim(cluster, "plume_1", batch_size=3, rng=seed)
+        sim.reset(sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
+        return mission_like(sim, 150)
+
+    a, b, c = run(7), run(7), run(8)
+    for step_a, step_b in zip(a, b):
+        for x, y in zip(step_a, step_b):
+            np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(a[-1][0], c[-1][0])
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_batch_of_8_equals_8_batches_of_1_without_noise_and_wind(cluster):
+    quiet = dict(wind=WindConfig.off(), sensors=SensorConfig.noiseless())
+    probe = ClusterSim(cluster, "seek_static", **quiet)
+    rng = np.random.default_rng(0)
+    C = probe.kin.nominal(position=(0.0, 0.0, 60.0)) + np.where(
+        probe.kin.angle_mask, rng.normal(0, 0.05, (8, probe.kin.dim)),
+        rng.normal(0, 3.0, (8, probe.kin.dim)),
+    )  # fmt: skip
+    R0 = probe.kin.inverse(C)
+    batch = ClusterSim(cluster, "seek_static", batch_size=8, **quiet)
+    batch.reset(R0)
+    together = mission_like(batch, 100)
+    for i in range(8):
+        single = ClusterSim(cluster, "seek_static", batch_size=1, **quiet)
+        single.reset(R0[i])
+        alone = mission_like(single, 100)
+        for step_b, step_1 in zip(together, alone):
+            for x, y in zip(step_b, step_1):
+                np.testing.assert_array_equal(x[i], y[0])
+
+
+def test_every_draw_uses_the_given_generator():
+    gen = np.random.default_rng(123)
+    sim = ClusterSim("tetrahedron", "seek_static", rng=gen)
+    assert sim.rng is gen
+    before = gen.bit_generator.state
+    sim.reset(sim.kin.inverse(sim.kin.nominal()))
+    sim.step()
+    assert gen.bit_generator.state != before
+
+
+def test_partial_reset_leaves_other_clusters_alone():
+    sim = ClusterSim("tetrahedron", "seek_static", batch_size=3, rng=0)
+    R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 50.0)))
+    sim.reset(R0)
+    mission_like(sim, 20)
+    kept = sim.state.copy()
+    t_kept = sim.t.copy()
+    sim.reset(R0, mask=np.array([False, True, False]))
+    np.testing.assert_array_equal(sim.state.pos[[0, 2]], kept.pos[[0, 2]])
+    np.testing.assert_array_equal(sim.t, [t_kept[0], 0.0, t_kept[2]])
+    np.testing.assert_array_equal(sim.state.vel[1], 0.0)
+    with pytest.raises(ValueError, match="first reset"):
+        ClusterSim("tetrahedron", batch_size=2).reset(R0, mask=np.array([True, False]))
+
+
+def snapshot(sim):
+    return (sim.state.copy(), sim.measurement.copy(), sim.t.copy(), sim.wind_state.copy(),
+            sim.rng.bit_generator.state)  # fmt: skip
+
+
+def assert_same(a, b):
+    for x, y in zip(a[0].__dict__.values(), b[0].__dict__.values()):
+        np.testing.assert_array_equal(x, y)
+    for x, y in zip(a[1].__dict__.values(), b[1].__dict__.values()):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(a[2], b[2])
+    np.testing.assert_array_equal(a[3], b[3])
+    assert a[4] == b[4]
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(setpoint=ClusterSetpoint(np.full(16, np.nan))), "setpoint.position has a non-finite"),
+        (dict(setpoint=ClusterSetpoint(np.zeros(15))), r"setpoint.position must have shape"),
+        (dict(setpoint=ClusterSetpoint(np.zeros(16), np.full(16, np.inf))), "setpoint.velocity"),
+        (dict(robot_velocity=np.full((4, 4), np.nan)), "robot_velocity has a non-finite"),
+        (dict(robot_velocity=np.zeros((3, 4))), "robot_velocity must have shape"),
+    ],
+)
+def test_rejected_step_raises_and_changes_nothing(kwargs, match):
+    sim = ClusterSim("tetrahedron", "seek_static", batch_size=2, rng=0)
+    sim.reset(sim.kin.inverse(sim.kin.nominal()))
+    sim.step()
+    before = snapshot(sim)
+    with pytest.raises(ValueError, match=match):
+        sim.step(**kwargs)
+    assert_same(before, snapshot(sim))
+
+
+def test_construction_and_reset_errors():
+    with pytest.raises(ValueError, match="dt must be positive"):
+        ClusterSim("tetrahedron", dt=0.0)
+    with pytest.raises(ValueError, match="dt must be positive"):
+        ClusterSim("tetrahedron", dt=-0.1)
+    with pytest.raises(ValueError, match="cluster must be"):
+        ClusterSim("octahedron")
+    with pytest.raises(ValueError, match="unknown field name"):
+        ClusterSim("tetrahedron", "seek_dynamic")
+    with pytest.raises(ValueError, match="batch_size"):
+        ClusterSim("tetrahedron", batch_size=0)
+    sim = ClusterSim("tetrahedron")
+    with pytest.raises(RuntimeError, match="before reset"):
+        sim.step()
+    with pytest.raises(ValueError, match="R0 must have shape"):
+        sim.reset(np.zeros(12))
+    flat = sim.kin.inverse(sim.kin.nominal())
+    flat[14] = 0.0  # robot 4 dropped into the base plane (z = 0)
+    with pytest.raises(ValueError, match="flat tetrahedron"):
+        sim.reset(flat)
+    assert sim.state is None
+
+
+def test_callable_field_that_returns_nan_is_reported():
+    sim = ClusterSim("tetrahedron", lambda p, t: np.full(p.shape[:-1], np.nan))
+    with pytest.raises(ValueError, match="non-finite"):
+        sim.reset(sim.kin.inverse(sim.kin.nominal()))

@@ -1,0 +1,74 @@
+"""Von Karman and Dryden gusts per MIL-F-8785C (Sec. II, eq 3, Fig. 1)."""
+
+import numpy as np
+import pytest
+
+from an_envs.wind import FT, WindConfig, WindField, turbulence_parameters, van_loan
+
+
+def test_mil_f_8785c_low_altitude_parameters():
+    sigma, length = turbulence_parameters(5.0, 100.0)
+    h = 100.0 / FT  # 328.08 ft
+    base = 0.177 + 0.000823 * h
+    assert sigma[2] == pytest.approx(0.5)  # 0.1 W20
+    assert sigma[0] == sigma[1] == pytest.approx(0.5 / base**0.4)
+    assert length[2] == pytest.approx(100.0)  # L_w = h
+    assert length[0] == pytest.approx(h / base**1.2 * FT)
+    # h is floored at 10 ft and capped at 1000 ft (isotropic there).
+    assert turbulence_parameters(5.0, 0.0)[1][2] == pytest.approx(10 * FT)
+    s_top, l_top = turbulence_parameters(5.0, 2000.0)
+    np.testing.assert_allclose(s_top, 0.5)
+    np.testing.assert_allclose(l_top, 1000 * FT)
+
+
+@pytest.mark.parametrize("model", ["von_karman", "dryden"])
+def test_long_run_sigmas_within_5_percent_of_stationary(model):
+    # The discretisation is exact, so 1 s steps keep the statistics of the continuous filters.
+    wind = WindField(WindConfig(model=model), n_drones=1, h=1.0)
+    rng = np.random.default_rng(0)
+    state = wind.initial_state(rng, 400)
+    samples = []
+    for k in range(3000):
+        state = wind.step(state, rng)
+        if k % 5 == 0:
+            samples.append(wind.axis_gusts(state))
+    measured = np.stack(samples).reshape(-1, 3).std(axis=0)
+    np.testing.assert_allclose(measured, wind.stationary_sigma, rtol=0.05)
+    np.testing.assert_allclose(wind.stationary_sigma, wind.sigma, rtol=1e-9)
+
+
+def test_van_loan_matches_brute_force_integral():
+    A = np.array([[0.0, 1.0], [-2.0, -0.7]])
+    B = np.array([[0.0], [1.3]])
+    h = 0.4
+    Ad, Qd = van_loan(A, B, h)
+    s = np.linspace(0, h, 4001)
+    from scipy.linalg import expm
+
+    vals = np.array([expm(A * si) @ B @ B.T @ expm(A * si).T for si in s])
+    np.testing.assert_allclose(Ad, expm(A * h), atol=1e-12)
+    np.testing.assert_allclose(Qd, np.trapezoid(vals, s, axis=0), atol=1e-7)
+
+
+def test_gusts_are_partially_coherent_across_drones():
+    cfg = WindConfig(spacing=30.0)
+    wind = WindField(cfg, n_drones=4, h=1.0)
+    rng = np.random.default_rng(1)
+    g = wind.axis_gusts(wind.initial_state(rng, 20000))
+    corr = np.corrcoef(g[:, 0, 0], g[:, 1, 0])[0, 1]
+    assert corr == pytest.approx(np.exp(-30.0 / wind.scale_length[0]), abs=0.02)
+
+
+def test_mean_wind_and_off():
+    wind = WindField(WindConfig(model="off", mean=(2.0, 0.0, -1.0)), 4, 0.1)
+    v = wind.velocity(wind.initial_state(np.random.default_rng(0), 3))
+    np.testing.assert_array_equal(v, np.broadcast_to([2.0, 0.0, -1.0], (3, 4, 3)))
+
+
+def test_bad_wind_config():
+    with pytest.raises(ValueError, match="model"):
+        WindConfig(model="gusty")
+    with pytest.raises(ValueError, match="w20"):
+        WindConfig(w20=-1.0)
+    with pytest.raises(ValueError, match="mean"):
+        WindConfig(mean=(1.0, 2.0))
