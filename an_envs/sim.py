@@ -118,6 +118,37 @@ class ClusterSim:
         ``mask`` (B,) selects which clusters to reset (all if None; the first reset must reset
         all). Wind filters start from their stationary distribution.
         """
+        return self._atomic(self._reset, R0, mask)
+
+    def step(
+        self,
+        setpoint: ClusterSetpoint | None = None,
+        robot_velocity: np.ndarray | None = None,
+    ) -> Measurement:
+        """Advance one control period.
+
+        Args:
+            setpoint: cluster-space command for eq 8, or None to bypass the cluster controller.
+            robot_velocity: per-drone world-frame velocity commands ``(B, n, 4)`` (x, y, z, yaw
+                rate) added to the controller's ``R_dot_com`` (or used alone).
+
+        Returns:
+            The new measurement.
+        """
+        if self.state is None:
+            raise RuntimeError("ClusterSim.step() called before reset()")
+        return self._atomic(self._step, setpoint, robot_velocity)
+
+    def _atomic(self, fn, *args):
+        # A rejected call must leave everything as it was, the generator's stream included.
+        rng_state = self.rng.bit_generator.state
+        try:
+            return fn(*args)
+        except BaseException:
+            self.rng.bit_generator.state = rng_state
+            raise
+
+    def _reset(self, R0, mask) -> Measurement:
         B, n = self.batch_size, self.n
         R0 = np.broadcast_to(as_array("R0", R0, (4 * n,)), (B, 4 * n)).copy()
         mask = np.ones(B, bool) if mask is None else np.asarray(mask, bool)
@@ -145,23 +176,7 @@ class ClusterSim:
         self.last_wind = self.wind.velocity(wind_state)
         return meas
 
-    def step(
-        self,
-        setpoint: ClusterSetpoint | None = None,
-        robot_velocity: np.ndarray | None = None,
-    ) -> Measurement:
-        """Advance one control period.
-
-        Args:
-            setpoint: cluster-space command for eq 8, or None to bypass the cluster controller.
-            robot_velocity: per-drone world-frame velocity commands ``(B, n, 4)`` (x, y, z, yaw
-                rate) added to the controller's ``R_dot_com`` (or used alone).
-
-        Returns:
-            The new measurement.
-        """
-        if self.state is None:
-            raise RuntimeError("ClusterSim.step() called before reset()")
+    def _step(self, setpoint, robot_velocity) -> Measurement:
         B, n, dim = self.batch_size, self.n, self.kin.dim
         command = np.zeros((B, n, 4))
         if robot_velocity is not None:

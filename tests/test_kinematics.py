@@ -139,7 +139,7 @@ def test_forward_rejects_degenerate_robot_poses():
 
 
 def test_nominal_rejects_unknown_shape_variable():
-    with pytest.raises(ValueError, match="unknown tetrahedron shape variable 'L14'"):
+    with pytest.raises(ValueError, match="unknown Tetrahedron shape variable .L14."):
         Tetrahedron().nominal(shape={"L14": 3.0})
     with pytest.raises(ValueError, match="unknown cluster variable"):
         Prism().index("L_C9")

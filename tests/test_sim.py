@@ -146,3 +146,20 @@ def test_callable_field_that_returns_nan_is_reported():
     sim = ClusterSim("tetrahedron", lambda p, t: np.full(p.shape[:-1], np.nan))
     with pytest.raises(ValueError, match="non-finite"):
         sim.reset(sim.kin.inverse(sim.kin.nominal()))
+
+
+def test_step_that_fails_inside_sensing_changes_nothing_not_even_the_stream():
+    calls = {"n": 0}
+
+    def flaky(p, t):
+        calls["n"] += 1
+        return np.full(p.shape[:-1], np.nan if calls["n"] > 1 else 1.0)
+
+    sim = ClusterSim("tetrahedron", flaky, batch_size=2, rng=0)
+    sim.reset(sim.kin.inverse(sim.kin.nominal()))
+    for _ in range(9):  # up to the step before the next 1 Hz sample
+        sim.step()
+    before = snapshot(sim)
+    with pytest.raises(ValueError, match="non-finite"):
+        sim.step()
+    assert_same(before, snapshot(sim))

@@ -34,6 +34,8 @@ class ClusterKinematics(abc.ABC):
     length_names: tuple[str, ...]
     #: Names of the variables that are angles (wrapped when differenced).
     angle_names: tuple[str, ...]
+    #: The nominal shape (Table V or X): every shape variable, lengths in m, angles in rad.
+    nominal_shape: dict[str, float]
 
     def __init__(self) -> None:
         self._index = {name: i for i, name in enumerate(self.names)}
@@ -80,6 +82,37 @@ class ClusterKinematics(abc.ABC):
     def dim(self) -> int:
         """Number of cluster (and robot) variables, ``4 n``."""
         return 4 * self.n_robots
+
+    def nominal(
+        self,
+        position=(0.0, 0.0, 0.0),
+        attitude=(0.0, 0.0, 0.0),
+        shape: dict | None = None,
+        relative_yaws=None,
+    ) -> np.ndarray:
+        """A cluster pose ``C`` in the nominal shape, with any ``shape`` entries overridden.
+
+        Args:
+            position: cluster position (m).
+            attitude: roll, pitch, yaw of the cluster frame (rad).
+            shape: shape variables to override, by name.
+            relative_yaws: robot headings relative to the cluster frame (rad); zeros if None.
+        """
+        values = dict(self.nominal_shape)
+        for key, val in (shape or {}).items():
+            if key not in values:
+                raise ValueError(
+                    f"unknown {type(self).__name__} shape variable {key!r}; known: {list(values)}"
+                )
+            values[key] = float(val)
+        yaws = np.zeros(self.n_robots) if relative_yaws is None else relative_yaws
+        C = np.concatenate([
+            np.asarray(position, float), np.asarray(attitude, float),
+            [values[name] for name in self.names[6 : self.dim - self.n_robots]],
+            np.asarray(yaws, float),
+        ])  # fmt: skip
+        self._check_cluster(C, "shape")
+        return C
 
     def index(self, name: str) -> int:
         """Position of cluster variable ``name`` in ``C``."""
@@ -145,6 +178,14 @@ class ClusterKinematics(abc.ABC):
         """``C_a - C_b`` with angle variables wrapped to ``[-pi, pi)`` (eq 8's error terms)."""
         diff = np.asarray(C_a) - np.asarray(C_b)
         return np.where(self.angle_mask, wrap_angle(diff), diff)
+
+    def _reject_angle(self, C, name, key, bad, why) -> None:
+        """Raise ``ValueError`` if ``bad(angle)`` holds for variable ``key`` anywhere in ``C``."""
+        angle = C[..., self.index(key)]
+        flags = bad(angle)
+        if np.any(flags):
+            value = float(angle[flags].flat[0])
+            raise ValueError(f"{name}: {key} = {value!r} rad {why}")
 
     def _check_finite_result(self, C: np.ndarray, name: str, what: str) -> None:
         if not np.all(np.isfinite(C)):

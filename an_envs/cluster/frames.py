@@ -53,3 +53,12 @@ def yaw_from_relative(rel_yaw, x_axis, y_axis, z_axis):
     u = d.combine((d.cos(rel_yaw), x_axis), (d.sin(rel_yaw), y_axis))
     k = u[2] / z_axis[2]
     return d.atan2(u[1] - k * z_axis[1], u[0] - k * z_axis[0])
+
+
+def robot_space(positions, rel_yaws, x_axis, y_axis, z_axis) -> list:
+    """``R`` of eq 5 as a flat list: ``(x, y, z, psi)`` per robot from positions and B21 yaws."""
+    out = []
+    for p, rel in zip(positions, rel_yaws):
+        out.extend(p)
+        out.append(yaw_from_relative(rel, x_axis, y_axis, z_axis))
+    return out

@@ -29,7 +29,7 @@ import numpy as np
 
 from . import _dual as d
 from .base import DEGENERATE_TOL, ClusterKinematics
-from .frames import euler_from_frame, frame_from_euler, relative_yaw, yaw_from_relative
+from .frames import euler_from_frame, frame_from_euler, relative_yaw, robot_space
 
 _NAMES = (
     "X_C", "Y_C", "Z_C", "Phi_C", "Theta_C", "Psi_C",
@@ -81,26 +81,7 @@ class Prism(ClusterKinematics):
     names = _NAMES
     length_names = _NAMES[6:14]
     angle_names = ("Phi_C", "Theta_C", "Psi_C", *_NAMES[14:27], *_NAMES[27:36])
-
-    def nominal(
-        self,
-        position=(0.0, 0.0, 0.0),
-        attitude=(0.0, 0.0, 0.0),
-        shape: dict | None = None,
-        relative_yaws=(0.0,) * 9,
-    ) -> np.ndarray:
-        """A cluster pose ``C`` (36,) with Table X's shape unless ``shape`` overrides entries."""
-        s = dict(TABLE_X)
-        for key, val in (shape or {}).items():
-            if key not in s:
-                raise ValueError(f"unknown prism shape variable {key!r}; known: {list(s)}")
-            s[key] = float(val)
-        C = np.concatenate([
-            np.asarray(position, float), np.asarray(attitude, float),
-            [s[n] for n in _NAMES[6:27]], np.asarray(relative_yaws, float),
-        ])  # fmt: skip
-        self._check_cluster(C, "shape")
-        return C
+    nominal_shape = TABLE_X
 
     def _forward(self, r: list) -> list:
         p = [(r[4 * i], r[4 * i + 1], r[4 * i + 2]) for i in range(9)]
@@ -146,23 +127,14 @@ class Prism(ClusterKinematics):
                 (sign * d.sin(alpha), _axis(frame, normal)),
             )
             p[robot - 1] = d.add(p[parent - 1], d.scale(direction, length[lname]))
-        out = []
-        for i in range(9):
-            out.extend(p[i])
-            out.append(yaw_from_relative(c[27 + i], x_axis, y_axis, z_axis))
-        return out
+        return robot_space(p, c[27:36], x_axis, y_axis, z_axis)
 
     def _check_shape(self, C: np.ndarray, name: str) -> None:
-        zeta = C[..., self.index("zeta")]
-        if np.any(np.sin(zeta) < DEGENERATE_TOL):
-            raise ValueError(
-                f"{name}: zeta = {float(zeta.flat[np.argmin(np.sin(zeta))])!r} rad makes robots "
-                "1, 2 and 8 collinear, leaving X_C undefined; zeta must lie in (0, pi)"
-            )
+        tol = DEGENERATE_TOL
+        self._reject_angle(C, name, "zeta", lambda a: np.sin(a) < tol,
+                           "makes robots 1, 2 and 8 collinear, leaving X_C undefined; zeta must "
+                           "lie in (0, pi)")  # fmt: skip
         for key in _NAMES[15:21]:
-            a = C[..., self.index(key)]
-            if np.any(np.abs(np.cos(a)) < DEGENERATE_TOL):
-                raise ValueError(
-                    f"{name}: {key} = {float(a.flat[np.argmin(np.abs(np.cos(a)))])!r} rad stands "
-                    f"its link on the plane normal, where beta_{key[6:]} is undefined"
-                )
+            self._reject_angle(C, name, key, lambda a: np.abs(np.cos(a)) < tol,
+                               f"stands its link on the plane normal, where beta_{key[6:]} is "
+                               "undefined")  # fmt: skip

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import _dual as d
 from .base import DEGENERATE_TOL, ClusterKinematics
-from .frames import euler_from_frame, frame_from_euler, relative_yaw, yaw_from_relative
+from .frames import euler_from_frame, frame_from_euler, relative_yaw, robot_space
 
 _NAMES = (
     "X_B", "Y_B", "Z_B", "Phi_C", "Theta_C", "Psi_C",
@@ -48,27 +48,7 @@ class Tetrahedron(ClusterKinematics):
     length_names = ("L12", "L13", "LB4")
     angle_names = ("Phi_C", "Theta_C", "Psi_C", "alpha", "beta", "xi",
                    "psi_1", "psi_2", "psi_3", "psi_4")  # fmt: skip
-
-    def nominal(
-        self,
-        position=(0.0, 0.0, 0.0),
-        attitude=(0.0, 0.0, 0.0),
-        shape: dict | None = None,
-        relative_yaws=(0.0, 0.0, 0.0, 0.0),
-    ) -> np.ndarray:
-        """A cluster pose ``C`` (16,) with Table V's shape unless ``shape`` overrides entries."""
-        s = dict(TABLE_V)
-        for key, val in (shape or {}).items():
-            if key not in s:
-                raise ValueError(f"unknown tetrahedron shape variable {key!r}; known: {list(s)}")
-            s[key] = float(val)
-        C = np.concatenate([
-            np.asarray(position, float), np.asarray(attitude, float),
-            [s["L12"], s["L13"], s["LB4"], s["alpha"], s["beta"], s["xi"]],
-            np.asarray(relative_yaws, float),
-        ])  # fmt: skip
-        self._check_cluster(C, "shape")
-        return C
+    nominal_shape = TABLE_V
 
     def _forward(self, r: list) -> list:
         p = [(r[4 * i], r[4 * i + 1], r[4 * i + 2]) for i in range(4)]
@@ -109,27 +89,16 @@ class Tetrahedron(ClusterKinematics):
             (lb4 * sx * d.cos(alpha), x_axis), (lb4 * sx * d.sin(alpha), y_axis),
             (lb4 * d.cos(xi), z_axis),
         )))  # fmt: skip
-        out = []
-        for i in range(4):
-            out.extend(p[i])
-            out.append(yaw_from_relative(c[12 + i], x_axis, y_axis, z_axis))
-        return out
+        return robot_space(p, c[12:16], x_axis, y_axis, z_axis)
 
     def _check_shape(self, C: np.ndarray, name: str) -> None:
-        beta = C[..., self.index("beta")]
-        if np.any(np.sin(beta) < DEGENERATE_TOL):
-            raise ValueError(
-                f"{name}: beta = {float(beta.flat[np.argmin(np.sin(beta))])!r} rad makes robots "
-                "1-3 collinear (degenerate formation); beta must lie in (0, pi)"
-            )
-        xi = C[..., self.index("xi")]
-        if np.any(np.abs(np.cos(xi)) < DEGENERATE_TOL):
-            raise ValueError(
-                f"{name}: xi = {float(xi.flat[np.argmin(np.abs(np.cos(xi)))])!r} rad puts robot 4 "
-                "in the plane of robots 1-3: a flat tetrahedron, where eq 9's matrix is singular"
-            )
-        if np.any(np.abs(np.sin(xi)) < DEGENERATE_TOL):
-            raise ValueError(
-                f"{name}: xi = {float(xi.flat[np.argmin(np.abs(np.sin(xi)))])!r} rad puts robot 4 "
-                "on Z_C, where its azimuth alpha (B16) is undefined (kinematic singularity)"
-            )
+        tol = DEGENERATE_TOL
+        self._reject_angle(C, name, "beta", lambda a: np.sin(a) < tol,
+                           "makes robots 1-3 collinear (degenerate formation); beta must lie in "
+                           "(0, pi)")  # fmt: skip
+        self._reject_angle(C, name, "xi", lambda a: np.abs(np.cos(a)) < tol,
+                           "puts robot 4 in the plane of robots 1-3: a flat tetrahedron, where "
+                           "eq 9's matrix is singular")  # fmt: skip
+        self._reject_angle(C, name, "xi", lambda a: np.abs(np.sin(a)) < tol,
+                           "puts robot 4 on Z_C, where its azimuth alpha (B16) is undefined "
+                           "(kinematic singularity)")  # fmt: skip
