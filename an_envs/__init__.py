@@ -17,6 +17,11 @@ from .wind import WindConfig
 
 __version__ = "0.1.0"
 
+# The fronts (Gymnasium) live in an_envs.envs; importing the package registers their ids.
+from .envs import register_envs as _register_envs  # noqa: E402
+
+_register_envs()
+
 __all__ = [
     "ClusterSetpoint",
     "ClusterSim",

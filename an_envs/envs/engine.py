@@ -1,0 +1,369 @@
+"""``TaskEngine``: one task over B clusters, the batched heart of every front.
+
+It turns actions into cluster setpoints, steps the core simulator, builds observations from the
+*measurements* only, and asks the task to judge the *ground truth*. It imports no Gymnasium: the
+single env (B = 1), the native vector env and the PettingZoo env are thin adapters over it.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import fields as dataclass_fields
+
+import numpy as np
+
+from .._validation import as_array, choice
+from ..controller import ControllerConfig
+from ..dynamics import VehicleParams
+from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma
+from ..gradient import gradient_unchecked
+from ..sensors import SensorConfig
+from ..sim import ClusterSetpoint, ClusterSim, make_cluster
+from ..wind import WindConfig
+from .tasks import OUT_OF_BOUNDS_PENALTY, TASKS, Task, Truth
+
+ACTION_MODES = ("cluster", "cluster_full", "robot")
+OBS_MODES = ("flat", "dict")
+#: Observations are clipped to this range (they are O(1) by construction).
+OBS_BOUND = 100.0
+#: Shape-variable velocity scale in ``cluster_full`` mode (m/s for lengths).
+LENGTH_RATE = 2.0
+
+#: Peak reading of each paper field, used to normalise readings in observations.
+READING_SCALES = {
+    "seek_static": 250.0, "seek_moving": 250.0, "iso_symmetric": 30.0, "iso_asymmetric": 300.0,
+    "iso_overlapping": 30.0, "plume_1": 300.0, "plume_2": 1000.0,
+}  # fmt: skip
+
+
+def _config(kind, value, off, names: dict):
+    """A config dataclass from an instance, a dict of its fields, a keyword, or True/False."""
+    if isinstance(value, kind):
+        return value
+    if value is None or value is True:
+        return kind()
+    if value is False:
+        return off()
+    if isinstance(value, str):
+        if value not in names:
+            raise ValueError(f"unknown {kind.__name__} keyword {value!r}; known: {list(names)}")
+        return names[value]()
+    if isinstance(value, dict):
+        known = {f.name for f in dataclass_fields(kind)}
+        unknown = set(value) - known
+        if unknown:
+            raise ValueError(
+                f"unknown {kind.__name__} field(s) {sorted(unknown)}; known: {sorted(known)}"
+            )
+        return kind(**value)
+    raise ValueError(f"cannot make a {kind.__name__} from {value!r}")
+
+
+def wind_config(value) -> WindConfig:
+    """``WindConfig`` from an instance, dict, ``"von_karman"``, ``"dryden"``, ``"off"``, a bool."""
+    return _config(WindConfig, value, WindConfig.off, {
+        "von_karman": WindConfig, "dryden": lambda: WindConfig(model="dryden"),
+        "off": WindConfig.off,
+    })  # fmt: skip
+
+
+def sensor_config(value) -> SensorConfig:
+    """``SensorConfig`` from an instance, dict, ``"paper"``, ``"off"`` or a bool."""
+    return _config(SensorConfig, value, SensorConfig.noiseless,
+                   {"paper": SensorConfig, "off": SensorConfig.noiseless})  # fmt: skip
+
+
+def split_task_kwargs(task_name: str, kwargs: dict) -> tuple[Task, dict]:
+    """Build the task from the kwargs its constructor accepts; return it and the rest."""
+    if task_name not in TASKS:
+        raise ValueError(f"unknown task {task_name!r}; known: {list(TASKS)}")
+    cls = TASKS[task_name]
+    params = set(inspect.signature(cls.__init__).parameters) - {"self"}
+    task_kwargs = {k: kwargs.pop(k) for k in list(kwargs) if k in params}
+    return cls(**task_kwargs), kwargs
+
+
+ENGINE_KWARGS = ("field", "start", "wind", "noise", "dt", "substeps", "shape", "action_mode",
+                 "obs_mode", "max_time", "controller", "vehicle", "reading_scale")  # fmt: skip
+
+
+class TaskEngine:
+    """A task run on B clusters. See :class:`an_envs.envs.ClusterEnv` for every argument."""
+
+    def __init__(
+        self,
+        task: str | Task,
+        num_envs: int = 1,
+        *,
+        field=None,
+        start=None,
+        wind=None,
+        noise=None,
+        dt: float = 0.1,
+        substeps: int = 2,
+        shape: dict | None = None,
+        action_mode: str = "cluster",
+        obs_mode: str = "flat",
+        max_time: float | None = None,
+        controller: ControllerConfig | None = None,
+        vehicle: VehicleParams | None = None,
+        reading_scale: float | None = None,
+        **task_kwargs,
+    ) -> None:
+        if isinstance(task, Task):
+            if task_kwargs:
+                raise TypeError(f"unknown argument(s) {sorted(task_kwargs)} for a Task instance")
+            self.task = task
+        else:
+            self.task, rest = split_task_kwargs(task, dict(task_kwargs))
+            if rest:
+                known = sorted(
+                    set(ENGINE_KWARGS)
+                    | set(inspect.signature(type(self.task).__init__).parameters) - {"self"}
+                )
+                raise TypeError(f"{task}: unknown argument(s) {sorted(rest)}; known: {known}")
+        self.action_mode = choice("action_mode", action_mode, ACTION_MODES)
+        self.obs_mode = choice("obs_mode", obs_mode, OBS_MODES)
+        field_spec = self.task.default_field if field is None else field
+        sensors = sensor_config(noise)
+        if sensors.scalar_sigma is None:
+            sigma = default_sensor_sigma(field_spec) if isinstance(field_spec, str) else 0.0
+            sensors = sensors.with_scalar_sigma(sigma)
+        self.kin = make_cluster(self.task.cluster)
+        self.field = as_field(field_spec)
+        self.sim = ClusterSim(
+            self.kin, self.field, batch_size=num_envs, dt=dt, substeps=substeps,
+            vehicle=vehicle, wind=wind_config(wind), sensors=sensors, controller=controller,
+        )  # fmt: skip
+        self.num_envs = num_envs
+        self.dt = self.sim.dt
+        self.task.bind(self.field, num_envs)
+        if reading_scale is None:
+            reading_scale = (
+                READING_SCALES[field_spec] if field_spec in PAPER_FIELD_NAMES
+                else self.task.reading_scale
+            )  # fmt: skip
+        self.reading_scale = float(reading_scale)
+        self.nominal = self.kin.nominal(shape=shape)
+        self.length_scale = float(max(self.nominal[self.kin.length_index]))
+        self.max_steps = None if max_time is None else max(1, round(float(max_time) / self.dt))
+        self._start = None if start is None else self._parse_start(start)
+        n, dim = self.kin.n_robots, self.kin.dim
+        self._shape_slice = slice(6, dim - n)
+        self._shape_scale = np.where(
+            self.kin.angle_mask[self._shape_slice], np.pi, self.nominal[self._shape_slice]
+        )
+        self._setup_actions()
+        self.targets = np.broadcast_to(self.nominal, (num_envs, dim)).copy()
+        self.steps = np.zeros(num_envs, int)
+        self.prev_action = np.zeros((num_envs, self.action_dim))
+        self.truth: Truth | None = None
+
+    # --- actions -------------------------------------------------------------------------------
+
+    def _setup_actions(self) -> None:
+        kin, task = self.kin, self.task
+        kinds = {i: "position" if i < 3 else "attitude" for i in range(6)}
+        if self.action_mode == "cluster":
+            self.action_vars = np.array(task.velocity_variables)
+        elif self.action_mode == "cluster_full":
+            self.action_vars = np.arange(kin.dim)
+        else:
+            self.action_vars = None
+        if self.action_vars is not None:
+            scale = []
+            for i in self.action_vars:
+                if kinds.get(i) == "position":
+                    scale.append(task.speed)
+                elif kin.names[i] in kin.length_names:
+                    scale.append(LENGTH_RATE)
+                else:
+                    scale.append(task.rot_speed)
+            self.action_scale = np.array(scale)
+            self.velocity_mask = np.zeros(kin.dim, bool)
+            self.velocity_mask[self.action_vars] = True
+            self.action_dim = len(self.action_vars)
+        else:
+            self.action_scale = np.tile([task.speed] * 3 + [task.rot_speed], kin.n_robots)
+            self.action_dim = 4 * kin.n_robots
+
+    def check_action(self, action, name: str = "action") -> np.ndarray:
+        """``(B, A)`` actions, finite, clipped to [-1, 1]; ``ValueError`` otherwise."""
+        a = np.asarray(action, dtype=float)
+        want = (self.num_envs, self.action_dim)
+        if a.shape != want:
+            raise ValueError(f"{name} must have shape {want}, got {a.shape}")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            idx = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise ValueError(f"{name} has a non-finite entry {a[idx]!r} at index {idx}")
+        return np.clip(a, -1.0, 1.0)
+
+    def setpoint(self, action: np.ndarray):
+        """``(ClusterSetpoint or None, robot_velocity or None)`` for clipped actions (B, A)."""
+        scaled = action * self.action_scale
+        if self.action_vars is None:
+            return None, scaled.reshape(self.num_envs, self.kin.n_robots, 4)
+        velocity = np.zeros((self.num_envs, self.kin.dim))
+        velocity[:, self.action_vars] = scaled
+        return ClusterSetpoint(self.targets, velocity, self.velocity_mask), None
+
+    # --- episode -------------------------------------------------------------------------------
+
+    def _parse_start(self, start) -> np.ndarray:
+        a = np.asarray(start, float)
+        if a.shape == (3,):
+            a = np.concatenate([a, [0.0]])
+        if a.shape == (4,):
+            C = self.nominal.copy()
+            C[:3], C[5] = a[:3], a[3]
+            return C
+        return as_array("start", a, (self.kin.dim,)).copy()
+
+    def reset(self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None):
+        """Reset the clusters in ``mask`` (all if None); returns observations (B, ...)."""
+        B = self.num_envs
+        mask = np.ones(B, bool) if mask is None else mask
+        self.sim.rng = rng
+        chosen = self._start if start is None else self._parse_start(start)
+        if chosen is not None:
+            C0 = np.broadcast_to(chosen, (B, self.kin.dim)).copy()
+        else:
+            pos, yaw = self.task.sample_start(rng, B)
+            C0 = np.broadcast_to(self.nominal, (B, self.kin.dim)).copy()
+            C0[:, :3], C0[:, 5] = pos, yaw
+        self.kin.inverse(C0)  # validates
+        self.targets[mask] = C0[mask]
+        self.sim.reset(self.kin.inverse(C0), mask=mask if self.truth is not None else None)
+        self.steps[mask] = 0
+        self.prev_action[mask] = 0.0
+        truth = self._truth()
+        self.truth = truth if self.truth is None else _merge(self.truth, truth, mask)
+        self.task.reset(mask, self.truth)
+        return self.observe()
+
+    def step(self, action):
+        """One step for all clusters: ``(obs, reward, terminated, truncated, info)``, batched."""
+        if self.truth is None:
+            raise RuntimeError("step() called before reset()")
+        a = self.check_action(action)
+        setpoint, robot_velocity = self.setpoint(a)
+        return self._advance(setpoint, robot_velocity, a)
+
+    def step_robots(self, action, residual: bool):
+        """Per-drone actions (B, n, 4) in [-1, 1], scaled like ``action_mode="robot"``.
+
+        With ``residual`` they are added to the cluster controller's command for each drone while
+        it holds the formation (zero translational velocity); otherwise they are used alone.
+        """
+        if self.truth is None:
+            raise RuntimeError("step() called before reset()")
+        if self.action_vars is not None:
+            raise RuntimeError("step_robots() needs an engine built with action_mode='robot'")
+        a = self.check_action(np.reshape(action, (self.num_envs, -1)))
+        velocity = a.reshape(self.num_envs, self.kin.n_robots, 4) * self.action_scale.reshape(
+            self.kin.n_robots, 4
+        )
+        setpoint = None
+        if residual:
+            mask = np.zeros(self.kin.dim, bool)
+            mask[list(self.task.velocity_variables)] = True
+            setpoint = ClusterSetpoint(self.targets, np.zeros_like(self.targets), mask)
+        return self._advance(setpoint, velocity, a)
+
+    def _advance(self, setpoint, robot_velocity, action):
+        self.sim.step(setpoint, robot_velocity)
+        prev, truth = self.truth, self._truth()
+        reward, reward_info, success, phase = self.task.evaluate(truth, prev, self.dt)
+        out = ~truth.inside
+        reward = reward + OUT_OF_BOUNDS_PENALTY * out
+        terminated = success | out
+        self.steps += 1
+        truncated = (
+            np.zeros(self.num_envs, bool) if self.max_steps is None
+            else (self.steps >= self.max_steps) & ~terminated
+        )  # fmt: skip
+        self.truth = truth
+        self.prev_action = action
+        info = self.info(success, phase, reward_info, out)
+        return self.observe(), reward, terminated, truncated, info
+
+    def _truth(self) -> Truth:
+        sim = self.sim
+        R = sim.robot_space
+        R_dot = np.concatenate([sim.state.vel, sim.state.yaw_rate[..., None]], -1).reshape(R.shape)
+        C, C_dot = self.kin.forward_jvp(R, R_dot)
+        point = C[:, :3]
+        ws = self.task.workspace
+        inside = np.all((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
+        return Truth(
+            t=sim.t.copy(), cluster=C, point=point, velocity=C_dot[:, :3],
+            readings=sim.true_readings(), gradient=self.field.gradient(point, sim.t),
+            inside=inside,
+        )  # fmt: skip
+
+    # --- observation and info ------------------------------------------------------------------
+
+    def observation_parts(self) -> dict[str, np.ndarray]:
+        """The observation's named parts, each (B, k), from measurements only."""
+        meas = self.sim.measurement
+        C = self.kin.forward_unchecked(meas.robot_space)
+        point = C[:, :3]
+        ws = self.task.workspace
+        centre, half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        L, S = self.length_scale, self.reading_scale
+        try:
+            grad = gradient_unchecked(meas.pos, meas.reading) * (L / S)
+        except ValueError:  # a momentarily coplanar measured formation: no estimate this step
+            grad = np.zeros((self.num_envs, 3))
+        shape_err = self.kin.difference(C, self.targets)[:, self._shape_slice] / self._shape_scale
+        task = self.task
+        mission = np.broadcast_to(np.array([task.s_des / S, *task.n_hat]), (self.num_envs, 4))
+        return {
+            "position": (point - centre) / half,
+            "attitude": C[:, 3:6] / np.pi,
+            "relative_positions": ((meas.pos - point[:, None]) / L).reshape(self.num_envs, -1),
+            "readings": meas.reading / S,
+            "gradient": grad,
+            "shape_error": shape_err,
+            "mission": mission,
+            "previous_action": self.prev_action,
+        }
+
+    def observe(self):
+        parts = {
+            k: np.clip(v, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+            for k, v in self.observation_parts().items()
+        }
+        if self.obs_mode == "dict":
+            return parts
+        return np.concatenate(list(parts.values()), axis=-1)
+
+    def info(self, success, phase, reward_info, out) -> dict[str, np.ndarray]:
+        truth = self.truth
+        info = {
+            "is_success": success.astype(bool),
+            "out_of_bounds": out.astype(bool),
+            "sim_time": truth.t,
+            "phase": phase,
+            "true_cluster": truth.cluster,
+            "true_readings": truth.readings,
+        }
+        info.update({f"reward_{k}" if k in ("progress",) else k: v for k, v in reward_info.items()})
+        return info
+
+    def reset_info(self) -> dict[str, np.ndarray]:
+        zeros = np.zeros(self.num_envs, bool)
+        return {
+            "is_success": zeros, "out_of_bounds": zeros, "sim_time": self.truth.t,
+            "phase": np.zeros(self.num_envs, int), "true_cluster": self.truth.cluster,
+            "true_readings": self.truth.readings,
+        }  # fmt: skip
+
+
+def _merge(old: Truth, new: Truth, mask: np.ndarray) -> Truth:
+    return Truth(**{
+        f.name: np.where(mask.reshape((-1,) + (1,) * (getattr(new, f.name).ndim - 1)),
+                         getattr(new, f.name), getattr(old, f.name))
+        for f in dataclass_fields(Truth)
+    })  # fmt: skip

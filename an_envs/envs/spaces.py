@@ -1,0 +1,57 @@
+"""Observation and action spaces of the task engine, and the observation layout table."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from .engine import OBS_BOUND, TaskEngine
+
+PART_DOCS = {
+    "position": "measured cluster point (B, or robot 1 for the prism) minus the workspace centre, "
+    "over the workspace half-size",
+    "attitude": "measured cluster roll, pitch, yaw (eq B20) over pi",
+    "relative_positions": "each drone's measured GPS position minus the measured cluster point, "
+    "over the largest nominal length (x, y, z per drone)",
+    "readings": "each drone's noisy scalar reading over the task's reading scale",
+    "gradient": "eq 9 gradient estimate (least-squares plane fit for 9 drones), times length "
+    "scale over reading scale",
+    "shape_error": "measured shape variables minus their setpoints: lengths over their nominal "
+    "value, angles over pi",
+    "mission": "s_des over the reading scale, then n_hat (x, y, z); zeros where unused",
+    "previous_action": "the previous (clipped) action",
+}
+
+
+def part_sizes(engine: TaskEngine) -> dict[str, int]:
+    """Number of entries in each observation part."""
+    n = engine.kin.n_robots
+    return {
+        "position": 3, "attitude": 3, "relative_positions": 3 * n, "readings": n,
+        "gradient": 3, "shape_error": engine.kin.dim - 6 - n, "mission": 4,
+        "previous_action": engine.action_dim,
+    }  # fmt: skip
+
+
+def observation_space(engine: TaskEngine) -> spaces.Space:
+    """Flat ``Box`` (or ``Dict`` with ``obs_mode="dict"``) of float32 in [-100, 100]."""
+    sizes = part_sizes(engine)
+    if engine.obs_mode == "dict":
+        return spaces.Dict({
+            k: spaces.Box(-OBS_BOUND, OBS_BOUND, (v,), np.float32) for k, v in sizes.items()
+        })  # fmt: skip
+    return spaces.Box(-OBS_BOUND, OBS_BOUND, (sum(sizes.values()),), np.float32)
+
+
+def action_space(engine: TaskEngine) -> spaces.Box:
+    """``Box([-1, 1]^A)`` float32."""
+    return spaces.Box(-1.0, 1.0, (engine.action_dim,), np.float32)
+
+
+def observation_table(engine: TaskEngine) -> str:
+    """A Markdown table of the flat observation's slots."""
+    rows, start = ["| slots | part | meaning |", "|---|---|---|"], 0
+    for name, size in part_sizes(engine).items():
+        rows.append(f"| {start}-{start + size - 1} | `{name}` | {PART_DOCS[name]} |")
+        start += size
+    return "\n".join(rows)

@@ -1,0 +1,342 @@
+"""The five tasks as strategy objects: start distribution, mission parameters, reward, success.
+
+A task never simulates: it reads the ground truth the simulator reports (``Truth``) and judges it.
+Every quantity is batched over B clusters, so one task object serves the single env (B = 1), the
+native vector env and the PettingZoo env alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import non_negative, positive
+from ..fields import D1Plume, SumField
+from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
+
+DEG5, DEG10, DEG15 = math.radians(5.0), math.radians(10.0), math.radians(15.0)
+OUT_OF_BOUNDS_PENALTY = -10.0
+SUCCESS_BONUS = 10.0
+
+
+@dataclass
+class Truth:
+    """Ground truth for one step, (B, ...): for rewards, termination and ``info`` only."""
+
+    t: np.ndarray  # (B,) s
+    cluster: np.ndarray  # (B, 4 n) true cluster pose
+    point: np.ndarray  # (B, 3) the cluster point (B or robot 1)
+    velocity: np.ndarray  # (B, 3) its velocity, m/s
+    readings: np.ndarray  # (B, n) noise-free field values at the drones
+    gradient: np.ndarray  # (B, 3) true field gradient at the cluster point
+    inside: np.ndarray  # (B,) cluster point inside the workspace
+
+
+def _single_plume(field) -> D1Plume:
+    if isinstance(field, D1Plume):
+        return field
+    if isinstance(field, SumField) and len(field.terms) == 1:
+        return _single_plume(field.terms[0])
+    raise ValueError(
+        "this task needs a single D1Plume field (its source or axis defines success); got "
+        f"{type(field).__name__}. Pass source=... or use a D1 plume."
+    )
+
+
+class Task:
+    """Base of the tasks: defaults shared by all, overridden per task."""
+
+    name = "task"
+    cluster = "tetrahedron"
+    default_field = "seek_static"
+    #: Cluster variables velocity-controlled in ``action_mode="cluster"`` (eq 8's Q').
+    velocity_variables = (0, 1, 2)
+    #: Reading normalisation for observations (field units).
+    reading_scale = 250.0
+    #: Task state names reported in ``info["phase"]``.
+    phases = ("seeking", "done")
+
+    def __init__(self, speed: float, rot_speed: float, workspace) -> None:
+        self.speed = positive("speed", speed)
+        self.rot_speed = positive("rot_speed", rot_speed)
+        ws = np.asarray(workspace, float)
+        if ws.shape != (3, 2) or not np.all(ws[:, 1] > ws[:, 0]):
+            raise ValueError(
+                f"workspace must be ((xmin, xmax), (ymin, ymax), (zmin, zmax)), got {workspace!r}"
+            )
+        self.workspace = ws
+
+    # mission parameters exposed in observations: (s_des, n_hat)
+    s_des = 0.0
+    n_hat = (0.0, 0.0, 0.0)
+
+    def bind(self, field, batch: int) -> None:
+        """Attach the field and allocate per-cluster task state."""
+        self.field = field
+        self.batch = batch
+
+    def start_box(self) -> np.ndarray:
+        """Box ``(3, 2)`` from which the cluster point's start is drawn uniformly."""
+        raise NotImplementedError
+
+    def sample_start(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Start positions (count, 3) uniform in :meth:`start_box`; yaws uniform in [-pi, pi)."""
+        box = self.start_box()
+        pos = rng.uniform(box[:, 0], box[:, 1], size=(count, 3))
+        yaw = rng.uniform(-np.pi, np.pi, size=count)
+        return pos, yaw
+
+    def reset(self, mask: np.ndarray, truth: Truth) -> None:
+        """Start the task's bookkeeping for the clusters in ``mask``."""
+
+    def evaluate(self, truth: Truth, prev: Truth, dt: float):
+        """``(reward, reward_info, success, phase)`` for one step, each (B,) or dict of (B,)."""
+        raise NotImplementedError
+
+
+class SourceSeeking(Task):
+    """Reach the source maximum: the cluster point within ``arrival_radius`` of it (Sec. IV.D.1)."""
+
+    name = "SourceSeeking"
+    default_field = "seek_static"
+
+    def __init__(self, speed=3.0, rot_speed=DEG5,
+                 workspace=((-400, 400), (-400, 400), (-100, 700)),
+                 arrival_radius=25.0):  # fmt: skip
+        super().__init__(speed, rot_speed, workspace)
+        self.arrival_radius = positive("arrival_radius", arrival_radius)
+
+    def start_box(self):
+        return np.array([[-300.0, 300.0], [-300.0, 300.0], [150.0, 450.0]])
+
+    def source(self, t: np.ndarray) -> np.ndarray:
+        """Location of the field maximum (B, 3): the plume axis at z = 0 (eq D1)."""
+        plume = _single_plume(self.field)
+        p1, p2, p3, xp, yp = plume._p
+        return np.stack([xp(t) + p2(0.0), yp(t) + p3(0.0), np.zeros_like(t)], axis=-1)
+
+    def distance(self, truth: Truth) -> np.ndarray:
+        return np.linalg.norm(truth.point - self.source(truth.t), axis=-1)
+
+    def bind(self, field, batch):
+        super().bind(field, batch)
+        self.hold = np.zeros(batch)
+        self.source(np.zeros(1))  # validates that the field has a source
+
+    def reset(self, mask, truth):
+        self.hold[mask] = 0.0
+
+    def evaluate(self, truth, prev, dt):
+        d, d_prev = self.distance(truth), self.distance(prev)
+        progress = (d_prev - d) / (self.speed * dt)
+        arrived = d < self.arrival_radius
+        success = self._success(arrived, dt)
+        reward = progress + SUCCESS_BONUS * success
+        info = {"progress": progress, "distance_to_source": d}
+        return reward, info, success, np.where(success, 1, 0)
+
+    def _success(self, arrived, dt):
+        return arrived
+
+
+class MovingSourceSeeking(SourceSeeking):
+    """Close on the moving source and stay within ``arrival_radius`` for ``hold_time`` (IV.D.2)."""
+
+    name = "MovingSourceSeeking"
+    default_field = "seek_moving"
+    phases = ("seeking", "holding", "done")
+
+    def __init__(self, speed=3.0, rot_speed=DEG5,
+                 workspace=((-400, 400), (-400, 400), (-100, 700)), arrival_radius=40.0,
+                 hold_time=10.0):  # fmt: skip
+        super().__init__(speed, rot_speed, workspace, arrival_radius)
+        self.hold_time = non_negative("hold_time", hold_time)
+
+    def start_box(self):
+        return np.array([[100.0, 300.0], [-200.0, 200.0], [100.0, 300.0]])
+
+    def _success(self, arrived, dt):
+        self.hold = np.where(arrived, self.hold + dt, 0.0)
+        return self.hold >= self.hold_time - 1e-9
+
+    def evaluate(self, truth, prev, dt):
+        reward, info, success, _ = super().evaluate(truth, prev, dt)
+        phase = np.where(success, 2, np.where(self.hold > 0, 1, 0))
+        info["time_near_source"] = self.hold.copy()
+        return reward, info, success, phase
+
+
+class IsosurfaceNavigation(Task):
+    """Reach the ``s_des`` isosurface and hold it for ``hold_time`` (Secs. V.A-V.B)."""
+
+    name = "IsosurfaceNavigation"
+    default_field = "iso_symmetric"
+    reading_scale = 30.0
+    phases = ("approaching", "on_surface", "done")
+
+    def __init__(self, speed=3.0, rot_speed=DEG5,
+                 workspace=((-500, 500), (-500, 500), (-200, 800)), s_des=7.0,
+                 n_hat=(0.0, 0.0, 1.0), d_orbit=1.0, K_surf=30.0, s_threshold=0.5,
+                 hold_time=60.0):  # fmt: skip
+        super().__init__(speed, rot_speed, workspace)
+        self.s_des = float(s_des)
+        self.n_hat = tuple(MappingParams(n_hat=n_hat).unit_n)
+        if d_orbit not in (1, -1, 1.0, -1.0):
+            raise ValueError(f"d_orbit must be +1 or -1, got {d_orbit!r}")
+        self.d_orbit = float(d_orbit)
+        self.K_surf = non_negative("K_surf", K_surf)
+        self.s_threshold = positive("s_threshold", s_threshold)
+        self.hold_time = non_negative("hold_time", hold_time)
+
+    def start_box(self):
+        return np.array([[-450.0, -350.0], [-100.0, 100.0], [100.0, 300.0]])
+
+    def surface_error(self, truth):
+        return np.abs(self.s_des - truth.readings.mean(axis=-1))
+
+    def bind(self, field, batch):
+        super().bind(field, batch)
+        self.hold = np.zeros(batch)
+
+    def reset(self, mask, truth):
+        self.hold[mask] = 0.0
+
+    def evaluate(self, truth, prev, dt):
+        e, e_prev = self.surface_error(truth), self.surface_error(prev)
+        on = e < self.s_threshold
+        self.hold = np.where(on, self.hold + dt, 0.0)
+        success = self.hold >= self.hold_time - 1e-9
+        progress = (e_prev - e) / self.s_des
+        reward = progress + 0.05 * on + SUCCESS_BONUS * success
+        info = {"progress": progress, "on_surface": on.astype(float), "surface_error": e}
+        return reward, info, success, np.where(success, 2, np.where(on, 1, 0))
+
+
+class IsosurfaceMapping(Task):
+    """Map the isosurface slice by slice until Transition C (Figs. 14-15, eqs 14-22)."""
+
+    name = "IsosurfaceMapping"
+    default_field = "iso_symmetric"
+    reading_scale = 30.0
+    phases = PHASE_NAMES
+
+    def __init__(self, speed=4.0, rot_speed=DEG5,
+                 workspace=((-500, 500), (-500, 500), (-200, 800)), s_des=8.0,
+                 n_hat=(0.0, 0.0, 1.0), delta_n=-110.0, d_orbit=1.0, K_surf=30.0, K_n=0.05,
+                 s_threshold=0.25, n_threshold=10.0, delta_threshold=50.0,
+                 rho_threshold=DEG10, gamma_threshold=DEG10):  # fmt: skip
+        super().__init__(speed, rot_speed, workspace)
+        self.params = MappingParams(
+            s_des=s_des, n_hat=n_hat, delta_n=delta_n, s_threshold=s_threshold,
+            n_threshold=n_threshold, delta_threshold=delta_threshold,
+            rho_threshold=rho_threshold, gamma_threshold=gamma_threshold,
+        )  # fmt: skip
+        self.s_des = float(s_des)
+        self.n_hat = tuple(self.params.unit_n)
+        if d_orbit not in (1, -1, 1.0, -1.0):
+            raise ValueError(f"d_orbit must be +1 or -1, got {d_orbit!r}")
+        self.d_orbit = float(d_orbit)
+        self.K_surf = non_negative("K_surf", K_surf)
+        self.K_n = non_negative("K_n", K_n)
+
+    def bind(self, field, batch):
+        super().bind(field, batch)
+        self.tracker = MappingTracker(self.params, batch)
+
+    def start_box(self):
+        return np.array([[-100.0, 100.0], [-100.0, 100.0], [700.0, 780.0]])
+
+    def reset(self, mask, truth):
+        self.tracker.reset(mask)
+
+    def evaluate(self, truth, prev, dt):
+        s_cluster = truth.readings.mean(axis=-1)
+        events = self.tracker.update(truth.point, truth.velocity, s_cluster, truth.gradient)
+        err = np.abs(self.s_des - s_cluster)
+        success = events["mapping_complete"]
+        reward = (
+            1.0 * events["slice_completed"] + 0.2 * events["surface_reached"]
+            - 0.01 * np.minimum(err / self.s_des, 10.0) + SUCCESS_BONUS * success
+        )  # fmt: skip
+        info = {
+            "slices_completed": self.tracker.slices.astype(float),
+            "n_des": self.tracker.n_des.copy(),
+            "surface_error": err,
+        }
+        return reward, info, success, self.tracker.phase.copy()
+
+
+class PlumeFollowing(Task):
+    """Locate a plume and follow it outward until its prominence falls below ``s_term`` (Sec. VI).
+
+    Success: after the prominence (eq 27) has once exceeded ``s_prom``, the cluster reaches a point
+    where it is still positive but below ``s_term`` (Transition B, eq 36 as read in
+    docs/paper-notes.md).
+    """
+
+    name = "PlumeFollowing"
+    cluster = "prism"
+    default_field = "plume_1"
+    velocity_variables = (0, 1, 2, 4, 5)  # Q' of Sec. VI.B: X, Y, Z, pitch, yaw
+    reading_scale = 300.0
+    phases = ("locating", "following", "done")
+
+    def __init__(self, speed=5.0, rot_speed=DEG5,
+                 workspace=((-2000, 2000), (-2000, 4000), (-100, 1500)), s_prom=20.0,
+                 s_term=2.0, delta_threshold=10.0, psi_threshold=DEG15,
+                 K_rot_hold=0.5):  # fmt: skip
+        super().__init__(speed, rot_speed, workspace)
+        self.s_prom = positive("s_prom", s_prom)
+        self.s_term = positive("s_term", s_term)
+        self.delta_threshold = positive("delta_threshold", delta_threshold)
+        self.psi_threshold = positive("psi_threshold", psi_threshold)
+        self.K_rot_hold = non_negative("K_rot_hold", K_rot_hold)
+
+    def bind(self, field, batch):
+        super().bind(field, batch)
+        self.plume = _single_plume(field)
+        self.acquired = np.zeros(batch, bool)
+
+    def start_box(self):
+        return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 90.0]])
+
+    def axis_offset(self, point, t):
+        """Distance to the plume axis at the point's altitude, and the outward tangent."""
+        _, p2, p3, xp, yp = self.plume._p
+        z = np.clip(point[:, 2], self.plume.z_min, self.plume.z_max)
+        offset = point[:, :2] - np.stack([xp(t) + p2(z), yp(t) + p3(z)], axis=-1)
+        tangent = np.stack([p2.derivative(z), p3.derivative(z), np.ones_like(z)], axis=-1)
+        return np.linalg.norm(offset, axis=-1), tangent / np.linalg.norm(tangent, axis=-1)[:, None]
+
+    def reset(self, mask, truth):
+        self.acquired[mask] = False
+
+    def evaluate(self, truth, prev, dt):
+        prom = plume_prominence(truth.readings)
+        newly = ~self.acquired & (prom > self.s_prom)
+        self.acquired |= newly
+        r, tangent = self.axis_offset(truth.point, truth.t)
+        r_prev, _ = self.axis_offset(prev.point, prev.t)
+        step = self.speed * dt
+        approach = (r_prev - r) / step
+        outward = np.sum((truth.point - prev.point) * tangent, axis=-1) / step
+        follow = np.where(prom > 0, outward, -0.1)
+        success = self.acquired & (prom > 0) & (prom < self.s_term)
+        reward = (np.where(self.acquired, follow, approach) + 2.0 * newly
+                  + SUCCESS_BONUS * success)  # fmt: skip
+        info = {"prominence": prom, "distance_to_axis": r, "acquired": self.acquired.astype(float)}
+        return reward, info, success, np.where(success, 2, np.where(self.acquired, 1, 0))
+
+
+TASKS = {
+    cls.name: cls
+    for cls in (
+        SourceSeeking,
+        MovingSourceSeeking,
+        IsosurfaceNavigation,
+        IsosurfaceMapping,
+        PlumeFollowing,
+    )  # fmt: skip
+}

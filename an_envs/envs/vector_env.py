@@ -1,0 +1,87 @@
+"""Native vector environments: N clusters in one batched core call per step."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .engine import TaskEngine
+from .spaces import action_space, observation_space
+
+
+class ClusterVectorEnv(VectorEnv):
+    """``num_envs`` clusters on one task, stepped together (Gymnasium 1.x, next-step autoreset).
+
+    Per-env observations, rewards, ``terminated`` and ``truncated`` mean exactly what they mean in
+    the single env. After an env ends, the *next* ``step`` resets it (its action is ignored) and
+    returns its first observation with reward 0. ``max_episode_steps`` truncates by step count, as
+    ``TimeLimit`` does for the single env. Every other keyword is the single env's.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        task: str = "SourceSeeking",
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if render_mode is not None:
+            raise ValueError("the native vector env does not render; use a single env")
+        self.num_envs = int(num_envs)
+        self.engine = TaskEngine(task, self.num_envs, **kwargs)
+        self.max_episode_steps = max_episode_steps
+        self.single_observation_space = observation_space(self.engine)
+        self.single_action_space = action_space(self.engine)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._autoreset = np.zeros(self.num_envs, bool)
+        self._ready = False
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None or self._np_random is None:
+            self._np_random, self._np_random_seed = seeding.np_random(seed)
+        options = dict(options or {})
+        start = options.pop("start", None)
+        if options:
+            raise ValueError(f"unknown reset option(s) {sorted(options)}; known: ['start']")
+        obs = self.engine.reset(self.np_random, start=start)
+        self._autoreset[:] = False
+        self._ready = True
+        return obs, _with_masks(self.engine.reset_info())
+
+    def step(self, actions):
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        obs, reward, terminated, truncated, info = self.engine.step(actions)
+        if self.max_episode_steps is not None:
+            truncated = truncated | ((self.engine.steps >= self.max_episode_steps) & ~terminated)
+        done_before = self._autoreset
+        if done_before.any():
+            obs = self.engine.reset(self.np_random, mask=done_before)
+            reward = np.where(done_before, 0.0, reward)
+            terminated = terminated & ~done_before
+            truncated = truncated & ~done_before
+            fresh = self.engine.reset_info()
+            info = {k: np.where(_col(done_before, v), fresh[k], v) if k in fresh else v
+                    for k, v in info.items()}  # fmt: skip
+        self._autoreset = terminated | truncated
+        return obs, reward.astype(np.float64), terminated, truncated, _with_masks(info)
+
+
+def _col(mask, v):
+    return mask.reshape((-1,) + (1,) * (np.ndim(v) - 1))
+
+
+def _with_masks(info: dict) -> dict:
+    out = dict(info)
+    for k in info:
+        out[f"_{k}"] = np.ones(len(np.atleast_1d(info[k])), bool)
+    return out

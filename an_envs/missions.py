@@ -1,0 +1,156 @@
+"""Mission-progress logic: isosurface-mapping transitions (eqs 17-22) and plume prominence (eq 27).
+
+The environments run it on ground truth to judge progress; the baselines run it on measurements.
+
+Everything is batched over B clusters and holds no randomness.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import positive
+
+LOCATE, MAP, DONE = 0, 1, 2
+PHASE_NAMES = ("locate_surface", "map_slices", "mapping_complete")
+
+
+@dataclass(frozen=True)
+class MappingParams:
+    """Isosurface-mapping mission parameters (Tables VI and VII).
+
+    Args:
+        s_des: the isosurface's scalar value.
+        n_hat: navigation reference vector, normal to the slices (normalised here).
+        delta_n: spacing of successive slice planes along ``n_hat`` (m), signed.
+        s_threshold: eq 17's tolerance on ``|s_des - s_cluster|``.
+        n_threshold: eq 18's tolerance on ``|n_des - P_B_proj|`` (m).
+        delta_threshold: eq 19's tolerance on the distance between a slice's start and end (m).
+        rho_threshold: eq 20's tolerance on the angle between a slice's start and end (rad).
+        gamma_threshold: eq 22's tolerance on the angle between the gradient and ``n_hat`` (rad).
+        min_speed: planar speed (m/s) below which travel direction is not integrated.
+    """
+
+    s_des: float = 8.0
+    n_hat: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    delta_n: float = -110.0
+    s_threshold: float = 0.25
+    n_threshold: float = 10.0
+    delta_threshold: float = 50.0
+    rho_threshold: float = np.deg2rad(10.0)
+    gamma_threshold: float = np.deg2rad(10.0)
+    min_speed: float = 0.3
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.n_hat, float)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0.0:
+            raise ValueError(f"MappingParams.n_hat must be a non-zero 3-vector, got {self.n_hat!r}")
+        for name in ("s_threshold", "n_threshold", "delta_threshold", "rho_threshold",
+                     "gamma_threshold"):  # fmt: skip
+            positive(f"MappingParams.{name}", getattr(self, name))
+        if not np.isfinite(self.delta_n) or self.delta_n == 0.0:
+            raise ValueError(f"MappingParams.delta_n must be non-zero, got {self.delta_n!r}")
+
+    @property
+    def unit_n(self) -> np.ndarray:
+        """``n_hat`` normalised."""
+        n = np.asarray(self.n_hat, float)
+        return n / np.linalg.norm(n)
+
+
+def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(n, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)
+
+
+class MappingTracker:
+    """The Fig. 15 state machine's transitions for B clusters.
+
+    State 1 (``LOCATE``) ends by Transition A (eq 17), setting ``n_des = P_B_proj`` (eq 15). In
+    State 2 (``MAP``) a slice starts once eqs 17 and 18 hold; it is complete (Transition B) when the
+    cluster's travel direction in the slice plane has turned one full revolution about ``n_hat``
+    (``| |turned| - 2 pi | < rho_threshold``, eq 20) and the cluster is back within
+    ``delta_threshold`` of the slice's start (eq 19); then ``n_des += delta_n`` (eq 21). Transition
+    C (eq 22) ends the mission when the gradient is within ``gamma_threshold`` of ``n_hat``.
+    """
+
+    def __init__(self, params: MappingParams, batch: int) -> None:
+        self.params = params
+        self.n = params.unit_n
+        self.e1, self.e2 = _plane_basis(self.n)
+        self.batch = batch
+        self.phase = np.zeros(batch, int)
+        self.n_des = np.zeros(batch)
+        self.started = np.zeros(batch, bool)
+        self.start_pos = np.zeros((batch, 3))
+        self.turned = np.zeros(batch)
+        self.prev_dir = np.zeros((batch, 2))
+        self.has_dir = np.zeros(batch, bool)
+        self.slices = np.zeros(batch, int)
+
+    def reset(self, mask: np.ndarray) -> None:
+        """Restart the mission for the clusters in ``mask``."""
+        for name in ("phase", "n_des", "started", "start_pos", "turned", "prev_dir", "has_dir",
+                     "slices"):  # fmt: skip
+            getattr(self, name)[mask] = 0
+
+    def update(self, p_b, velocity, s_cluster, gradient) -> dict[str, np.ndarray]:
+        """Advance on one step's cluster point, velocity, mean reading and gradient (all (B, ...)).
+
+        Returns:
+            Boolean events ``surface_reached`` (A), ``slice_started``, ``slice_completed`` (B) and
+            ``mapping_complete`` (C), each (B,).
+        """
+        p = self.params
+        on_surface = np.abs(p.s_des - s_cluster) < p.s_threshold  # eq 17
+        proj = p_b @ self.n  # eq 15
+        reached = (self.phase == LOCATE) & on_surface
+        self.n_des = np.where(reached, proj, self.n_des)
+        self.phase = np.where(reached, MAP, self.phase)
+
+        mapping = self.phase == MAP
+        on_plane = np.abs(self.n_des - proj) < p.n_threshold  # eq 18
+        start = mapping & ~self.started & on_surface & on_plane
+        self.started |= start
+        self.start_pos[start] = p_b[start]
+        self.turned[start] = 0.0
+        self.has_dir[start] = False
+
+        planar = np.stack([velocity @ self.e1, velocity @ self.e2], axis=-1)
+        speed = np.linalg.norm(planar, axis=-1)
+        moving = self.started & (speed > p.min_speed)
+        unit = planar / np.maximum(speed, 1e-12)[:, None]
+        cross = self.prev_dir[:, 0] * unit[:, 1] - self.prev_dir[:, 1] * unit[:, 0]
+        dot = np.sum(self.prev_dir * unit, axis=-1)
+        turn = np.where(moving & self.has_dir, np.arctan2(cross, dot), 0.0)
+        self.turned = self.turned + turn
+        self.prev_dir = np.where(moving[:, None], unit, self.prev_dir)
+        self.has_dir |= moving
+
+        delta = np.linalg.norm(p_b - self.start_pos, axis=-1)
+        full_turn = np.abs(np.abs(self.turned) - 2.0 * np.pi) < p.rho_threshold  # eq 20
+        done_slice = self.started & full_turn & (delta < p.delta_threshold)  # eq 19
+        self.slices = self.slices + done_slice
+        self.n_des = np.where(done_slice, self.n_des + p.delta_n, self.n_des)  # eq 21
+        self.started &= ~done_slice
+
+        g_norm = np.linalg.norm(gradient, axis=-1)
+        cos_gamma = (gradient @ self.n) / np.maximum(g_norm, 1e-300)
+        aligned = (g_norm > 0) & (cos_gamma > np.cos(p.gamma_threshold))  # eq 22
+        complete = mapping & aligned
+        self.phase = np.where(complete, DONE, self.phase)
+        return {
+            "surface_reached": reached,
+            "slice_started": start,
+            "slice_completed": done_slice,
+            "mapping_complete": complete,
+        }
+
+
+def plume_prominence(readings: np.ndarray) -> np.ndarray:
+    """Eq 27's prominence ``s1 - max(s2, s4, s6, s8)`` of a 9-robot cluster, ``(B,)``."""
+    return readings[..., 0] - np.max(readings[..., [1, 3, 5, 7]], axis=-1)

@@ -1,0 +1,182 @@
+"""PettingZoo Parallel environments: every drone of the cluster is an agent.
+
+One class serves all five tasks; the ``<task>_v0`` modules bind it to a task. Agents are
+``uav_0 ... uav_{n-1}``. Each drone observes its own noisy GPS position and reading, plus what the
+cluster shares on its synchronised sensor clock: the other drones' measured positions relative to
+its own and their readings, and the mission parameters. Actions are a drone's
+``(vx, vy, vz, yaw rate)`` in ``[-1, 1]^4`` scaled by the task's ``speed`` and ``rot_speed``:
+``control="residual"`` (default) adds them to the cluster controller's command for that drone
+while eq 8 holds the formation, ``control="direct"`` uses them alone. The team reward is the
+task's reward, shared; ``formation_weight`` adds a per-agent term, minus the weight times the
+mean normalised true error of the formation lengths that drone belongs to.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+
+from .._validation import choice
+from ..envs import MAX_EPISODE_STEPS
+from ..envs.engine import OBS_BOUND, TaskEngine
+
+#: Robots (0-based) that each formation length involves, per cluster size.
+LENGTH_MEMBERS = {
+    4: ((0, 1), (0, 2), (0, 1, 2, 3)),  # L12, L13, LB4 (B is the centroid of 1-3)
+    9: ((0, 1), (1, 2), (0, 3), (3, 4), (0, 5), (5, 6), (0, 7), (7, 8)),
+}
+
+
+class ClusterParallelEnv(ParallelEnv):
+    """A cluster task with one agent per drone (PettingZoo Parallel API)."""
+
+    metadata = {
+        "render_modes": ["rgb_array", "human"],
+        "name": "an_envs_cluster",
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        task: str = "SourceSeeking",
+        control: str = "residual",
+        formation_weight: float = 0.0,
+        max_cycles: int | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be 'rgb_array', 'human' or None, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.control = choice("control", control, ("residual", "direct"))
+        self.formation_weight = float(formation_weight)
+        if "action_mode" in kwargs:
+            raise TypeError(
+                "the PettingZoo envs take per-drone actions; action_mode does not apply"
+            )
+        self.engine = TaskEngine(task, 1, action_mode="robot", **kwargs)
+        self.max_cycles = MAX_EPISODE_STEPS[task] if max_cycles is None else int(max_cycles)
+        n = self.engine.kin.n_robots
+        self.n = n
+        self.possible_agents = [f"uav_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        size = 3 + 1 + 3 * (n - 1) + (n - 1) + 4 + 4
+        self._obs_space = {a: spaces.Box(-OBS_BOUND, OBS_BOUND, (size,), np.float32)
+                           for a in self.possible_agents}  # fmt: skip
+        self._act_space = {a: spaces.Box(-1.0, 1.0, (4,), np.float32) for a in self.possible_agents}
+        self.state_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (5 * n + 1,), np.float32)
+        self._np_random = None
+        self._members = LENGTH_MEMBERS[n]
+        self._viewer = None
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_space[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._act_space[agent]
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None or self._np_random is None:
+            self._np_random, _ = seeding.np_random(seed)
+        start = (options or {}).get("start")
+        self.engine.reset(self._np_random, start=start)
+        self.agents = list(self.possible_agents)
+        self.cycles = 0
+        info = {k: np.asarray(v)[0] for k, v in self.engine.reset_info().items()}
+        return self._observations(), {a: dict(info) for a in self.agents}
+
+    def step(self, actions: dict[str, np.ndarray]):
+        if not self.agents:
+            raise RuntimeError("step() called before reset() or after the episode ended")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"missing actions for agent(s) {missing}")
+        stacked = []
+        for agent in self.agents:
+            a = np.asarray(actions[agent], dtype=float)
+            if a.shape != (4,):
+                raise ValueError(f"action for {agent} must have shape (4,), got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"action for {agent} has a non-finite entry: {a.tolist()}")
+            stacked.append(a)
+        _, reward, terminated, truncated, info = self.engine.step_robots(
+            np.stack(stacked)[None], residual=self.control == "residual"
+        )
+        self.cycles += 1
+        team = float(reward[0])
+        per_agent = self._formation_terms()
+        done = bool(terminated[0])
+        timeout = bool(truncated[0]) or (self.cycles >= self.max_cycles and not done)
+        info0 = {k: np.asarray(v)[0] for k, v in info.items()}
+        obs = self._observations()
+        rewards = {a: team + per_agent[i] for i, a in enumerate(self.agents)}
+        terms = {a: done for a in self.agents}
+        truncs = {a: timeout for a in self.agents}
+        infos = {a: dict(info0) for a in self.agents}
+        if done or timeout:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    def _formation_terms(self) -> np.ndarray:
+        if not self.formation_weight:
+            return np.zeros(self.n)
+        eng = self.engine
+        idx = eng.kin.length_index
+        err = np.abs(eng.truth.cluster[0, idx] - eng.targets[0, idx]) / eng.nominal[idx]
+        total, count = np.zeros(self.n), np.zeros(self.n)
+        for e, members in zip(err, self._members):
+            total[list(members)] += e
+            count[list(members)] += 1
+        return -self.formation_weight * total / np.maximum(count, 1)
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        eng = self.engine
+        meas = eng.sim.measurement
+        ws = eng.task.workspace
+        centre, half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
+        mission = np.array([eng.task.s_des / eng.reading_scale, *eng.task.n_hat])
+        prev = eng.prev_action[0].reshape(self.n, 4)
+        out = {}
+        for i, agent in enumerate(self.possible_agents):
+            others = [j for j in range(self.n) if j != i]
+            vec = np.concatenate([
+                (pos[i] - centre) / half, readings[i : i + 1],
+                ((pos[others] - pos[i]) / eng.length_scale).ravel(), readings[others],
+                mission, prev[i],
+            ])  # fmt: skip
+            out[agent] = np.clip(vec, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        return out
+
+    def state(self) -> np.ndarray:
+        """Global state: true positions (normalised), headings over pi, true readings, time."""
+        eng = self.engine
+        ws = eng.task.workspace
+        centre, half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        st = eng.sim.state
+        vec = np.concatenate([
+            ((st.pos[0] - centre) / half).ravel(), st.yaw[0] / np.pi,
+            eng.truth.readings[0] / eng.reading_scale, [eng.sim.t[0] / 1000.0],
+        ])  # fmt: skip
+        return np.clip(vec, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        from ..envs.viewer import ClusterViewer
+
+        if self._viewer is None:
+            self._viewer = ClusterViewer(self.engine)
+        self._viewer.record(self.engine)
+        return self._viewer.render(self.render_mode)
+
+    def close(self):
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

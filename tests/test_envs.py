@@ -1,0 +1,242 @@
+"""Gymnasium fronts: registration, API conformance, determinism, vectorisation, strict inputs."""
+
+import copy
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import an_envs  # noqa: F401  (registers the ids)
+from an_envs.envs import ENV_IDS, MAX_EPISODE_STEPS
+
+QUIET = dict(wind="off", noise="off")
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_check_env_with_warnings_as_errors(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make(env_id)
+        check_env(env.unwrapped, skip_render_check=True)
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_stable_baselines3_check_env(env_id):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_checker.check_env(gym.make(env_id).unwrapped, warn=True)
+
+
+def test_registration_has_vector_entry_points_and_time_limits():
+    for env_id in ENV_IDS:
+        spec = gym.spec(env_id)
+        assert spec.vector_entry_point is not None
+        assert spec.max_episode_steps == MAX_EPISODE_STEPS[env_id.split("/")[1][:-3]]
+
+
+def rollout(env, steps, seed):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(steps):
+        action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        obs, reward, term, trunc, info = env.step(action)
+        out.append(np.concatenate([np.ravel(obs), np.ravel(reward), np.ravel(term)]))
+        if not isinstance(term, np.ndarray) and (term or trunc):
+            obs, _ = env.reset()
+    return out
+
+
+@pytest.mark.parametrize("env_id", ["an_envs/SourceSeeking-v0", "an_envs/PlumeFollowing-v0"])
+def test_single_env_1000_steps_bit_identical(env_id):
+    a = rollout(gym.make(env_id), 1000, seed=3)
+    b = rollout(gym.make(env_id), 1000, seed=3)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    c = rollout(gym.make(env_id), 20, seed=4)
+    assert not np.array_equal(a[1], c[1])
+
+
+def test_native_vector_env_1000_steps_bit_identical():
+    def run():
+        env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=4,
+                           vectorization_mode="vector_entry_point")  # fmt: skip
+        return rollout(env, 1000, seed=5)
+
+    for x, y in zip(run(), run()):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_native_vector_equals_sync_vector_without_noise_and_wind():
+    start = (-150.0, 80.0, 200.0, 0.3)
+    kwargs = dict(QUIET, start=start)
+    native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3,
+                          vectorization_mode="vector_entry_point", **kwargs)  # fmt: skip
+    sync = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3, vectorization_mode="sync",
+                        **kwargs)  # fmt: skip
+    obs_n, _ = native.reset(seed=0)
+    obs_s, _ = sync.reset(seed=0)
+    np.testing.assert_allclose(obs_n, obs_s, rtol=0, atol=1e-6)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        action = rng.uniform(-1, 1, (3, 3)).astype(np.float32)
+        on, rn, tn, un, _ = native.step(action)
+        os_, rs, ts, us, _ = sync.step(action)
+        np.testing.assert_allclose(on, os_, atol=1e-5)
+        np.testing.assert_allclose(rn, rs, atol=1e-9)
+        np.testing.assert_array_equal(tn, ts)
+        np.testing.assert_array_equal(un, us)
+
+
+def test_vector_env_autoresets_on_the_next_step():
+    env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2,
+                       vectorization_mode="vector_entry_point", max_episode_steps=5)  # fmt: skip
+    assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    env.reset(seed=1)
+    for _ in range(5):
+        _, _, term, trunc, _ = env.step(np.zeros((2, 3), np.float32))
+    assert trunc.all() and not term.any()
+    obs, reward, term, trunc, info = env.step(np.zeros((2, 3), np.float32))
+    assert not trunc.any() and np.all(reward == 0.0)
+    np.testing.assert_array_equal(info["sim_time"], 0.0)
+
+
+def test_pickle_and_deepcopy_round_trip():
+    env = gym.make("an_envs/IsosurfaceMapping-v0")
+    env.reset(seed=2)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        a = np.full(3, 0.3, np.float32)
+        np.testing.assert_array_equal(clone.step(a)[0], copy.deepcopy(env).step(a)[0])
+
+
+def test_success_terminates_and_reports_is_success():
+    env = gym.make("an_envs/SourceSeeking-v0", start=(0.0, 0.0, 10.0, 0.0), **QUIET)
+    env.reset(seed=0)
+    _, reward, term, _, info = env.step(np.zeros(3, np.float32))
+    assert term and info["is_success"] and reward > 5.0
+
+
+def test_leaving_the_workspace_terminates_with_penalty():
+    env = gym.make("an_envs/SourceSeeking-v0", start=(399.0, 0.0, 300.0, 0.0), **QUIET)
+    env.reset(seed=0)
+    for _ in range(100):
+        _, reward, term, trunc, info = env.step(np.array([1.0, 0.0, 0.0], np.float32))
+        if term:
+            break
+    assert term and info["out_of_bounds"] and not info["is_success"] and reward < -5.0
+
+
+@pytest.mark.parametrize("bad, match", [(np.nan, "index"), (np.inf, "index")])
+def test_non_finite_action_is_rejected_and_env_unchanged(bad, match):
+    env = gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=0)
+    env.step(np.zeros(3, np.float32))
+    twin = copy.deepcopy(env)
+    action = np.array([0.2, bad, 0.0], np.float32)
+    with pytest.raises(ValueError, match=r"non-finite entry .* at index \(0, 1\)"):
+        env.step(action)
+    a = np.full(3, 0.5, np.float32)
+    np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
+
+
+def test_out_of_range_action_is_clipped():
+    kwargs = dict(QUIET, start=(-200.0, 0.0, 300.0, 0.0))
+    big = gym.make("an_envs/SourceSeeking-v0", **kwargs)
+    one = gym.make("an_envs/SourceSeeking-v0", **kwargs)
+    big.reset(seed=0)
+    one.reset(seed=0)
+    np.testing.assert_array_equal(
+        big.step(np.array([1e9, -5.0, 2.0], np.float32))[0][:-3],
+        one.step(np.array([1.0, -1.0, 1.0], np.float32))[0][:-3],
+    )
+
+
+def test_wrong_action_shape_and_step_before_reset():
+    env = gym.make("an_envs/SourceSeeking-v0")
+    with pytest.raises(gym.error.ResetNeeded):
+        env.unwrapped.step(np.zeros(3))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must have shape"):
+        env.step(np.zeros(4, np.float32))
+
+
+def test_unknown_kwargs_are_named():
+    with pytest.raises(TypeError, match="arival_radius"):
+        gym.make("an_envs/SourceSeeking-v0", arival_radius=3.0)
+    with pytest.raises(ValueError, match="unknown field name"):
+        gym.make("an_envs/SourceSeeking-v0", field="nope")
+    with pytest.raises(ValueError, match="action_mode"):
+        gym.make("an_envs/SourceSeeking-v0", action_mode="joystick")
+
+
+def test_observation_carries_no_ground_truth():
+    env = gym.make("an_envs/SourceSeeking-v0", start=(0.0, 0.0, 200.0, 0.0))
+    obs, info = env.reset(seed=0)
+    engine = env.unwrapped.engine
+    true_readings = info["true_readings"] / engine.reading_scale
+    parts = engine.observation_parts()
+    assert not np.allclose(parts["readings"][0], true_readings)  # noisy
+    np.testing.assert_allclose(
+        parts["readings"][0], engine.sim.measurement.reading[0] / engine.reading_scale
+    )
+
+
+@pytest.mark.parametrize("mode, size", [("cluster", 3), ("cluster_full", 16), ("robot", 16)])
+def test_action_modes(mode, size):
+    env = gym.make("an_envs/SourceSeeking-v0", action_mode=mode)
+    assert env.action_space.shape == (size,)
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+
+
+def test_dict_observations():
+    env = gym.make("an_envs/PlumeFollowing-v0", obs_mode="dict")
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == set(env.observation_space.spaces)
+    assert obs["readings"].shape == (9,)
+    assert env.observation_space.contains(obs)
+
+
+def observation_gradient(env, obs):
+    """The eq 9 estimate read back out of the flat observation (de-normalised)."""
+    eng = env.unwrapped.engine
+    parts = eng.observation_parts()
+    sizes = {k: v.shape[-1] for k, v in parts.items()}
+    start = sum(sizes[k] for k in list(sizes)[: list(sizes).index("gradient")])
+    g = obs[start : start + 3].astype(float)
+    np.testing.assert_allclose(g, parts["gradient"][0], rtol=1e-6, atol=1e-7)
+    return g * eng.reading_scale / eng.length_scale
+
+
+def test_source_seeking_is_solved_by_eq11_on_the_observation_alone():
+    env = gym.make("an_envs/SourceSeeking-v0")
+    obs, _ = env.reset(seed=0)
+    for _ in range(6000):
+        g = observation_gradient(env, obs)
+        obs, _, term, trunc, info = env.step((g / np.linalg.norm(g)).astype(np.float32))
+        if term or trunc:
+            break
+    assert info["is_success"] and info["sim_time"] < 600.0
+
+
+def test_isosurface_navigation_is_solved_by_eqs_12_13_on_the_observation_alone():
+    env = gym.make("an_envs/IsosurfaceNavigation-v0")
+    task = env.unwrapped.engine.task
+    obs, _ = env.reset(seed=1)
+    eng = env.unwrapped.engine
+    for _ in range(6000):
+        g = observation_gradient(env, obs)
+        s_cluster = eng.observation_parts()["readings"][0].mean() * eng.reading_scale
+        tangent = np.cross(g, task.n_hat)
+        v = task.d_orbit * tangent / np.linalg.norm(tangent) + task.K_surf * (
+            task.s_des - s_cluster
+        ) * g  # eq 12
+        obs, _, term, trunc, info = env.step((v / np.linalg.norm(v)).astype(np.float32))  # eq 13
+        if term or trunc:
+            break
+    assert info["is_success"]

@@ -1,0 +1,104 @@
+"""PettingZoo fronts: API tests, seeding, multi-step determinism, SuperSuit."""
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, seed_test
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from an_envs.multiagent import (
+    isosurface_mapping_v0,
+    isosurface_navigation_v0,
+    moving_source_seeking_v0,
+    plume_following_v0,
+    source_seeking_v0,
+)
+
+MODULES = [source_seeking_v0, moving_source_seeking_v0, isosurface_navigation_v0,
+           isosurface_mapping_v0, plume_following_v0]  # fmt: skip
+
+
+@pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__.split(".")[-1])
+def test_parallel_api(module):
+    parallel_api_test(module.parallel_env(max_cycles=60), num_cycles=100)
+
+
+def test_aec_seed_test():
+    seed_test(lambda: parallel_to_aec(source_seeking_v0.parallel_env(max_cycles=40)), num_cycles=30)
+
+
+def test_aec_env_and_raw_env_construct():
+    aec = plume_following_v0.env()
+    aec.reset(seed=0)
+    assert aec.agents == [f"uav_{i}" for i in range(9)]
+    raw = source_seeking_v0.raw_env()
+    assert raw.possible_agents == ["uav_0", "uav_1", "uav_2", "uav_3"]
+
+
+def multi_rollout(env, steps, seed):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    trace = []
+    for _ in range(steps):
+        if not env.agents:
+            obs, _ = env.reset()
+        actions = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents}
+        obs, rewards, terms, truncs, _ = env.step(actions)
+        trace.append(np.concatenate([np.concatenate(list(obs.values())),
+                                     list(rewards.values()), env.state()]))  # fmt: skip
+    return trace
+
+
+def test_parallel_1000_steps_bit_identical():
+    a = multi_rollout(source_seeking_v0.parallel_env(max_cycles=400), 1000, seed=9)
+    b = multi_rollout(source_seeking_v0.parallel_env(max_cycles=400), 1000, seed=9)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_spaces_are_cached_objects():
+    env = plume_following_v0.parallel_env()
+    assert env.observation_space("uav_3") is env.observation_space("uav_3")
+    assert env.action_space("uav_0") is env.action_space("uav_0")
+
+
+def test_residual_zero_action_holds_formation_and_direct_zero_drifts_nowhere():
+    held = source_seeking_v0.parallel_env(wind="off", noise="off")
+    held.reset(seed=0)
+    for _ in range(50):
+        held.step({a: np.zeros(4, np.float32) for a in held.agents})
+    eng = held.engine
+    err = eng.kin.difference(eng.truth.cluster, eng.targets)[0, 6:12]
+    assert np.abs(err).max() < 1e-6
+
+
+def test_bad_actions_name_the_agent():
+    env = source_seeking_v0.parallel_env()
+    env.reset(seed=0)
+    actions = {a: np.zeros(4, np.float32) for a in env.agents}
+    actions["uav_2"] = np.array([0.0, np.nan, 0.0, 0.0], np.float32)
+    with pytest.raises(ValueError, match="uav_2"):
+        env.step(actions)
+    del actions["uav_1"]
+    with pytest.raises(ValueError, match="uav_1"):
+        env.step(actions)
+
+
+def test_formation_term_is_per_agent():
+    env = source_seeking_v0.parallel_env(formation_weight=1.0)
+    env.reset(seed=0)
+    _, rewards, _, _, _ = env.step({a: np.ones(4, np.float32) for a in env.agents})
+    assert len(set(np.round(list(rewards.values()), 12))) > 1
+
+
+def test_supersuit_to_sb3_vec_env():
+    ss = pytest.importorskip("supersuit")
+    venv = ss.pettingzoo_env_to_vec_env_v1(source_seeking_v0.parallel_env(max_cycles=30))
+    venv = ss.concat_vec_envs_v1(venv, 2, num_cpus=0, base_class="stable_baselines3")
+    obs = venv.reset()
+    assert obs.shape == (8, 24)
+    dones = 0
+    for _ in range(65):
+        obs, rew, done, _ = venv.step(np.stack([venv.action_space.sample() for _ in range(8)]))
+        dones += int(done.sum())
+        assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
+    assert dones == 16  # every agent of both copies ended at cycles 30 and 60
