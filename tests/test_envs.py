@@ -60,6 +60,16 @@ def test_single_env_1000_steps_bit_identical(env_id):
     assert not np.array_equal(a[1], c[1])
 
 
+def test_vector_env_names_the_env_and_index_of_a_bad_action():
+    env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3,
+                       vectorization_mode="vector_entry_point")  # fmt: skip
+    env.reset(seed=0)
+    actions = np.zeros((3, 3), np.float32)
+    actions[2, 0] = np.inf
+    with pytest.raises(ValueError, match=r"at index \(2, 0\)"):
+        env.step(actions)
+
+
 def test_native_vector_env_1000_steps_bit_identical():
     def run():
         env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=4,
@@ -138,7 +148,7 @@ def test_non_finite_action_is_rejected_and_env_unchanged(bad, match):
     env.step(np.zeros(3, np.float32))
     twin = copy.deepcopy(env)
     action = np.array([0.2, bad, 0.0], np.float32)
-    with pytest.raises(ValueError, match=r"non-finite entry .* at index \(0, 1\)"):
+    with pytest.raises(ValueError, match=r"non-finite entry .* at index 1$"):
         env.step(action)
     a = np.full(3, 0.5, np.float32)
     np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
@@ -233,9 +243,10 @@ def test_isosurface_navigation_is_solved_by_eqs_12_13_on_the_observation_alone()
         g = observation_gradient(env, obs)
         s_cluster = eng.observation_parts()["readings"][0].mean() * eng.reading_scale
         tangent = np.cross(g, task.n_hat)
-        v = task.d_orbit * tangent / np.linalg.norm(tangent) + task.K_surf * (
-            task.s_des - s_cluster
-        ) * g  # eq 12
+        v = (
+            task.d_orbit * tangent / np.linalg.norm(tangent)
+            + task.K_surf * (task.s_des - s_cluster) * g
+        )  # eq 12
         obs, _, term, trunc, info = env.step((v / np.linalg.norm(v)).astype(np.float32))  # eq 13
         if term or trunc:
             break

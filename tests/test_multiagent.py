@@ -102,3 +102,14 @@ def test_supersuit_to_sb3_vec_env():
         dones += int(done.sum())
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
     assert dones == 16  # every agent of both copies ended at cycles 30 and 60
+
+
+def test_parallel_env_renders_its_trajectory():
+    pytest.importorskip("matplotlib")
+    env = source_seeking_v0.parallel_env(render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(4):
+        env.step({a: env.action_space(a).sample() for a in env.agents})
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape[2] == 3
+    assert len(env._renderer.viewer.trail) == 5

@@ -9,6 +9,7 @@ import numpy as np
 
 from .engine import TaskEngine
 from .spaces import action_space, observation_space
+from .viewer import Renderer
 
 _COMMON_ARGS = """
     Arguments (all optional keyword arguments; an unknown one raises ``TypeError`` naming it):
@@ -111,7 +112,7 @@ class ClusterEnv(gym.Env):
         self.observation_space = observation_space(self.engine)
         self.action_space = action_space(self.engine)
         self._ready = False
-        self._viewer = None
+        self._renderer = Renderer(self.engine, render_mode)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -121,8 +122,7 @@ class ClusterEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {sorted(options)}; known: ['start']")
         obs = self.engine.reset(self.np_random, start=start)
         self._ready = True
-        if self._viewer is not None:
-            self._viewer.clear()
+        self._renderer.on_reset(self.engine)
         return _first(obs), _first(self.engine.reset_info())
 
     def step(self, action):
@@ -131,35 +131,26 @@ class ClusterEnv(gym.Env):
         a = np.asarray(action, dtype=float)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise ValueError(f"action has a non-finite entry {a[bad[0]]!r} at index {bad[0]}")
         obs, reward, terminated, truncated, info = self.engine.step(a[None])
-        if self._viewer is not None:
-            self._viewer.record(self.engine)
-        if self.render_mode == "human":
-            self.render()
+        self._renderer.on_step(self.engine)
         return _first(obs), float(reward[0]), bool(terminated[0]), bool(truncated[0]), _first(info)
 
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; set one at construction")
-            return None
-        from .viewer import ClusterViewer
-
-        if self._viewer is None:
-            self._viewer = ClusterViewer(self.engine)
-            self._viewer.record(self.engine)
-        return self._viewer.render(self.render_mode)
+        return self._renderer.render()
 
     def close(self):
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._renderer.close()
 
 
 def _first(x):
     if isinstance(x, dict):
         return {k: _first(v) for k, v in x.items()}
-    x = np.asarray(x)
-    return x[0] if x.dtype != np.float32 or x.ndim > 1 else x[0]
+    return np.asarray(x)[0]
 
 
 def _task_class(name: str, summary: str, **doc_parts) -> type[ClusterEnv]:

@@ -118,3 +118,38 @@ class ClusterViewer:
 
             plt.close(self._window)
             self._window = None
+
+
+class Renderer:
+    """A front's rendering: built with the front, records every step, draws on demand.
+
+    The viewer (and matplotlib) is created only when a render mode is set.
+    """
+
+    def __init__(self, engine, mode: str | None) -> None:
+        self.mode = mode
+        self.viewer = ClusterViewer(engine) if mode is not None else None
+
+    def on_reset(self, engine) -> None:
+        """Start a new trajectory."""
+        if self.viewer is not None:
+            self.viewer.clear()
+            self.viewer.record(engine)
+
+    def on_step(self, engine) -> None:
+        """Record the step (and draw it, in ``human`` mode)."""
+        if self.viewer is not None:
+            self.viewer.record(engine)
+            if self.mode == "human":
+                self.render()
+
+    def render(self):
+        """The frame for ``rgb_array``; None otherwise."""
+        if self.viewer is None:
+            return None
+        return self.viewer.render(self.mode)
+
+    def close(self) -> None:
+        """Close any window."""
+        if self.viewer is not None:
+            self.viewer.close()

@@ -23,6 +23,7 @@ from pettingzoo import ParallelEnv
 from .._validation import choice
 from ..envs import MAX_EPISODE_STEPS
 from ..envs.engine import OBS_BOUND, TaskEngine
+from ..envs.viewer import Renderer
 
 #: Robots (0-based) that each formation length involves, per cluster size.
 LENGTH_MEMBERS = {
@@ -73,7 +74,7 @@ class ClusterParallelEnv(ParallelEnv):
         self.state_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (5 * n + 1,), np.float32)
         self._np_random = None
         self._members = LENGTH_MEMBERS[n]
-        self._viewer = None
+        self._renderer = Renderer(self.engine, render_mode)
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self._obs_space[agent]
@@ -88,6 +89,7 @@ class ClusterParallelEnv(ParallelEnv):
         self.engine.reset(self._np_random, start=start)
         self.agents = list(self.possible_agents)
         self.cycles = 0
+        self._renderer.on_reset(self.engine)
         info = {k: np.asarray(v)[0] for k, v in self.engine.reset_info().items()}
         return self._observations(), {a: dict(info) for a in self.agents}
 
@@ -109,6 +111,7 @@ class ClusterParallelEnv(ParallelEnv):
             np.stack(stacked)[None], residual=self.control == "residual"
         )
         self.cycles += 1
+        self._renderer.on_step(self.engine)
         team = float(reward[0])
         per_agent = self._formation_terms()
         done = bool(terminated[0])
@@ -167,16 +170,7 @@ class ClusterParallelEnv(ParallelEnv):
         return np.clip(vec, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def render(self):
-        if self.render_mode is None:
-            return None
-        from ..envs.viewer import ClusterViewer
-
-        if self._viewer is None:
-            self._viewer = ClusterViewer(self.engine)
-        self._viewer.record(self.engine)
-        return self._viewer.render(self.render_mode)
+        return self._renderer.render()
 
     def close(self):
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._renderer.close()
