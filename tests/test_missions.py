@@ -1,0 +1,95 @@
+"""Mission judges: isosurface-mapping transitions (eqs 17-22) and plume success (eqs 27, 36)."""
+
+import numpy as np
+import pytest
+
+from an_envs.envs.tasks import PlumeFollowing, Truth
+from an_envs.fields import paper_field
+from an_envs.missions import DONE, LOCATE, MAP, MappingParams, MappingTracker, plume_prominence
+
+PARAMS = MappingParams(s_des=8.0, n_hat=(0, 0, 1), delta_n=-110.0)
+
+
+def orbit(tracker, z, radius=80.0, steps=400, s=8.0, turns=1.0, gradient=(1.0, 0.0, 0.0),
+          start=0.0):  # fmt: skip
+    events = []
+    for k in range(steps + 1):
+        a = start + 2 * np.pi * turns * k / steps
+        p = np.array([[radius * np.cos(a), radius * np.sin(a), z]])
+        v = np.array([[-np.sin(a), np.cos(a), 0.0]]) * 4.0
+        events.append(tracker.update(p, v, np.array([s]), np.array([gradient])))
+    return events
+
+
+def test_transition_a_sets_n_des_to_the_projection_on_arrival():
+    tr = MappingTracker(PARAMS, 1)
+    p = np.array([[0.0, 0.0, 650.0]])
+    ev = tr.update(p, np.zeros((1, 3)), np.array([7.0]), np.array([[1.0, 0, 0]]))
+    assert not ev["surface_reached"][0] and tr.phase[0] == LOCATE  # |8 - 7| > 0.25
+    ev = tr.update(p, np.zeros((1, 3)), np.array([7.9]), np.array([[1.0, 0, 0]]))
+    assert ev["surface_reached"][0] and tr.phase[0] == MAP and tr.n_des[0] == 650.0
+
+
+def test_transition_b_needs_a_full_revolution_back_near_the_start():
+    tr = MappingTracker(PARAMS, 1)
+    half = orbit(tr, 650.0, turns=0.5, steps=200)
+    assert not any(e["slice_completed"][0] for e in half)
+    rest = orbit(tr, 650.0, turns=0.5, steps=200, start=np.pi)  # the circle's second half
+    done = [e["slice_completed"][0] for e in half + rest]
+    assert sum(done) == 1
+    assert tr.slices[0] == 1 and tr.n_des[0] == pytest.approx(650.0 - 110.0)
+
+
+def test_no_slice_while_off_the_plane_or_off_the_surface():
+    tr = MappingTracker(PARAMS, 1)
+    tr.update(np.array([[80.0, 0, 650.0]]), np.zeros((1, 3)), np.array([8.0]), np.zeros((1, 3)))
+    off_plane = orbit(tr, 700.0)  # 50 m from n_des = 650: eq 18 fails, the slice never starts
+    assert not any(e["slice_started"][0] for e in off_plane)
+    off_surface = orbit(tr, 650.0, s=9.0)  # eq 17 fails
+    assert not any(e["slice_started"][0] for e in off_surface)
+
+
+def test_transition_c_when_gradient_aligns_with_n_hat():
+    tr = MappingTracker(PARAMS, 2)
+    p = np.array([[0.0, 0.0, 20.0], [0.0, 0.0, 20.0]])
+    s = np.array([8.0, 8.0])
+    tr.update(p, np.zeros((2, 3)), s, np.array([[1.0, 0, 0], [1.0, 0, 0]]))
+    tilt = np.deg2rad([5.0, 30.0])  # within and beyond gamma_threshold = 10 deg
+    g = np.stack([np.sin(tilt), np.zeros(2), np.cos(tilt)], axis=-1)
+    ev = tr.update(p, np.zeros((2, 3)), s, g)
+    np.testing.assert_array_equal(ev["mapping_complete"], [True, False])
+    np.testing.assert_array_equal(tr.phase, [DONE, MAP])
+
+
+def test_bad_mapping_params():
+    with pytest.raises(ValueError, match="n_hat"):
+        MappingParams(n_hat=(0, 0, 0))
+    with pytest.raises(ValueError, match="delta_n"):
+        MappingParams(delta_n=0.0)
+
+
+def test_plume_prominence_is_robot_1_over_the_back_ring():
+    s = np.array([[50.0, 10.0, 99.0, 30.0, 99.0, 20.0, 99.0, 40.0, 99.0]])
+    assert plume_prominence(s)[0] == 10.0  # 50 - max(10, 30, 20, 40); front robots ignored
+
+
+def truth_with(readings, point=(0.0, 30.0, 100.0)):
+    p = np.array([point])
+    return Truth(
+        t=np.zeros(1), cluster=np.zeros((1, 36)), point=p, velocity=np.zeros((1, 3)),
+        readings=np.array([readings]), gradient=np.zeros((1, 3)), inside=np.ones(1, bool),
+    )  # fmt: skip
+
+
+def test_plume_success_needs_acquisition_then_a_faint_but_positive_prominence():
+    task = PlumeFollowing()
+    task.bind(paper_field("plume_1"), 1)
+    ring = [10.0] * 9
+    faint = [11.0] + ring[1:]  # prominence 1 < s_term = 2
+    strong = [40.0] + ring[1:]  # prominence 30 > s_prom = 20
+    lost = [9.0] + ring[1:]  # prominence -1: off the plume, not the end
+    prev = truth_with(ring)
+    assert not task.evaluate(truth_with(faint), prev, 0.1)[2][0]  # not acquired yet
+    assert not task.evaluate(truth_with(strong), prev, 0.1)[2][0]
+    assert not task.evaluate(truth_with(lost), prev, 0.1)[2][0]
+    assert task.evaluate(truth_with(faint), prev, 0.1)[2][0]
