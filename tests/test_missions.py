@@ -73,23 +73,32 @@ def test_plume_prominence_is_robot_1_over_the_back_ring():
     assert plume_prominence(s)[0] == 10.0  # 50 - max(10, 30, 20, 40); front robots ignored
 
 
-def truth_with(readings, point=(0.0, 30.0, 100.0)):
-    p = np.array([point])
+def truth_with(readings, point):
     return Truth(
-        t=np.zeros(1), cluster=np.zeros((1, 36)), point=p, velocity=np.zeros((1, 3)),
-        readings=np.array([readings]), gradient=np.zeros((1, 3)), inside=np.ones(1, bool),
+        t=np.zeros(1), cluster=np.zeros((1, 36)), point=np.array([point]),
+        velocity=np.zeros((1, 3)), readings=np.array([readings]), gradient=np.zeros((1, 3)),
+        inside=np.ones(1, bool),
     )  # fmt: skip
 
 
-def test_plume_success_needs_acquisition_then_a_faint_but_positive_prominence():
+def test_plume_success_needs_straddled_acquisition_then_following_to_a_faint_prominence():
     task = PlumeFollowing()
     task.bind(paper_field("plume_1"), 1)
     ring = [10.0] * 9
     faint = [11.0] + ring[1:]  # prominence 1 < s_term = 2
     strong = [40.0] + ring[1:]  # prominence 30 > s_prom = 20
     lost = [9.0] + ring[1:]  # prominence -1: off the plume, not the end
-    prev = truth_with(ring)
-    assert not task.evaluate(truth_with(faint), prev, 0.1)[2][0]  # not acquired yet
-    assert not task.evaluate(truth_with(strong), prev, 0.1)[2][0]
-    assert not task.evaluate(truth_with(lost), prev, 0.1)[2][0]
-    assert task.evaluate(truth_with(faint), prev, 0.1)[2][0]
+
+    def on_axis(z):  # the plume_1 axis is (0, e^(0.035 z), z)
+        return (0.0, float(np.exp(0.035 * z)), z)
+
+    prev = truth_with(ring, on_axis(40.0))
+    far = (60.0, 0.0, 40.0)  # 60 m off the axis
+    assert not task.evaluate(truth_with(strong, far), prev, 0.1)[2][0]
+    assert not task.acquired[0]  # a strong reading while not straddling is no acquisition
+    assert not task.evaluate(truth_with(strong, on_axis(40.0)), prev, 0.1)[2][0]
+    assert task.acquired[0]
+    assert not task.evaluate(truth_with(faint, on_axis(50.0)), prev, 0.1)[2][0]  # too soon
+    assert not task.evaluate(truth_with(lost, on_axis(100.0)), prev, 0.1)[2][0]
+    assert not task.evaluate(truth_with(faint, (60.0, 28.0, 95.0)), prev, 0.1)[2][0]  # off axis
+    assert task.evaluate(truth_with(faint, on_axis(100.0)), prev, 0.1)[2][0]

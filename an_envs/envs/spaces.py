@@ -55,3 +55,49 @@ def observation_table(engine: TaskEngine) -> str:
         rows.append(f"| {start}-{start + size - 1} | `{name}` | {PART_DOCS[name]} |")
         start += size
     return "\n".join(rows)
+
+
+class ObservationLayout:
+    """Where each part sits in the flat observation, and how to undo its normalisation.
+
+    ``decode(obs)`` turns flat observations ``(..., O)`` back into physical quantities, which is
+    all a scripted policy needs (it never touches the simulator):
+
+    ``position`` (m), ``attitude`` (rad), ``relative_positions`` (..., n, 3) m, ``readings``
+    (field units), ``gradient`` (units/m), ``shape_error`` (normalised), ``s_des``, ``n_hat``,
+    ``previous_action`` ([-1, 1]).
+    """
+
+    def __init__(self, engine: TaskEngine) -> None:
+        sizes = part_sizes(engine)
+        self.slices, start = {}, 0
+        for name, size in sizes.items():
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.size = start
+        ws = engine.task.workspace
+        self.centre, self.half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        self.length_scale = engine.length_scale
+        self.reading_scale = engine.reading_scale
+        self.n_robots = engine.kin.n_robots
+
+    def decode(self, obs) -> dict[str, np.ndarray]:
+        """Physical quantities from flat observations ``(..., O)``."""
+        o = np.asarray(obs, dtype=float)
+        if o.shape[-1] != self.size:
+            raise ValueError(f"observation must end in size {self.size}, got shape {o.shape}")
+        part = {k: o[..., s] for k, s in self.slices.items()}
+        L, S = self.length_scale, self.reading_scale
+        return {
+            "position": part["position"] * self.half + self.centre,
+            "attitude": part["attitude"] * np.pi,
+            "relative_positions": (part["relative_positions"] * L).reshape(
+                o.shape[:-1] + (self.n_robots, 3)
+            ),
+            "readings": part["readings"] * S,
+            "gradient": part["gradient"] * S / L,
+            "shape_error": part["shape_error"],
+            "s_des": part["mission"][..., 0] * S,
+            "n_hat": part["mission"][..., 1:4],
+            "previous_action": part["previous_action"],
+        }

@@ -271,9 +271,11 @@ class IsosurfaceMapping(Task):
 class PlumeFollowing(Task):
     """Locate a plume and follow it outward until its prominence falls below ``s_term`` (Sec. VI).
 
-    Success: after the prominence (eq 27) has once exceeded ``s_prom``, the cluster reaches a point
-    where it is still positive but below ``s_term`` (Transition B, eq 36 as read in
-    docs/paper-notes.md).
+    The env judges on ground truth. The plume is *acquired* when robot 1 straddles it (within
+    ``centre_tolerance`` of the true plume axis, measured perpendicular to it) with prominence
+    (eq 27) above ``s_prom``. Success comes later, still straddling, at least ``min_follow`` from
+    the acquisition point, with the prominence positive but below ``s_term`` (Transition B, eq 36
+    as read in docs/paper-notes.md). Sweeping across the plume never counts.
     """
 
     name = "PlumeFollowing"
@@ -285,45 +287,54 @@ class PlumeFollowing(Task):
 
     def __init__(self, speed=5.0, rot_speed=DEG5,
                  workspace=((-2000, 2000), (-2000, 4000), (-100, 1500)), s_prom=20.0,
-                 s_term=2.0, delta_threshold=10.0, psi_threshold=DEG15,
-                 K_rot_hold=0.5):  # fmt: skip
+                 s_term=2.0, delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5,
+                 centre_tolerance=17.5, min_follow=50.0):  # fmt: skip
         super().__init__(speed, rot_speed, workspace)
         self.s_prom = positive("s_prom", s_prom)
         self.s_term = positive("s_term", s_term)
         self.delta_threshold = positive("delta_threshold", delta_threshold)
         self.psi_threshold = positive("psi_threshold", psi_threshold)
         self.K_rot_hold = non_negative("K_rot_hold", K_rot_hold)
+        self.centre_tolerance = positive("centre_tolerance", centre_tolerance)
+        self.min_follow = non_negative("min_follow", min_follow)
 
     def bind(self, field, batch):
         super().bind(field, batch)
         self.plume = _single_plume(field)
         self.acquired = np.zeros(batch, bool)
+        self.acquired_at = np.zeros((batch, 3))
 
     def start_box(self):
         return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 90.0]])
 
     def axis_offset(self, point, t):
-        """Distance to the plume axis at the point's altitude, and the outward tangent."""
+        """Distance from the plume axis (perpendicular to it, to first order) and its tangent."""
         _, p2, p3, xp, yp = self.plume._p
         z = np.clip(point[:, 2], self.plume.z_min, self.plume.z_max)
         offset = point[:, :2] - np.stack([xp(t) + p2(z), yp(t) + p3(z)], axis=-1)
         tangent = np.stack([p2.derivative(z), p3.derivative(z), np.ones_like(z)], axis=-1)
-        return np.linalg.norm(offset, axis=-1), tangent / np.linalg.norm(tangent, axis=-1)[:, None]
+        tangent /= np.linalg.norm(tangent, axis=-1)[:, None]
+        h = np.concatenate([offset, np.zeros_like(z)[:, None]], axis=-1)
+        perp = h - np.sum(h * tangent, axis=-1)[:, None] * tangent
+        return np.linalg.norm(perp, axis=-1), tangent
 
     def reset(self, mask, truth):
         self.acquired[mask] = False
 
     def evaluate(self, truth, prev, dt):
         prom = plume_prominence(truth.readings)
-        newly = ~self.acquired & (prom > self.s_prom)
-        self.acquired |= newly
         r, tangent = self.axis_offset(truth.point, truth.t)
         r_prev, _ = self.axis_offset(prev.point, prev.t)
+        centred = r < self.centre_tolerance
+        newly = ~self.acquired & centred & (prom > self.s_prom)
+        self.acquired |= newly
+        self.acquired_at[newly] = truth.point[newly]
         step = self.speed * dt
         approach = (r_prev - r) / step
         outward = np.sum((truth.point - prev.point) * tangent, axis=-1) / step
-        follow = np.where(prom > 0, outward, -0.1)
-        success = self.acquired & (prom > 0) & (prom < self.s_term)
+        follow = np.where(centred & (prom > 0), outward, -0.1)
+        followed = np.linalg.norm(truth.point - self.acquired_at, axis=-1) >= self.min_follow
+        success = self.acquired & centred & followed & (prom > 0) & (prom < self.s_term)
         reward = (np.where(self.acquired, follow, approach) + 2.0 * newly
                   + SUCCESS_BONUS * success)  # fmt: skip
         info = {"prominence": prom, "distance_to_axis": r, "acquired": self.acquired.astype(float)}

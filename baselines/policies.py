@@ -1,0 +1,231 @@
+"""Scripted baseline policies: the paper's primitives and mission state machines.
+
+Every policy acts only on the env's observation (decoded by ``ObservationLayout``) and on its own
+memory. ``predict`` has Stable-Baselines3's signature, accepts one observation or a batch from a
+VecEnv, and keeps each env's state-machine memory across calls; ``episode_start`` (or ``reset``)
+clears it.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+from an_envs._validation import wrap_angle
+from an_envs.envs.spaces import ObservationLayout
+from an_envs.missions import MappingParams, MappingTracker, plume_prominence
+
+from . import primitives as P
+from .state_machine import StateMachine
+
+DEG15 = np.deg2rad(15.0)
+
+
+class ScriptedPolicy:
+    """Base: batching, memory and the SB3 ``predict`` API. Subclasses define ``_act``."""
+
+    def __init__(self, layout: ObservationLayout, dt: float, action_dim: int) -> None:
+        self.layout = layout
+        self.dt = float(dt)
+        self.action_dim = action_dim
+        self.batch = 0
+        self.steps = np.zeros(0, int)
+
+    # memory ---------------------------------------------------------------------------------
+
+    def _resize(self, batch: int) -> None:
+        self.batch = batch
+        self.steps = np.zeros(batch, int)
+        self._allocate(batch)
+
+    def _allocate(self, batch: int) -> None:
+        """Allocate per-env memory for ``batch`` envs."""
+
+    def _clear(self, mask: np.ndarray) -> None:
+        """Forget the memory of the envs in ``mask``."""
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Start new episodes for the envs in ``mask`` (all if None)."""
+        mask = np.ones(self.batch, bool) if mask is None else np.asarray(mask, bool)
+        self.steps[mask] = 0
+        self._clear(mask)
+
+    # SB3 API ----------------------------------------------------------------------------------
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """Actions for one observation (O,) or a batch (N, O); returns ``(actions, state)``."""
+        obs = np.asarray(observation, dtype=float)
+        single = obs.ndim == 1
+        obs = np.atleast_2d(obs)
+        if obs.shape[0] != self.batch:
+            self._resize(obs.shape[0])
+        if episode_start is not None:
+            self.reset(np.asarray(episode_start, bool).reshape(self.batch))
+        sensed = self.layout.decode(obs)
+        actions = np.clip(self._act(sensed), -1.0, 1.0).astype(np.float32)
+        self.steps += 1
+        return (actions[0] if single else actions), state
+
+    @property
+    def time(self) -> np.ndarray:
+        """Each env's mission time as the policy counts it (s)."""
+        return self.steps * self.dt
+
+    def _act(self, sensed: dict) -> np.ndarray:
+        raise NotImplementedError
+
+
+class ExtremaSeekingPolicy(ScriptedPolicy):
+    """Eq 11 on the eq 9 gradient estimate: static and moving sources (Sec. IV)."""
+
+    def __init__(self, layout, dt, d_extrema: float = 1.0, **_) -> None:
+        super().__init__(layout, dt, 3)
+        if d_extrema not in (1, -1, 1.0, -1.0):
+            raise ValueError(f"d_extrema must be +1 or -1, got {d_extrema!r}")
+        self.d_extrema = float(d_extrema)
+
+    def _act(self, sensed):
+        return P.extrema_direction(sensed["gradient"], self.d_extrema)
+
+
+class IsosurfaceNavigationPolicy(ScriptedPolicy):
+    """Eqs 12-13: reach the ``s_des`` isosurface, then orbit ``n_hat`` within it (Sec. V.A)."""
+
+    def __init__(self, layout, dt, d_orbit: float = 1.0, K_surf: float = 30.0, **_) -> None:
+        super().__init__(layout, dt, 3)
+        self.d_orbit, self.K_surf = float(d_orbit), float(K_surf)
+
+    def _act(self, sensed):
+        s_cluster = sensed["readings"].mean(axis=-1)
+        return P.isosurface_direction(sensed["gradient"], s_cluster, sensed["s_des"],
+                                      sensed["n_hat"], self.d_orbit, self.K_surf)  # fmt: skip
+
+
+class MappingState(IntEnum):
+    """Fig. 15."""
+
+    LOCATE_SURFACE = 1
+    MAP_SLICES = 2
+    DONE = 3
+
+
+class IsosurfaceMappingPolicy(ScriptedPolicy):
+    """Fig. 15's mission: State 1 (eqs 12-13) then State 2 (eqs 14-16) with Transitions A-C.
+
+    The transitions run ``an_envs.missions.MappingTracker`` on measured quantities: the measured
+    cluster point, the mean reading, the eq 9 gradient and, for the travel direction, the
+    cluster's own previous velocity command.
+    """
+
+    TABLE = {
+        (MappingState.LOCATE_SURFACE, "A: surface reached (eq 17)"): MappingState.MAP_SLICES,
+        (MappingState.MAP_SLICES, "C: mapping complete (eq 22)"): MappingState.DONE,
+    }
+
+    def __init__(self, layout, dt, params: MappingParams, speed: float, d_orbit=1.0,
+                 K_surf=30.0, K_n=0.05, **_) -> None:  # fmt: skip
+        super().__init__(layout, dt, 3)
+        self.params, self.speed = params, float(speed)
+        self.d_orbit, self.K_surf, self.K_n = float(d_orbit), float(K_surf), float(K_n)
+        self.machine = StateMachine(MappingState, self.TABLE, MappingState.LOCATE_SURFACE, 0)
+        self.slice_log: list[tuple[int, float, float]] = []
+
+    def _allocate(self, batch):
+        self.tracker = MappingTracker(self.params, batch)
+        self.machine.resize(batch)
+
+    def _clear(self, mask):
+        self.tracker.reset(mask)
+        self.machine.reset(mask)
+
+    def _act(self, sensed):
+        g, p_b = sensed["gradient"], sensed["position"]
+        s_cluster = sensed["readings"].mean(axis=-1)
+        velocity = sensed["previous_action"] * self.speed
+        events = self.tracker.update(p_b, velocity, s_cluster, g)
+        t = self.time
+        self.machine.fire("A: surface reached (eq 17)", events["surface_reached"], t)
+        for env in np.flatnonzero(events["slice_completed"]):
+            self.slice_log.append((int(env), float(t[env]), float(self.tracker.n_des[env])))
+        self.machine.fire("C: mapping complete (eq 22)", events["mapping_complete"], t)
+        n_hat = self.params.unit_n
+        locate = P.isosurface_direction(g, s_cluster, self.params.s_des, n_hat, self.d_orbit,
+                                        self.K_surf)  # fmt: skip
+        slices = P.mapping_direction(g, s_cluster, self.params.s_des, n_hat, self.tracker.n_des,
+                                     p_b, self.d_orbit, self.K_surf, self.K_n)  # fmt: skip
+        state = self.machine.state[:, None]
+        return np.where(state == MappingState.LOCATE_SURFACE, locate,
+                        np.where(state == MappingState.MAP_SLICES, slices, 0.0))  # fmt: skip
+
+
+class PlumeState(IntEnum):
+    """Fig. 23."""
+
+    LOCATE_PLUME = 1
+    FOLLOW_OUTWARD = 2
+    REACQUIRE = 3
+    DONE = 4
+
+
+class PlumeFollowingPolicy(ScriptedPolicy):
+    """Fig. 23's mission: locate (eq 23 with x negated), follow (eqs 23-26), reacquire (eq 28).
+
+    Transitions: A1 needs eq 29 (differentials below ``delta_threshold``), eq 27 (prominence above
+    ``s_prom``) and eqs 30-31 (cluster yaw within ``psi_threshold`` of the downstream heading);
+    B is ``0 < prominence < s_term`` (eq 36 as read in docs/paper-notes.md); C1 is eq 34, C2 eq 35.
+    At the end the cluster holds position and attitude (zero action).
+    """
+
+    TABLE = {
+        (PlumeState.LOCATE_PLUME, "A1: plume acquired (eqs 27, 29-31)"): PlumeState.FOLLOW_OUTWARD,
+        (PlumeState.FOLLOW_OUTWARD, "C1: plume lost (eq 34)"): PlumeState.REACQUIRE,
+        (PlumeState.REACQUIRE, "C2: plume regained (eq 35)"): PlumeState.FOLLOW_OUTWARD,
+        (PlumeState.FOLLOW_OUTWARD, "B: plume ended (eq 36)"): PlumeState.DONE,
+    }
+
+    def __init__(self, layout, dt, rot_speed: float, s_prom=20.0, s_term=2.0,
+                 delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5,
+                 **_) -> None:  # fmt: skip
+        super().__init__(layout, dt, 5)
+        self.rot_speed = float(rot_speed)
+        self.s_prom, self.s_term = float(s_prom), float(s_term)
+        self.delta_threshold, self.psi_threshold = float(delta_threshold), float(psi_threshold)
+        self.K_rot_hold = float(K_rot_hold)
+        self.machine = StateMachine(PlumeState, self.TABLE, PlumeState.LOCATE_PLUME, 0)
+
+    def _allocate(self, batch):
+        self.machine.resize(batch)
+        self.hold = np.zeros((batch, 3))
+
+    def _clear(self, mask):
+        self.machine.reset(mask)
+
+    def downstream_heading(self, s, attitude) -> np.ndarray:
+        """Eq 31: ``atan2(-D_y, -D_x)`` of eq 29's differentials rotated to the global frame."""
+        d = P.to_global(P.plume_differentials(s), attitude)
+        return np.arctan2(-d[..., 1], -d[..., 0])
+
+    def _act(self, sensed):
+        s, att = sensed["readings"], sensed["attitude"]
+        t = self.time
+        prom = plume_prominence(s)
+        diff = np.linalg.norm(P.plume_differentials(s), axis=-1)
+        aligned = (
+            np.abs(wrap_angle(self.downstream_heading(s, att) - att[:, 2])) < self.psi_threshold
+        )
+        m = self.machine
+        m.fire("A1: plume acquired (eqs 27, 29-31)",
+               (diff < self.delta_threshold) & (prom > self.s_prom) & aligned, t)  # fmt: skip
+        ended = m.fire("B: plume ended (eq 36)", (prom > 0) & (prom < self.s_term), t)
+        lost = m.fire("C1: plume lost (eq 34)", (prom <= 0) & ~ended, t)
+        self.hold[lost] = att[lost]
+        m.fire("C2: plume regained (eq 35)", (prom > 0) & ~lost, t)
+        state = m.state
+        ascend = (state == PlumeState.LOCATE_PLUME) | (state == PlumeState.REACQUIRE)
+        v = P.to_global(P._unit(P.plume_translation(s, ascend)), att)
+        rates = P.plume_rotation(s)[:, 1:]
+        hold = self.K_rot_hold * wrap_angle(self.hold[:, 1:] - att[:, 1:]) / self.rot_speed
+        rates = np.where((state == PlumeState.REACQUIRE)[:, None], hold, rates)  # eq 28
+        action = np.concatenate([v, rates], axis=-1)
+        return np.where((state == PlumeState.DONE)[:, None], 0.0, action)

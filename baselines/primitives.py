@@ -1,0 +1,83 @@
+"""The paper's adaptive-navigation primitives as batched functions of sensed quantities.
+
+Each returns a *unit* direction (or normalised rates); the env scales actions by its speeds, so
+``S`` of eqs 11, 13, 16 and 25 and ``R`` of eq 26 are the env's ``speed`` and ``rot_speed``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from an_envs.cluster.frames import frame_from_euler
+from an_envs.gradient import estimate_gradient  # noqa: F401  (eq 9, re-exported)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
+
+
+def extrema_direction(gradient: np.ndarray, d_extrema: float = 1.0) -> np.ndarray:
+    """Eq 11: ``d_extrema g / |g|`` (+1 climbs to a maximum, -1 descends to a minimum)."""
+    return d_extrema * _unit(gradient)
+
+
+def isosurface_direction(gradient, s_cluster, s_des, n_hat, d_orbit=1.0, K_surf=30.0):
+    """Eqs 12-13: orbit ``n_hat`` within the surface, corrected toward ``s_des`` along ``g``."""
+    tangent = _unit(np.cross(gradient, n_hat))
+    v = d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
+    return _unit(v)
+
+
+def mapping_direction(gradient, s_cluster, s_des, n_hat, n_des, p_b, d_orbit=1.0, K_surf=30.0,
+                      K_n=0.05):  # fmt: skip
+    """Eqs 14-16: isosurface navigation plus ``K_n (n_des - P_B_proj) n_hat`` (eq 15)."""
+    n = np.asarray(n_hat, float)
+    tangent = _unit(np.cross(gradient, n))
+    proj = p_b @ n
+    v = (d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
+         + K_n * (n_des - proj)[..., None] * n)  # fmt: skip
+    return _unit(v)
+
+
+def plume_differentials(s: np.ndarray) -> np.ndarray:
+    """Eq 29's differentials in the cluster frame: front-back, +Y minus -Y, +Z minus -Z."""
+    s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
+    return np.stack([
+        (s3 + s5) / 2 - (s2 + s4) / 2,
+        (s2 + s3) / 2 - (s4 + s5) / 2,
+        (s8 + s9) / 2 - (s6 + s7) / 2,
+    ], axis=-1)  # fmt: skip
+
+
+def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
+    """Eq 23's ``D_tran`` (cluster frame), with the x component negated where ``ascend``.
+
+    ``ascend`` marks States 1 and 3 (locate, reacquire), which climb along ``X_C``.
+    """
+    s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
+    d = np.stack([
+        np.sign((s2 - s3) + (s4 - s5)),
+        np.sign((s2 - s4) + (s3 - s5)),
+        np.sign((s8 - s6) + (s9 - s7)),
+    ], axis=-1)  # fmt: skip
+    d[..., 0] = np.where(ascend, -d[..., 0], d[..., 0])
+    return d
+
+
+def plume_rotation(s: np.ndarray) -> np.ndarray:
+    """Eq 24's ``D_rot`` (roll, pitch, yaw), normalised as in eq 26."""
+    s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
+    d = np.stack([
+        np.zeros_like(s2),
+        np.sign((s7 - s9) - (s6 - s8)),
+        np.sign((s3 - s5) - (s2 - s4)),
+    ], axis=-1)  # fmt: skip
+    return _unit(d)
+
+
+def to_global(v_cluster: np.ndarray, attitude: np.ndarray) -> np.ndarray:
+    """A cluster-frame vector (..., 3) in the global frame, for attitude (phi, theta, psi)."""
+    x, y, z = frame_from_euler(attitude[..., 0], attitude[..., 1], attitude[..., 2])
+    axes = np.stack([np.stack(a, axis=-1) for a in (x, y, z)], axis=-2)  # (..., 3 axes, 3)
+    return np.einsum("...i,...ij->...j", v_cluster, axes)

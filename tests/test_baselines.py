@@ -1,0 +1,163 @@
+"""Scripted baselines: primitives, state machines, the SB3 predict API."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import an_envs  # noqa: F401
+import baselines
+from an_envs.envs.spaces import ObservationLayout
+from an_envs.missions import MappingParams
+from baselines import primitives as P
+from baselines.policies import MappingState, PlumeState
+
+
+def test_extrema_direction_climbs_or_descends_the_gradient():
+    g = np.array([[3.0, 4.0, 0.0]])
+    np.testing.assert_allclose(P.extrema_direction(g), [[0.6, 0.8, 0.0]])
+    np.testing.assert_allclose(P.extrema_direction(g, -1.0), [[-0.6, -0.8, 0.0]])
+    np.testing.assert_array_equal(P.extrema_direction(np.zeros((1, 3))), 0.0)
+
+
+def test_isosurface_direction_is_tangent_on_the_surface_and_corrective_off_it():
+    g = np.array([[0.0, 0.0, 1.0]])  # gradient along +z, n_hat along +x
+    on = P.isosurface_direction(g, np.array([7.0]), 7.0, np.array([1.0, 0, 0]))
+    np.testing.assert_allclose(on, [[0.0, 1.0, 0.0]])  # (g x n) / |g x n|, d_orbit = +1
+    below = P.isosurface_direction(g, np.array([6.0]), 7.0, np.array([1.0, 0, 0]), K_surf=1.0)
+    assert below[0, 2] > 0  # s < s_des: move up the gradient
+
+
+def test_mapping_direction_pulls_toward_the_slice_plane():
+    g = np.array([[1.0, 0.0, 0.0]])
+    v = P.mapping_direction(g, np.array([8.0]), 8.0, np.array([0, 0, 1.0]), np.array([540.0]),
+                            np.array([[0.0, 0.0, 650.0]]), K_n=0.05)  # fmt: skip
+    assert v[0, 2] < 0  # n_des below P_B_proj: eq 14's third term points down n_hat
+
+
+def test_plume_differential_signs_follow_eq_23():
+    s = np.zeros((1, 9))
+    s[0, [1, 3]] = 5.0  # back robots 2, 4 read higher than front 3, 5: descend along +X_C
+    np.testing.assert_array_equal(P.plume_translation(s, np.array([False]))[0, 0], 1.0)
+    np.testing.assert_array_equal(P.plume_translation(s, np.array([True]))[0, 0], -1.0)
+    s = np.zeros((1, 9))
+    s[0, [1, 2]] = 5.0  # +Y_C robots 2, 3 higher
+    assert P.plume_translation(s, np.array([False]))[0, 1] == 1.0
+    s = np.zeros((1, 9))
+    s[0, 2] = 5.0  # front-left higher than back-left: yaw toward +Y_C (eq 24)
+    assert P.plume_rotation(s)[0, 2] > 0
+
+
+def make_plume_policy(env):
+    return baselines.for_env(env)
+
+
+def test_plume_state_machine_transitions_on_crafted_readings():
+    env = gym.make("an_envs/PlumeFollowing-v0")
+    pol = make_plume_policy(env)
+    layout = pol.layout
+    obs = np.zeros(layout.size, np.float32)
+
+    def step(readings, yaw=0.0):
+        o = obs.copy()
+        o[layout.slices["readings"]] = np.asarray(readings) / layout.reading_scale
+        o[layout.slices["attitude"]] = np.array([0.0, 0.0, yaw]) / np.pi
+        pol.predict(o)
+        return PlumeState(pol.machine.state[0])
+
+    ring = np.full(9, 50.0)
+    # Robot 1 30 above the ring; back plane reads 4 more than the front: aligned downstream.
+    centred = ring.copy()
+    centred[0] = 80.0
+    centred[[2, 4, 6, 8]] -= 4.0
+    upstream = ring.copy()
+    upstream[0] = 80.0
+    upstream[[2, 4, 6, 8]] += 4.0  # the front reads higher: X_C points at the source
+    assert step(ring) == PlumeState.LOCATE_PLUME  # no prominence
+    assert step(upstream, yaw=0.7) == PlumeState.LOCATE_PLUME  # eqs 30-31 fail
+    assert step(centred) == PlumeState.FOLLOW_OUTWARD  # A1
+    lost = ring.copy()
+    lost[0] = 40.0
+    assert step(lost) == PlumeState.REACQUIRE  # C1: s1 <= max(s2, s4, s6, s8)
+    assert step(centred) == PlumeState.FOLLOW_OUTWARD  # C2
+    faint = ring.copy()
+    faint[0] = 51.0
+    assert step(faint) == PlumeState.DONE  # B: 0 < prominence < s_term
+    a, _ = pol.predict(obs)
+    np.testing.assert_array_equal(a, 0.0)  # holds position and attitude
+    causes = [rec.cause.split(":")[0] for rec in pol.machine.log]
+    assert causes == ["A1", "C1", "C2", "B"]
+
+
+def test_mapping_state_machine_runs_transition_a_then_c():
+    env = gym.make("an_envs/IsosurfaceMapping-v0")
+    pol = baselines.for_env(env)
+    lay = pol.layout
+    obs = np.zeros(lay.size, np.float32)
+    obs[lay.slices["readings"]] = 8.0 / lay.reading_scale  # on the s = 8 surface
+    g = np.array([1.0, 0.0, 0.0]) * lay.length_scale / lay.reading_scale
+    obs[lay.slices["gradient"]] = g
+    pol.predict(obs)
+    assert pol.machine.state[0] == MappingState.MAP_SLICES
+    obs[lay.slices["gradient"]] = np.array([0.0, 0.0, 1.0]) * lay.length_scale / lay.reading_scale
+    a, _ = pol.predict(obs)
+    assert pol.machine.state[0] == MappingState.DONE
+    np.testing.assert_array_equal(a, 0.0)
+
+
+def test_batched_predict_keeps_per_env_memory_and_episode_start_clears_it():
+    env = gym.make("an_envs/IsosurfaceMapping-v0")
+    pol = baselines.for_env(env)
+    lay = pol.layout
+    obs = np.zeros((3, lay.size), np.float32)
+    obs[:, lay.slices["gradient"]] = 0.1
+    obs[0, lay.slices["readings"]] = 8.0 / lay.reading_scale  # only env 0 is on the surface
+    actions, _ = pol.predict(obs)
+    assert actions.shape == (3, 3) and actions.dtype == np.float32
+    np.testing.assert_array_equal(pol.machine.state, [2, 1, 1])
+    pol.predict(obs, episode_start=np.array([True, False, False]))
+    assert pol.machine.state[0] == MappingState.MAP_SLICES  # cleared, then on the surface again
+    obs[0, lay.slices["readings"]] = 0.0
+    pol.predict(obs, episode_start=np.array([True, False, False]))
+    assert pol.machine.state[0] == MappingState.LOCATE_SURFACE
+
+
+def test_policies_act_only_on_observations():
+    env = gym.make("an_envs/SourceSeeking-v0")
+    pol = baselines.for_env(env)
+    assert isinstance(pol.layout, ObservationLayout)
+    assert not hasattr(pol, "engine") and not hasattr(pol, "env")
+
+
+def test_source_seeking_baseline_with_sb3_evaluate_policy():
+    evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
+    env = gym.make("an_envs/SourceSeeking-v0")
+    pol = baselines.for_env(env)
+    rewards, lengths = evaluation.evaluate_policy(pol, env, n_eval_episodes=2,
+                                                  return_episode_rewards=True)  # fmt: skip
+    assert all(r > 100.0 for r in rewards)  # reached the source: progress + bonus
+    assert all(n < 6000 for n in lengths)
+
+
+@pytest.mark.parametrize("env_id", ["an_envs/SourceSeeking-v0", "an_envs/MovingSourceSeeking-v0",
+                                    "an_envs/IsosurfaceNavigation-v0"])  # fmt: skip
+def test_baseline_succeeds_on_its_task(env_id):
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    pol = baselines.for_env(env)
+    while True:
+        action, _ = pol.predict(obs)
+        obs, _, term, trunc, info = env.step(action)
+        if term or trunc:
+            break
+    assert info["is_success"]
+
+
+def test_for_env_needs_cluster_actions_and_a_known_task():
+    with pytest.raises(ValueError, match="action_mode"):
+        baselines.for_env(gym.make("an_envs/SourceSeeking-v0", action_mode="robot"))
+
+
+def test_mapping_params_come_from_the_env():
+    env = gym.make("an_envs/IsosurfaceMapping-v0", s_des=7.0, n_hat=(1, 0, 0), delta_n=-100.0)
+    pol = baselines.for_env(env)
+    assert pol.params == MappingParams(s_des=7.0, n_hat=(1, 0, 0), delta_n=-100.0)
