@@ -30,7 +30,8 @@ class MappingParams:
         delta_threshold: eq 19's tolerance on the distance between a slice's start and end (m).
         rho_threshold: eq 20's tolerance on the angle between a slice's start and end (rad).
         gamma_threshold: eq 22's tolerance on the angle between the gradient and ``n_hat`` (rad).
-        min_speed: planar speed (m/s) below which travel direction is not integrated.
+        min_chord: travel direction is taken from chords of the path at least this long (m), so
+            position noise cannot flip it.
     """
 
     s_des: float = 8.0
@@ -41,14 +42,14 @@ class MappingParams:
     delta_threshold: float = 50.0
     rho_threshold: float = np.deg2rad(10.0)
     gamma_threshold: float = np.deg2rad(10.0)
-    min_speed: float = 0.3
+    min_chord: float = 10.0
 
     def __post_init__(self) -> None:
         n = np.asarray(self.n_hat, float)
         if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0.0:
             raise ValueError(f"MappingParams.n_hat must be a non-zero 3-vector, got {self.n_hat!r}")
         for name in ("s_threshold", "n_threshold", "delta_threshold", "rho_threshold",
-                     "gamma_threshold"):  # fmt: skip
+                     "gamma_threshold", "min_chord"):  # fmt: skip
             positive(f"MappingParams.{name}", getattr(self, name))
         if not np.isfinite(self.delta_n) or self.delta_n == 0.0:
             raise ValueError(f"MappingParams.delta_n must be non-zero, got {self.delta_n!r}")
@@ -72,8 +73,9 @@ class MappingTracker:
 
     State 1 (``LOCATE``) ends by Transition A (eq 17), setting ``n_des = P_B_proj`` (eq 15). In
     State 2 (``MAP``) a slice starts once eqs 17 and 18 hold; it is complete (Transition B) when the
-    cluster's travel direction in the slice plane has turned one full revolution about ``n_hat``
-    (``| |turned| - 2 pi | < rho_threshold``, eq 20) and the cluster is back within
+    cluster's travel direction in the slice plane (along chords of at least ``min_chord``) has
+    turned one full revolution about ``n_hat`` (``|turned| >= 2 pi - rho_threshold``, eq 20)
+    and the cluster is back within
     ``delta_threshold`` of the slice's start (eq 19); then ``n_des += delta_n`` (eq 21). Transition
     C (eq 22) ends the mission when the gradient is within ``gamma_threshold`` of ``n_hat``.
     """
@@ -90,16 +92,17 @@ class MappingTracker:
         self.turned = np.zeros(batch)
         self.prev_dir = np.zeros((batch, 2))
         self.has_dir = np.zeros(batch, bool)
+        self.anchor = np.zeros((batch, 2))
         self.slices = np.zeros(batch, int)
 
     def reset(self, mask: np.ndarray) -> None:
         """Restart the mission for the clusters in ``mask``."""
         for name in ("phase", "n_des", "started", "start_pos", "turned", "prev_dir", "has_dir",
-                     "slices"):  # fmt: skip
+                     "anchor", "slices"):  # fmt: skip
             getattr(self, name)[mask] = 0
 
-    def update(self, p_b, velocity, s_cluster, gradient) -> dict[str, np.ndarray]:
-        """Advance on one step's cluster point, velocity, mean reading and gradient (all (B, ...)).
+    def update(self, p_b, s_cluster, gradient) -> dict[str, np.ndarray]:
+        """Advance on one step's cluster point, mean reading and gradient (all (B, ...)).
 
         Returns:
             Boolean events ``surface_reached`` (A), ``slice_started``, ``slice_completed`` (B) and
@@ -116,23 +119,28 @@ class MappingTracker:
         on_plane = np.abs(self.n_des - proj) < p.n_threshold  # eq 18
         start = mapping & ~self.started & on_surface & on_plane
         self.started |= start
+        planar_pos = np.stack([p_b @ self.e1, p_b @ self.e2], axis=-1)
         self.start_pos[start] = p_b[start]
         self.turned[start] = 0.0
         self.has_dir[start] = False
+        self.anchor[start] = planar_pos[start]
 
-        planar = np.stack([velocity @ self.e1, velocity @ self.e2], axis=-1)
-        speed = np.linalg.norm(planar, axis=-1)
-        moving = self.started & (speed > p.min_speed)
-        unit = planar / np.maximum(speed, 1e-12)[:, None]
+        chord = planar_pos - self.anchor
+        length = np.linalg.norm(chord, axis=-1)
+        moving = self.started & (length >= p.min_chord)
+        unit = chord / np.maximum(length, 1e-12)[:, None]
         cross = self.prev_dir[:, 0] * unit[:, 1] - self.prev_dir[:, 1] * unit[:, 0]
         dot = np.sum(self.prev_dir * unit, axis=-1)
         turn = np.where(moving & self.has_dir, np.arctan2(cross, dot), 0.0)
         self.turned = self.turned + turn
         self.prev_dir = np.where(moving[:, None], unit, self.prev_dir)
+        self.anchor = np.where(moving[:, None], planar_pos, self.anchor)
         self.has_dir |= moving
 
         delta = np.linalg.norm(p_b - self.start_pos, axis=-1)
-        full_turn = np.abs(np.abs(self.turned) - 2.0 * np.pi) < p.rho_threshold  # eq 20
+        # eq 20: the travel direction is back within rho of its start after a full revolution
+        # (checked as "turned at least 2 pi - rho", so coarse chords cannot skip the window)
+        full_turn = np.abs(self.turned) >= 2.0 * np.pi - p.rho_threshold
         done_slice = self.started & full_turn & (delta < p.delta_threshold)  # eq 19
         self.slices = self.slices + done_slice
         self.n_des = np.where(done_slice, self.n_des + p.delta_n, self.n_des)  # eq 21

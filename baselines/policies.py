@@ -114,8 +114,7 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
     """Fig. 15's mission: State 1 (eqs 12-13) then State 2 (eqs 14-16) with Transitions A-C.
 
     The transitions run ``an_envs.missions.MappingTracker`` on measured quantities: the measured
-    cluster point, the mean reading, the eq 9 gradient and, for the travel direction, the
-    cluster's own previous velocity command.
+    cluster point, the mean reading and the eq 9 gradient.
     """
 
     TABLE = {
@@ -142,8 +141,7 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
     def _act(self, sensed):
         g, p_b = sensed["gradient"], sensed["position"]
         s_cluster = sensed["readings"].mean(axis=-1)
-        velocity = sensed["previous_action"] * self.speed
-        events = self.tracker.update(p_b, velocity, s_cluster, g)
+        events = self.tracker.update(p_b, s_cluster, g)
         t = self.time
         self.machine.fire("A: surface reached (eq 17)", events["surface_reached"], t)
         for env in np.flatnonzero(events["slice_completed"]):

@@ -16,17 +16,16 @@ def orbit(tracker, z, radius=80.0, steps=400, s=8.0, turns=1.0, gradient=(1.0, 0
     for k in range(steps + 1):
         a = start + 2 * np.pi * turns * k / steps
         p = np.array([[radius * np.cos(a), radius * np.sin(a), z]])
-        v = np.array([[-np.sin(a), np.cos(a), 0.0]]) * 4.0
-        events.append(tracker.update(p, v, np.array([s]), np.array([gradient])))
+        events.append(tracker.update(p, np.array([s]), np.array([gradient])))
     return events
 
 
 def test_transition_a_sets_n_des_to_the_projection_on_arrival():
     tr = MappingTracker(PARAMS, 1)
     p = np.array([[0.0, 0.0, 650.0]])
-    ev = tr.update(p, np.zeros((1, 3)), np.array([7.0]), np.array([[1.0, 0, 0]]))
+    ev = tr.update(p, np.array([7.0]), np.array([[1.0, 0, 0]]))
     assert not ev["surface_reached"][0] and tr.phase[0] == LOCATE  # |8 - 7| > 0.25
-    ev = tr.update(p, np.zeros((1, 3)), np.array([7.9]), np.array([[1.0, 0, 0]]))
+    ev = tr.update(p, np.array([7.9]), np.array([[1.0, 0, 0]]))
     assert ev["surface_reached"][0] and tr.phase[0] == MAP and tr.n_des[0] == 650.0
 
 
@@ -42,7 +41,7 @@ def test_transition_b_needs_a_full_revolution_back_near_the_start():
 
 def test_no_slice_while_off_the_plane_or_off_the_surface():
     tr = MappingTracker(PARAMS, 1)
-    tr.update(np.array([[80.0, 0, 650.0]]), np.zeros((1, 3)), np.array([8.0]), np.zeros((1, 3)))
+    tr.update(np.array([[80.0, 0, 650.0]]), np.array([8.0]), np.zeros((1, 3)))
     off_plane = orbit(tr, 700.0)  # 50 m from n_des = 650: eq 18 fails, the slice never starts
     assert not any(e["slice_started"][0] for e in off_plane)
     off_surface = orbit(tr, 650.0, s=9.0)  # eq 17 fails
@@ -53,12 +52,23 @@ def test_transition_c_when_gradient_aligns_with_n_hat():
     tr = MappingTracker(PARAMS, 2)
     p = np.array([[0.0, 0.0, 20.0], [0.0, 0.0, 20.0]])
     s = np.array([8.0, 8.0])
-    tr.update(p, np.zeros((2, 3)), s, np.array([[1.0, 0, 0], [1.0, 0, 0]]))
+    tr.update(p, s, np.array([[1.0, 0, 0], [1.0, 0, 0]]))
     tilt = np.deg2rad([5.0, 30.0])  # within and beyond gamma_threshold = 10 deg
     g = np.stack([np.sin(tilt), np.zeros(2), np.cos(tilt)], axis=-1)
-    ev = tr.update(p, np.zeros((2, 3)), s, g)
+    ev = tr.update(p, s, g)
     np.testing.assert_array_equal(ev["mapping_complete"], [True, False])
     np.testing.assert_array_equal(tr.phase, [DONE, MAP])
+
+
+def test_noisy_positions_do_not_fake_or_spoil_revolutions():
+    tr = MappingTracker(PARAMS, 1)
+    rng = np.random.default_rng(0)
+    done = 0
+    for k in range(801):  # two noisy revolutions of an 80 m circle
+        a = 2 * np.pi * 2 * k / 800
+        p = np.array([[80 * np.cos(a), 80 * np.sin(a), 650.0]]) + rng.normal(0, 2.0, (1, 3))
+        done += tr.update(p, np.array([8.0]), np.array([[1.0, 0, 0]]))["slice_completed"][0]
+    assert done == 1  # the second revolution happens off the next plane (n_des = 540)
 
 
 def test_bad_mapping_params():

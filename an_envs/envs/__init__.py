@@ -27,7 +27,7 @@ MAX_EPISODE_STEPS = {
     "SourceSeeking": 8000,  # 800 s: trial IV reaches the source near 530 s (Fig. 7)
     "MovingSourceSeeking": 8000,  # 800 s: the paper catches the source near 390 s
     "IsosurfaceNavigation": 6000,  # 600 s: the surface is reached near 200 s (Fig. 13)
-    "IsosurfaceMapping": 30000,  # 3000 s: several slices at 4 m/s
+    "IsosurfaceMapping": 50000,  # 5000 s: Scenario A takes 6 slices and ends near 3300 s
     "PlumeFollowing": 6000,  # 600 s: plume 1 ends near 163 s, plume 2 near 179 s
 }
 

@@ -217,8 +217,9 @@ IsosurfaceMappingEnv = _task_class(
     "``an_envs.missions.MappingTracker``), +0.2 on reaching the surface, -0.01 x surface error "
     "over s_des per step, +10 on Transition C. ``info`` carries ``slices_completed`` and "
     "``n_des``.",
-    start_doc="        B uniform in x, y in [-100, 100], z in [700, 780] m, above the s = 8 dome; "
-    "speed 4 m/s. Workspace x, y in [-500, 500], z in [-200, 800].",
+    start_doc="        B uniform in x in [-250, -150], y in [-50, 50], z in [630, 650] m, beside the "
+    "s = 8 dome near its top (Scenario A arrives at 650 m); speed 4 m/s. Workspace x, y in "
+    "[-500, 500], z in [-200, 800].",
 )
 
 PlumeFollowingEnv = _task_class(

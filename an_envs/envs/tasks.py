@@ -7,6 +7,7 @@ native vector env and the PettingZoo env alike.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -241,19 +242,30 @@ class IsosurfaceMapping(Task):
         self.K_surf = non_negative("K_surf", K_surf)
         self.K_n = non_negative("K_n", K_n)
 
+    #: The env judges slices on ground truth with this many times the mission's rho and delta
+    #: tolerances: a policy that completes a slice on its own (noisy) measurements and moves on
+    #: is a few degrees ahead or behind the truth, and must still be credited.
+    JUDGE_TOLERANCE = 2.0
+
     def bind(self, field, batch):
         super().bind(field, batch)
-        self.tracker = MappingTracker(self.params, batch)
+        p = self.params
+        judge = dataclasses.replace(
+            p, rho_threshold=self.JUDGE_TOLERANCE * p.rho_threshold,
+            delta_threshold=self.JUDGE_TOLERANCE * p.delta_threshold,
+        )  # fmt: skip
+        self.tracker = MappingTracker(judge, batch)
 
     def start_box(self):
-        return np.array([[-100.0, 100.0], [-100.0, 100.0], [700.0, 780.0]])
+        # Beside the s = 8 dome near its top (z = 661 m), as Scenario A arrives at 650 m.
+        return np.array([[-250.0, -150.0], [-50.0, 50.0], [630.0, 650.0]])
 
     def reset(self, mask, truth):
         self.tracker.reset(mask)
 
     def evaluate(self, truth, prev, dt):
         s_cluster = truth.readings.mean(axis=-1)
-        events = self.tracker.update(truth.point, truth.velocity, s_cluster, truth.gradient)
+        events = self.tracker.update(truth.point, s_cluster, truth.gradient)
         err = np.abs(self.s_des - s_cluster)
         success = events["mapping_complete"]
         reward = (
