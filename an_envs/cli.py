@@ -1,0 +1,66 @@
+"""The ``an-envs`` command line: list what ships, and fly a scenario.
+
+an-envs list
+an-envs run SCENARIO_OR_FILE [--policy scripted|random] [--seed N] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .envs import ENV_IDS
+from .fields import PAPER_FIELD_NAMES
+from .scenarios import SCENARIO_NAMES, ScenarioError, load_scenario
+
+
+def _list(_args) -> int:
+    print("tasks:")
+    for env_id in ENV_IDS:
+        print(f"  {env_id}")
+    print("scenarios:")
+    for name in SCENARIO_NAMES:
+        sc = load_scenario(name)
+        print(f"  {name:15s} {sc.task:22s} {sc.description}")
+    print("fields:")
+    for name in PAPER_FIELD_NAMES:
+        print(f"  {name}")
+    return 0
+
+
+def _run(args) -> int:
+    from baselines.runner import fly, write_outputs
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else Path("runs") / scenario.name
+    metrics, traj = fly(scenario, policy=args.policy, seed=args.seed)
+    paths = write_outputs(out, metrics, traj, scenario)
+    print(f"{scenario.name}: success={metrics['success']} sim_time={metrics['sim_time_s']:.1f} s "
+          f"wall={metrics['wall_time_s']:.1f} s")  # fmt: skip
+    for p in paths:
+        print(f"  wrote {p}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``an-envs`` console script."""
+    parser = argparse.ArgumentParser(prog="an-envs", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="tasks, shipped scenarios and field names").set_defaults(fn=_list)
+    run = sub.add_parser("run", help="fly a scenario and write metrics, trajectory and figures")
+    run.add_argument("scenario", help="a shipped scenario name or a TOML file")
+    run.add_argument("--policy", default="scripted", choices=["scripted", "random"])
+    run.add_argument("--seed", type=int, default=None, help="defaults to the scenario's seed")
+    run.add_argument("--out", default=None, help="output folder (default runs/<scenario>)")
+    run.set_defaults(fn=_run)
+    args = parser.parse_args(argv)
+    try:
+        return args.fn(args)
+    except ScenarioError as exc:
+        print(f"an-envs: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,234 @@
+"""Mission scenarios as TOML files: the paper's ship as package data (``SCENARIO_NAMES``).
+
+``load_scenario(name_or_path)`` validates a file against the schema in ``docs/scenarios.md``
+and returns a :class:`Scenario` whose ``env_kwargs`` go straight to ``gymnasium.make``. An unknown
+key, a wrong type or an out-of-range value raises ``ScenarioError`` naming the key and the file.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from dataclasses import dataclass, field
+from dataclasses import fields as dataclass_fields
+from importlib import resources
+from pathlib import Path
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+from ..envs.tasks import TASKS
+from ..fields import PAPER_FIELD_NAMES, D1Plume, Profile, SumField
+from ..sensors import SensorConfig
+from ..wind import WindConfig
+
+DATA = resources.files(__package__) / "data"
+SCENARIO_NAMES = tuple(sorted(p.name[:-5] for p in DATA.iterdir() if p.name.endswith(".toml")))
+
+TOP_KEYS = {"name", "task", "description", "duration", "dt", "seed", "field", "formation",
+            "start", "speeds", "mission", "wind", "noise", "paper"}  # fmt: skip
+PROFILE_KEYS = {f.name for f in dataclass_fields(Profile)}
+PLUME_KEYS = {"p1", "p2", "p3", "p4", "x_p", "y_p"}
+
+
+class ScenarioError(ValueError):
+    """A scenario file that does not fit the schema."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated mission: what to fly and for how long."""
+
+    name: str
+    task: str
+    duration: float
+    dt: float
+    seed: int
+    env_kwargs: dict
+    description: str = ""
+    source: str = ""
+    paper: dict = field(default_factory=dict)
+
+    @property
+    def env_id(self) -> str:
+        """The registered Gymnasium id."""
+        return f"an_envs/{self.task}-v0"
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Control steps in ``duration``."""
+        return max(1, round(self.duration / self.dt))
+
+
+def _number(value, key, src, *, positive=False, minimum=None, integer=False) -> float:
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if integer:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    if not ok or not math.isfinite(value):
+        kind = "an integer" if integer else "a number"
+        raise ScenarioError(f"{src}: {key} must be {kind}, got {value!r}")
+    if positive and value <= 0:
+        raise ScenarioError(f"{src}: {key} must be positive, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ScenarioError(f"{src}: {key} must be >= {minimum}, got {value!r}")
+    return value
+
+
+def _table(value, key, src) -> dict:
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{src}: [{key}] must be a table, got {value!r}")
+    return value
+
+
+def _vector(value, key, src, size=3) -> tuple:
+    if not isinstance(value, list) or len(value) != size:
+        raise ScenarioError(f"{src}: {key} must be a list of {size} numbers, got {value!r}")
+    return tuple(float(_number(v, key, src)) for v in value)
+
+
+def _unknown(table: dict, known: set, where: str, src: str) -> None:
+    extra = sorted(set(table) - known)
+    if extra:
+        raise ScenarioError(f"{src}: unknown key(s) {extra} in {where}; known: {sorted(known)}")
+
+
+def _degrees(table: dict) -> dict:
+    """``*_deg`` keys converted to radians under their plain names."""
+    out = {}
+    for k, v in table.items():
+        if k.endswith("_deg") and isinstance(v, int | float):
+            out[k[:-4]] = math.radians(v)
+        else:
+            out[k] = v
+    return out
+
+
+def _profile(value, key, src) -> Profile | float:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    table = _table(value, key, src)
+    _unknown(table, PROFILE_KEYS, key, src)
+    try:
+        return Profile(**{k: float(_number(v, f"{key}.{k}", src)) for k, v in table.items()})
+    except ValueError as exc:
+        raise ScenarioError(f"{src}: {key}: {exc}") from None
+
+
+def _field(value, src):
+    if isinstance(value, str):
+        if value not in PAPER_FIELD_NAMES:
+            raise ScenarioError(f"{src}: field {value!r} is not one of {list(PAPER_FIELD_NAMES)}")
+        return value
+    table = _table(value, "field", src)
+    _unknown(table, {"plumes"}, "[field]", src)
+    plumes = table.get("plumes")
+    if not isinstance(plumes, list) or not plumes:
+        raise ScenarioError(f"{src}: [field] needs a non-empty list 'plumes' of D1 plume tables")
+    out = []
+    for i, plume in enumerate(plumes):
+        where = f"field.plumes[{i}]"
+        plume = _table(plume, where, src)
+        _unknown(plume, PLUME_KEYS, where, src)
+        kwargs = {k: _profile(v, f"{where}.{k}", src) for k, v in plume.items() if k != "p4"}
+        p4 = _number(plume.get("p4", 1.0), f"{where}.p4", src, positive=True)
+        out.append(D1Plume(p4=float(p4), **kwargs))
+    return SumField(tuple(out))
+
+
+def _config_table(value, kind, key, src) -> dict:
+    table = _table(value, key, src)
+    known = {f.name for f in dataclass_fields(kind)}
+    _unknown(table, known, f"[{key}]", src)
+    out = {}
+    for k, v in table.items():
+        if isinstance(v, list):
+            out[k] = _vector(v, f"{key}.{k}", src)
+        elif isinstance(v, str):
+            out[k] = v
+        else:
+            out[k] = float(_number(v, f"{key}.{k}", src))
+    try:
+        kind(**out)
+    except ValueError as exc:
+        raise ScenarioError(f"{src}: [{key}]: {exc}") from None
+    return out
+
+
+def parse_scenario(data: dict, src: str) -> Scenario:
+    """Validate a parsed TOML document (``src`` names it in errors)."""
+    _unknown(data, TOP_KEYS, "the top level", src)
+    for key in ("name", "task", "duration"):
+        if key not in data:
+            raise ScenarioError(f"{src}: missing required key {key!r}")
+    name = data["name"]
+    if not isinstance(name, str):
+        raise ScenarioError(f"{src}: name must be a string, got {name!r}")
+    task = data["task"]
+    if task not in TASKS:
+        raise ScenarioError(f"{src}: task {task!r} is not one of {list(TASKS)}")
+    duration = float(_number(data["duration"], "duration", src, positive=True))
+    dt = float(_number(data.get("dt", 0.1), "dt", src, positive=True))
+    seed = int(_number(data.get("seed", 0), "seed", src, integer=True, minimum=0))
+    kwargs: dict = {"dt": dt}
+    if "field" in data:
+        kwargs["field"] = _field(data["field"], src)
+    task_params = set(inspect.signature(TASKS[task].__init__).parameters) - {"self"}
+    if "formation" in data:
+        formation = _table(data["formation"], "formation", src)
+        _unknown(formation, {"shape"}, "[formation]", src)
+        shape = _degrees(_table(formation.get("shape", {}), "formation.shape", src))
+        kwargs["shape"] = {k: float(_number(v, f"formation.shape.{k}", src))
+                           for k, v in shape.items()}  # fmt: skip
+    if "start" in data:
+        start = _table(data["start"], "start", src)
+        _unknown(start, {"position", "yaw_deg"}, "[start]", src)
+        pos = _vector(start.get("position"), "start.position", src)
+        yaw = math.radians(float(_number(start.get("yaw_deg", 0.0), "start.yaw_deg", src)))
+        kwargs["start"] = (*pos, yaw)
+    if "speeds" in data:
+        speeds = _table(data["speeds"], "speeds", src)
+        _unknown(speeds, {"speed", "rot_speed_deg"}, "[speeds]", src)
+        for k, v in _degrees(speeds).items():
+            kwargs[k] = float(_number(v, f"speeds.{k}", src, positive=True))
+    if "mission" in data:
+        mission = _table(data["mission"], "mission", src)
+        converted = _degrees(mission)
+        allowed = task_params - {"speed", "rot_speed", "workspace"}
+        for raw, k in zip(mission, converted):
+            if k not in allowed:
+                raise ScenarioError(
+                    f"{src}: unknown key {raw!r} in [mission] for task {task}; known: "
+                    f"{sorted(allowed)} (angles may be given in degrees as <name>_deg)"
+                )
+        for k, v in converted.items():
+            kwargs[k] = (_vector(v, f"mission.{k}", src) if isinstance(v, list)
+                         else float(_number(v, f"mission.{k}", src)))  # fmt: skip
+    if "wind" in data:
+        kwargs["wind"] = _config_table(data["wind"], WindConfig, "wind", src)
+    if "noise" in data:
+        kwargs["noise"] = _config_table(data["noise"], SensorConfig, "noise", src)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError(f"{src}: description must be a string")
+    paper = _table(data.get("paper", {}), "paper", src)
+    return Scenario(name, task, duration, dt, seed, kwargs, description, src, paper)
+
+
+def load_scenario(spec: str | Path) -> Scenario:
+    """A shipped scenario by name, or a TOML file by path."""
+    path = Path(spec)
+    if not path.suffix:
+        if str(spec) not in SCENARIO_NAMES:
+            raise ScenarioError(f"unknown scenario {str(spec)!r}; shipped: {list(SCENARIO_NAMES)}")
+        text, src = (DATA / f"{spec}.toml").read_text(), f"{spec}.toml"
+    else:
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        text, src = path.read_text(), str(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{src}: not valid TOML: {exc}") from None
+    return parse_scenario(data, src)

@@ -1,0 +1,214 @@
+"""Fly a scenario with a policy, record its trajectory, compute its metrics, draw its figures."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import an_envs  # noqa: F401  (registers the ids)
+from an_envs.scenarios import Scenario
+
+from . import for_env
+
+
+def make_env(scenario: Scenario, render_mode=None):
+    """The scenario's env, with its duration as the time limit."""
+    return gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps,
+                    render_mode=render_mode, **scenario.env_kwargs)  # fmt: skip
+
+
+def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
+    """Run one episode; returns ``(metrics, trajectory)``."""
+    seed = scenario.seed if seed is None else int(seed)
+    env = make_env(scenario)
+    engine = env.unwrapped.engine
+    obs, info = env.reset(seed=seed)
+    if policy == "scripted":
+        agent = for_env(env)
+    elif policy == "random":
+        agent = None
+        env.action_space.seed(seed)
+    else:
+        raise ValueError(f"policy must be 'scripted' or 'random', got {policy!r}")
+    rec = {k: [] for k in ("t", "true_pos", "meas_pos", "readings", "true_readings", "action",
+                           "lengths", "state", "gradient", "velocity", "point", "n_des",
+                           "slices")}  # fmt: skip
+    tic = time.perf_counter()
+    terminated = truncated = False
+    while not (terminated or truncated):
+        if agent is None:
+            action = env.action_space.sample()
+        else:
+            action, _ = agent.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        sensed = engine.observation_parts()
+        rec["t"].append(float(info["sim_time"]))
+        rec["true_pos"].append(engine.sim.state.pos[0].copy())
+        rec["meas_pos"].append(engine.sim.measurement.pos[0].copy())
+        rec["readings"].append(engine.sim.measurement.reading[0].copy())
+        rec["true_readings"].append(np.asarray(info["true_readings"]).copy())
+        rec["action"].append(np.asarray(action, float).copy())
+        rec["lengths"].append(np.asarray(info["true_cluster"])[engine.kin.length_index])
+        machine = getattr(agent, "machine", None)
+        rec["state"].append(int(machine.state[0]) if machine is not None else 0)
+        rec["gradient"].append(sensed["gradient"][0] * engine.reading_scale / engine.length_scale)
+        rec["velocity"].append(engine.truth.velocity[0].copy())
+        rec["point"].append(engine.truth.point[0].copy())
+        rec["n_des"].append(float(info.get("n_des", np.nan)))
+        rec["slices"].append(float(info.get("slices_completed", 0.0)))
+    wall = time.perf_counter() - tic
+    traj = {k: np.asarray(v) for k, v in rec.items()}
+    metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)
+    return metrics, traj
+
+
+def _angle(a, b):
+    na, nb = np.linalg.norm(a, axis=-1), np.linalg.norm(b, axis=-1)
+    ok = (na > 1e-9) & (nb > 1e-9)
+    cos = np.sum(a * b, axis=-1) / np.where(ok, na * nb, 1.0)
+    return np.where(ok, np.arccos(np.clip(cos, -1.0, 1.0)), np.nan)
+
+
+def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dict:
+    task = engine.task
+    setpoints = engine.targets[0, engine.kin.length_index]
+    rms = np.sqrt(np.mean((traj["lengths"] - setpoints) ** 2, axis=0))
+    out = {
+        "scenario": scenario.name,
+        "task": scenario.task,
+        "seed": seed,
+        "success": bool(info["is_success"]),
+        "sim_time_s": float(info["sim_time"]),
+        "wall_time_s": wall,
+        "formation_rms_m": {n: float(v) for n, v in zip(engine.kin.length_names, rms)},
+    }
+    t = traj["t"]
+    success_t = float(t[-1]) if info["is_success"] else None
+    if scenario.task in ("SourceSeeking", "MovingSourceSeeking"):
+        arrived = len(t) if success_t is None else len(t) - 1
+        err = _angle(traj["velocity"][:arrived], traj["gradient"][:arrived])
+        out["time_to_source_s"] = success_t
+        out["final_distance_m"] = float(info["distance_to_source"])
+        out["heading_error_rms_rad"] = float(np.sqrt(np.nanmean(err**2))) if arrived else None
+    elif scenario.task == "IsosurfaceNavigation":
+        error = np.abs(traj["true_readings"].mean(axis=1) - task.s_des)
+        on = np.flatnonzero(error < task.s_threshold)
+        out["time_to_surface_s"] = float(t[on[0]]) if on.size else None
+        out["surface_error_rms"] = float(np.sqrt(np.mean(error[on[0] :] ** 2))) if on.size else None
+    elif scenario.task == "IsosurfaceMapping":
+        error = np.abs(traj["true_readings"].mean(axis=1) - task.s_des)
+        slices = []
+        mapping = np.flatnonzero(traj["state"] >= 2)
+        if mapping.size:
+            n_des = traj["n_des"]
+            start = mapping[0]
+            for k in range(start + 1, len(t) + 1):
+                if k == len(t) or traj["slices"][k] != traj["slices"][start]:
+                    seg = slice(start, k)
+                    slices.append({
+                        "n_des": float(n_des[start]),
+                        "completed": bool(k < len(t)),
+                        "surface_error_rms": float(np.sqrt(np.mean(error[seg] ** 2))),
+                        "duration_s": float(t[k - 1] - t[start]),
+                    })  # fmt: skip
+                    start = k
+        out["slices"] = slices
+        out["terminated_by"] = ("C" if info["is_success"] else
+                                "out_of_bounds" if info["out_of_bounds"] else "time")  # fmt: skip
+    elif scenario.task == "PlumeFollowing":
+        log = agent.machine.log if agent is not None else []
+        out["transitions"] = [{"t": r.t, "from": r.source, "to": r.target} for r in log]
+        acquired = [r.t for r in log if r.target == "FOLLOW_OUTWARD" and r.source == "LOCATE_PLUME"]
+        ended = [r.t for r in log if r.target == "DONE"]
+        out["time_plume_acquired_s"] = acquired[0] if acquired else None
+        out["time_plume_end_s"] = ended[0] if ended else None
+        out["reacquisitions"] = sum(1 for r in log if r.target == "REACQUIRE")
+    return out
+
+
+def write_outputs(out_dir: Path, metrics: dict, traj: dict, scenario: Scenario) -> list[Path]:
+    """``metrics.json``, ``trajectory.npz`` and the PNG figures; returns the paths written."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "metrics.json", out_dir / "trajectory.npz"]
+    paths[0].write_text(json.dumps(metrics, indent=2))
+    np.savez_compressed(paths[1], **traj)
+    paths += draw_figures(out_dir, traj, scenario)
+    return paths
+
+
+def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
+    """The 3D path and the time histories the paper shows for this task."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    def save(fig, name):
+        FigureCanvasAgg(fig)
+        path = out_dir / name
+        fig.savefig(path, dpi=90)
+        return path
+
+    t, paths = traj["t"], []
+    fig = Figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    for i in range(traj["true_pos"].shape[1]):
+        p = traj["true_pos"][:, i]
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=0.6, alpha=0.6)
+    c = traj["point"]
+    ax.plot(c[:, 0], c[:, 1], c[:, 2], color="black", lw=1.5, label="cluster point")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title(f"{scenario.name}: flight path")
+    ax.legend()
+    paths.append(save(fig, "path3d.png"))
+
+    fig = Figure(figsize=(7, 3.5))
+    ax = fig.add_subplot()
+    ax.plot(t, traj["readings"].mean(axis=1), label="mean measured reading")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("scalar value")
+    ax.legend()
+    ax.set_title("average sensed scalar value (Figs. 6, 9, 12)")
+    fig.tight_layout()
+    paths.append(save(fig, "readings.png"))
+
+    if scenario.task in ("SourceSeeking", "MovingSourceSeeking", "IsosurfaceNavigation"):
+        fig = Figure(figsize=(7, 3.5))
+        ax = fig.add_subplot()
+        ax.plot(t, _angle(traj["velocity"], traj["gradient"]))
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("angle (rad)")
+        ax.set_title("cluster velocity vs estimated gradient (Figs. 7, 10, 13)")
+        fig.tight_layout()
+        paths.append(save(fig, "heading_error.png"))
+    if scenario.task == "IsosurfaceMapping":
+        n_hat = np.asarray(scenario.env_kwargs.get("n_hat", (0.0, 0.0, 1.0)), float)
+        n_hat /= np.linalg.norm(n_hat)
+        fig = Figure(figsize=(7, 5))
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        ax1.plot(t, traj["point"] @ n_hat, label="P_B . n_hat")
+        ax1.plot(t, traj["n_des"], "--", label="n_des")
+        ax1.set_ylabel("m")
+        ax1.legend()
+        ax2.plot(t, traj["readings"].mean(axis=1))
+        ax2.set_ylabel("mean reading")
+        ax2.set_xlabel("t (s)")
+        ax1.set_title("slice coordinate and mean reading (Figs. 17, 19)")
+        fig.tight_layout()
+        paths.append(save(fig, "mapping.png"))
+    if scenario.task == "PlumeFollowing":
+        fig = Figure(figsize=(7, 3.5))
+        ax = fig.add_subplot()
+        for i in (0, 1, 3, 5, 7):
+            ax.plot(t, traj["readings"][:, i], lw=0.8, label=f"s{i + 1}")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("reading")
+        ax.legend(ncol=5)
+        ax.set_title("back-plane readings (Figs. 26, 28)")
+        fig.tight_layout()
+        paths.append(save(fig, "back_plane.png"))
+    return paths

@@ -1,0 +1,128 @@
+"""TOML scenarios (schema and errors) and the an-envs command line."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from an_envs.cli import main
+from an_envs.scenarios import SCENARIO_NAMES, ScenarioError, load_scenario
+
+PAPER = {"seek-static-1", "seek-static-2", "seek-static-3", "seek-static-4", "seek-moving",
+         "iso-nav-A", "iso-nav-B", "iso-map-A", "iso-map-B", "iso-map-C", "plume-1-1",
+         "plume-1-2", "plume-1-3", "plume-1-4", "plume-2"}  # fmt: skip
+
+
+def test_every_paper_scenario_ships_and_builds_its_env():
+    assert PAPER <= set(SCENARIO_NAMES)
+    for name in SCENARIO_NAMES:
+        sc = load_scenario(name)
+        env = gym.make(sc.env_id, max_episode_steps=sc.max_episode_steps, **sc.env_kwargs)
+        obs, _ = env.reset(seed=sc.seed)
+        assert env.observation_space.contains(obs)
+        start = sc.env_kwargs["start"]
+        np.testing.assert_allclose(env.unwrapped.engine.targets[0, :3], start[:3])
+
+
+def test_table_vi_and_xi_parameters_reach_the_task():
+    a = load_scenario("iso-map-A")
+    env = gym.make(a.env_id, **a.env_kwargs)
+    p = env.unwrapped.engine.task.params
+    assert (p.s_des, p.delta_n, p.s_threshold, p.n_threshold, p.delta_threshold) == (
+        8.0, -110.0, 0.25, 10.0, 50.0)  # fmt: skip
+    assert p.rho_threshold == pytest.approx(np.deg2rad(10.0))
+    plume = load_scenario("plume-2")
+    env = gym.make(plume.env_id, **plume.env_kwargs)
+    task = env.unwrapped.engine.task
+    assert (task.s_prom, task.s_term, task.delta_threshold) == (20.0, 3.0, 15.0)
+    assert env.unwrapped.engine.nominal[env.unwrapped.engine.kin.index("L_C2")] == 25.0
+
+
+def write(tmp_path, text, name="mission.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+BASE = """name = "custom"
+task = "SourceSeeking"
+duration = 20.0
+"""
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ('colour = "red"\n', r"unknown key\(s\) \['colour'\] in the top level"),
+        ("[mission]\nspeed_limit = 3.0\n", r"unknown key 'speed_limit' in \[mission\]"),
+        ('[mission]\narrival_radius = "far"\n', "mission.arrival_radius must be a number"),
+        ("[start]\nposition = [1.0, 2.0]\n", "start.position must be a list of 3 numbers"),
+        ('field = "plume_9"\n', "field 'plume_9' is not one of"),
+        ("[wind]\nstrength = 3.0\n", r"unknown key\(s\) \['strength'\] in \[wind\]"),
+        ("[wind]\nw20 = -5.0\n", "w20"),
+        ("seed = -1\n", "seed must be >= 0"),
+        ("[field]\nplumes = [{ p1 = 10.0, p9 = 1.0 }]\n", r"unknown key\(s\) \['p9'\]"),
+    ],
+)
+def test_schema_errors_name_the_key_and_the_file(tmp_path, extra, match):
+    path = write(tmp_path, BASE + extra)
+    with pytest.raises(ScenarioError, match=match) as err:
+        load_scenario(path)
+    assert "mission.toml" in str(err.value)
+
+
+def test_negative_duration_and_missing_keys(tmp_path):
+    with pytest.raises(ScenarioError, match="duration must be positive"):
+        load_scenario(write(tmp_path, BASE.replace("20.0", "-1.0")))
+    with pytest.raises(ScenarioError, match="missing required key 'task'"):
+        load_scenario(write(tmp_path, 'name = "x"\nduration = 3.0\n'))
+    with pytest.raises(ScenarioError, match="unknown scenario"):
+        load_scenario("seek-static-9")
+
+
+def test_field_as_a_sum_of_d1_plumes_with_profiles(tmp_path):
+    text = (
+        BASE
+        + """[field]
+plumes = [
+  { p1 = { offset = 100.0, rate = 0.5 }, p4 = 20.0, x_p = { offset = -50.0, rate = 1.0 } },
+  { p1 = 50.0, p3 = { exp_scale = 1.0, exp_rate = 0.03 }, p4 = 10.0 },
+]
+"""
+    )
+    sc = load_scenario(write(tmp_path, text))
+    f = sc.env_kwargs["field"]
+    value = f.value(np.array([0.0, 0.0, 0.0]), 10.0)
+    expected = 105.0 / ((40.0 / 20.0) ** 2 + 1.0) + 50.0 / (1.0 / 100.0 + 1.0)
+    assert value == pytest.approx(expected)
+
+
+def test_cli_list(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "an_envs/PlumeFollowing-v0" in out and "seek-static-4" in out and "plume_2" in out
+
+
+def test_cli_run_writes_every_file(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    mission = write(tmp_path, BASE + "[start]\nposition = [0.0, 0.0, 60.0]\n")
+    out = tmp_path / "out"
+    assert main(["run", str(mission), "--seed", "3", "--out", str(out)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"metrics.json", "trajectory.npz", "path3d.png", "readings.png",
+            "heading_error.png"} <= names  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("scenario", "task", "seed", "success", "sim_time_s", "wall_time_s",
+                "formation_rms_m", "time_to_source_s", "final_distance_m",
+                "heading_error_rms_rad"):  # fmt: skip
+        assert key in metrics
+    assert metrics["seed"] == 3 and set(metrics["formation_rms_m"]) == {"L12", "L13", "LB4"}
+    traj = np.load(out / "trajectory.npz")
+    assert traj["true_pos"].shape[1:] == (4, 3) and len(traj["t"]) == len(traj["readings"])
+
+
+def test_cli_reports_schema_errors_without_a_traceback(tmp_path, capsys):
+    bad = write(tmp_path, BASE + "oops = 1\n")
+    assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "oops" in capsys.readouterr().err
