@@ -43,6 +43,17 @@ def _run(args) -> int:
     return 0
 
 
+def _reproduce(args) -> int:
+    from baselines.reproduce import reproduce
+
+    out = Path(args.out)
+    report = reproduce(out, seeds=args.seeds, quick=args.quick)
+    checks = report["checks"]
+    print(f"{sum(c['passed'] for c in checks)} of {len(checks)} checks pass; "
+          f"report: {out / 'report.md'}")  # fmt: skip
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``an-envs`` console script."""
     parser = argparse.ArgumentParser(prog="an-envs", description=__doc__.splitlines()[0])
@@ -54,6 +65,11 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--seed", type=int, default=None, help="defaults to the scenario's seed")
     run.add_argument("--out", default=None, help="output folder (default runs/<scenario>)")
     run.set_defaults(fn=_run)
+    rep = sub.add_parser("reproduce", help="every paper scenario, and a report on each figure")
+    rep.add_argument("--out", default="runs/reproduce", help="output folder")
+    rep.add_argument("--seeds", type=int, default=1, help="seeds per scenario")
+    rep.add_argument("--quick", action="store_true", help="two short scenarios (for tests)")
+    rep.set_defaults(fn=_reproduce)
     args = parser.parse_args(argv)
     try:
         return args.fn(args)

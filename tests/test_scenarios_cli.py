@@ -126,3 +126,27 @@ def test_cli_reports_schema_errors_without_a_traceback(tmp_path, capsys):
     bad = write(tmp_path, BASE + "oops = 1\n")
     assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "oops" in capsys.readouterr().err
+
+
+def test_reproduce_quick_mode_checks_real_outcomes(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert {c["section"] for c in report["checks"]} == {"IV.D.1", "V.B"}
+    assert all(c["passed"] for c in report["checks"]), report["checks"]
+    assert report["runs"]["seek-static-1"][0]["success"]
+    text = (tmp_path / "report.md").read_text()
+    assert "| paper |" in text and "tolerance" in text
+    assert (tmp_path / "iso-nav-B" / "seed-0" / "heading_error.png").is_file()
+
+
+def test_report_checks_fail_honestly():
+    from baselines.reproduce import build_checks
+
+    run = {"success": False, "heading_error_rms_rad": 0.9, "time_to_source_s": None,
+           "formation_rms_m": {"L12": 5.0, "L13": 3.0, "LB4": 1.0}}  # fmt: skip
+    checks = {c.quantity: c for c in build_checks({"seek-static-4": [run]})}
+    assert not checks["static-source trials reaching the source"].passed
+    assert not checks["trial IV heading error RMS (rad)"].passed
+    assert not checks["trial IV time to source (s)"].passed
+    assert not checks["L12 RMS error (m)"].passed and checks["L13 RMS error (m)"].passed

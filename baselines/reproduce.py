@@ -1,0 +1,180 @@
+"""``an-envs reproduce``: every paper scenario, K seeds, a report on each figure the paper gives.
+
+Each check states the paper's value, ours (mean and sd over seeds), a tolerance and pass or fail.
+The formation checks use the paper's own acceptance band, 0.5-2 times the 1.8 m GPS sigma.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from an_envs.scenarios import SCENARIO_NAMES, load_scenario
+
+from .runner import fly, write_outputs
+
+GPS_SIGMA = 1.8
+BAND = (0.5 * GPS_SIGMA, 2.0 * GPS_SIGMA)
+QUICK = ("seek-static-1", "iso-nav-B")
+
+
+@dataclass
+class Check:
+    """One reported figure, ours beside the paper's."""
+
+    section: str
+    quantity: str
+    paper: str
+    ours: str
+    tolerance: str
+    passed: bool
+
+
+def _stat(values) -> tuple[float, float]:
+    v = np.array([x for x in values if x is not None], float)
+    if v.size == 0:
+        return float("nan"), float("nan")
+    return float(v.mean()), float(v.std())
+
+
+def _fmt(values, unit="") -> str:
+    m, s = _stat(values)
+    missing = sum(1 for x in values if x is None)
+    text = "none" if np.isnan(m) else f"{m:.2f} +- {s:.2f}{unit}"
+    return text + (f" ({missing} of {len(values)} runs: none)" if missing else "")
+
+
+def _near(values, target, tol) -> bool:
+    return all(x is not None and abs(x - target) <= tol for x in values)
+
+
+def _band_checks(section, runs, paper_rms) -> list[Check]:
+    checks = []
+    for name, paper in paper_rms.items():
+        vals = [r["formation_rms_m"][name] for r in runs]
+        checks.append(Check(section, f"{name} RMS error (m)", f"{paper}", _fmt(vals),
+                            "within the paper's band 0.9-3.6 m (0.5-2 GPS sigma)",
+                            all(BAND[0] <= v <= BAND[1] for v in vals)))  # fmt: skip
+    return checks
+
+
+def build_checks(results: dict[str, list[dict]]) -> list[Check]:
+    """The report's checks from each scenario's runs (missing scenarios are skipped)."""
+    checks: list[Check] = []
+    seek = [results[f"seek-static-{k}"] for k in range(1, 5) if f"seek-static-{k}" in results]
+    if seek:
+        ok = all(r["success"] for runs in seek for r in runs)
+        checks.append(Check("IV.D.1", "static-source trials reaching the source",
+                            "all 4 trials", f"{sum(r['success'] for runs in seek for r in runs)} "
+                            f"of {sum(len(runs) for runs in seek)} runs", "all", ok))  # fmt: skip
+    if "seek-static-4" in results:
+        runs = results["seek-static-4"]
+        vals = [r["heading_error_rms_rad"] for r in runs]
+        checks.append(Check("IV.D.1", "trial IV heading error RMS (rad)", "0.30", _fmt(vals),
+                            "+- 0.15 rad", _near(vals, 0.30, 0.15)))  # fmt: skip
+        vals = [r["time_to_source_s"] for r in runs]
+        checks.append(Check("IV.D.1", "trial IV time to source (s)", "about 530", _fmt(vals),
+                            "+- 200 s", _near(vals, 530.0, 200.0)))  # fmt: skip
+        checks += _band_checks("IV.D.1", runs, {"L12": 3.5, "L13": 3.6, "LB4": 0.9})
+    if "seek-moving" in results:
+        runs = results["seek-moving"]
+        vals = [r["heading_error_rms_rad"] for r in runs]
+        checks.append(Check("IV.D.2", "heading error RMS (rad)", "0.22", _fmt(vals),
+                            "+- 0.15 rad", _near(vals, 0.22, 0.15)))  # fmt: skip
+        checks.append(Check("IV.D.2", "catches the source moving at ~75 % of its speed",
+                            "yes, near 390 s", _fmt([r["time_to_source_s"] for r in runs], " s"),
+                            "every run succeeds", all(r["success"] for r in runs)))  # fmt: skip
+        checks += _band_checks("IV.D.2", runs, {"L12": 3.5, "L13": 3.5, "LB4": 0.9})
+    for tag in ("A", "B"):
+        name = f"iso-nav-{tag}"
+        if name in results:
+            runs = results[name]
+            vals = [r["time_to_surface_s"] for r in runs]
+            checks.append(Check("V.B", f"trial {tag}: time to reach s = 7 (s)", "about 200",
+                                _fmt(vals), "+- 100 s", _near(vals, 200.0, 100.0)))  # fmt: skip
+            checks.append(Check("V.B", f"trial {tag}: surface held (60 s on it)", "held",
+                                f"{sum(r['success'] for r in runs)} of {len(runs)} runs",
+                                "every run", all(r["success"] for r in runs)))  # fmt: skip
+    for tag, spacing, rms in (("A", -110.0, {"L12": 3.5, "L13": 3.5, "LB4": 0.9}),
+                              ("B", -100.0, {"L12": 3.3, "L13": 3.0, "LB4": 1.4})):  # fmt: skip
+        name = f"iso-map-{tag}"
+        if name in results:
+            runs = results[name]
+            done = [sum(s["completed"] for s in r["slices"]) for r in runs]
+            gaps = [np.diff([s["n_des"] for s in r["slices"]]) for r in runs]
+            spaced = all(len(g) > 0 and np.allclose(g, spacing) for g in gaps)
+            ok = spaced and min(done) >= 2
+            checks.append(Check("V.D", f"scenario {tag}: slices completed {spacing:+.0f} m apart",
+                                "slices at the stated spacing", f"{done} slices",
+                                "at least 2, spaced exactly delta_n", ok))  # fmt: skip
+            checks.append(Check("V.D", f"scenario {tag}: mapping ends by Transition C", "C",
+                                ", ".join(r["terminated_by"] for r in runs), "every run",
+                                all(r["terminated_by"] == "C" for r in runs)))  # fmt: skip
+            checks += _band_checks("V.D", runs, rms)
+    for name, acq, end in (("plume-1-3", 99.0, 163.0), ("plume-2", 114.0, 179.0)):
+        if name in results:
+            runs = results[name]
+            vals = [r["time_plume_acquired_s"] for r in runs]
+            checks.append(Check("VI.D", f"{name}: plume located (s)", f"about {acq:.0f}",
+                                _fmt(vals), "+- 60 s", _near(vals, acq, 60.0)))  # fmt: skip
+            vals = [r["time_plume_end_s"] for r in runs]
+            checks.append(Check("VI.D", f"{name}: followed until (s)", f"about {end:.0f}",
+                                _fmt(vals), "+- 60 s", _near(vals, end, 60.0)))  # fmt: skip
+            rms = [float(np.mean(list(r["formation_rms_m"].values()))) for r in runs]
+            in_band = all(BAND[0] <= v <= BAND[1] for v in rms)
+            checks.append(Check("VI.D", f"{name}: mean length RMS (m)", "about 3", _fmt(rms),
+                                "within 0.9-3.6 m", in_band))  # fmt: skip
+    return checks
+
+
+def _progress(done: int, total: int, label: str) -> None:
+    width = 30
+    filled = round(width * done / total)
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:32s}")
+    sys.stderr.flush()
+
+
+def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = True) -> dict:
+    """Run the scenarios, write every run's outputs and the report; returns the report."""
+    names = QUICK if quick else SCENARIO_NAMES
+    jobs = [(name, k) for name in names for k in range(seeds)]
+    results: dict[str, list[dict]] = {}
+    for i, (name, k) in enumerate(jobs):
+        if progress:
+            _progress(i, len(jobs), f"{name} seed {k}")
+        scenario = load_scenario(name)
+        metrics, traj = fly(scenario, seed=scenario.seed + k)
+        write_outputs(out / name / f"seed-{scenario.seed + k}", metrics, traj, scenario)
+        results.setdefault(name, []).append(metrics)
+    if progress:
+        _progress(len(jobs), len(jobs), "done")
+        sys.stderr.write("\n")
+    checks = build_checks(results)
+    report = {"seeds": seeds, "quick": quick, "checks": [asdict(c) for c in checks],
+              "runs": results}  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps(report, indent=2))
+    (out / "report.md").write_text(_markdown(checks, seeds, quick))
+    return report
+
+
+def _markdown(checks: list[Check], seeds: int, quick: bool) -> str:
+    passed = sum(c.passed for c in checks)
+    lines = [
+        "# Reproduction report",
+        "",
+        f"Seeds per scenario: {seeds}{' (quick mode)' if quick else ''}. "
+        f"{passed} of {len(checks)} checks pass.",
+        "",
+        "| section | quantity | paper | ours (mean +- sd) | tolerance | result |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in checks:
+        verdict = "pass" if c.passed else "**fail**"
+        lines.append(f"| {c.section} | {c.quantity} | {c.paper} | {c.ours} | {c.tolerance} | "
+                     f"{verdict} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
