@@ -161,3 +161,68 @@ def test_mapping_params_come_from_the_env():
     env = gym.make("an_envs/IsosurfaceMapping-v0", s_des=7.0, n_hat=(1, 0, 0), delta_n=-100.0)
     pol = baselines.for_env(env)
     assert pol.params == MappingParams(s_des=7.0, n_hat=(1, 0, 0), delta_n=-100.0)
+
+
+def gaussian(centre, peak=100.0, width=120.0):
+    c = np.asarray(centre, float)
+
+    def f(pos, t):
+        return peak * np.exp(-np.sum((pos - c) ** 2, axis=-1) / (2 * width**2))
+
+    return f
+
+
+@pytest.mark.parametrize("start", [(-250.0, 200.0, 300.0, 0.0), (200.0, -250.0, 150.0, 2.0),
+                                   (250.0, 250.0, 60.0, -1.0)])  # fmt: skip
+def test_extrema_seeking_reaches_a_gaussian_maximum_from_several_starts(start):
+    centre = (20.0, -30.0, 80.0)
+    env = gym.make("an_envs/SourceSeeking-v0", field=gaussian(centre), source=centre,
+                   start=start, reading_scale=100.0, noise={"scalar_sigma": 0.2})  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    pol = baselines.for_env(env)
+    for _ in range(6000):
+        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+        if term or trunc:
+            break
+    assert info["is_success"] and info["distance_to_source"] < 25.0
+
+
+def test_isosurface_navigation_holds_a_spherical_surface():
+    centre = np.array([0.0, 0.0, 300.0])
+
+    def sphere(pos, t):  # s = 10 - 0.01 d: the s = 7 surface is a 300 m sphere
+        return 10.0 - 0.01 * np.linalg.norm(pos - centre, axis=-1)
+
+    env = gym.make("an_envs/IsosurfaceNavigation-v0", field=sphere, start=(-450.0, 0.0, 300.0),
+                   reading_scale=10.0, s_threshold=0.05, noise={"scalar_sigma": 0.01})  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    pol = baselines.for_env(env)
+    radii = []
+    for _ in range(6000):
+        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+        radii.append(np.linalg.norm(info["true_cluster"][:3] - centre))
+        if term or trunc:
+            break
+    assert info["is_success"]
+    assert np.all(np.abs(np.array(radii[-600:]) - 300.0) < 10.0)  # the last 60 s on the sphere
+
+
+def test_mapping_slices_a_field_of_vertical_cylinders_where_they_should_be():
+    def cylinders(pos, t):  # s = 100 - horizontal distance: isosurfaces are vertical cylinders
+        return 100.0 - np.hypot(pos[..., 0], pos[..., 1])
+
+    env = gym.make("an_envs/IsosurfaceMapping-v0", field=cylinders, reading_scale=100.0,
+                   start=(-150.0, 0.0, 500.0, 0.0), s_des=20.0, delta_n=-100.0, s_threshold=0.5,
+                   K_surf=1.0, noise={"scalar_sigma": 0.1}, max_episode_steps=9000)  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    pol = baselines.for_env(env)
+    for _ in range(9000):
+        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+        if term or trunc:
+            break
+    planes = [n for _, _, n in pol.slice_log]
+    assert len(planes) >= 2  # the gradient never aligns with Z: no Transition C, slices go on
+    first = pol.tracker.n_des[0] - len(planes) * -100.0  # the plane set at Transition A
+    np.testing.assert_allclose(planes, first - 100.0 * np.arange(1, len(planes) + 1))
+    assert info["slices_completed"] >= 2
+    assert not info["is_success"]

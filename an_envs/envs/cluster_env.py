@@ -164,7 +164,8 @@ SourceSeekingEnv = _task_class(
     """Description:
         A 4-drone tetrahedron (Table V) seeks the maximum of a static plume (``seek_static``,
         Sec. IV.D.1) in an 800 m workspace at 3 m/s.""",
-    task_args="    | ``arrival_radius`` | 25.0 | success radius (m) around the source maximum |\n",
+    task_args="    | ``arrival_radius`` | 25.0 | success radius (m) around the source maximum |\n"
+    "    | ``source`` | None | the maximum's (x, y, z) for fields that are not one D1 plume |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        Progress: the decrease of the true distance from B to the source per step, over "
     "``speed * dt`` (1 per step at full speed straight at it); +10 on success.",

@@ -105,15 +105,23 @@ class SourceSeeking(Task):
 
     def __init__(self, speed=3.0, rot_speed=DEG5,
                  workspace=((-400, 400), (-400, 400), (-100, 700)),
-                 arrival_radius=25.0):  # fmt: skip
+                 arrival_radius=25.0, source=None):  # fmt: skip
         super().__init__(speed, rot_speed, workspace)
         self.arrival_radius = positive("arrival_radius", arrival_radius)
+        self.fixed_source = None
+        if source is not None:
+            src = np.asarray(source, float)
+            if src.shape != (3,) or not np.all(np.isfinite(src)):
+                raise ValueError(f"source must be a finite (x, y, z) point, got {source!r}")
+            self.fixed_source = src
 
     def start_box(self):
         return np.array([[-300.0, 300.0], [-300.0, 300.0], [150.0, 450.0]])
 
     def source(self, t: np.ndarray) -> np.ndarray:
-        """Location of the field maximum (B, 3): the plume axis at z = 0 (eq D1)."""
+        """Location of the field maximum (B, 3): ``source`` if given, else the D1 axis at z = 0."""
+        if self.fixed_source is not None:
+            return np.broadcast_to(self.fixed_source, np.shape(t) + (3,))
         plume = _single_plume(self.field)
         p1, p2, p3, xp, yp = plume._p
         return np.stack([xp(t) + p2(0.0), yp(t) + p3(0.0), np.zeros_like(t)], axis=-1)
@@ -151,8 +159,8 @@ class MovingSourceSeeking(SourceSeeking):
 
     def __init__(self, speed=3.0, rot_speed=DEG5,
                  workspace=((-400, 400), (-400, 400), (-100, 700)), arrival_radius=40.0,
-                 hold_time=10.0):  # fmt: skip
-        super().__init__(speed, rot_speed, workspace, arrival_radius)
+                 hold_time=10.0, source=None):  # fmt: skip
+        super().__init__(speed, rot_speed, workspace, arrival_radius, source)
         self.hold_time = non_negative("hold_time", hold_time)
 
     def start_box(self):
