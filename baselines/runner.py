@@ -166,25 +166,24 @@ def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
     ax.legend()
     paths.append(save(fig, "path3d.png"))
 
-    fig = Figure(figsize=(7, 3.5))
-    ax = fig.add_subplot()
-    ax.plot(t, traj["readings"].mean(axis=1), label="mean measured reading")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("scalar value")
-    ax.legend()
-    ax.set_title("average sensed scalar value (Figs. 6, 9, 12)")
-    fig.tight_layout()
-    paths.append(save(fig, "readings.png"))
-
-    if scenario.task in ("SourceSeeking", "MovingSourceSeeking", "IsosurfaceNavigation"):
+    def history(name, title, ylabel, series):
         fig = Figure(figsize=(7, 3.5))
         ax = fig.add_subplot()
-        ax.plot(t, _angle(traj["velocity"], traj["gradient"]))
+        for label, values in series:
+            ax.plot(t, values, lw=0.8, label=label)
         ax.set_xlabel("t (s)")
-        ax.set_ylabel("angle (rad)")
-        ax.set_title("cluster velocity vs estimated gradient (Figs. 7, 10, 13)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        if len(series) > 1 or series[0][0]:
+            ax.legend(ncol=min(len(series), 5))
         fig.tight_layout()
-        paths.append(save(fig, "heading_error.png"))
+        paths.append(save(fig, name))
+
+    history("readings.png", "average sensed scalar value (Figs. 6, 9, 12)", "scalar value",
+            [("mean measured reading", traj["readings"].mean(axis=1))])  # fmt: skip
+    if scenario.task in ("SourceSeeking", "MovingSourceSeeking", "IsosurfaceNavigation"):
+        history("heading_error.png", "cluster velocity vs estimated gradient (Figs. 7, 10, 13)",
+                "angle (rad)", [("", _angle(traj["velocity"], traj["gradient"]))])  # fmt: skip
     if scenario.task == "IsosurfaceMapping":
         n_hat = np.asarray(scenario.env_kwargs.get("n_hat", (0.0, 0.0, 1.0)), float)
         n_hat /= np.linalg.norm(n_hat)
@@ -201,14 +200,6 @@ def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
         fig.tight_layout()
         paths.append(save(fig, "mapping.png"))
     if scenario.task == "PlumeFollowing":
-        fig = Figure(figsize=(7, 3.5))
-        ax = fig.add_subplot()
-        for i in (0, 1, 3, 5, 7):
-            ax.plot(t, traj["readings"][:, i], lw=0.8, label=f"s{i + 1}")
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("reading")
-        ax.legend(ncol=5)
-        ax.set_title("back-plane readings (Figs. 26, 28)")
-        fig.tight_layout()
-        paths.append(save(fig, "back_plane.png"))
+        history("back_plane.png", "back-plane readings (Figs. 26, 28)", "reading",
+                [(f"s{i + 1}", traj["readings"][:, i]) for i in (0, 1, 3, 5, 7)])  # fmt: skip
     return paths

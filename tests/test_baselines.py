@@ -47,13 +47,22 @@ def test_plume_differential_signs_follow_eq_23():
     assert P.plume_rotation(s)[0, 2] > 0
 
 
-def make_plume_policy(env):
-    return baselines.for_env(env)
+def fly(env, seed, steps, record=None):
+    """Run the env's scripted baseline; returns the last info (and records ``record(info)``)."""
+    obs, _ = env.reset(seed=seed)
+    pol = baselines.for_env(env)
+    for _ in range(steps):
+        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+        if record is not None:
+            record(info)
+        if term or trunc:
+            break
+    return info, pol
 
 
 def test_plume_state_machine_transitions_on_crafted_readings():
     env = gym.make("an_envs/PlumeFollowing-v0")
-    pol = make_plume_policy(env)
+    pol = baselines.for_env(env)
     layout = pol.layout
     obs = np.zeros(layout.size, np.float32)
 
@@ -141,14 +150,7 @@ def test_source_seeking_baseline_with_sb3_evaluate_policy():
 @pytest.mark.parametrize("env_id", ["an_envs/SourceSeeking-v0", "an_envs/MovingSourceSeeking-v0",
                                     "an_envs/IsosurfaceNavigation-v0"])  # fmt: skip
 def test_baseline_succeeds_on_its_task(env_id):
-    env = gym.make(env_id)
-    obs, _ = env.reset(seed=0)
-    pol = baselines.for_env(env)
-    while True:
-        action, _ = pol.predict(obs)
-        obs, _, term, trunc, info = env.step(action)
-        if term or trunc:
-            break
+    info, _ = fly(gym.make(env_id), seed=0, steps=10_000)
     assert info["is_success"]
 
 
@@ -178,12 +180,7 @@ def test_extrema_seeking_reaches_a_gaussian_maximum_from_several_starts(start):
     centre = (20.0, -30.0, 80.0)
     env = gym.make("an_envs/SourceSeeking-v0", field=gaussian(centre), source=centre,
                    start=start, reading_scale=100.0, noise={"scalar_sigma": 0.2})  # fmt: skip
-    obs, _ = env.reset(seed=0)
-    pol = baselines.for_env(env)
-    for _ in range(6000):
-        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
-        if term or trunc:
-            break
+    info, _ = fly(env, seed=0, steps=6000)
     assert info["is_success"] and info["distance_to_source"] < 25.0
 
 
@@ -195,14 +192,12 @@ def test_isosurface_navigation_holds_a_spherical_surface():
 
     env = gym.make("an_envs/IsosurfaceNavigation-v0", field=sphere, start=(-450.0, 0.0, 300.0),
                    reading_scale=10.0, s_threshold=0.05, noise={"scalar_sigma": 0.01})  # fmt: skip
-    obs, _ = env.reset(seed=0)
-    pol = baselines.for_env(env)
     radii = []
-    for _ in range(6000):
-        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+
+    def radius(info):
         radii.append(np.linalg.norm(info["true_cluster"][:3] - centre))
-        if term or trunc:
-            break
+
+    info, _ = fly(env, seed=0, steps=6000, record=radius)
     assert info["is_success"]
     assert np.all(np.abs(np.array(radii[-600:]) - 300.0) < 10.0)  # the last 60 s on the sphere
 
@@ -214,12 +209,7 @@ def test_mapping_slices_a_field_of_vertical_cylinders_where_they_should_be():
     env = gym.make("an_envs/IsosurfaceMapping-v0", field=cylinders, reading_scale=100.0,
                    start=(-150.0, 0.0, 500.0, 0.0), s_des=20.0, delta_n=-100.0, s_threshold=0.5,
                    K_surf=1.0, noise={"scalar_sigma": 0.1}, max_episode_steps=9000)  # fmt: skip
-    obs, _ = env.reset(seed=0)
-    pol = baselines.for_env(env)
-    for _ in range(9000):
-        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
-        if term or trunc:
-            break
+    info, pol = fly(env, seed=0, steps=9000)
     planes = [n for _, _, n in pol.slice_log]
     assert len(planes) >= 2  # the gradient never aligns with Z: no Transition C, slices go on
     first = pol.tracker.n_des[0] - len(planes) * -100.0  # the plane set at Transition A
