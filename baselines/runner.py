@@ -36,7 +36,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
         raise ValueError(f"policy must be 'scripted' or 'random', got {policy!r}")
     rec = {k: [] for k in ("t", "true_pos", "meas_pos", "readings", "true_readings", "action",
                            "lengths", "state", "gradient", "velocity", "point", "n_des",
-                           "slices")}  # fmt: skip
+                           "slices", "phase")}  # fmt: skip
     tic = time.perf_counter()
     terminated = truncated = False
     while not (terminated or truncated):
@@ -60,6 +60,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
         rec["point"].append(engine.truth.point[0].copy())
         rec["n_des"].append(float(info.get("n_des", np.nan)))
         rec["slices"].append(float(info.get("slices_completed", 0.0)))
+        rec["phase"].append(int(info["phase"]))
     wall = time.perf_counter() - tic
     traj = {k: np.asarray(v) for k, v in rec.items()}
     metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)
@@ -101,21 +102,7 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         out["surface_error_rms"] = float(np.sqrt(np.mean(error[on[0] :] ** 2))) if on.size else None
     elif scenario.task == "IsosurfaceMapping":
         error = np.abs(traj["true_readings"].mean(axis=1) - task.s_des)
-        slices = []
-        mapping = np.flatnonzero(traj["state"] >= 2)
-        if mapping.size:
-            n_des = traj["n_des"]
-            start = mapping[0]
-            for k in range(start + 1, len(t) + 1):
-                if k == len(t) or traj["slices"][k] != traj["slices"][start]:
-                    seg = slice(start, k)
-                    slices.append({
-                        "n_des": float(n_des[start]),
-                        "completed": bool(k < len(t)),
-                        "surface_error_rms": float(np.sqrt(np.mean(error[seg] ** 2))),
-                        "duration_s": float(t[k - 1] - t[start]),
-                    })  # fmt: skip
-                    start = k
+        slices = slice_segments(t, traj["phase"], traj["n_des"], traj["slices"], error)
         out["slices"] = slices
         out["terminated_by"] = ("C" if info["is_success"] else
                                 "out_of_bounds" if info["out_of_bounds"] else "time")  # fmt: skip
@@ -128,6 +115,30 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         out["time_plume_end_s"] = ended[0] if ended else None
         out["reacquisitions"] = sum(1 for r in log if r.target == "REACQUIRE")
     return out
+
+
+def slice_segments(t, phase, n_des, completed, error) -> list[dict]:
+    """Mapping slices from the env's per-step record, from its own Transition A onward.
+
+    A slice runs while the env's completed-slice count is constant; each gives its plane
+    ``n_des``, whether it was completed, its surface-error RMS and its duration.
+    """
+    slices = []
+    mapping = np.flatnonzero(np.asarray(phase) >= 1)
+    if not mapping.size:
+        return slices
+    start = mapping[0]
+    for k in range(start + 1, len(t) + 1):
+        if k == len(t) or completed[k] != completed[start]:
+            seg = slice(start, k)
+            slices.append({
+                "n_des": float(n_des[start]),
+                "completed": bool(k < len(t)),
+                "surface_error_rms": float(np.sqrt(np.mean(error[seg] ** 2))),
+                "duration_s": float(t[k - 1] - t[start]),
+            })  # fmt: skip
+            start = k
+    return slices
 
 
 def write_outputs(out_dir: Path, metrics: dict, traj: dict, scenario: Scenario) -> list[Path]:

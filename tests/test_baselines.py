@@ -216,3 +216,18 @@ def test_mapping_slices_a_field_of_vertical_cylinders_where_they_should_be():
     np.testing.assert_allclose(planes, first - 100.0 * np.arange(1, len(planes) + 1))
     assert info["slices_completed"] >= 2
     assert not info["is_success"]
+
+
+def test_slice_segments_start_at_the_envs_own_transition_a():
+    from baselines.runner import slice_segments
+
+    t = np.arange(10.0)
+    phase = np.array([0, 0, 1, 1, 1, 1, 1, 1, 1, 1])  # the env reaches the surface at t = 2
+    n_des = np.array([0, 0, 600, 600, 600, 490, 490, 490, 380, 380], float)
+    done = np.array([0, 0, 0, 0, 0, 1, 1, 1, 2, 2], float)
+    error = np.full(10, 0.1)
+    segs = slice_segments(t, phase, n_des, done, error)
+    assert [s["n_des"] for s in segs] == [600.0, 490.0, 380.0]
+    assert [s["completed"] for s in segs] == [True, True, False]
+    assert [s["duration_s"] for s in segs] == [2.0, 2.0, 1.0]
+    assert slice_segments(t, np.zeros(10), n_des, done, error) == []
