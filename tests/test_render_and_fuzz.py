@@ -78,3 +78,19 @@ def test_fuzzed_actions_never_produce_nan_and_bad_ones_are_rejected(rows, env_id
             assert env.observation_space.contains(obs)
             if term or trunc:
                 obs, _ = env.reset()
+
+
+def test_missing_matplotlib_raises_dependency_not_installed(monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_matplotlib(name, *args, **kwargs):
+        if name.startswith("matplotlib"):
+            raise ImportError("no matplotlib here")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
+    with pytest.raises(gym.error.DependencyNotInstalled, match="plot"):
+        gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array")
+    gym.make("an_envs/SourceSeeking-v0").reset(seed=0)  # no render mode: no matplotlib needed
