@@ -20,6 +20,7 @@ from .policies import (
     ExtremaSeekingPolicy,
     IsosurfaceMappingPolicy,
     IsosurfaceNavigationPolicy,
+    LawnmowerSearch,
     MappingState,
     PlumeFollowingPolicy,
     PlumeState,
@@ -28,8 +29,17 @@ from .policies import (
 from .state_machine import StateMachine, TransitionRecord
 
 
-def for_env(env) -> ScriptedPolicy:
-    """The scripted policy for ``env``'s task, configured from the env (cluster actions)."""
+def for_env(env, search: bool = False, **search_kwargs) -> ScriptedPolicy:
+    """The scripted policy for ``env``'s task, configured from the env (cluster actions).
+
+    With ``search=True`` it is wrapped in Sec. VII's lawnmower search (``LawnmowerSearch``,
+    configured by ``search_kwargs``) for fields too flat for the primitive to react to.
+    """
+    policy = _primitive_for(env)
+    return LawnmowerSearch(policy, **search_kwargs) if search else policy
+
+
+def _primitive_for(env) -> ScriptedPolicy:
     engine = getattr(env, "engine", None) or env.unwrapped.engine
     if engine.action_mode != "cluster":
         raise ValueError(
@@ -53,6 +63,6 @@ def for_env(env) -> ScriptedPolicy:
 
 __all__ = [
     "ExtremaSeekingPolicy", "IsosurfaceMappingPolicy", "IsosurfaceNavigationPolicy",
-    "MappingState", "PlumeFollowingPolicy", "PlumeState", "ScriptedPolicy", "StateMachine",
-    "TransitionRecord", "for_env",
+    "LawnmowerSearch", "MappingState", "PlumeFollowingPolicy", "PlumeState", "ScriptedPolicy",
+    "StateMachine", "TransitionRecord", "for_env",
 ]  # fmt: skip

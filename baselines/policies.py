@@ -227,3 +227,77 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         rates = np.where((state == PlumeState.REACQUIRE)[:, None], hold, rates)  # eq 28
         action = np.concatenate([v, rates], axis=-1)
         return np.where((state == PlumeState.DONE)[:, None], 0.0, action)
+
+
+class SearchState(IntEnum):
+    """Sec. VII's extra mission state for flat fields."""
+
+    SEARCH = 1
+    PRIMITIVE = 2
+
+
+class LawnmowerSearch(ScriptedPolicy):
+    """Sweep a lawnmower pattern until the signal is significant, then hand over (Sec. VII).
+
+    The pattern runs lanes of ``lane_length`` along +-x, ``lane_spacing`` apart in +y, from where
+    the search starts. The signal is significant once the eq 9 gradient estimate times the
+    formation size exceeds ``significance`` (field units across the cluster); the wrapped
+    primitive then flies for the rest of the episode.
+    """
+
+    TABLE = {(SearchState.SEARCH, "signal significant"): SearchState.PRIMITIVE}
+
+    def __init__(self, inner: ScriptedPolicy, lane_length=500.0, lane_spacing=150.0,
+                 significance=1.0, waypoint_radius=15.0) -> None:  # fmt: skip
+        super().__init__(inner.layout, inner.dt, inner.action_dim)
+        self.inner = inner
+        self.lane_length, self.lane_spacing = float(lane_length), float(lane_spacing)
+        self.significance, self.waypoint_radius = float(significance), float(waypoint_radius)
+        self.machine = StateMachine(SearchState, self.TABLE, SearchState.SEARCH, 0)
+
+    def _allocate(self, batch):
+        self.machine.resize(batch)
+        self.origin = np.full((batch, 2), np.nan)
+        self.waypoint = np.zeros(batch, int)
+
+    def _clear(self, mask):
+        self.machine.reset(mask)
+        self.origin[mask] = np.nan
+        self.waypoint[mask] = 0
+        if self.inner.batch == self.batch:
+            self.inner.reset(mask)
+
+    def waypoints(self, k: np.ndarray) -> np.ndarray:
+        """The ``k``-th corner of the pattern relative to its origin, (B, 2).
+
+        The corners run (L, 0), (L, d), (0, d), (0, 2d), (L, 2d), (L, 3d), ...
+        """
+        k = np.asarray(k)
+        x = np.where((k // 2) % 2 == 0, self.lane_length, 0.0)
+        return np.stack([x, ((k + 1) // 2) * self.lane_spacing], axis=-1)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """As :meth:`ScriptedPolicy.predict`; the wrapped primitive runs every step too."""
+        obs = np.atleast_2d(np.asarray(observation, dtype=float))
+        if obs.shape[0] != self.inner.batch:
+            self.inner._resize(obs.shape[0])
+        inner_action, _ = self.inner.predict(obs, episode_start=episode_start)
+        self._inner_action = np.atleast_2d(inner_action)
+        return super().predict(observation, state, episode_start, deterministic)
+
+    def _act(self, sensed):
+        pos = sensed["position"][:, :2]
+        fresh = np.isnan(self.origin[:, 0])
+        self.origin[fresh] = pos[fresh]
+        strong = np.linalg.norm(sensed["gradient"], axis=-1) * self.layout.length_scale
+        self.machine.fire("signal significant", strong > self.significance, self.time)
+        target = self.origin + self.waypoints(self.waypoint)
+        reached = np.linalg.norm(target - pos, axis=-1) < self.waypoint_radius
+        self.waypoint = self.waypoint + reached
+        target = self.origin + self.waypoints(self.waypoint)
+        heading = target - pos
+        heading /= np.maximum(np.linalg.norm(heading, axis=-1, keepdims=True), 1e-9)
+        sweep = np.zeros((self.batch, self.action_dim))
+        sweep[:, :2] = heading
+        searching = (self.machine.state == SearchState.SEARCH)[:, None]
+        return np.where(searching, sweep, self._inner_action)

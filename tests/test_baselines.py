@@ -231,3 +231,29 @@ def test_slice_segments_start_at_the_envs_own_transition_a():
     assert [s["completed"] for s in segs] == [True, True, False]
     assert [s["duration_s"] for s in segs] == [2.0, 2.0, 1.0]
     assert slice_segments(t, np.zeros(10), n_des, done, error) == []
+
+
+def test_lawnmower_pattern_corners():
+    env = gym.make("an_envs/SourceSeeking-v0")
+    search = baselines.for_env(env, search=True, lane_length=500.0, lane_spacing=150.0)
+    corners = search.waypoints(np.arange(7))
+    np.testing.assert_array_equal(corners, [[500, 0], [500, 150], [0, 150], [0, 300],
+                                            [500, 300], [500, 450], [0, 450]])  # fmt: skip
+
+
+def test_lawnmower_search_finds_a_source_the_primitive_alone_cannot():
+    centre = (250.0, 250.0, 100.0)
+    kwargs = dict(field=gaussian(centre, width=60.0), source=centre, reading_scale=100.0,
+                  start=(-200.0, -200.0, 100.0, 0.0), noise={"scalar_sigma": 0.05},
+                  max_episode_steps=12000)  # fmt: skip
+    env = gym.make("an_envs/SourceSeeking-v0", **kwargs)
+    obs, _ = env.reset(seed=0)
+    search = baselines.for_env(env, search=True)
+    for _ in range(12000):
+        obs, _, term, trunc, info = env.step(search.predict(obs)[0])
+        if term or trunc:
+            break
+    assert info["is_success"]
+    assert [r.cause for r in search.machine.log] == ["signal significant"]
+    plain, _ = fly(gym.make("an_envs/SourceSeeking-v0", **kwargs), seed=0, steps=2000)
+    assert not plain["is_success"]  # flat here: eq 11 alone has nothing to follow
