@@ -349,7 +349,7 @@ class TaskEngine:
             "true_cluster": truth.cluster,
             "true_readings": truth.readings,
         }
-        info.update({f"reward_{k}" if k in ("progress",) else k: v for k, v in reward_info.items()})
+        info.update(reward_info)
         return info
 
     def reset_info(self) -> dict[str, np.ndarray]:

@@ -143,7 +143,7 @@ class SourceSeeking(Task):
         arrived = d < self.arrival_radius
         success = self._success(arrived, dt)
         reward = progress + SUCCESS_BONUS * success
-        info = {"progress": progress, "distance_to_source": d}
+        info = {"reward_progress": progress, "distance_to_source": d}
         return reward, info, success, np.where(success, 1, 0)
 
     def _success(self, arrived, dt):
@@ -219,7 +219,7 @@ class IsosurfaceNavigation(Task):
         success = self.hold >= self.hold_time - 1e-9
         progress = (e_prev - e) / self.s_des
         reward = progress + 0.05 * on + SUCCESS_BONUS * success
-        info = {"progress": progress, "on_surface": on.astype(float), "surface_error": e}
+        info = {"reward_progress": progress, "on_surface": on.astype(float), "surface_error": e}
         return reward, info, success, np.where(success, 2, np.where(on, 1, 0))
 
 
