@@ -169,6 +169,19 @@ class D1Plume(Field):
         profiles = tuple(Profile.of(getattr(self, n)) for n in ("p1", "p2", "p3", "x_p", "y_p"))
         object.__setattr__(self, "_p", profiles)
 
+    def axis(self, z, t=0.0) -> np.ndarray:
+        """The plume axis's horizontal position ``(..., 2)`` at altitude ``z`` and time ``t``."""
+        _, p2, p3, xp, yp = self._p
+        z = np.clip(z, self.z_min, self.z_max)
+        return np.stack(np.broadcast_arrays(xp(t) + p2(z), yp(t) + p3(z)), axis=-1)
+
+    def axis_tangent(self, z) -> np.ndarray:
+        """Unit tangent ``(..., 3)`` of the axis at altitude ``z``, pointing up (outward)."""
+        _, p2, p3, _, _ = self._p
+        z = np.clip(z, self.z_min, self.z_max)
+        tangent = np.stack(np.broadcast_arrays(p2.derivative(z), p3.derivative(z), 1.0), axis=-1)
+        return tangent / np.linalg.norm(tangent, axis=-1, keepdims=True)
+
     def _parts(self, pos, t):
         p1, p2, p3, xp, yp = self._p
         z = np.clip(pos[..., 2], self.z_min, self.z_max)

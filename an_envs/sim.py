@@ -109,6 +109,7 @@ class ClusterSim:
         self.state: DroneState | None = None
         self.measurement: Measurement | None = None
         self.t = np.zeros(self.batch_size)
+        self._since_sample = np.zeros(self.batch_size, int)
 
     # --- public -----------------------------------------------------------------------------
 
@@ -171,7 +172,7 @@ class ClusterSim:
             t = np.where(mask, 0.0, self.t)
         meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
-        self._since_sample = np.where(mask, 0, getattr(self, "_since_sample", np.zeros(B, int)))
+        self._since_sample = np.where(mask, 0, self._since_sample)
         self.last_input = np.zeros((B, n, 4))
         self.last_wind = self.wind.velocity(wind_state)
         return meas

@@ -221,7 +221,7 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         m.fire("C2: plume regained (eq 35)", (prom > 0) & ~lost, t)
         state = m.state
         ascend = (state == PlumeState.LOCATE_PLUME) | (state == PlumeState.REACQUIRE)
-        v = P.to_global(P._unit(P.plume_translation(s, ascend)), att)
+        v = P.to_global(P.unit(P.plume_translation(s, ascend)), att)
         rates = P.plume_rotation(s)[:, 1:]
         hold = self.K_rot_hold * wrap_angle(self.hold[:, 1:] - att[:, 1:]) / self.rot_speed
         rates = np.where((state == PlumeState.REACQUIRE)[:, None], hold, rates)  # eq 28

@@ -12,32 +12,33 @@ from an_envs.cluster.frames import frame_from_euler
 from an_envs.gradient import estimate_gradient  # noqa: F401  (eq 9, re-exported)
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
+def unit(v: np.ndarray) -> np.ndarray:
+    """``v / |v|`` along the last axis, 0 where ``v`` is 0."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
 
 
 def extrema_direction(gradient: np.ndarray, d_extrema: float = 1.0) -> np.ndarray:
     """Eq 11: ``d_extrema g / |g|`` (+1 climbs to a maximum, -1 descends to a minimum)."""
-    return d_extrema * _unit(gradient)
+    return d_extrema * unit(gradient)
 
 
 def isosurface_direction(gradient, s_cluster, s_des, n_hat, d_orbit=1.0, K_surf=30.0):
     """Eqs 12-13: orbit ``n_hat`` within the surface, corrected toward ``s_des`` along ``g``."""
-    tangent = _unit(np.cross(gradient, n_hat))
+    tangent = unit(np.cross(gradient, n_hat))
     v = d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
-    return _unit(v)
+    return unit(v)
 
 
 def mapping_direction(gradient, s_cluster, s_des, n_hat, n_des, p_b, d_orbit=1.0, K_surf=30.0,
                       K_n=0.05):  # fmt: skip
     """Eqs 14-16: isosurface navigation plus ``K_n (n_des - P_B_proj) n_hat`` (eq 15)."""
     n = np.asarray(n_hat, float)
-    tangent = _unit(np.cross(gradient, n))
+    tangent = unit(np.cross(gradient, n))
     proj = p_b @ n
     v = (d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
          + K_n * (n_des - proj)[..., None] * n)  # fmt: skip
-    return _unit(v)
+    return unit(v)
 
 
 def plume_differentials(s: np.ndarray) -> np.ndarray:
@@ -73,7 +74,7 @@ def plume_rotation(s: np.ndarray) -> np.ndarray:
         np.sign((s7 - s9) - (s6 - s8)),
         np.sign((s3 - s5) - (s2 - s4)),
     ], axis=-1)  # fmt: skip
-    return _unit(d)
+    return unit(d)
 
 
 def to_global(v_cluster: np.ndarray, attitude: np.ndarray) -> np.ndarray:

@@ -298,7 +298,9 @@ class TaskEngine:
         inside = np.all((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
         return Truth(
             t=sim.t.copy(), cluster=C, point=point, velocity=C_dot[:, :3],
-            readings=sim.true_readings(), gradient=self.field.gradient(point, sim.t),
+            readings=sim.true_readings(),
+            gradient=(self.field.gradient(point, sim.t) if self.task.uses_true_gradient
+                      else np.zeros_like(point)),
             inside=inside,
         )  # fmt: skip
 
@@ -309,8 +311,7 @@ class TaskEngine:
         meas = self.sim.measurement
         C = self.kin.forward_unchecked(meas.robot_space)
         point = C[:, :3]
-        ws = self.task.workspace
-        centre, half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        centre, half = self.task.centre, self.task.half_size
         L, S = self.length_scale, self.reading_scale
         try:
             grad = gradient_unchecked(meas.pos, meas.reading) * (L / S)

@@ -75,8 +75,7 @@ class ObservationLayout:
             self.slices[name] = slice(start, start + size)
             start += size
         self.size = start
-        ws = engine.task.workspace
-        self.centre, self.half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        self.centre, self.half = engine.task.centre, engine.task.half_size
         self.length_scale = engine.length_scale
         self.reading_scale = engine.reading_scale
         self.n_robots = engine.kin.n_robots

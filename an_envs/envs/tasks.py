@@ -31,7 +31,7 @@ class Truth:
     point: np.ndarray  # (B, 3) the cluster point (B or robot 1)
     velocity: np.ndarray  # (B, 3) its velocity, m/s
     readings: np.ndarray  # (B, n) noise-free field values at the drones
-    gradient: np.ndarray  # (B, 3) true field gradient at the cluster point
+    gradient: np.ndarray  # (B, 3) true field gradient at the cluster point (zeros if unused)
     inside: np.ndarray  # (B,) cluster point inside the workspace
 
 
@@ -58,6 +58,8 @@ class Task:
     reading_scale = 250.0
     #: Task state names reported in ``info["phase"]``.
     phases = ("seeking", "done")
+    #: Whether ``evaluate`` reads ``Truth.gradient`` (it is computed only then, off the hot path).
+    uses_true_gradient = False
 
     def __init__(self, speed: float, rot_speed: float, workspace) -> None:
         self.speed = positive("speed", speed)
@@ -68,6 +70,8 @@ class Task:
                 f"workspace must be ((xmin, xmax), (ymin, ymax), (zmin, zmax)), got {workspace!r}"
             )
         self.workspace = ws
+        #: Workspace centre and half-size (m): observations normalise positions by them.
+        self.centre, self.half_size = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
 
     # mission parameters exposed in observations: (s_des, n_hat)
     s_des = 0.0
@@ -122,9 +126,8 @@ class SourceSeeking(Task):
         """Location of the field maximum (B, 3): ``source`` if given, else the D1 axis at z = 0."""
         if self.fixed_source is not None:
             return np.broadcast_to(self.fixed_source, np.shape(t) + (3,))
-        plume = _single_plume(self.field)
-        p1, p2, p3, xp, yp = plume._p
-        return np.stack([xp(t) + p2(0.0), yp(t) + p3(0.0), np.zeros_like(t)], axis=-1)
+        xy = _single_plume(self.field).axis(np.zeros_like(t), t)
+        return np.concatenate([xy, np.zeros_like(t)[..., None]], axis=-1)
 
     def distance(self, truth: Truth) -> np.ndarray:
         return np.linalg.norm(truth.point - self.source(truth.t), axis=-1)
@@ -230,6 +233,7 @@ class IsosurfaceMapping(Task):
     default_field = "iso_symmetric"
     reading_scale = 30.0
     phases = PHASE_NAMES
+    uses_true_gradient = True
 
     def __init__(self, speed=4.0, rot_speed=DEG5,
                  workspace=((-500, 500), (-500, 500), (-200, 800)), s_des=8.0,
@@ -329,11 +333,9 @@ class PlumeFollowing(Task):
 
     def axis_offset(self, point, t):
         """Distance from the plume axis (perpendicular to it, to first order) and its tangent."""
-        _, p2, p3, xp, yp = self.plume._p
-        z = np.clip(point[:, 2], self.plume.z_min, self.plume.z_max)
-        offset = point[:, :2] - np.stack([xp(t) + p2(z), yp(t) + p3(z)], axis=-1)
-        tangent = np.stack([p2.derivative(z), p3.derivative(z), np.ones_like(z)], axis=-1)
-        tangent /= np.linalg.norm(tangent, axis=-1)[:, None]
+        z = point[:, 2]
+        offset = point[:, :2] - self.plume.axis(z, t)
+        tangent = self.plume.axis_tangent(z)
         h = np.concatenate([offset, np.zeros_like(z)[:, None]], axis=-1)
         perp = h - np.sum(h * tangent, axis=-1)[:, None] * tangent
         return np.linalg.norm(perp, axis=-1), tangent

@@ -74,10 +74,9 @@ class ClusterViewer:
     def _field_context(self, ax, eng, point, ws) -> None:
         task = eng.task
         if isinstance(task, PlumeFollowing):
-            _, p2, p3, xp, yp = task.plume._p
             z = np.linspace(max(ws[2, 0], task.plume.z_min), min(ws[2, 1], 400.0), 200)
-            t = eng.sim.t[0]
-            ax.plot(xp(t) + p2(z), yp(t) + p3(z), z, "--", color="tab:orange", label="plume axis")
+            xy = task.plume.axis(z, eng.sim.t[0])
+            ax.plot(xy[:, 0], xy[:, 1], z, "--", color="tab:orange", label="plume axis")
             return
         half = 0.5 * float(np.max(ws[:2, 1] - ws[:2, 0]))
         x = np.linspace(point[0] - half / 2, point[0] + half / 2, GRID)

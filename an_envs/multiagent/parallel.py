@@ -141,8 +141,7 @@ class ClusterParallelEnv(ParallelEnv):
     def _observations(self) -> dict[str, np.ndarray]:
         eng = self.engine
         meas = eng.sim.measurement
-        ws = eng.task.workspace
-        centre, half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        centre, half = eng.task.centre, eng.task.half_size
         pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
         mission = np.array([eng.task.s_des / eng.reading_scale, *eng.task.n_hat])
         prev = eng.prev_action[0].reshape(self.n, 4)
@@ -160,8 +159,7 @@ class ClusterParallelEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         """Global state: true positions (normalised), headings over pi, true readings, time."""
         eng = self.engine
-        ws = eng.task.workspace
-        centre, half = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
+        centre, half = eng.task.centre, eng.task.half_size
         st = eng.sim.state
         vec = np.concatenate([
             ((st.pos[0] - centre) / half).ravel(), st.yaw[0] / np.pi,
