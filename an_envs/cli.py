@@ -2,6 +2,8 @@
 
 an-envs list
 an-envs run SCENARIO_OR_FILE [--policy scripted|random] [--seed N] [--out DIR]
+an-envs reproduce [--out DIR] [--seeds K] [--quick]
+an-envs bench [--json] [--quick] [--compare vmas] [--backend numpy|numba] [--out FILE]
 """
 
 from __future__ import annotations
@@ -54,6 +56,29 @@ def _reproduce(args) -> int:
     return 0
 
 
+def _bench(args) -> int:
+    from . import bench
+
+    if args.compare not in (None, "vmas"):
+        print(f"an-envs: --compare takes 'vmas', got {args.compare!r}", file=sys.stderr)
+        return 2
+    if args.compare == "vmas":
+        import importlib.util
+
+        if importlib.util.find_spec("vmas") is None:
+            print("an-envs: --compare vmas needs the bench extra: pip install 'an-envs[bench]'",
+                  file=sys.stderr)  # fmt: skip
+            return 2
+    config = bench.settings(args.quick, backend=args.backend, compare_vmas=args.compare == "vmas")
+    report = bench.run(config, progress=lambda msg: print(f"bench: {msg}", file=sys.stderr))
+    text = bench.to_json(report) if args.json else bench.format_report(report)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+        print(f"wrote {args.out}", file=sys.stderr)
+    print(text)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``an-envs`` console script."""
     parser = argparse.ArgumentParser(prog="an-envs", description=__doc__.splitlines()[0])
@@ -70,6 +95,19 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--seeds", type=int, default=1, help="seeds per scenario")
     rep.add_argument("--quick", action="store_true", help="two short scenarios (for tests)")
     rep.set_defaults(fn=_reproduce)
+    ben = sub.add_parser("bench", help="throughput and memory, side by side (and against VMAS)")
+    ben.add_argument("--json", action="store_true", help="print the report as JSON")
+    ben.add_argument("--quick", action="store_true", help="small sizes and short blocks (tests)")
+    ben.add_argument("--compare", default=None, metavar="vmas",
+                     help="also run VMAS navigation (needs the bench extra)")  # fmt: skip
+    ben.add_argument(
+        "--backend",
+        default="numpy",
+        choices=["numpy", "numba"],
+        help="kinematics backend to measure (numba needs the fast extra)",
+    )
+    ben.add_argument("--out", default=None, help="also write the report to this file")
+    ben.set_defaults(fn=_bench)
     args = parser.parse_args(argv)
     try:
         return args.fn(args)

@@ -133,7 +133,7 @@ class ClusterController:
 
     def robot_rates(self, C_act: np.ndarray, C_dot_com: np.ndarray) -> np.ndarray:
         """``R_dot_com = J^-1 C_dot_com`` as a Jacobian-vector product of the inverse kinematics."""
-        return self.kin.inverse_jvp(C_act, C_dot_com)[1]
+        return self.kin.inverse_jacobian_product(C_act, C_dot_com)
 
     def vehicle_input(
         self, R_dot_com: np.ndarray, yaw_meas: np.ndarray, rates_meas: np.ndarray

@@ -115,9 +115,21 @@ class DroneState:
         )
 
 
+def sincos(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(cos a, sin a)`` from one ``tan(a / 2)``.
+
+    On batches of headings NumPy's tan is about 4x faster than its sin or cos, and every rotation
+    by ``F(psi)`` needs both.
+    """
+    t = np.tan(0.5 * a)
+    t2 = t * t
+    inv = 1.0 / (1.0 + t2)
+    return (1.0 - t2) * inv, (t + t) * inv
+
+
 def to_body(vec_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """``F(psi)^T v``: a ``(..., 3 or 4)`` world-frame vector in the yaw-rotated body frame."""
-    c, s = np.cos(yaw), np.sin(yaw)
+    c, s = sincos(yaw)
     out = vec_world.copy()
     out[..., 0] = c * vec_world[..., 0] + s * vec_world[..., 1]
     out[..., 1] = -s * vec_world[..., 0] + c * vec_world[..., 1]
@@ -144,6 +156,17 @@ class VehicleModel:
         self._gain = (1.0 - decay) / k  # integral of e^{-k s} over the substep
         self._pos_gain = (h - self._gain) / k  # its double integral
         self._ku = np.asarray(params.ku, float)
+        self._full: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
+
+    def _coefficients(self, shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        # Ku, e^{-kh} and the two gains tiled to the batch's full (B, n, 4) shape, made once:
+        # NumPy broadcasts a length-4 last axis about 4x slower than it multiplies equal shapes.
+        if shape not in self._full:
+            self._full[shape] = tuple(
+                np.ascontiguousarray(np.broadcast_to(k, shape))
+                for k in (self._ku, self._decay, self._gain, self._pos_gain)
+            )
+        return self._full[shape]
 
     def saturate(self, u: np.ndarray) -> np.ndarray:
         """The autopilot command clipped to ``[-1, 1]`` if the vehicle saturates."""
@@ -151,18 +174,31 @@ class VehicleModel:
 
     def step(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
         """Advance one substep under a held command ``u_body`` (B, n, 4) and wind (B, n, 3)."""
-        yaw0 = state.yaw
-        w0 = to_body(np.concatenate([state.vel, state.yaw_rate[..., None]], axis=-1), yaw0)
-        forcing = self._ku * u_body
+        c, s = sincos(state.yaw)
+        vx, vy = state.vel[..., 0], state.vel[..., 1]
+        w0 = np.empty(u_body.shape)  # body-frame rates F(psi)^T (v, psi_dot)
+        w0[..., 0] = c * vx + s * vy
+        w0[..., 1] = c * vy - s * vx
+        w0[..., 2] = state.vel[..., 2]
+        w0[..., 3] = state.yaw_rate
+        ku, decay, gain, pos_gain = self._coefficients(u_body.shape)
+        forcing = ku * u_body
         if self._drag_per_mass:
-            forcing[..., :3] += self._drag_per_mass * to_body(wind, yaw0)
-        w1 = w0 * self._decay + forcing * self._gain
-        disp = w0 * self._gain + forcing * self._pos_gain
-        disp_world = to_world(disp, yaw0)
-        v1 = to_world(w1, yaw0)
-        return DroneState(
-            pos=state.pos + disp_world[..., :3],
-            yaw=state.yaw + disp_world[..., 3],
-            vel=v1[..., :3],
-            yaw_rate=v1[..., 3],
-        )
+            k = self._drag_per_mass
+            wx, wy = wind[..., 0], wind[..., 1]
+            forcing[..., 0] += k * (c * wx + s * wy)
+            forcing[..., 1] += k * (c * wy - s * wx)
+            forcing[..., 2] += k * wind[..., 2]
+        w1 = w0 * decay
+        w1 += forcing * gain
+        disp = w0 * gain
+        disp += forcing * pos_gain
+        pos = state.pos.copy()
+        pos[..., 0] += c * disp[..., 0] - s * disp[..., 1]
+        pos[..., 1] += s * disp[..., 0] + c * disp[..., 1]
+        pos[..., 2] += disp[..., 2]
+        vel = np.empty_like(state.vel)
+        vel[..., 0] = c * w1[..., 0] - s * w1[..., 1]
+        vel[..., 1] = s * w1[..., 0] + c * w1[..., 1]
+        vel[..., 2] = w1[..., 2]
+        return DroneState(pos=pos, yaw=state.yaw + disp[..., 3], vel=vel, yaw_rate=w1[..., 3])

@@ -3,7 +3,7 @@
 One control step composes the layers of Fig. 2 in one direction only::
 
     setpoint -> controller (eq 8, from *measured* state) -> vehicle input u
-             -> substeps of: wind (eq 3, Von Karman) + dynamics (eq 2, exact)
+             -> wind (eq 3, Von Karman, held over the period) -> substeps of dynamics (eq 2, exact)
              -> true state -> sensors (GPS, compass, scalar, onboard velocity) -> measurement
 
 Every random draw comes from one ``numpy.random.Generator`` (``sim.rng``), a whole batch per call.
@@ -41,14 +41,20 @@ class ClusterSetpoint:
     velocity_mask: np.ndarray | None = None
 
 
-def make_cluster(spec: str | ClusterKinematics) -> ClusterKinematics:
-    """A cluster definition from ``"tetrahedron"``, ``"prism"`` or an instance."""
+def make_cluster(spec: str | ClusterKinematics, backend: str | None = None) -> ClusterKinematics:
+    """A cluster definition from ``"tetrahedron"``, ``"prism"`` or an instance.
+
+    ``backend`` (``"numpy"`` or ``"numba"``) picks how its hot path runs; None keeps an instance's
+    own and means ``"numpy"`` for a name.
+    """
     if isinstance(spec, ClusterKinematics):
-        return spec
+        if backend is None or backend == spec.backend:
+            return spec
+        return type(spec)(backend=backend)
     if spec == "tetrahedron":
-        return Tetrahedron()
+        return Tetrahedron(backend=backend or "numpy")
     if spec == "prism":
-        return Prism()
+        return Prism(backend=backend or "numpy")
     raise ValueError(f"cluster must be 'tetrahedron', 'prism' or a ClusterKinematics, got {spec!r}")
 
 
@@ -66,6 +72,8 @@ class ClusterSim:
         sensors: sensor noise and timing.
         controller: eq 8 settings.
         rng: the generator every draw uses; an int seeds a new one.
+        backend: ``"numpy"`` (default) or ``"numba"`` for the kinematics' compiled hot path; None
+            keeps a given ClusterKinematics' own.
     """
 
     def __init__(
@@ -81,8 +89,9 @@ class ClusterSim:
         sensors: SensorConfig | None = None,
         controller: ControllerConfig | None = None,
         rng: np.random.Generator | int | None = None,
+        backend: str | None = None,
     ) -> None:
-        self.kin = make_cluster(cluster)
+        self.kin = make_cluster(cluster, backend)
         self.n = self.kin.n_robots
         if int(batch_size) != batch_size or batch_size < 1:
             raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
@@ -98,7 +107,9 @@ class ClusterSim:
         self.controller_config = controller or ControllerConfig()
         h = self.dt / self.substeps
         self.vehicle = VehicleModel(self.vehicle_params, h)
-        self.wind = WindField(self.wind_config, self.n, h)
+        # The gusts are sampled once per control period and held: their shortest time constant
+        # (L_w / V, seconds) is far above dt, and a draw per substep doubled the step's cost.
+        self.wind = WindField(self.wind_config, self.n, self.dt)
         scalar_sigma = self.sensor_config.scalar_sigma
         if scalar_sigma is None:
             scalar_sigma = default_sensor_sigma(field) if isinstance(field, str) else 0.0
@@ -110,6 +121,8 @@ class ClusterSim:
         self.measurement: Measurement | None = None
         self.t = np.zeros(self.batch_size)
         self._since_sample = np.zeros(self.batch_size, int)
+        #: (B,) which clusters took a fresh GPS/compass/scalar sample in the last step or reset.
+        self.sampled = np.zeros(self.batch_size, bool)
 
     # --- public -----------------------------------------------------------------------------
 
@@ -173,6 +186,7 @@ class ClusterSim:
         meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
         self._since_sample = np.where(mask, 0, self._since_sample)
+        self.sampled = mask
         self.last_input = np.zeros((B, n, 4))
         self.last_wind = self.wind.velocity(wind_state)
         return meas
@@ -201,11 +215,11 @@ class ClusterSim:
         rates_meas = np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
         u = self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
 
-        state, wind_state = self.state, self.wind_state
+        state = self.state
+        wind = self.wind.velocity(self.wind_state)
         for _ in range(self.substeps):
-            wind = self.wind.velocity(wind_state)
             state = self.vehicle.step(state, u, wind)
-            wind_state = self.wind.step(wind_state, self.rng)
+        wind_state = self.wind.step(self.wind_state, self.rng)
         state.yaw = wrap_angle(state.yaw)
         t = self.t + self.dt
         since = self._since_sample + 1
@@ -216,6 +230,7 @@ class ClusterSim:
                 raise FloatingPointError(f"simulation produced a non-finite drone {name}")
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         self._since_sample = np.where(due, 0, since)
+        self.sampled = due
         self.last_input, self.last_wind = u, wind
         return new_meas
 

@@ -130,7 +130,7 @@ def _psd_sqrt(Q: np.ndarray) -> np.ndarray:
 
 
 class WindField:
-    """Gust generator for B clusters of n drones, stepped with a fixed substep ``h``.
+    """Gust generator for B clusters of n drones, stepped with a fixed period ``h`` (the ``dt``).
 
     State is ``(B, n + 1, m)``: slot 0 is the cluster-common realisation, slots 1..n the drones'
     own; ``m`` is the total filter order over the three axes.
@@ -139,7 +139,7 @@ class WindField:
     def __init__(self, config: WindConfig, n_drones: int, h: float) -> None:
         self.config = config
         self.n = n_drones
-        self.h = positive("wind substep", h)
+        self.h = positive("wind period", h)
         self.mean = np.asarray(config.mean, float)
         c, s = math.cos(config.heading), math.sin(config.heading)
         self._to_world = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -168,6 +168,17 @@ class WindField:
         coherence = np.exp(-config.spacing / self.scale_length)
         self._w_common = np.sqrt(coherence)
         self._w_own = np.sqrt(1.0 - coherence)
+        # State (n + 1 slots of m) to every drone's world-frame gust, as one (m (n+1), 3 n) matrix:
+        # the output map C, the coherence weights and the heading rotation, so that velocity() is
+        # a single matrix product.
+        common = (self.C.T * self._w_common) @ self._to_world.T  # (m, 3)
+        own = (self.C.T * self._w_own) @ self._to_world.T
+        m, n = self.order, self.n
+        self._to_gusts = np.zeros((n + 1, m, n, 3))
+        self._to_gusts[0] = common[:, None, :]
+        for j in range(n):
+            self._to_gusts[j + 1, :, j] = own
+        self._to_gusts = self._to_gusts.reshape((n + 1) * m, n * 3)
 
     @property
     def stationary_sigma(self) -> np.ndarray:
@@ -184,19 +195,26 @@ class WindField:
         return z @ self._stationary.T
 
     def step(self, state: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """The filter state one substep later."""
+        """The filter state one period ``h`` later."""
         if not self.order:
             return state
-        z = rng.standard_normal(state.shape)
-        return state @ self.Ad.T + z @ self._noise.T
+        # One (B (n + 1), m) matrix product each: a batched matmul of tiny matrices is 3x slower.
+        flat = state.reshape(-1, self.order)
+        z = rng.standard_normal(flat.shape)
+        out = flat @ self.Ad.T
+        out += z @ self._noise.T
+        return out.reshape(state.shape)
 
     def axis_gusts(self, state: np.ndarray) -> np.ndarray:
         """Gust (u, v, w) per drone in the gust axes, ``(B, n, 3)``, before the mean wind."""
         if not self.order:
             return np.zeros(state.shape[:1] + (self.n, 3))
-        y = state @ self.C.T  # (B, n + 1, 3)
+        y = (state.reshape(-1, self.order) @ self.C.T).reshape(state.shape[:2] + (3,))
         return self._w_common * y[:, :1] + self._w_own * y[:, 1:]
 
     def velocity(self, state: np.ndarray) -> np.ndarray:
         """Wind velocity at every drone in the global frame, ``(B, n, 3)``: gusts plus mean."""
-        return self.axis_gusts(state) @ self._to_world.T + self.mean
+        if not self.order:
+            return np.broadcast_to(self.mean, state.shape[:1] + (self.n, 3)).copy()
+        gusts = state.reshape(state.shape[0], -1) @ self._to_gusts
+        return gusts.reshape(state.shape[0], self.n, 3) + self.mean

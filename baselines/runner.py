@@ -15,10 +15,10 @@ from an_envs.scenarios import Scenario
 from . import for_env
 
 
-def make_env(scenario: Scenario, render_mode=None):
-    """The scenario's env, with its duration as the time limit."""
+def make_env(scenario: Scenario, render_mode=None, **overrides):
+    """The scenario's env, with its duration as the time limit; ``overrides`` replace env kwargs."""
     return gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps,
-                    render_mode=render_mode, **scenario.env_kwargs)  # fmt: skip
+                    render_mode=render_mode, **{**scenario.env_kwargs, **overrides})  # fmt: skip
 
 
 def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):

@@ -1,5 +1,7 @@
 """Cluster-space kinematics (eqs 6-8, Apps. B and C)."""
 
+import pickle
+
 import numpy as np
 import pytest
 from conftest import random_cluster, wrapped
@@ -57,7 +59,8 @@ def test_hot_path_products_match_full_matrices(kin):
     v = rng.normal(size=R.shape)
     C, c_dot = kin.forward_jvp(R, v)
     np.testing.assert_allclose(c_dot, np.einsum("bij,bj->bi", kin.jacobian(R), v), atol=1e-10)
-    _, r_dot = kin.inverse_jvp(C, v)
+    r_dot = kin.inverse_jacobian_product(C, v)
+    np.testing.assert_array_equal(r_dot, kin.inverse_jvp(C, v)[1])
     np.testing.assert_allclose(
         r_dot, np.einsum("bij,bj->bi", kin.inverse_jacobian(R), v), atol=1e-10
     )
@@ -143,3 +146,25 @@ def test_nominal_rejects_unknown_shape_variable():
         Tetrahedron().nominal(shape={"L14": 3.0})
     with pytest.raises(ValueError, match="unknown cluster variable"):
         Prism().index("L_C9")
+
+
+@pytest.mark.parametrize("batch", [1, 5])  # one row runs on floats, a batch on arrays
+def test_compiled_kinematics_equal_the_dual_number_definitions(kin, batch):
+    # The hot path runs generated straight-line code; it must be the same map as the definition.
+    rng = np.random.default_rng(6)
+    C = random_cluster(kin, rng, batch=batch)
+    R = kin.inverse(C)
+    np.testing.assert_allclose(kin.forward_unchecked(R), kin.forward(R), rtol=0, atol=1e-12)
+    R_hot, _ = kin.inverse_jvp(C, np.zeros_like(C))
+    np.testing.assert_allclose(R_hot, R, rtol=0, atol=1e-12)
+    clone = pickle.loads(pickle.dumps(kin))
+    np.testing.assert_array_equal(clone.forward_jvp(R, C)[1], kin.forward_jvp(R, C)[1])
+
+
+def test_point_velocity_is_the_first_rows_of_the_jvp(kin):
+    rng = np.random.default_rng(7)
+    R = kin.inverse(random_cluster(kin, rng, batch=3))
+    v = rng.normal(size=R.shape)
+    np.testing.assert_allclose(
+        kin.point_velocity(R, v), kin.forward_jvp(R, v)[1][:, :3], atol=1e-12
+    )

@@ -39,6 +39,8 @@ def test_same_seed_gives_bit_identical_trajectories(cluster):
 
 @pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
 def test_batch_of_8_equals_8_batches_of_1_without_noise_and_wind(cluster):
+    # Equal to rounding, not bit for bit: a batch of one runs the kinematics on floats with the
+    # math module, a batch with NumPy's ufuncs, and the two may round sin or atan2 differently.
     quiet = dict(wind=WindConfig.off(), sensors=SensorConfig.noiseless())
     probe = ClusterSim(cluster, "seek_static", **quiet)
     rng = np.random.default_rng(0)
@@ -56,7 +58,7 @@ def test_batch_of_8_equals_8_batches_of_1_without_noise_and_wind(cluster):
         alone = mission_like(single, 100)
         for step_b, step_1 in zip(together, alone):
             for x, y in zip(step_b, step_1):
-                np.testing.assert_array_equal(x[i], y[0])
+                np.testing.assert_allclose(x[i], y[0], rtol=0, atol=1e-9)
 
 
 def test_every_draw_uses_the_given_generator():

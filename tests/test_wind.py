@@ -72,3 +72,14 @@ def test_bad_wind_config():
         WindConfig(w20=-1.0)
     with pytest.raises(ValueError, match="mean"):
         WindConfig(mean=(1.0, 2.0))
+
+
+def test_world_velocity_is_the_rotated_gusts_plus_the_mean():
+    # velocity() folds the output map, the coherence weights and the heading into one product.
+    config = WindConfig(mean=(1.0, -2.0, 0.5), heading=0.7)
+    wind = WindField(config, n_drones=4, h=0.1)
+    state = wind.initial_state(np.random.default_rng(3), 6)
+    c, s = np.cos(0.7), np.sin(0.7)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    expected = wind.axis_gusts(state) @ rot.T + np.array([1.0, -2.0, 0.5])
+    np.testing.assert_allclose(wind.velocity(state), expected, atol=1e-12)

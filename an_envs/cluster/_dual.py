@@ -18,6 +18,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from ._trace import Traced
+
 
 class Dual:
     """A batched dual number: value ``(...)`` and tangents ``(..., K)``."""
@@ -80,6 +82,8 @@ def value(x: object) -> np.ndarray:
 
 def sqrt(x):
     """Square root."""
+    if isinstance(x, Traced):
+        return x.graph.apply("sqrt", x)
     if isinstance(x, Dual):
         r = np.sqrt(x.val)
         return Dual(r, x.tan * (0.5 / r)[..., None])
@@ -88,6 +92,8 @@ def sqrt(x):
 
 def sin(x):
     """Sine."""
+    if isinstance(x, Traced):
+        return x.graph.apply("sin", x)
     if isinstance(x, Dual):
         return Dual(np.sin(x.val), x.tan * np.cos(x.val)[..., None])
     return np.sin(x)
@@ -95,6 +101,8 @@ def sin(x):
 
 def cos(x):
     """Cosine."""
+    if isinstance(x, Traced):
+        return x.graph.apply("cos", x)
     if isinstance(x, Dual):
         return Dual(np.cos(x.val), -x.tan * np.sin(x.val)[..., None])
     return np.cos(x)
@@ -102,6 +110,9 @@ def cos(x):
 
 def atan2(y, x):
     """Four-quadrant arctangent ``atan2(y, x)``."""
+    traced = y if isinstance(y, Traced) else x if isinstance(x, Traced) else None
+    if traced is not None:
+        return traced.graph.apply("atan2", y, x)
     if not isinstance(y, Dual) and not isinstance(x, Dual):
         return np.arctan2(y, x)
     yv, xv = value(y), value(x)

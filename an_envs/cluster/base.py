@@ -4,6 +4,8 @@ A definition supplies two element-wise functions, ``_forward`` (robot space to c
 ``_inverse`` (cluster space to robot space), each written once. The Jacobians come from evaluating
 them on dual numbers (:mod:`an_envs.cluster._dual`): ``J(R) = d KIN / dR`` and
 ``J^-1(R) = d KIN^-1 / dC`` at ``C = KIN(R)``, exact to rounding, with no matrix inversion.
+The simulator's hot path runs the same two functions compiled to straight-line code with their
+Jacobian-vector products (:mod:`an_envs.cluster._trace`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,9 @@ import numpy as np
 
 from .._validation import as_array, wrap_angle
 from . import _dual
+from ._trace import BACKENDS, CompiledMap
+
+_COMPILED: dict[tuple[type, str, str], CompiledMap] = {}
 
 #: A formation closer than this (in sine or cosine of an angle) to degenerate is rejected.
 DEGENERATE_TOL = 1e-6
@@ -37,7 +42,16 @@ class ClusterKinematics(abc.ABC):
     #: The nominal shape (Table V or X): every shape variable, lengths in m, angles in rad.
     nominal_shape: dict[str, float]
 
-    def __init__(self) -> None:
+    def __init__(self, backend: str = "numpy") -> None:
+        """A cluster definition.
+
+        Args:
+            backend: how the hot path runs the generated kinematics: ``"numpy"`` (the default)
+                or ``"numba"`` (compiled; needs the ``fast`` extra). Both compute the same maps.
+        """
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
+        self.backend = backend
         self._index = {name: i for i, name in enumerate(self.names)}
         self.angle_mask = np.isin(np.array(self.names), self.angle_names)
         self.length_index = np.array([self._index[n] for n in self.length_names])
@@ -158,19 +172,41 @@ class ClusterKinematics(abc.ABC):
         C = self.forward(R)
         return _dual.jacobian(self._inverse, C)[1]
 
-    # --- hot path: no validation, one tangent ----------------------------------------------------
+    # --- hot path: no validation, one tangent, compiled -----------------------------------------
+
+    def _compiled(self, which: str) -> CompiledMap:
+        # One generated map per (definition, backend, map), shared by every instance: a
+        # SyncVectorEnv of a thousand envs traces and compiles each once.
+        key = (type(self), self.backend, which)
+        if key not in _COMPILED:
+            fn = {
+                "forward": self._forward,
+                "inverse": self._inverse,
+                # Only the cluster point's three outputs: the generator drops every other node.
+                "point": lambda r: self._forward(r)[:3],
+            }[which]
+            _COMPILED[key] = CompiledMap(fn, self.dim, self.backend)
+        return _COMPILED[key]
 
     def forward_jvp(self, R: np.ndarray, R_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(KIN(R), J(R) R_dot)`` without input checks (the simulator's inner loop)."""
-        return _dual.jvp(self._forward, R, R_dot)
+        return self._compiled("forward").jvp(R, R_dot)
 
     def forward_unchecked(self, R: np.ndarray) -> np.ndarray:
         """``KIN(R)`` without input checks."""
-        return _dual.evaluate(self._forward, R)
+        return self._compiled("forward").value(R)
+
+    def point_velocity(self, R: np.ndarray, R_dot: np.ndarray) -> np.ndarray:
+        """Velocity of the cluster point: ``C[:3]``'s rate, the first rows of eq 7's ``J R_dot``."""
+        return self._compiled("point").tangent(R, R_dot)
 
     def inverse_jvp(self, C: np.ndarray, C_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(KIN^-1(C), J^-1 C_dot)`` without input checks (eq 8's ``J^-1 . C_dot_com``)."""
-        return _dual.jvp(self._inverse, C, C_dot)
+        """``(KIN^-1(C), J^-1 C_dot)`` without input checks."""
+        return self._compiled("inverse").jvp(C, C_dot)
+
+    def inverse_jacobian_product(self, C: np.ndarray, C_dot: np.ndarray) -> np.ndarray:
+        """``J^-1 C_dot`` alone, without input checks (eq 8's ``J^-1 . C_dot_com``)."""
+        return self._compiled("inverse").tangent(C, C_dot)
 
     # --- helpers -------------------------------------------------------------------------------
 

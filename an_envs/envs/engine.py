@@ -84,7 +84,8 @@ def split_task_kwargs(task_name: str, kwargs: dict) -> tuple[Task, dict]:
 
 
 ENGINE_KWARGS = ("field", "start", "wind", "noise", "dt", "substeps", "shape", "action_mode",
-                 "obs_mode", "max_time", "controller", "vehicle", "reading_scale")  # fmt: skip
+                 "obs_mode", "max_time", "controller", "vehicle", "reading_scale",
+                 "backend")  # fmt: skip
 
 
 class TaskEngine:
@@ -108,6 +109,7 @@ class TaskEngine:
         controller: ControllerConfig | None = None,
         vehicle: VehicleParams | None = None,
         reading_scale: float | None = None,
+        backend: str = "numpy",
         **task_kwargs,
     ) -> None:
         if isinstance(task, Task):
@@ -129,7 +131,7 @@ class TaskEngine:
         if sensors.scalar_sigma is None:
             sigma = default_sensor_sigma(field_spec) if isinstance(field_spec, str) else 0.0
             sensors = sensors.with_scalar_sigma(sigma)
-        self.kin = make_cluster(self.task.cluster)
+        self.kin = make_cluster(self.task.cluster, backend)
         self.field = as_field(field_spec)
         self.sim = ClusterSim(
             self.kin, self.field, batch_size=num_envs, dt=dt, substeps=substeps,
@@ -235,6 +237,7 @@ class TaskEngine:
         self.kin.inverse(C0)  # validates
         self.targets[mask] = C0[mask]
         self.sim.reset(self.kin.inverse(C0), mask=mask if self.truth is not None else None)
+        self._refresh_measured()
         self.steps[mask] = 0
         self.prev_action[mask] = 0.0
         truth = self._truth()
@@ -273,6 +276,7 @@ class TaskEngine:
 
     def _advance(self, setpoint, robot_velocity, action):
         self.sim.step(setpoint, robot_velocity)
+        self._refresh_measured()
         prev, truth = self.truth, self._truth()
         reward, reward_info, success, phase = self.task.evaluate(truth, prev, self.dt)
         out = ~truth.inside
@@ -292,12 +296,12 @@ class TaskEngine:
         sim = self.sim
         R = sim.robot_space
         R_dot = np.concatenate([sim.state.vel, sim.state.yaw_rate[..., None]], -1).reshape(R.shape)
-        C, C_dot = self.kin.forward_jvp(R, R_dot)
+        C = self.kin.forward_unchecked(R)
         point = C[:, :3]
         ws = self.task.workspace
         inside = np.all((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
         return Truth(
-            t=sim.t.copy(), cluster=C, point=point, velocity=C_dot[:, :3],
+            t=sim.t.copy(), cluster=C, point=point, velocity=self.kin.point_velocity(R, R_dot),
             readings=sim.true_readings(),
             gradient=(self.field.gradient(point, sim.t) if self.task.uses_true_gradient
                       else np.zeros_like(point)),
@@ -306,17 +310,35 @@ class TaskEngine:
 
     # --- observation and info ------------------------------------------------------------------
 
+    def _refresh_measured(self) -> None:
+        """Recompute the measured cluster pose and eq 9 gradient for the freshly sampled rows.
+
+        Everything the observation derives from GPS, compass and scalar readings changes only when
+        a sample arrives (1 Hz by default), so it is cached between samples.
+        """
+        rows = np.flatnonzero(self.sim.sampled)
+        if rows.size == 0:
+            return
+        meas = self.sim.measurement
+        pos, reading = meas.pos[rows], meas.reading[rows]
+        R = np.concatenate([pos, meas.yaw[rows, :, None]], axis=-1).reshape(rows.size, -1)
+        C = self.kin.forward_unchecked(R)
+        try:
+            grad = gradient_unchecked(pos, reading) * (self.length_scale / self.reading_scale)
+        except ValueError:  # a momentarily coplanar measured formation: no estimate this sample
+            grad = np.zeros((rows.size, 3))
+        if rows.size == self.num_envs:
+            self._measured_cluster, self._measured_gradient = C, grad
+        else:
+            self._measured_cluster[rows], self._measured_gradient[rows] = C, grad
+
     def observation_parts(self) -> dict[str, np.ndarray]:
         """The observation's named parts, each (B, k), from measurements only."""
         meas = self.sim.measurement
-        C = self.kin.forward_unchecked(meas.robot_space)
+        C, grad = self._measured_cluster, self._measured_gradient
         point = C[:, :3]
         centre, half = self.task.centre, self.task.half_size
         L, S = self.length_scale, self.reading_scale
-        try:
-            grad = gradient_unchecked(meas.pos, meas.reading) * (L / S)
-        except ValueError:  # a momentarily coplanar measured formation: no estimate this step
-            grad = np.zeros((self.num_envs, 3))
         shape_err = self.kin.difference(C, self.targets)[:, self._shape_slice] / self._shape_scale
         task = self.task
         mission = np.broadcast_to(np.array([task.s_des / S, *task.n_hat]), (self.num_envs, 4))

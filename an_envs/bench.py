@@ -1,0 +1,441 @@
+"""``an-envs bench``: throughput and memory, measured side by side in one run.
+
+Every figure is the median of ``repeats`` timed blocks after a warmup, and figures that are compared
+(SyncVectorEnv against the native vector env, ours against VMAS) are measured interleaved, block by
+block, so that a change in machine load shifts both sides alike. Ratios are only ever formed from
+figures of the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Task ids measured as "4 drones" and "9 drones".
+TASK_BY_CLUSTER = {"tetrahedron": "SourceSeeking", "prism": "PlumeFollowing"}
+N_DRONES = {"tetrahedron": 4, "prism": 9}
+TASK_FIELD = {"tetrahedron": "seek_static", "prism": "plume_1"}
+
+#: The issue's targets on a 2-core CPU machine: (key, description, threshold).
+TARGETS = (
+    ("native_4_b1024", "native vector, 4 drones, B=1024 (cluster-steps/s)", 300_000),
+    ("native_9_b1024", "native vector, 9 drones, B=1024 (cluster-steps/s)", 100_000),
+    ("vmas_ratio_4", "native 4 drones / VMAS navigation 4 agents, B=1024", 3.0),
+    ("vmas_ratio_9", "native 9 drones / VMAS navigation 9 agents, B=1024", 4.0),
+    ("gym_make_4", "one env through gym.make, 4 drones (steps/s)", 10_000),
+    ("gym_make_9", "one env through gym.make, 9 drones (steps/s)", 6_000),
+    ("sync_ratio_1024", "native vector / SyncVectorEnv, N=1024", 20.0),
+    ("mission_wall_s", "600 s seek-static mission, scripted (wall s, at most)", 2.0),
+    ("rss_growth_mb", "resident memory growth over 1e6 cluster-steps (MB, at most)", 5.0),
+)
+_AT_MOST = {"mission_wall_s", "rss_growth_mb"}
+
+
+@dataclass
+class Settings:
+    """What one bench run measures; :func:`settings` gives the full and the quick set."""
+
+    batches: tuple[int, ...]
+    vector_sizes: tuple[int, ...]
+    block_seconds: float
+    repeats: int
+    mission_seconds: float
+    memory_steps: int
+    memory_batch: int
+    backend: str = "numpy"
+    compare_vmas: bool = False
+
+
+def settings(quick: bool, backend: str = "numpy", compare_vmas: bool = False) -> Settings:
+    """The full run (the issue's sizes) or a quick one (small sizes, for tests)."""
+    if quick:
+        return Settings((1, 64), (8,), 0.05, 3, 20.0, 20_000, 100, backend, compare_vmas)
+    return Settings((1, 64, 1024, 4096), (64, 1024), 0.5, 5, 600.0, 1_000_000, 1000, backend,
+                    compare_vmas)  # fmt: skip
+
+
+# --- timing ------------------------------------------------------------------------------------
+
+
+def _calls_per_block(step: Callable[[], object], seconds: float) -> int:
+    """How many calls of ``step`` fill about ``seconds`` (at least 2), measured after a warmup."""
+    for _ in range(3):
+        step()
+    tic = time.perf_counter()
+    n = 0
+    while time.perf_counter() - tic < seconds / 4 or n < 2:
+        step()
+        n += 1
+    per_call = (time.perf_counter() - tic) / n
+    return max(2, int(seconds / per_call))
+
+
+def interleaved_rates(
+    cases: dict[str, tuple[Callable[[], object], int]], seconds: float, repeats: int
+) -> dict[str, dict]:
+    """Median units per second of each case, timed in interleaved blocks.
+
+    ``cases`` maps a name to ``(step, units_per_call)``. Returns ``{name: {"per_s", "runs"}}``.
+    """
+    calls = {name: _calls_per_block(step, seconds) for name, (step, _) in cases.items()}
+    runs: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(repeats):
+        for name, (step, units) in cases.items():
+            tic = time.perf_counter()
+            for _ in range(calls[name]):
+                step()
+            runs[name].append(units * calls[name] / (time.perf_counter() - tic))
+    return {name: {"per_s": statistics.median(r), "runs": r} for name, r in runs.items()}
+
+
+def resident_mb() -> float:
+    """This process's resident set size in MB (Linux ``/proc``; else the peak from getrusage)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0
+
+
+# --- what is measured ----------------------------------------------------------------------------
+
+
+def _core_step(cluster: str, batch: int, backend: str) -> Callable[[], object]:
+    from .sim import ClusterSetpoint, ClusterSim
+
+    sim = ClusterSim(cluster, TASK_FIELD[cluster], batch_size=batch, rng=0, backend=backend)
+    C0 = sim.kin.nominal(position=(0.0, 0.0, 60.0))
+    sim.reset(sim.kin.inverse(C0))
+    velocity = np.zeros(sim.kin.dim)
+    velocity[:3] = (2.0, 0.5, 0.0)
+    mask = np.zeros(sim.kin.dim, bool)
+    mask[:3] = True
+    setpoint = ClusterSetpoint(C0, velocity, mask)
+    return lambda: sim.step(setpoint)
+
+
+def _env_action(space) -> np.ndarray:
+    # A steady forward command: the cluster flies, as under a policy, without leaving the workspace
+    # within a timed block.
+    a = np.zeros(space.shape, space.dtype)
+    a[..., 0] = 0.3
+    return a
+
+
+def _gym_make_step(cluster: str, backend: str) -> Callable[[], object]:
+    import gymnasium as gym
+
+    env = gym.make(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", backend=backend)
+    env.reset(seed=0)
+    action = _env_action(env.action_space)
+
+    def step():
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+
+    return step
+
+
+def _native_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
+    import gymnasium as gym
+
+    env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
+                       vectorization_mode="vector_entry_point", backend=backend)  # fmt: skip
+    env.reset(seed=0)
+    action = _env_action(env.action_space)
+    return lambda: env.step(action)
+
+
+def _sync_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
+    import gymnasium as gym
+
+    env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
+                       vectorization_mode="sync", backend=backend)  # fmt: skip
+    env.reset(seed=0)
+    action = _env_action(env.action_space)
+    return lambda: env.step(action)
+
+
+def _pettingzoo_step(cluster: str, backend: str) -> Callable[[], object]:
+    from .multiagent import plume_following_v0, source_seeking_v0
+
+    module = source_seeking_v0 if cluster == "tetrahedron" else plume_following_v0
+    env = module.parallel_env(backend=backend)
+    env.reset(seed=0)
+    actions = {a: np.zeros(4, np.float32) for a in env.possible_agents}
+
+    def step():
+        env.step(actions)
+        if not env.agents:
+            env.reset()
+
+    return step
+
+
+def _vmas_step(n_agents: int, batch: int) -> Callable[[], object]:
+    import torch
+    import vmas
+
+    env = vmas.make_env(scenario="navigation", num_envs=batch, device="cpu",
+                        continuous_actions=True, n_agents=n_agents, seed=0)  # fmt: skip
+    env.reset()
+    actions = [torch.zeros(batch, 2) for _ in range(n_agents)]
+    return lambda: env.step(actions)
+
+
+def mission_wall_time(sim_seconds: float, backend: str) -> dict:
+    """Wall time to fly ``sim_seconds`` of ``seek-static-1`` with the scripted baseline.
+
+    The env is the scenario's, through ``gym.make``; if an episode ends first (the source is
+    reached), the next seed starts and the clock runs on until ``sim_seconds`` are flown.
+    """
+    from baselines import for_env
+    from baselines.runner import make_env
+
+    from .scenarios import load_scenario
+
+    scenario = load_scenario("seek-static-1")
+    env = make_env(scenario, backend=backend)
+    steps = round(sim_seconds / scenario.dt)
+    obs, _ = env.reset(seed=scenario.seed)
+    agent = for_env(env)
+    episodes = 1
+    tic = time.perf_counter()
+    for _ in range(steps):
+        action, _ = agent.predict(obs)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            obs, _ = env.reset(seed=scenario.seed + episodes)
+            agent.reset()
+            episodes += 1
+    wall = time.perf_counter() - tic
+    return {"sim_seconds": sim_seconds, "steps": steps, "episodes": episodes, "wall_s": wall,
+            "steps_per_s": steps / wall}  # fmt: skip
+
+
+def memory_growth(cluster_steps: int, batch: int, backend: str) -> dict:
+    """Resident memory before and after ``cluster_steps`` in the native vector env (4 drones)."""
+    step = _native_step("tetrahedron", batch, backend)
+    for _ in range(100):
+        step()
+    before = resident_mb()
+    calls = max(1, cluster_steps // batch)
+    for _ in range(calls):
+        step()
+    after = resident_mb()
+    return {"cluster_steps": calls * batch, "batch": batch, "rss_before_mb": before,
+            "rss_after_mb": after, "growth_mb": after - before}  # fmt: skip
+
+
+# --- the run -------------------------------------------------------------------------------------
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    info = {
+        "python": platform.python_version(), "numpy": np.__version__,
+        "platform": platform.platform(), "processor": platform.machine(),
+        "cpus": os.cpu_count(),
+    }  # fmt: skip
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    info["cpu"] = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return info
+
+
+def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict:
+    """Measure everything ``config`` asks for; returns the report (see ``docs/performance.md``)."""
+    say = progress or (lambda _msg: None)
+    s, backend = config, config.backend
+    report: dict = {"machine": machine(), "settings": {
+        "batches": list(s.batches), "vector_sizes": list(s.vector_sizes),
+        "block_seconds": s.block_seconds, "repeats": s.repeats, "backend": backend,
+    }}  # fmt: skip
+
+    say("core step")
+    report["core"] = []
+    for cluster in ("tetrahedron", "prism"):
+        cases = {f"{b}": (_core_step(cluster, b, backend), b) for b in s.batches}
+        rates = interleaved_rates(cases, s.block_seconds, s.repeats)
+        for b in s.batches:
+            r = rates[f"{b}"]
+            report["core"].append({
+                "cluster": cluster, "drones": N_DRONES[cluster], "batch": b,
+                "cluster_steps_per_s": r["per_s"],
+                "drone_steps_per_s": r["per_s"] * N_DRONES[cluster], "runs": r["runs"],
+            })  # fmt: skip
+
+    say("gym.make and PettingZoo")
+    report["single_env"] = []
+    for cluster in ("tetrahedron", "prism"):
+        rates = interleaved_rates({
+            "gym.make": (_gym_make_step(cluster, backend), 1),
+            "pettingzoo": (_pettingzoo_step(cluster, backend), 1),
+        }, s.block_seconds, s.repeats)  # fmt: skip
+        for api, r in rates.items():
+            report["single_env"].append({
+                "api": api, "task": TASK_BY_CLUSTER[cluster], "drones": N_DRONES[cluster],
+                "steps_per_s": r["per_s"], "runs": r["runs"],
+            })  # fmt: skip
+
+    say("SyncVectorEnv against the native vector env")
+    report["vector"] = []
+    for cluster in ("tetrahedron", "prism"):
+        for n in s.vector_sizes:
+            rates = interleaved_rates({
+                "sync": (_sync_step(cluster, n, backend), n),
+                "native": (_native_step(cluster, n, backend), n),
+            }, s.block_seconds, s.repeats)  # fmt: skip
+            report["vector"].append({
+                "task": TASK_BY_CLUSTER[cluster], "drones": N_DRONES[cluster], "num_envs": n,
+                "sync_steps_per_s": rates["sync"]["per_s"],
+                "native_steps_per_s": rates["native"]["per_s"],
+                "ratio": rates["native"]["per_s"] / rates["sync"]["per_s"],
+            })  # fmt: skip
+
+    report["vmas"] = None
+    if s.compare_vmas:
+        say("VMAS navigation, interleaved with the native vector env")
+        report["vmas"] = []
+        for cluster, agents in (("tetrahedron", 4), ("prism", 9)):
+            for b in s.batches:
+                rates = interleaved_rates({
+                    "vmas": (_vmas_step(agents, b), b),
+                    "native": (_native_step(cluster, b, backend), b),
+                }, s.block_seconds, s.repeats)  # fmt: skip
+                report["vmas"].append({
+                    "agents": agents, "batch": b,
+                    "vmas_env_steps_per_s": rates["vmas"]["per_s"],
+                    "vmas_agent_steps_per_s": rates["vmas"]["per_s"] * agents,
+                    "native_steps_per_s": rates["native"]["per_s"],
+                    "ratio": rates["native"]["per_s"] / rates["vmas"]["per_s"],
+                })  # fmt: skip
+
+    say("600 s mission")
+    runs = [mission_wall_time(s.mission_seconds, backend) for _ in range(3)]
+    walls = [r["wall_s"] for r in runs]
+    report["mission"] = {**runs[0], "wall_s": statistics.median(walls), "runs": walls}
+
+    say("memory")
+    report["memory"] = memory_growth(s.memory_steps, s.memory_batch, backend)
+    report["targets"] = targets(report)
+    return report
+
+
+def _find(rows, **match):
+    for row in rows or ():
+        if all(row.get(k) == v for k, v in match.items()):
+            return row
+    return None
+
+
+def targets(report: dict) -> list[dict]:
+    """Each issue target with the value this run measured (None where it was not measured)."""
+    vec = {(r["drones"], r["num_envs"]): r for r in report["vector"]}
+    single = {r["drones"]: r for r in report["single_env"] if r["api"] == "gym.make"}
+    vm = {(r["agents"], r["batch"]): r for r in report["vmas"] or ()}
+
+    def get(d, key, field):
+        return d[key][field] if key in d else None
+
+    values = {
+        "native_4_b1024": get(vec, (4, 1024), "native_steps_per_s"),
+        "native_9_b1024": get(vec, (9, 1024), "native_steps_per_s"),
+        "vmas_ratio_4": get(vm, (4, 1024), "ratio"),
+        "vmas_ratio_9": get(vm, (9, 1024), "ratio"),
+        "gym_make_4": get(single, 4, "steps_per_s"),
+        "gym_make_9": get(single, 9, "steps_per_s"),
+        "sync_ratio_1024": get(vec, (4, 1024), "ratio"),
+        "mission_wall_s": (report["mission"]["wall_s"] * 600.0 / report["mission"]["sim_seconds"]),
+        "rss_growth_mb": (report["memory"]["growth_mb"] * 1e6 / report["memory"]["cluster_steps"]),
+    }
+    out = []
+    for key, description, threshold in TARGETS:
+        value = values[key]
+        met = None if value is None else (
+            value <= threshold if key in _AT_MOST else value >= threshold
+        )  # fmt: skip
+        out.append({"key": key, "measure": description, "target": threshold, "value": value,
+                    "met": met})  # fmt: skip
+    return out
+
+
+def _si(x: float) -> str:
+    return f"{x / 1e3:,.1f}k" if x >= 1e4 else f"{x:,.0f}"
+
+
+def _table(header: tuple[str, ...], rows: list[tuple]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return out + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+
+
+def format_report(report: dict) -> str:
+    """The report as Markdown tables."""
+    mach = report["machine"]
+    lines = [
+        f"backend: {report['settings']['backend']}; machine: {mach.get('cpu', '?')}, "
+        f"{mach['cpus']} CPUs, Python {mach['python']}, NumPy {mach['numpy']}",
+        "", "Core step (ClusterSim.step):", "",
+    ]  # fmt: skip
+    lines += _table(("drones", "B", "cluster-steps/s", "drone-steps/s"), [
+        (r["drones"], r["batch"], _si(r["cluster_steps_per_s"]), _si(r["drone_steps_per_s"]))
+        for r in report["core"]
+    ])  # fmt: skip
+    lines += ["", "One env:", ""]
+    lines += _table(("API", "task", "drones", "steps/s"), [
+        (r["api"], r["task"], r["drones"], _si(r["steps_per_s"])) for r in report["single_env"]
+    ])  # fmt: skip
+    lines += ["", "Vector envs:", ""]
+    lines += _table(("task", "N", "SyncVectorEnv steps/s", "native steps/s", "ratio"), [
+        (r["task"], r["num_envs"], _si(r["sync_steps_per_s"]), _si(r["native_steps_per_s"]),
+         f"{r['ratio']:.1f}x") for r in report["vector"]
+    ])  # fmt: skip
+    if report["vmas"]:
+        lines += ["", "VMAS navigation (torch CPU), interleaved with ours:", ""]
+        header = ("agents / drones", "B", "VMAS env-steps/s", "VMAS agent-steps/s",
+                  "ours steps/s", "ratio")  # fmt: skip
+        lines += _table(header, [
+            (r["agents"], r["batch"], _si(r["vmas_env_steps_per_s"]),
+             _si(r["vmas_agent_steps_per_s"]), _si(r["native_steps_per_s"]), f"{r['ratio']:.1f}x")
+            for r in report["vmas"]
+        ])  # fmt: skip
+    m, mem = report["mission"], report["memory"]
+    lines += [
+        "", f"Mission: {m['sim_seconds']:.0f} s of seek-static-1, scripted, in {m['wall_s']:.2f} s "
+        f"wall ({_si(m['steps_per_s'])} steps/s, {m['episodes']} episode(s)).",
+        f"Memory: {mem['rss_before_mb']:.1f} MB -> {mem['rss_after_mb']:.1f} MB over "
+        f"{mem['cluster_steps']:,} cluster-steps (growth {mem['growth_mb']:+.2f} MB).", "",
+    ]  # fmt: skip
+    rows = []
+    for t in report["targets"]:
+        sign = "<=" if t["key"] in _AT_MOST else ">="
+        value = "not measured" if t["value"] is None else f"{t['value']:,.2f}"
+        met = "-" if t["met"] is None else ("yes" if t["met"] else "no")
+        rows.append((t["measure"], f"{sign} {t['target']:,}", value, met))
+    lines += _table(("target", "wanted", "measured", "met"), rows)
+    return "\n".join(lines)
+
+
+def to_json(report: dict) -> str:
+    """The report as JSON."""
+    return json.dumps(report, indent=2, default=float)

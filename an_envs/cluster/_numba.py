@@ -1,0 +1,68 @@
+"""The optional compiled backend: the kinematics' generated code compiled by numba.
+
+:mod:`an_envs.cluster._trace` emits the forward and inverse kinematics and their Jacobian-vector
+products as straight-line statements. With ``backend="numba"`` the same statements, in a loop over
+the batch, are compiled to machine code; the physics keeps one source of truth (the element-wise
+definitions in ``tetrahedron.py`` and ``prism.py``), and the NumPy path stays the default. Compiled
+modules are cached on disk (``AN_ENVS_CACHE``, default ``~/.cache/an_envs``), so only the first
+process pays the compile time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+# The loops run on one thread: on 2 cores, numba's thread pool measured slower inside the env
+# step than a serial loop (the rest of the step is single-threaded NumPy, working on what the
+# other core just wrote).
+_HEADER = "from math import sqrt, sin, cos, atan2\nfrom numba import njit\n\n"
+
+
+def available() -> bool:
+    """Whether numba can be imported."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("AN_ENVS_CACHE") or Path.home() / ".cache" / "an_envs"
+    path = Path(root) / "numba"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def compile_loops(loop_source: str, names: tuple[str, ...]) -> dict[str, object]:
+    """Compile ``loop_source`` (functions ``name(X, out)``).
+
+    Returns ``{name: dispatcher}``.
+
+    Raises:
+        ImportError: if numba is not installed.
+    """
+    if not available():
+        raise ImportError(
+            "backend='numba' needs numba: pip install 'an-envs[fast]' (or pip install numba)"
+        )
+    import numba
+
+    src = loop_source
+    for name in names:
+        src = src.replace(f"def {name}(X, out):", f"@njit(cache=True)\ndef {name}(X, out):")
+    text = _HEADER + src
+    digest = hashlib.sha256((text + numba.__version__).encode()).hexdigest()[:20]
+    path = _cache_dir() / f"an_envs_kinematics_{digest}.py"
+    if not path.exists():
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)  # atomic, so concurrent processes never import half a file
+    module = sys.modules.get(path.stem)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        module = importlib.util.module_from_spec(spec)
+        # numba's on-disk cache finds a function's globals by importing its module by name.
+        sys.modules[path.stem] = module
+        spec.loader.exec_module(module)
+    return {n: getattr(module, n) for n in names}

@@ -1,0 +1,361 @@
+"""Compile the cluster kinematics to straight-line code, with its Jacobian-vector product.
+
+The forward kinematics (eq 6) and the analytic inverse kinematics of each cluster are written once,
+as element-wise code (:mod:`an_envs.cluster.tetrahedron`, :mod:`an_envs.cluster.prism`). Running
+that code on :class:`Traced` symbols records it as an expression graph; differentiating the graph
+in forward mode gives ``J . v`` (eq 7) or ``J^-1 . v`` (eq 8) as more nodes of the same graph.
+Identical sub-expressions are shared, constants are folded and unused nodes dropped; the result is
+emitted as one Python function of plain scalars and compiled with NumPy's ufuncs, so it runs on
+whole batches with no per-operation Python objects and no dense solve. It is the simulator's hot
+path; :mod:`an_envs.cluster._dual` (the same definitions on dual numbers) gives full Jacobians
+and is the reference the generated code is tested against.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+_FOLD = {
+    "add": lambda a, b: a + b,
+    "sub": lambda a, b: a - b,
+    "mul": lambda a, b: a * b,
+    "div": lambda a, b: a / b,
+    "neg": lambda a: -a,
+    "sqrt": math.sqrt,
+    "sin": math.sin,
+    "cos": math.cos,
+    "atan2": math.atan2,
+}
+_EMIT = {
+    "add": "{} + {}",
+    "sub": "{} - {}",
+    "mul": "{} * {}",
+    "div": "{} / {}",
+    "neg": "-{}",
+    "sqrt": "sqrt({})",
+    "sin": "sin({})",
+    "cos": "cos({})",
+    "atan2": "atan2({}, {})",
+}
+#: The functions the generated code calls, for batched NumPy arrays.
+NUMPY_NAMESPACE = {"sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "atan2": np.arctan2}
+#: The same for one row of plain floats, where a NumPy call's overhead would dominate.
+MATH_NAMESPACE = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "atan2": math.atan2}
+
+
+class Graph:
+    """A hash-consed expression graph: node ``i`` is ``(op, args)``, args are ids or floats."""
+
+    def __init__(self) -> None:
+        self.nodes: list[tuple[str, tuple]] = []
+        self._ids: dict[tuple[str, tuple], int] = {}
+
+    def input(self, k: int) -> Traced:
+        """The symbol for input ``k``."""
+        return Traced(self, self._add("input", (k,)))
+
+    def _add(self, op: str, args: tuple) -> int:
+        key = (op, args)
+        if key not in self._ids:
+            self._ids[key] = len(self.nodes)
+            self.nodes.append(key)
+        return self._ids[key]
+
+    def apply(self, op: str, *args: object) -> object:
+        """``op(*args)`` as a node, or a float when every argument is constant."""
+        ids = tuple(a.id if isinstance(a, Traced) else float(a) for a in args)
+        if not any(isinstance(a, Traced) for a in args):
+            return _FOLD[op](*ids)
+        simplified = _simplify(op, ids)
+        if simplified is not None:
+            return self._wrap(simplified)
+        return Traced(self, self._add(op, ids))
+
+    def _wrap(self, ref: int | float) -> object:
+        return Traced(self, ref) if isinstance(ref, int) else ref
+
+
+def _simplify(op: str, args: tuple) -> int | float | None:
+    """Identities that drop a node: ``x + 0``, ``x * 1``, ``x * 0`` and so on."""
+    a = args[0]
+    b = args[1] if len(args) > 1 else None
+    if op == "add":
+        if a == 0.0 and isinstance(a, float):
+            return b
+        if b == 0.0 and isinstance(b, float):
+            return a
+    elif op == "sub" and isinstance(b, float) and b == 0.0:
+        return a
+    elif op == "mul":
+        for x, y in ((a, b), (b, a)):
+            if isinstance(x, float) and x == 1.0:
+                return y
+            if isinstance(x, float) and x == 0.0:
+                return 0.0
+    elif op == "div" and isinstance(b, float) and b == 1.0:
+        return a
+    return None
+
+
+class Traced:
+    """A symbolic batched scalar: arithmetic on it records nodes in its :class:`Graph`."""
+
+    __slots__ = ("graph", "id")
+    # Make NumPy scalars defer to our reflected operators (np.float64 * Traced -> Traced).
+    __array_ufunc__ = None
+
+    def __init__(self, graph: Graph, node_id: int) -> None:
+        self.graph = graph
+        self.id = node_id
+
+    def __add__(self, o):
+        return self.graph.apply("add", self, o)
+
+    def __radd__(self, o):
+        return self.graph.apply("add", o, self)
+
+    def __sub__(self, o):
+        return self.graph.apply("sub", self, o)
+
+    def __rsub__(self, o):
+        return self.graph.apply("sub", o, self)
+
+    def __mul__(self, o):
+        return self.graph.apply("mul", self, o)
+
+    def __rmul__(self, o):
+        return self.graph.apply("mul", o, self)
+
+    def __truediv__(self, o):
+        return self.graph.apply("div", self, o)
+
+    def __rtruediv__(self, o):
+        return self.graph.apply("div", o, self)
+
+    def __neg__(self):
+        return self.graph.apply("neg", self)
+
+
+def _tangents(graph: Graph, n_inputs: int) -> list[object]:
+    """Forward-mode tangent of every node, as nodes or floats (0.0 where structurally zero).
+
+    Input ``k``'s tangent is the symbol for input ``n_inputs + k`` (the direction ``v``).
+    """
+    g = graph.apply
+    val = [Traced(graph, i) for i in range(len(graph.nodes))]
+    tan: list[object] = []
+
+    def arg(a):
+        return val[a] if isinstance(a, int) else a
+
+    def darg(a):
+        return tan[a] if isinstance(a, int) else 0.0
+
+    for i in range(len(graph.nodes)):
+        op, args = graph.nodes[i]
+        if op == "input":
+            k = args[0]
+            tan.append(graph.input(n_inputs + k) if k < n_inputs else 0.0)
+            continue
+        x, dx = arg(args[0]), darg(args[0])
+        if len(args) > 1:
+            y, dy = arg(args[1]), darg(args[1])
+        if op == "add":
+            t = g("add", dx, dy)
+        elif op == "sub":
+            t = g("sub", dx, dy)
+        elif op == "neg":
+            t = g("neg", dx)
+        elif op == "mul":
+            t = g("add", g("mul", dx, y), g("mul", x, dy))
+        elif op == "div":
+            t = g("div", g("sub", dx, g("mul", val[i], dy)), y)
+        elif op == "sqrt":
+            t = g("div", g("mul", 0.5, dx), val[i])
+        elif op == "sin":
+            t = g("mul", dx, g("cos", x))
+        elif op == "cos":
+            t = g("neg", g("mul", dx, g("sin", x)))
+        elif op == "atan2":  # d atan2(y, x) = (x dy - y dx) / (x^2 + y^2), with y = args[0]
+            r2 = g("add", g("mul", x, x), g("mul", y, y))
+            t = g("div", g("sub", g("mul", y, dx), g("mul", x, dy)), r2)
+        else:  # pragma: no cover - the op table above is complete
+            raise AssertionError(op)
+        tan.append(t)
+    return tan
+
+
+def _schedule(graph: Graph, outputs: Sequence[object]) -> tuple[list[str], list[str]]:
+    """Straight-line statements computing ``outputs`` from inputs ``x0, x1, ...``.
+
+    Returns the statements (``"r3 = r1 * x0"``) and the expression of each output.
+    """
+    needed: set[int] = set()
+    stack = [o.id for o in outputs if isinstance(o, Traced)]
+    while stack:
+        i = stack.pop()
+        if i in needed:
+            continue
+        needed.add(i)
+        if graph.nodes[i][0] != "input":
+            stack.extend(a for a in graph.nodes[i][1] if isinstance(a, int))
+    order = [i for i in sorted(needed) if graph.nodes[i][0] != "input"]
+    keep = {o.id for o in outputs if isinstance(o, Traced)}
+    last_use: dict[int, int] = {}
+    for line, i in enumerate(order):
+        for a in graph.nodes[i][1]:
+            if isinstance(a, int) and graph.nodes[a][0] != "input":
+                last_use[a] = line
+    # Linear-scan register allocation: a node's name is reused once its value is dead, so on
+    # batches the temporaries are freed as they go instead of hundreds staying alive (and out of
+    # cache) until the function returns.
+    register: dict[int, str] = {}
+    free: list[str] = []
+
+    def ref(a):
+        if isinstance(a, int):
+            op, args = graph.nodes[a]
+            return f"x{args[0]}" if op == "input" else register[a]
+        return repr(float(a))
+
+    statements = []
+    for line, i in enumerate(order):
+        op, args = graph.nodes[i]
+        rhs = _EMIT[op].format(*(ref(a) for a in args))
+        for a in set(args):
+            if isinstance(a, int) and last_use.get(a) == line and a not in keep:
+                free.append(register[a])
+        register[i] = free.pop() if free else f"r{len(register)}"
+        statements.append(f"{register[i]} = {rhs}")
+    return statements, [ref(o.id) if isinstance(o, Traced) else repr(float(o)) for o in outputs]
+
+
+def _emit(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> str:
+    """Python source of ``name(x0, ..., x{n_args-1}) -> tuple`` computing ``outputs``."""
+    statements, outs = _schedule(graph, outputs)
+    lines = [f"def {name}({', '.join(f'x{k}' for k in range(n_args))}):"]
+    lines += [f"    {st}" for st in statements]
+    lines.append(f"    return ({', '.join(outs)},)")
+    return "\n".join(lines) + "\n"
+
+
+def _emit_loop(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> str:
+    """Source of ``name(X, out)``: the statements of :func:`_emit` in a loop over rows.
+
+    ``X`` is ``(B, n_args)``; ``out`` ``(B, len(outputs))`` is filled. This is what a compiler
+    (the numba backend) takes.
+    """
+    statements, outs = _schedule(graph, outputs)
+    lines = [f"def {name}(X, out):", "    for b in range(X.shape[0]):"]
+    lines += [f"        x{k} = X[b, {k}]" for k in range(n_args)]
+    lines += [f"        {st}" for st in statements]
+    lines += [f"        out[b, {j}] = {o}" for j, o in enumerate(outs)]
+    return "\n".join(lines) + "\n"
+
+
+BACKENDS = ("numpy", "numba")
+
+
+class CompiledMap:
+    """A kinematic map ``y = f(x)`` and its JVP ``(f(x), (df/dx) v)`` as generated code.
+
+    Args:
+        fn: the element-wise definition, a function of a list of ``n`` batched scalars returning a
+            list of ``m`` of them (``ClusterKinematics._forward`` or ``_inverse``).
+        n: number of inputs.
+        backend: ``"numpy"`` runs the code on whole batches with NumPy's ufuncs; ``"numba"``
+            compiles the same statements in a loop over the batch (:mod:`._numba`).
+    """
+
+    def __init__(
+        self, fn: Callable[[list], Sequence[object]], n: int, backend: str = "numpy"
+    ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
+        self.backend = backend
+        graph = Graph()
+        outputs = list(fn([graph.input(k) for k in range(n)]))
+        self.n, self.m = n, len(outputs)
+        tan = _tangents(graph, n)
+        tangents = [tan[o.id] if isinstance(o, Traced) else 0.0 for o in outputs]
+        self.value_source = _emit(graph, outputs, n, "value")
+        self.jvp_source = _emit(graph, outputs + tangents, 2 * n, "jvp")
+        # Tangents alone (eq 8 needs J^-1 C_dot, not the robot poses): value-only nodes drop out.
+        self.tangent_source = _emit(graph, tangents, 2 * n, "tangent")
+        self.loop_source = "".join(
+            _emit_loop(graph, outs, k, name) + "\n"
+            for outs, k, name in (
+                (outputs, n, "value"), (outputs + tangents, 2 * n, "jvp"),
+                (tangents, 2 * n, "tangent"),
+            )
+        )  # fmt: skip
+        self.n_nodes = len(graph.nodes)
+        namespace = dict(NUMPY_NAMESPACE)
+        source = self.value_source + self.jvp_source + self.tangent_source
+        code = compile(source, f"<kinematics {fn.__qualname__}>", "exec")
+        exec(code, namespace)
+        self._value = namespace["value"]
+        self._jvp = namespace["jvp"]
+        self._tangent = namespace["tangent"]
+        scalar = dict(MATH_NAMESPACE)
+        exec(code, scalar)
+        self._scalar = {name: scalar[name] for name in ("value", "jvp", "tangent")}
+        self._loops = None
+        if backend == "numba":
+            from . import _numba
+
+            self._loops = _numba.compile_loops(self.loop_source, ("value", "jvp", "tangent"))
+
+    def _run_loop(self, name: str, X: np.ndarray, m: int) -> np.ndarray:
+        batch = X.shape[:-1]
+        X = np.ascontiguousarray(X.reshape(-1, X.shape[-1]))
+        out = np.empty((X.shape[0], m))
+        self._loops[name](X, out)
+        return out.reshape(batch + (m,))
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """``f(x)`` for ``x`` of shape ``(..., n)``."""
+        if self._loops is not None:
+            return self._run_loop("value", np.asarray(x, float), self.m)
+        if x.size == self.n:
+            return self._one_row("value", x.reshape(-1).tolist(), x.shape[:-1])
+        cols = np.ascontiguousarray(np.moveaxis(x, -1, 0))
+        return self._stack(self._value(*cols), x.shape[:-1])
+
+    def jvp(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(f(x), (df/dx) v)`` for ``x`` and ``v`` of shape ``(..., n)``."""
+        if self._loops is not None:
+            out = self._run_loop("jvp", np.concatenate([x, v], axis=-1), 2 * self.m)
+            return out[..., : self.m], out[..., self.m :]
+        if x.size == self.n:
+            args = x.reshape(-1).tolist() + v.reshape(-1).tolist()
+            out = self._one_row("jvp", args, x.shape[:-1])
+            return out[..., : self.m], out[..., self.m :]
+        cols = np.ascontiguousarray(np.moveaxis(np.concatenate([x, v], axis=-1), -1, 0))
+        out = self._stack(self._jvp(*cols), x.shape[:-1])
+        return out[..., : self.m], out[..., self.m :]
+
+    def tangent(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``(df/dx) v`` alone, for ``x`` and ``v`` of shape ``(..., n)``."""
+        if self._loops is not None:
+            return self._run_loop("tangent", np.concatenate([x, v], axis=-1), self.m)
+        if x.size == self.n:
+            return self._one_row("tangent", x.reshape(-1).tolist() + v.reshape(-1).tolist(),
+                                 x.shape[:-1])  # fmt: skip
+        cols = np.ascontiguousarray(np.moveaxis(np.concatenate([x, v], axis=-1), -1, 0))
+        return self._stack(self._tangent(*cols), x.shape[:-1])
+
+    def _one_row(self, name: str, args: list[float], batch: tuple[int, ...]) -> np.ndarray:
+        # A batch of one runs the same statements on Python floats with the math module.
+        out = self._scalar[name](*args)
+        return np.array(out, dtype=float).reshape(batch + (len(out),))
+
+    @staticmethod
+    def _stack(columns: Sequence[object], batch: tuple[int, ...]) -> np.ndarray:
+        out = np.empty(batch + (len(columns),))
+        for i, c in enumerate(columns):
+            out[..., i] = c
+        return out

@@ -1,0 +1,74 @@
+"""`an-envs bench --quick`: it runs, and its report has the documented schema (no timing asserts)."""
+
+import importlib.util
+import json
+import math
+
+import pytest
+
+from an_envs import bench
+from an_envs.cli import main
+
+
+def _positive(x):
+    return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    assert main(["bench", "--quick", "--json", "--out", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def test_report_sections(report):
+    assert set(report) == {"machine", "settings", "core", "single_env", "vector", "vmas",
+                           "mission", "memory", "targets"}  # fmt: skip
+    assert report["settings"]["backend"] == "numpy"
+    assert report["vmas"] is None  # only with --compare vmas
+    assert report["settings"]["repeats"] >= 3
+
+
+def test_core_rows_cover_both_clusters_at_every_batch(report):
+    batches = report["settings"]["batches"]
+    rows = {(r["drones"], r["batch"]): r for r in report["core"]}
+    assert set(rows) == {(d, b) for d in (4, 9) for b in batches}
+    for (drones, _), r in rows.items():
+        assert _positive(r["cluster_steps_per_s"])
+        assert r["drone_steps_per_s"] == pytest.approx(drones * r["cluster_steps_per_s"])
+        assert len(r["runs"]) == report["settings"]["repeats"]
+
+
+def test_single_vector_mission_memory(report):
+    assert {(r["api"], r["drones"]) for r in report["single_env"]} == {
+        (api, d) for api in ("gym.make", "pettingzoo") for d in (4, 9)
+    }
+    for r in report["vector"]:
+        assert r["ratio"] == pytest.approx(r["native_steps_per_s"] / r["sync_steps_per_s"])
+    mission = report["mission"]
+    assert mission["steps"] == round(mission["sim_seconds"] / 0.1)
+    assert _positive(mission["wall_s"]) and len(mission["runs"]) == 3
+    mem = report["memory"]
+    assert mem["cluster_steps"] > 0
+    assert mem["growth_mb"] == pytest.approx(mem["rss_after_mb"] - mem["rss_before_mb"])
+
+
+def test_every_target_is_reported(report):
+    keys = [t["key"] for t in report["targets"]]
+    assert keys == [k for k, _, _ in bench.TARGETS]
+    for t in report["targets"]:
+        assert (t["value"] is None) == (t["met"] is None)
+    # The quick run measures no B = 1024, so those targets say so instead of inventing a value.
+    assert next(t for t in report["targets"] if t["key"] == "native_4_b1024")["value"] is None
+
+
+def test_markdown_report_lists_the_targets(report):
+    text = bench.format_report(report)
+    assert "| target | wanted | measured | met |" in text
+    assert "not measured" in text
+
+
+@pytest.mark.skipif(importlib.util.find_spec("vmas") is not None, reason="vmas is installed")
+def test_compare_vmas_without_the_extra_is_a_clear_error(capsys):
+    assert main(["bench", "--quick", "--compare", "vmas"]) == 2
+    assert "pip install 'an-envs[bench]'" in capsys.readouterr().err
