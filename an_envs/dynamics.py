@@ -114,6 +114,13 @@ class DroneState:
             self.pos.shape[0], -1
         )
 
+    @property
+    def robot_rates(self) -> np.ndarray:
+        """``R_dot``, ``(B, 4 n)``: (vx, vy, vz, psi_dot) per robot."""
+        return np.concatenate([self.vel, self.yaw_rate[..., None]], axis=-1).reshape(
+            self.vel.shape[0], -1
+        )
+
 
 def sincos(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(cos a, sin a)`` from one ``tan(a / 2)``.

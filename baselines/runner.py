@@ -56,7 +56,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
         machine = getattr(agent, "machine", None)
         rec["state"].append(int(machine.state[0]) if machine is not None else 0)
         rec["gradient"].append(sensed["gradient"][0] * engine.reading_scale / engine.length_scale)
-        rec["velocity"].append(engine.truth.velocity[0].copy())
+        rec["velocity"].append(engine.true_point_velocity()[0])
         rec["point"].append(engine.truth.point[0].copy())
         rec["n_des"].append(float(info.get("n_des", np.nan)))
         rec["slices"].append(float(info.get("slices_completed", 0.0)))

@@ -1,4 +1,4 @@
-"""`an-envs bench --quick`: it runs, and its report has the documented schema (no timing asserts)."""
+"""`an-envs bench --quick` runs and its report has the documented schema (no timing asserts)."""
 
 import importlib.util
 import json

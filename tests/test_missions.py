@@ -86,7 +86,7 @@ def test_plume_prominence_is_robot_1_over_the_back_ring():
 def truth_with(readings, point):
     return Truth(
         t=np.zeros(1), cluster=np.zeros((1, 36)), point=np.array([point]),
-        velocity=np.zeros((1, 3)), readings=np.array([readings]), gradient=np.zeros((1, 3)),
+        readings=np.array([readings]), gradient=np.zeros((1, 3)),
         inside=np.ones(1, bool),
     )  # fmt: skip
 

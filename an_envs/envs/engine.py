@@ -294,19 +294,22 @@ class TaskEngine:
 
     def _truth(self) -> Truth:
         sim = self.sim
-        R = sim.robot_space
-        R_dot = np.concatenate([sim.state.vel, sim.state.yaw_rate[..., None]], -1).reshape(R.shape)
-        C = self.kin.forward_unchecked(R)
+        C = self.kin.forward_unchecked(sim.robot_space)
         point = C[:, :3]
         ws = self.task.workspace
         inside = np.all((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
         return Truth(
-            t=sim.t.copy(), cluster=C, point=point, velocity=self.kin.point_velocity(R, R_dot),
+            t=sim.t.copy(), cluster=C, point=point,
             readings=sim.true_readings(),
             gradient=(self.field.gradient(point, sim.t) if self.task.uses_true_gradient
                       else np.zeros_like(point)),
             inside=inside,
         )  # fmt: skip
+
+    def true_point_velocity(self) -> np.ndarray:
+        """True velocity of the cluster point (B, 3), for metrics (the heading error of Fig. 7)."""
+        state = self.sim.state
+        return self.kin.point_velocity(state.robot_space, state.robot_rates)
 
     # --- observation and info ------------------------------------------------------------------
 

@@ -29,7 +29,6 @@ class Truth:
     t: np.ndarray  # (B,) s
     cluster: np.ndarray  # (B, 4 n) true cluster pose
     point: np.ndarray  # (B, 3) the cluster point (B or robot 1)
-    velocity: np.ndarray  # (B, 3) its velocity, m/s
     readings: np.ndarray  # (B, n) noise-free field values at the drones
     gradient: np.ndarray  # (B, 3) true field gradient at the cluster point (zeros if unused)
     inside: np.ndarray  # (B,) cluster point inside the workspace
@@ -129,19 +128,27 @@ class SourceSeeking(Task):
         xy = _single_plume(self.field).axis(np.zeros_like(t), t)
         return np.concatenate([xy, np.zeros_like(t)[..., None]], axis=-1)
 
+    _last_distance: tuple[Truth, np.ndarray] | None = None
+
     def distance(self, truth: Truth) -> np.ndarray:
-        return np.linalg.norm(truth.point - self.source(truth.t), axis=-1)
+        # Each step's distance is needed again as the next step's previous one: keep the last.
+        if self._last_distance is not None and self._last_distance[0] is truth:
+            return self._last_distance[1]
+        d = np.linalg.norm(truth.point - self.source(truth.t), axis=-1)
+        self._last_distance = (truth, d)
+        return d
 
     def bind(self, field, batch):
         super().bind(field, batch)
         self.hold = np.zeros(batch)
+        self._last_distance = None
         self.source(np.zeros(1))  # validates that the field has a source
 
     def reset(self, mask, truth):
         self.hold[mask] = 0.0
 
     def evaluate(self, truth, prev, dt):
-        d, d_prev = self.distance(truth), self.distance(prev)
+        d_prev, d = self.distance(prev), self.distance(truth)
         progress = (d_prev - d) / (self.speed * dt)
         arrived = d < self.arrival_radius
         success = self._success(arrived, dt)
