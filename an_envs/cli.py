@@ -4,6 +4,9 @@ an-envs list
 an-envs run SCENARIO_OR_FILE [--policy scripted|random] [--seed N] [--out DIR]
 an-envs reproduce [--out DIR] [--seeds K] [--quick]
 an-envs bench [--json] [--quick] [--compare vmas] [--backend numpy|numba] [--out FILE]
+an-envs train TASK [--algo ppo|sac|td3] [--timesteps N] [--n-envs K] [--seed S] [--out DIR]
+                   [--per-drone]
+an-envs evaluate TASK [--policy scripted|random|PATH] [--episodes N] [--heldout] [--json]
 """
 
 from __future__ import annotations
@@ -79,6 +82,60 @@ def _bench(args) -> int:
     return 0
 
 
+def _task_name(task: str) -> str:
+    from .envs import MAX_EPISODE_STEPS
+
+    name = task.removeprefix("an_envs/").removesuffix("-v0")
+    if name not in MAX_EPISODE_STEPS:
+        raise ValueError(f"unknown task {task!r}; known: {list(MAX_EPISODE_STEPS)}")
+    return name
+
+
+def _need_rl() -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("stable_baselines3") is None:
+        raise ValueError("this command needs the rl extra: pip install 'an-envs[rl]'")
+
+
+def _train(args) -> int:
+    _need_rl()
+    from policies.train import train
+
+    task = _task_name(args.task)
+    kind = "per-drone-ppo" if args.per_drone else args.algo
+    out = Path(args.out) if args.out else Path("runs") / "train" / f"{task}-{kind}-s{args.seed}"
+    config = train(task, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs,
+                   seed=args.seed, out=out, per_drone=args.per_drone,
+                   max_episode_steps=args.max_episode_steps, progress_bar=not args.no_progress,
+                   checkpoint_every=args.checkpoint_every)  # fmt: skip
+    print(f"{task}: trained {kind} for {config['timesteps']:,} steps in "
+          f"{config['wall_time_s']:.0f} s; wrote {out}")  # fmt: skip
+    return 0
+
+
+def _evaluate(args) -> int:
+    import json
+
+    if args.policy not in ("scripted", "random"):
+        _need_rl()
+    from policies.evaluate import EVAL_SEED, evaluate
+
+    task = _task_name(args.task)
+    seed = EVAL_SEED if args.seed is None else args.seed
+    report = evaluate(task, args.policy, episodes=args.episodes, heldout=args.heldout, seed=seed,
+                      workers=args.workers)  # fmt: skip
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    t, ret, rms = report["time_to_goal_s"], report["return"], report["formation_rms_m"]
+    time_text = "n/a" if t["mean"] is None else f"{t['mean']:.1f} s (sd {t['sd']:.1f}, n {t['n']})"
+    print(f"{task} / {args.policy} / {'held-out' if args.heldout else 'training distribution'}: "
+          f"success {report['success_rate']:.0%} of {report['episodes']}, time to goal "
+          f"{time_text}, return {ret['mean']:.1f}, formation RMS {rms['mean']:.2f} m")  # fmt: skip
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``an-envs`` console script."""
     parser = argparse.ArgumentParser(prog="an-envs", description=__doc__.splitlines()[0])
@@ -108,10 +165,35 @@ def main(argv: list[str] | None = None) -> int:
     )
     ben.add_argument("--out", default=None, help="also write the report to this file")
     ben.set_defaults(fn=_bench)
+    tr = sub.add_parser("train", help="train an SB3 agent on a task (the rl extra)")
+    tr.add_argument("task", help="task name or id, e.g. SourceSeeking")
+    tr.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"])
+    tr.add_argument("--timesteps", type=int, default=200_000)
+    tr.add_argument("--n-envs", type=int, default=16, help="parallel clusters")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--out", default=None, help="run folder (default runs/train/...)")
+    tr.add_argument("--per-drone", action="store_true",
+                    help="one shared PPO policy per drone (PettingZoo + SuperSuit)")  # fmt: skip
+    tr.add_argument("--max-episode-steps", type=int, default=None,
+                    help="training time limit in steps (default: the registered one)")  # fmt: skip
+    tr.add_argument("--checkpoint-every", type=int, default=100_000,
+                    help="steps between checkpoints (0: none)")  # fmt: skip
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.set_defaults(fn=_train)
+    ev = sub.add_parser("evaluate", help="success, time to goal, return and formation RMS")
+    ev.add_argument("task", help="task name or id")
+    ev.add_argument("--policy", default="scripted",
+                    help="scripted, random, or a run folder of an-envs train")  # fmt: skip
+    ev.add_argument("--episodes", type=int, default=20)
+    ev.add_argument("--heldout", action="store_true", help="the fixed held-out fields and starts")
+    ev.add_argument("--seed", type=int, default=None, help="first reset seed (not with --heldout)")
+    ev.add_argument("--workers", type=int, default=1, help="processes sharing the episodes")
+    ev.add_argument("--json", action="store_true", help="print the report as JSON")
+    ev.set_defaults(fn=_evaluate)
     args = parser.parse_args(argv)
     try:
         return args.fn(args)
-    except ScenarioError as exc:
+    except (ScenarioError, ValueError) as exc:
         print(f"an-envs: {exc}", file=sys.stderr)
         return 2
 

@@ -14,12 +14,20 @@ from .spaces import action_space, observation_space
 
 
 class ClusterVectorEnv(VectorEnv):
-    """``num_envs`` clusters on one task, stepped together (Gymnasium 1.x, next-step autoreset).
+    """``num_envs`` clusters on one task, stepped together (Gymnasium 1.x).
 
     Per-env observations, rewards, ``terminated`` and ``truncated`` mean exactly what they mean in
-    the single env. After an env ends, the *next* ``step`` resets it (its action is ignored) and
-    returns its first observation with reward 0. ``max_episode_steps`` truncates by step count, as
-    ``TimeLimit`` does for the single env. Every other keyword is the single env's.
+    the single env. ``max_episode_steps`` truncates by step count, as ``TimeLimit`` does for the
+    single env. Every other keyword is the single env's.
+
+    ``autoreset_mode`` (Gymnasium's ``AutoresetMode`` or its value):
+
+    - ``NEXT_STEP`` (default): after an env ends, the *next* ``step`` resets it (its action is
+      ignored) and returns its first observation with reward 0.
+    - ``SAME_STEP``: an env that ends is reset within the same ``step``, which returns its first
+      observation; the last one is ``info["final_obs"]`` and the last info
+      ``info["final_info"]``, batched (``(N, ...)`` arrays valid where ``info["_final_obs"]``).
+      This is what SB3's ``VecEnv`` contract needs (``policies.ClusterSB3VecEnv``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -30,10 +38,20 @@ class ClusterVectorEnv(VectorEnv):
         task: str = "SourceSeeking",
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **kwargs: Any,
     ) -> None:
         if render_mode is not None:
             raise ValueError("the native vector env does not render; use a single env")
+        modes = {m.value: m for m in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)}
+        mode = autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
+        if mode not in modes:
+            raise ValueError(
+                f"autoreset_mode must be one of {list(modes)} (AutoresetMode.NEXT_STEP or "
+                f"SAME_STEP), got {autoreset_mode!r}"
+            )
+        self.autoreset_mode = modes[mode]
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)
         self.engine = TaskEngine(task, self.num_envs, **kwargs)
         self.max_episode_steps = max_episode_steps
@@ -63,6 +81,8 @@ class ClusterVectorEnv(VectorEnv):
         obs, reward, terminated, truncated, info = self.engine.step(actions)
         if self.max_episode_steps is not None:
             truncated = truncated | ((self.engine.steps >= self.max_episode_steps) & ~terminated)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            return self._reset_done_now(obs, reward, terminated, truncated, info)
         done_before = self._autoreset
         if done_before.any():
             obs = self.engine.reset(self.np_random, mask=done_before)
@@ -74,6 +94,20 @@ class ClusterVectorEnv(VectorEnv):
                     for k, v in info.items()}  # fmt: skip
         self._autoreset = terminated | truncated
         return obs, reward.astype(np.float64), terminated, truncated, _with_masks(info)
+
+    def _reset_done_now(self, obs, reward, terminated, truncated, info):
+        done = terminated | truncated
+        info = _with_masks(info)
+        if done.any():
+            final_obs = obs
+            obs = self.engine.reset(self.np_random, mask=done)
+            fresh = self.engine.reset_info()
+            final_info = info
+            info = {k: np.where(_col(done, v), fresh[k], v) if k in fresh else v
+                    for k, v in final_info.items()}  # fmt: skip
+            info["final_obs"], info["_final_obs"] = final_obs, done
+            info["final_info"], info["_final_info"] = final_info, done
+        return obs, reward.astype(np.float64), terminated, truncated, info
 
 
 def _col(mask, v):

@@ -1,0 +1,143 @@
+"""An SB3 ``VecEnv`` over the native vector env: N clusters in one batched call per step.
+
+Stable-Baselines3 does not take a Gymnasium ``VectorEnv``. Its ``VecEnv`` contract differs in
+three ways, which this adapter implements on :class:`an_envs.envs.ClusterVectorEnv` run in
+same-step autoreset mode:
+
+- ``step`` returns ``(obs, rewards, dones, infos)`` with ``dones = terminated | truncated`` and a
+  list of one info dict per env;
+- an env that is done is already reset: ``obs[i]`` is its new first observation, and
+  ``infos[i]["terminal_observation"]`` holds the last one;
+- ``infos[i]["TimeLimit.truncated"]`` is True when the episode ended by the time limit (and was
+  not also terminated), so algorithms bootstrap from the terminal observation.
+
+Seeds: SB3 seeds each env ``seed + i`` (``VecEnv.seed``); the native env draws for all clusters
+from one generator, so it is seeded with the first of them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+import an_envs  # noqa: F401  (registers the ids)
+from an_envs.envs import MAX_EPISODE_STEPS
+
+#: Info keys copied into each env's SB3 info dict (arrays are per env).
+INFO_KEYS = ("is_success", "out_of_bounds", "sim_time", "phase")
+
+
+class ClusterSB3VecEnv(VecEnv):
+    """``num_envs`` clusters of one task as an SB3 ``VecEnv``.
+
+    Args:
+        task: a task name (``"SourceSeeking"``) or id (``"an_envs/SourceSeeking-v0"``).
+        num_envs: number of clusters.
+        max_episode_steps: the time limit in steps; None uses the registered one.
+        **env_kwargs: the single env's keyword arguments (field, noise, wind, ...).
+    """
+
+    def __init__(
+        self, task: str, num_envs: int, max_episode_steps: int | None = None, **env_kwargs: Any
+    ) -> None:
+        name = task.removeprefix("an_envs/").removesuffix("-v0")
+        if name not in MAX_EPISODE_STEPS:
+            raise ValueError(f"unknown task {task!r}; known: {list(MAX_EPISODE_STEPS)}")
+        self.task = name
+        steps = MAX_EPISODE_STEPS[name] if max_episode_steps is None else int(max_episode_steps)
+        self.venv = gym.make_vec(
+            f"an_envs/{name}-v0", num_envs=int(num_envs), vectorization_mode="vector_entry_point",
+            max_episode_steps=steps, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs,
+        )  # fmt: skip
+        self.env_kwargs = dict(env_kwargs)
+        self.render_mode = None
+        super().__init__(int(num_envs), self.venv.single_observation_space,
+                         self.venv.single_action_space)  # fmt: skip
+        self._actions: np.ndarray | None = None
+
+    # --- the VecEnv contract ---------------------------------------------------------------------
+
+    def reset(self):
+        seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else None
+        options = self._options[0] if self._options and self._options[0] else None
+        obs, info = self.venv.reset(seed=seed, options=options)
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = self._split(info)
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=np.float32).reshape(
+            (self.num_envs,) + self.action_space.shape
+        )
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait() without a pending step_async()")
+        obs, reward, terminated, truncated, info = self.venv.step(self._actions)
+        self._actions = None
+        dones = terminated | truncated
+        infos = self._split(info.get("final_info", info) if dones.any() else info)
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = info["final_obs"][i]
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return obs, reward.astype(np.float32), dones, infos
+
+    def _split(self, info: dict) -> list[dict]:
+        columns = {k: np.asarray(info[k]) for k in INFO_KEYS if k in info}
+        return [{k: v[i].item() for k, v in columns.items()} for i in range(self.num_envs)]
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self, attr_name) for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        raise AttributeError(
+            f"set_attr({attr_name!r}): the clusters share one batched env; set it at construction"
+        )
+
+    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
+        fn = getattr(self, method_name)
+        return [fn(*args, **kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def _indices(self, indices) -> Sequence[int]:
+        if indices is None:
+            return range(self.num_envs)
+        return [indices] if isinstance(indices, int) else list(indices)
+
+
+class SeedablePerDroneVecEnv(VecEnvWrapper):
+    """SuperSuit's SB3 ``VecEnv`` (one slot per drone) with a working ``seed``.
+
+    SuperSuit's wrapper cannot ``seed`` (SB3 calls it when a model is built with a seed). This
+    hands the seed to its ``ConcatVecEnv``, which seeds copy ``i`` with ``seed + i`` at the next
+    reset; later resets continue from those generators.
+    """
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv)
+        self._pending_seed: int | None = None
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        self._pending_seed = seed
+        return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+    def reset(self):
+        if self._pending_seed is None:
+            return self.venv.reset()
+        obs, self.venv.reset_infos = self.venv.venv.reset(seed=self._pending_seed)
+        self._pending_seed = None
+        return obs
+
+    def step_wait(self):
+        return self.venv.step_wait()

@@ -1,0 +1,156 @@
+"""``an-envs train``: SB3 on the native vector env (cluster level) or per drone (PettingZoo).
+
+Cluster level: ``ClusterSB3VecEnv`` (N clusters in one batched call) -> ``VecMonitor`` ->
+``VecNormalize``. Per drone (``per_drone=True``): the task's PettingZoo parallel env, one agent per
+drone, through SuperSuit (``pettingzoo_env_to_vec_env_v1``, ``concat_vec_envs_v1``), so one PPO
+policy is shared by every drone. The run folder holds ``model.zip``, ``vecnormalize.pkl``
+(normalisation statistics, needed to run the model), ``config.json`` (everything needed to rebuild
+the env, the budget and the wall time), ``checkpoints/`` and, when tensorboard is installed,
+``tb/``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import platform
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ALGOS = ("ppo", "sac", "td3")
+
+#: Hyper-parameters by algorithm, chosen for 2 CPU cores and the envs' dense progress rewards.
+DEFAULT_HYPER: dict[str, dict[str, Any]] = {
+    "ppo": {"n_steps": 256, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4,
+            "gamma": 0.995, "gae_lambda": 0.95, "ent_coef": 0.0,
+            "policy_kwargs": {"net_arch": [64, 64]}},
+    "sac": {"learning_rate": 3e-4, "buffer_size": 200_000, "batch_size": 256, "gamma": 0.995,
+            "train_freq": 1, "gradient_steps": 1, "learning_starts": 2000,
+            "policy_kwargs": {"net_arch": [64, 64]}},
+    "td3": {"learning_rate": 3e-4, "buffer_size": 200_000, "batch_size": 256, "gamma": 0.995,
+            "learning_starts": 2000, "policy_kwargs": {"net_arch": [64, 64]}},
+}  # fmt: skip
+
+
+def _algo_class(algo: str):
+    from stable_baselines3 import PPO, SAC, TD3
+
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {list(ALGOS)}, got {algo!r}")
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
+
+
+def make_training_env(
+    task: str,
+    n_envs: int,
+    seed: int,
+    per_drone: bool = False,
+    max_episode_steps: int | None = None,
+    env_kwargs: dict | None = None,
+):
+    """The SB3 ``VecEnv`` (monitored, not yet normalised) that :func:`train` learns on."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    env_kwargs = dict(env_kwargs or {})
+    if per_drone:
+        import supersuit as ss
+
+        from an_envs.multiagent.parallel import ClusterParallelEnv
+
+        penv = ClusterParallelEnv(task=task, max_cycles=max_episode_steps, **env_kwargs)
+        vec = ss.pettingzoo_env_to_vec_env_v1(penv)
+        from .sb3_vec_env import SeedablePerDroneVecEnv
+
+        vec = ss.concat_vec_envs_v1(vec, n_envs, num_cpus=0, base_class="stable_baselines3")
+        vec = SeedablePerDroneVecEnv(vec)
+    else:
+        from .sb3_vec_env import ClusterSB3VecEnv
+
+        vec = ClusterSB3VecEnv(task, n_envs, max_episode_steps=max_episode_steps, **env_kwargs)
+        vec.seed(seed)
+    return VecMonitor(vec)
+
+
+def train(
+    task: str,
+    *,
+    algo: str = "ppo",
+    timesteps: int = 200_000,
+    n_envs: int = 16,
+    seed: int = 0,
+    out: str | Path,
+    per_drone: bool = False,
+    max_episode_steps: int | None = None,
+    env_kwargs: dict | None = None,
+    hyper: dict | None = None,
+    checkpoint_every: int = 100_000,
+    progress_bar: bool = True,
+) -> dict:
+    """Train one agent; returns the ``config.json`` it writes.
+
+    Args:
+        task: a task name, e.g. ``"SourceSeeking"``.
+        algo: ``"ppo"``, ``"sac"`` or ``"td3"`` (per drone: PPO only).
+        timesteps: total env steps (agent steps per drone when ``per_drone``).
+        n_envs: parallel clusters.
+        seed: seeds the model and the envs (training seeds stay below the held-out ones).
+        out: run folder.
+        per_drone: one shared policy per drone over the PettingZoo env.
+        max_episode_steps: the training time limit; None uses the registered one.
+        env_kwargs: the env's keyword arguments.
+        hyper: overrides of :data:`DEFAULT_HYPER`.
+        checkpoint_every: steps between checkpoints; 0 writes none.
+        progress_bar: show SB3's progress bar (needs tqdm and rich).
+    """
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from .heldout import HELDOUT_SEED
+
+    if per_drone and algo != "ppo":
+        raise ValueError(f"per-drone training is parameter-shared PPO; got algo={algo!r}")
+    if not 0 <= int(seed) < HELDOUT_SEED:
+        raise ValueError(f"seed must lie in [0, {HELDOUT_SEED}) (held-out seeds start there)")
+    if int(timesteps) != timesteps or timesteps < 1 or int(n_envs) != n_envs or n_envs < 1:
+        raise ValueError(
+            f"timesteps and n_envs must be positive integers, got {timesteps!r}, {n_envs!r}"
+        )
+    cls = _algo_class(algo)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    venv = make_training_env(task, n_envs, seed, per_drone, max_episode_steps, env_kwargs)
+    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.995)
+    params = {**DEFAULT_HYPER[algo], **(hyper or {})}
+    if algo == "ppo":
+        params["batch_size"] = min(params["batch_size"], params["n_steps"] * venv.num_envs)
+    tb = str(out / "tb") if importlib.util.find_spec("tensorboard") else None
+    model = cls("MlpPolicy", venv, seed=int(seed), verbose=0, tensorboard_log=tb, device="cpu",
+                **params)  # fmt: skip
+    checkpoints = None
+    if checkpoint_every:
+        checkpoints = CheckpointCallback(
+            save_freq=max(1, checkpoint_every // venv.num_envs), save_path=str(out / "checkpoints"),
+            name_prefix=algo, save_vecnormalize=True,
+        )  # fmt: skip
+    show = progress_bar and all(importlib.util.find_spec(m) for m in ("tqdm", "rich"))
+    if progress_bar and not show:
+        warnings.warn("no progress bar: it needs tqdm and rich (pip install 'an-envs[rl]')",
+                      stacklevel=2)  # fmt: skip
+    tic = time.perf_counter()
+    model.learn(total_timesteps=int(timesteps), callback=checkpoints, progress_bar=show)
+    wall = time.perf_counter() - tic
+    model.save(out / "model.zip")
+    venv.save(str(out / "vecnormalize.pkl"))
+    config = {
+        "task": task, "algo": algo, "per_drone": bool(per_drone), "timesteps": int(timesteps),
+        "n_envs": int(n_envs), "seed": int(seed), "max_episode_steps": max_episode_steps,
+        "env_kwargs": env_kwargs or {}, "hyper": params, "wall_time_s": wall,
+        "machine": {"python": platform.python_version(), "numpy": np.__version__},
+    }  # fmt: skip
+    (out / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
+    venv.close()
+    return config

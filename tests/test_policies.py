@@ -1,0 +1,162 @@
+"""Learned comparators: the SB3 VecEnv adapter, training, evaluation and the held-out set."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
+
+from an_envs.cli import main  # noqa: E402
+from policies import ClusterSB3VecEnv  # noqa: E402
+from policies.evaluate import evaluate  # noqa: E402
+from policies.heldout import HELDOUT_SEED, heldout_episodes  # noqa: E402
+from policies.train import train  # noqa: E402
+
+QUIET = {"noise": "off", "wind": "off"}
+
+
+def test_adapter_shapes_and_types():
+    venv = ClusterSB3VecEnv("SourceSeeking", 3, max_episode_steps=50)
+    venv.seed(1)
+    obs = venv.reset()
+    assert obs.shape == (3,) + venv.observation_space.shape and obs.dtype == np.float32
+    obs, rewards, dones, infos = venv.step(np.zeros((3,) + venv.action_space.shape))
+    assert rewards.shape == (3,) and rewards.dtype == np.float32
+    assert dones.shape == (3,) and dones.dtype == bool and not dones.any()
+    assert len(infos) == 3 and all("is_success" in i for i in infos)
+    assert venv.get_attr("task") == ["SourceSeeking"] * 3
+    assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
+
+
+def test_adapter_terminal_observation_and_time_limit():
+    # The adapter's terminal observation is the observation the env really ended on: the same as
+    # a next-step-autoreset native env with the same seed returns on that step.
+    venv = ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=4)
+    venv.seed(5)
+    venv.reset()
+    ref = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, max_episode_steps=4,
+                       vectorization_mode="vector_entry_point")  # fmt: skip
+    ref.reset(seed=5)
+    action = np.full((2,) + venv.action_space.shape, 0.5, np.float32)
+    for _ in range(4):
+        obs, _, dones, infos = venv.step(action)
+        ref_obs, _, _, ref_trunc, _ = ref.step(action)
+    assert dones.all() and ref_trunc.all()
+    for i in range(2):
+        np.testing.assert_array_equal(infos[i]["terminal_observation"], ref_obs[i])
+        assert infos[i]["TimeLimit.truncated"] is True
+    assert not np.array_equal(obs, ref_obs)  # already reset: a first observation
+    assert venv.venv.unwrapped.engine.steps.tolist() == [0, 0]
+
+
+def test_adapter_termination_is_not_a_time_limit():
+    # Starting 10 m above the source ends the episode with success on the first step.
+    venv = ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=100, start=(0.0, 0.0, 10.0))
+    venv.reset()
+    _, _, dones, infos = venv.step(np.zeros((2,) + venv.action_space.shape))
+    assert dones.all()
+    assert all(i["is_success"] and i["TimeLimit.truncated"] is False for i in infos)
+
+
+def test_native_vector_env_same_step_mode():
+    env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, max_episode_steps=3,
+                       vectorization_mode="vector_entry_point",
+                       autoreset_mode=AutoresetMode.SAME_STEP)  # fmt: skip
+    env.reset(seed=0)
+    for _ in range(3):
+        obs, _, _, truncated, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert truncated.all() and info["_final_obs"].all()
+    assert info["final_obs"].shape == obs.shape
+    assert np.all(info["final_info"]["sim_time"] == pytest.approx(0.3))
+    assert np.all(info["sim_time"] == 0.0)  # the reset info of the new episode
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, autoreset_mode="sometimes",
+                     vectorization_mode="vector_entry_point")  # fmt: skip
+
+
+def test_ppo_runs_on_the_adapter_with_vecnormalize():
+    venv = VecNormalize(VecMonitor(ClusterSB3VecEnv("SourceSeeking", 4, max_episode_steps=20)))
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=256)
+    assert model.num_timesteps >= 256
+
+
+def _mean_return(path_or_model, seeds):
+    report = evaluate("SourceSeeking", path_or_model, episodes=len(seeds), seed=seeds[0],
+                      env_kwargs={**QUIET, "source": (0.0, 0.0, 250.0)},
+                      max_episode_steps=300)  # fmt: skip
+    return report["return"]["mean"]
+
+
+def test_short_training_raises_the_return(tmp_path):
+    # A simplified SourceSeeking (no noise or wind, the source mid-air, 30 s episodes): 20k steps
+    # of PPO must beat the untrained policy's return on the same evaluation episodes.
+    env_kwargs = {**QUIET, "source": (0.0, 0.0, 250.0)}
+    hyper = {"n_steps": 128, "batch_size": 256, "n_epochs": 5}
+    common = dict(algo="ppo", n_envs=8, seed=3, max_episode_steps=300, env_kwargs=env_kwargs,
+                  progress_bar=False, hyper=hyper)  # fmt: skip
+    train("SourceSeeking", timesteps=1, out=tmp_path / "untrained", **common)
+    train("SourceSeeking", timesteps=20_000, out=tmp_path / "trained", **common)
+    config = json.loads((tmp_path / "trained" / "config.json").read_text())
+    assert config["timesteps"] == 20_000 and config["wall_time_s"] > 0
+    assert (tmp_path / "trained" / "vecnormalize.pkl").is_file()
+    seeds = [11, 12, 13]
+    before = _mean_return(str(tmp_path / "untrained"), seeds)
+    after = _mean_return(str(tmp_path / "trained"), seeds)
+    assert after > before + 5.0, (before, after)
+
+
+def test_per_drone_training_writes_a_run_that_evaluates(tmp_path):
+    out = tmp_path / "pd"
+    train("SourceSeeking", timesteps=512, n_envs=2, seed=0, out=out, per_drone=True,
+          max_episode_steps=64, env_kwargs=QUIET, progress_bar=False,
+          hyper={"n_steps": 32, "batch_size": 64, "n_epochs": 1})  # fmt: skip
+    assert json.loads((out / "config.json").read_text())["per_drone"] is True
+    report = evaluate("SourceSeeking", str(out), episodes=1, max_episode_steps=20)
+    assert report["per_episode"][0]["steps"] == 20
+
+
+def test_training_rejects_bad_arguments(tmp_path):
+    with pytest.raises(ValueError, match="algo"):
+        train("SourceSeeking", algo="dqn", out=tmp_path)
+    with pytest.raises(ValueError, match="per-drone"):
+        train("SourceSeeking", algo="sac", per_drone=True, out=tmp_path)
+    with pytest.raises(ValueError, match="held-out"):
+        train("SourceSeeking", seed=HELDOUT_SEED, out=tmp_path)
+
+
+def test_heldout_set_is_fixed_and_disjoint_from_training():
+    a, b = heldout_episodes("SourceSeeking", 5), heldout_episodes("SourceSeeking", 5)
+    assert [e.start for e in a] == [e.start for e in b]
+    assert [repr(e.field) for e in a] == [repr(e.field) for e in b]
+    assert len({e.field.p4 for e in a}) == 5  # each episode its own field
+    assert all(e.seed >= HELDOUT_SEED for e in a)
+    for task in ("MovingSourceSeeking", "IsosurfaceNavigation", "PlumeFollowing"):
+        for ep in heldout_episodes(task, 3):
+            env = gym.make(f"an_envs/{task}-v0", field=ep.field)
+            obs, _ = env.reset(seed=ep.seed, options={"start": ep.start})
+            assert np.all(np.isfinite(obs))
+
+
+def test_evaluate_json_schema(capsys):
+    assert main(["evaluate", "SourceSeeking", "--policy", "random", "--episodes", "2",
+                 "--heldout", "--json"]) == 0  # fmt: skip
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) == {"task", "policy", "heldout", "episodes", "success_rate", "return",
+                           "time_to_goal_s", "formation_rms_m", "per_episode"}  # fmt: skip
+    assert report["heldout"] is True and report["episodes"] == 2
+    assert set(report["time_to_goal_s"]) == {"mean", "sd", "n"}
+    assert set(report["per_episode"][0]) == {"seed", "success", "time_to_goal_s", "return",
+                                             "formation_rms_m", "steps"}  # fmt: skip
+    assert report["per_episode"][0]["seed"] == HELDOUT_SEED
+
+
+def test_evaluate_rejects_a_folder_that_is_not_a_run(tmp_path, capsys):
+    assert main(["evaluate", "SourceSeeking", "--policy", str(tmp_path)]) == 2
+    assert "not a run folder" in capsys.readouterr().err
