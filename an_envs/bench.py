@@ -151,24 +151,19 @@ def _gym_make_step(cluster: str, backend: str) -> Callable[[], object]:
     return step
 
 
+def _vector_step(cluster: str, n: int, backend: str, mode: str) -> Callable[[], object]:
+    """A step of ``n`` envs through ``make_vec`` (``mode``: "vector_entry_point" or "sync")."""
+    import gymnasium as gym
+
+    env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
+                       vectorization_mode=mode, backend=backend)  # fmt: skip
+    env.reset(seed=0)
+    action = _env_action(env.action_space)
+    return lambda: env.step(action)
+
+
 def _native_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
-    import gymnasium as gym
-
-    env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
-                       vectorization_mode="vector_entry_point", backend=backend)  # fmt: skip
-    env.reset(seed=0)
-    action = _env_action(env.action_space)
-    return lambda: env.step(action)
-
-
-def _sync_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
-    import gymnasium as gym
-
-    env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
-                       vectorization_mode="sync", backend=backend)  # fmt: skip
-    env.reset(seed=0)
-    action = _env_action(env.action_space)
-    return lambda: env.step(action)
+    return _vector_step(cluster, n, backend, "vector_entry_point")
 
 
 def _pettingzoo_step(cluster: str, backend: str) -> Callable[[], object]:
@@ -303,7 +298,7 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
     for cluster in ("tetrahedron", "prism"):
         for n in s.vector_sizes:
             rates = interleaved_rates({
-                "sync": (_sync_step(cluster, n, backend), n),
+                "sync": (_vector_step(cluster, n, backend, "sync"), n),
                 "native": (_native_step(cluster, n, backend), n),
             }, s.block_seconds, s.repeats)  # fmt: skip
             report["vector"].append({

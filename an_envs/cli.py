@@ -104,11 +104,13 @@ def _train(args) -> int:
 
     task = _task_name(args.task)
     kind = "per-drone-ppo" if args.per_drone else args.algo
+    kind += "-randomized" if args.randomize_fields else ""
     out = Path(args.out) if args.out else Path("runs") / "train" / f"{task}-{kind}-s{args.seed}"
     config = train(task, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs,
                    seed=args.seed, out=out, per_drone=args.per_drone,
                    max_episode_steps=args.max_episode_steps, progress_bar=not args.no_progress,
-                   checkpoint_every=args.checkpoint_every)  # fmt: skip
+                   checkpoint_every=args.checkpoint_every,
+                   randomize_fields=args.randomize_fields)  # fmt: skip
     print(f"{task}: trained {kind} for {config['timesteps']:,} steps in "
           f"{config['wall_time_s']:.0f} s; wrote {out}")  # fmt: skip
     return 0
@@ -178,6 +180,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="training time limit in steps (default: the registered one)")  # fmt: skip
     tr.add_argument("--checkpoint-every", type=int, default=100_000,
                     help="steps between checkpoints (0: none)")  # fmt: skip
+    tr.add_argument("--randomize-fields", action="store_true",
+                    help="a new field per episode, from the held-out distribution")  # fmt: skip
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(fn=_train)
     ev = sub.add_parser("evaluate", help="success, time to goal, return and formation RMS")

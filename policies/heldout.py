@@ -1,8 +1,9 @@
 """The held-out evaluation set: randomised fields and starts from a documented generator.
 
-Training uses the registered tasks as they are: the paper's field for the task and starts drawn by
-the env from its seeded generator, with training seeds below :data:`HELDOUT_SEED`. The held-out
-set perturbs the task's paper field (eq D1, App. D) per episode and fixes a start, all drawn from
+Training uses the registered tasks as they are (the paper's field for the task) or, with
+``--randomize-fields``, a new field per episode from the distribution below (:class:`FieldSampler`);
+starts are drawn by the env from its seeded generator, with training seeds below
+:data:`HELDOUT_SEED`. The held-out set perturbs the task's paper field (eq D1, App. D) per episode and fixes a start, all drawn from
 ``numpy.random.default_rng(HELDOUT_SEED + k)`` for episode ``k``; the env is reset with seed
 ``HELDOUT_SEED + k`` too. The ranges, per task:
 
@@ -77,6 +78,21 @@ def randomised_field(task: str, rng: np.random.Generator) -> D1Plume:
                        p3=replace(p3, exp_rate=p3.exp_rate * rng.uniform(0.9, 1.1)),
                        x_p=rng.uniform(-20, 20), y_p=rng.uniform(-20, 20))  # fmt: skip
     raise ValueError(f"no held-out generator for task {task!r}")
+
+
+@dataclass(frozen=True)
+class FieldSampler:
+    """``rng -> field``: :func:`randomised_field` for one task, as an env's ``field_sampler``.
+
+    Training with it (``an-envs train --randomize-fields``) draws from the same distribution as
+    the held-out set, with the env's own generator (training seeds), never the held-out seeds.
+    """
+
+    task: str
+
+    def __call__(self, rng: np.random.Generator) -> D1Plume:
+        """A new randomised field for the task."""
+        return randomised_field(self.task, rng)
 
 
 def heldout_episodes(task: str, count: int = 100) -> list[HeldoutEpisode]:

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from an_envs.envs import MAX_EPISODE_STEPS
+
 ALGOS = ("ppo", "sac", "td3")
 
 #: Hyper-parameters by algorithm, chosen for 2 CPU cores and the envs' dense progress rewards.
@@ -51,11 +53,35 @@ def make_training_env(
     per_drone: bool = False,
     max_episode_steps: int | None = None,
     env_kwargs: dict | None = None,
+    randomize_fields: bool = False,
 ):
-    """The SB3 ``VecEnv`` (monitored, not yet normalised) that :func:`train` learns on."""
+    """The SB3 ``VecEnv`` (monitored, not yet normalised) that :func:`train` learns on.
+
+    With ``randomize_fields`` every episode gets its own field (:class:`policies.heldout.
+    FieldSampler`); as the native vector env shares one field across its batch, the clusters are
+    then single envs in SB3's ``DummyVecEnv`` (slower per step, but each its own field).
+    """
     from stable_baselines3.common.vec_env import VecMonitor
 
     env_kwargs = dict(env_kwargs or {})
+    if randomize_fields:
+        import gymnasium as gym
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        from .heldout import FieldSampler
+
+        if per_drone:
+            raise ValueError("randomize_fields is for cluster-level training")
+        steps = MAX_EPISODE_STEPS[task] if max_episode_steps is None else int(max_episode_steps)
+        sampler = FieldSampler(task)
+
+        def make():
+            return gym.make(f"an_envs/{task}-v0", max_episode_steps=steps,
+                            field_sampler=sampler, **env_kwargs)  # fmt: skip
+
+        vec = DummyVecEnv([make] * int(n_envs))
+        vec.seed(seed)
+        return VecMonitor(vec)
     if per_drone:
         import supersuit as ss
 
@@ -89,6 +115,7 @@ def train(
     hyper: dict | None = None,
     checkpoint_every: int = 100_000,
     progress_bar: bool = True,
+    randomize_fields: bool = False,
 ) -> dict:
     """Train one agent; returns the ``config.json`` it writes.
 
@@ -105,6 +132,8 @@ def train(
         hyper: overrides of :data:`DEFAULT_HYPER`.
         checkpoint_every: steps between checkpoints; 0 writes none.
         progress_bar: show SB3's progress bar (needs tqdm and rich).
+        randomize_fields: a new field per episode, from the held-out set's distribution
+            (:class:`policies.heldout.FieldSampler`) with the training seeds.
     """
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
@@ -122,7 +151,8 @@ def train(
     cls = _algo_class(algo)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    venv = make_training_env(task, n_envs, seed, per_drone, max_episode_steps, env_kwargs)
+    venv = make_training_env(task, n_envs, seed, per_drone, max_episode_steps, env_kwargs,
+                             randomize_fields)  # fmt: skip
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.995)
     params = {**DEFAULT_HYPER[algo], **(hyper or {})}
     if algo == "ppo":
@@ -148,6 +178,7 @@ def train(
     config = {
         "task": task, "algo": algo, "per_drone": bool(per_drone), "timesteps": int(timesteps),
         "n_envs": int(n_envs), "seed": int(seed), "max_episode_steps": max_episode_steps,
+        "randomize_fields": bool(randomize_fields),
         "env_kwargs": env_kwargs or {}, "hyper": params, "wall_time_s": wall,
         "machine": {"python": platform.python_version(), "numpy": np.__version__},
     }  # fmt: skip

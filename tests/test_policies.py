@@ -160,3 +160,26 @@ def test_evaluate_json_schema(capsys):
 def test_evaluate_rejects_a_folder_that_is_not_a_run(tmp_path, capsys):
     assert main(["evaluate", "SourceSeeking", "--policy", str(tmp_path)]) == 2
     assert "not a run folder" in capsys.readouterr().err
+
+
+def test_field_sampler_draws_a_field_per_episode_from_the_env_generator():
+    from policies.heldout import FieldSampler
+
+    env = gym.make("an_envs/SourceSeeking-v0", field_sampler=FieldSampler("SourceSeeking"))
+    widths = []
+    for seed in (1, 2, 1):
+        env.reset(seed=seed)
+        widths.append(env.unwrapped.engine.field.p4)
+    assert widths[0] == widths[2] != widths[1]  # same seed, same field
+    with pytest.raises(ValueError, match="field_sampler"):
+        gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, field_sampler=FieldSampler("x"),
+                     vectorization_mode="vector_entry_point")  # fmt: skip
+
+
+def test_randomized_training_env_gives_each_cluster_its_own_field():
+    from policies.train import make_training_env
+
+    venv = make_training_env("SourceSeeking", 3, 7, randomize_fields=True, max_episode_steps=5)
+    venv.reset()
+    widths = {e.unwrapped.engine.field.p4 for e in venv.venv.envs}
+    assert len(widths) == 3

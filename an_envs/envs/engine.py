@@ -85,7 +85,7 @@ def split_task_kwargs(task_name: str, kwargs: dict) -> tuple[Task, dict]:
 
 ENGINE_KWARGS = ("field", "start", "wind", "noise", "dt", "substeps", "shape", "action_mode",
                  "obs_mode", "max_time", "controller", "vehicle", "reading_scale",
-                 "backend")  # fmt: skip
+                 "backend", "field_sampler")  # fmt: skip
 
 
 class TaskEngine:
@@ -110,6 +110,7 @@ class TaskEngine:
         vehicle: VehicleParams | None = None,
         reading_scale: float | None = None,
         backend: str = "numpy",
+        field_sampler=None,
         **task_kwargs,
     ) -> None:
         if isinstance(task, Task):
@@ -131,6 +132,12 @@ class TaskEngine:
         if sensors.scalar_sigma is None:
             sigma = default_sensor_sigma(field_spec) if isinstance(field_spec, str) else 0.0
             sensors = sensors.with_scalar_sigma(sigma)
+        if field_sampler is not None and (num_envs != 1 or not callable(field_sampler)):
+            raise ValueError(
+                "field_sampler must be a callable rng -> field, and needs a single cluster "
+                f"(num_envs=1; got {num_envs}): the batch shares one field"
+            )
+        self.field_sampler = field_sampler
         self.kin = make_cluster(self.task.cluster, backend)
         self.field = as_field(field_spec)
         self.sim = ClusterSim(
@@ -227,6 +234,10 @@ class TaskEngine:
         B = self.num_envs
         mask = np.ones(B, bool) if mask is None else mask
         self.sim.rng = rng
+        if self.field_sampler is not None:  # domain randomisation: a new field every episode
+            self.field = as_field(self.field_sampler(rng))
+            self.sim.field = self.field
+            self.task.bind(self.field, B)
         chosen = self._start if start is None else self._parse_start(start)
         if chosen is not None:
             C0 = np.broadcast_to(chosen, (B, self.kin.dim)).copy()
