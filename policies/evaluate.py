@@ -138,6 +138,16 @@ def run_per_drone_episode(task: str, policy: LearnedPolicy, reset_seed: int, env
 _LOADED: dict[str, LearnedPolicy] = {}
 
 
+def _one_thread() -> None:
+    # A worker's policy is a small MLP: one torch thread each, so workers do not oversubscribe.
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+
+
 def _run_one(task: str, policy: str, reset_seed: int, kwargs: dict, start) -> dict:
     """One episode, for any policy spec (a worker process loads a learned policy once)."""
     learned = None
@@ -182,9 +192,13 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
     if workers == 1:
         rows = [_run_one(*job) for job in jobs]
     else:
+        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(int(workers)) as pool:
+        # spawn, not fork: a forked child of a process that has started torch's threads can hang.
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(int(workers), mp_context=context,
+                                 initializer=_one_thread) as pool:  # fmt: skip
             rows = list(pool.map(_run_one, *zip(*jobs)))
     return {
         "task": task, "policy": str(policy), "heldout": bool(heldout), "episodes": len(rows),

@@ -183,3 +183,9 @@ def test_randomized_training_env_gives_each_cluster_its_own_field():
     venv.reset()
     widths = {e.unwrapped.engine.field.p4 for e in venv.venv.envs}
     assert len(widths) == 3
+
+
+def test_evaluation_workers_give_the_same_report():
+    one = evaluate("SourceSeeking", "scripted", episodes=2, max_episode_steps=50)
+    two = evaluate("SourceSeeking", "scripted", episodes=2, max_episode_steps=50, workers=2)
+    assert one == two
