@@ -98,6 +98,20 @@ def _need_rl() -> None:
         raise ValueError("this command needs the rl extra: pip install 'an-envs[rl]'")
 
 
+def _json_object(text: str | None, option: str) -> dict:
+    import json
+
+    if text is None:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{option} must be a JSON object, got {text!r} ({exc})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{option} must be a JSON object, got {text!r}")
+    return value
+
+
 def _train(args) -> int:
     _need_rl()
     from policies.train import train
@@ -110,7 +124,8 @@ def _train(args) -> int:
                    seed=args.seed, out=out, per_drone=args.per_drone,
                    max_episode_steps=args.max_episode_steps, progress_bar=not args.no_progress,
                    checkpoint_every=args.checkpoint_every,
-                   randomize_fields=args.randomize_fields)  # fmt: skip
+                   randomize_fields=args.randomize_fields,
+                   env_kwargs=_json_object(args.env_kwargs, "--env-kwargs"))  # fmt: skip
     print(f"{task}: trained {kind} for {config['timesteps']:,} steps in "
           f"{config['wall_time_s']:.0f} s; wrote {out}")  # fmt: skip
     return 0
@@ -182,6 +197,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="steps between checkpoints (0: none)")  # fmt: skip
     tr.add_argument("--randomize-fields", action="store_true",
                     help="a new field per episode, from the held-out distribution")  # fmt: skip
+    tr.add_argument("--env-kwargs", default=None, metavar="JSON",
+                    help='env keyword arguments, e.g. \'{"formation_weight": 1.0}\'')  # fmt: skip
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(fn=_train)
     ev = sub.add_parser("evaluate", help="success, time to goal, return and formation RMS")

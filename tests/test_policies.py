@@ -189,3 +189,14 @@ def test_evaluation_workers_give_the_same_report():
     one = evaluate("SourceSeeking", "scripted", episodes=2, max_episode_steps=50)
     two = evaluate("SourceSeeking", "scripted", episodes=2, max_episode_steps=50, workers=2)
     assert one == two
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_off_policy_algorithms_train_and_evaluate(tmp_path, algo):
+    out = tmp_path / algo
+    train("SourceSeeking", algo=algo, timesteps=300, n_envs=2, seed=1, out=out,
+          max_episode_steps=50, env_kwargs=QUIET, progress_bar=False, checkpoint_every=0,
+          hyper={"learning_starts": 100, "buffer_size": 1000})  # fmt: skip
+    assert {p.name for p in out.iterdir()} == {"model.zip", "vecnormalize.pkl", "config.json"}
+    report = evaluate("SourceSeeking", str(out), episodes=1, max_episode_steps=20)
+    assert report["per_episode"][0]["steps"] == 20
