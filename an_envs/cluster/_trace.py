@@ -297,61 +297,49 @@ class CompiledMap:
         source = self.value_source + self.jvp_source + self.tangent_source
         code = compile(source, f"<kinematics {fn.__qualname__}>", "exec")
         exec(code, namespace)
-        self._value = namespace["value"]
-        self._jvp = namespace["jvp"]
-        self._tangent = namespace["tangent"]
         scalar = dict(MATH_NAMESPACE)
         exec(code, scalar)
-        self._scalar = {name: scalar[name] for name in ("value", "jvp", "tangent")}
+        names = ("value", "jvp", "tangent")
+        self._arrays = {name: namespace[name] for name in names}
+        self._scalar = {name: scalar[name] for name in names}
         self._loops = None
         if backend == "numba":
             from . import _numba
 
-            self._loops = _numba.compile_loops(self.loop_source, ("value", "jvp", "tangent"))
+            self._loops = _numba.compile_loops(self.loop_source, names)
 
-    def _run_loop(self, name: str, X: np.ndarray, m: int) -> np.ndarray:
+    def _run(self, name: str, X: np.ndarray, m: int) -> np.ndarray:
+        """Generated function ``name`` on inputs ``X`` ``(..., k)``: ``(..., m)`` outputs.
+
+        Compiled loops when the backend is numba; else Python floats for a single row (NumPy's
+        per-call cost would dominate) and NumPy arrays for a batch.
+        """
+        X = np.asarray(X, float)
         batch = X.shape[:-1]
-        X = np.ascontiguousarray(X.reshape(-1, X.shape[-1]))
-        out = np.empty((X.shape[0], m))
-        self._loops[name](X, out)
-        return out.reshape(batch + (m,))
+        if self._loops is not None:
+            rows = np.ascontiguousarray(X.reshape(-1, X.shape[-1]))
+            out = np.empty((rows.shape[0], m))
+            self._loops[name](rows, out)
+            return out.reshape(batch + (m,))
+        if X.size == X.shape[-1]:
+            return np.array(self._scalar[name](*X.reshape(-1).tolist()), float).reshape(
+                batch + (m,)
+            )
+        cols = np.ascontiguousarray(np.moveaxis(X, -1, 0))
+        return self._stack(self._arrays[name](*cols), batch)
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""
-        if self._loops is not None:
-            return self._run_loop("value", np.asarray(x, float), self.m)
-        if x.size == self.n:
-            return self._one_row("value", x.reshape(-1).tolist(), x.shape[:-1])
-        cols = np.ascontiguousarray(np.moveaxis(x, -1, 0))
-        return self._stack(self._value(*cols), x.shape[:-1])
+        return self._run("value", x, self.m)
 
     def jvp(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(f(x), (df/dx) v)`` for ``x`` and ``v`` of shape ``(..., n)``."""
-        if self._loops is not None:
-            out = self._run_loop("jvp", np.concatenate([x, v], axis=-1), 2 * self.m)
-            return out[..., : self.m], out[..., self.m :]
-        if x.size == self.n:
-            args = x.reshape(-1).tolist() + v.reshape(-1).tolist()
-            out = self._one_row("jvp", args, x.shape[:-1])
-            return out[..., : self.m], out[..., self.m :]
-        cols = np.ascontiguousarray(np.moveaxis(np.concatenate([x, v], axis=-1), -1, 0))
-        out = self._stack(self._jvp(*cols), x.shape[:-1])
+        out = self._run("jvp", np.concatenate([x, v], axis=-1), 2 * self.m)
         return out[..., : self.m], out[..., self.m :]
 
     def tangent(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``(df/dx) v`` alone, for ``x`` and ``v`` of shape ``(..., n)``."""
-        if self._loops is not None:
-            return self._run_loop("tangent", np.concatenate([x, v], axis=-1), self.m)
-        if x.size == self.n:
-            return self._one_row("tangent", x.reshape(-1).tolist() + v.reshape(-1).tolist(),
-                                 x.shape[:-1])  # fmt: skip
-        cols = np.ascontiguousarray(np.moveaxis(np.concatenate([x, v], axis=-1), -1, 0))
-        return self._stack(self._tangent(*cols), x.shape[:-1])
-
-    def _one_row(self, name: str, args: list[float], batch: tuple[int, ...]) -> np.ndarray:
-        # A batch of one runs the same statements on Python floats with the math module.
-        out = self._scalar[name](*args)
-        return np.array(out, dtype=float).reshape(batch + (len(out),))
+        return self._run("tangent", np.concatenate([x, v], axis=-1), self.m)
 
     @staticmethod
     def _stack(columns: Sequence[object], batch: tuple[int, ...]) -> np.ndarray:

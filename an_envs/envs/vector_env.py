@@ -85,13 +85,10 @@ class ClusterVectorEnv(VectorEnv):
             return self._reset_done_now(obs, reward, terminated, truncated, info)
         done_before = self._autoreset
         if done_before.any():
-            obs = self.engine.reset(self.np_random, mask=done_before)
+            obs, info = self._reset_rows(done_before, info)
             reward = np.where(done_before, 0.0, reward)
             terminated = terminated & ~done_before
             truncated = truncated & ~done_before
-            fresh = self.engine.reset_info()
-            info = {k: np.where(_col(done_before, v), fresh[k], v) if k in fresh else v
-                    for k, v in info.items()}  # fmt: skip
         self._autoreset = terminated | truncated
         return obs, reward.astype(np.float64), terminated, truncated, _with_masks(info)
 
@@ -99,15 +96,19 @@ class ClusterVectorEnv(VectorEnv):
         done = terminated | truncated
         info = _with_masks(info)
         if done.any():
-            final_obs = obs
-            obs = self.engine.reset(self.np_random, mask=done)
-            fresh = self.engine.reset_info()
-            final_info = info
-            info = {k: np.where(_col(done, v), fresh[k], v) if k in fresh else v
-                    for k, v in final_info.items()}  # fmt: skip
+            final_obs, final_info = obs, info
+            obs, info = self._reset_rows(done, info)
             info["final_obs"], info["_final_obs"] = final_obs, done
             info["final_info"], info["_final_info"] = final_info, done
         return obs, reward.astype(np.float64), terminated, truncated, info
+
+    def _reset_rows(self, mask: np.ndarray, info: dict) -> tuple[np.ndarray, dict]:
+        """Reset the clusters in ``mask``: new observations, and their reset info spliced in."""
+        obs = self.engine.reset(self.np_random, mask=mask)
+        fresh = self.engine.reset_info()
+        info = {k: np.where(_col(mask, v), fresh[k], v) if k in fresh else v
+                for k, v in info.items()}  # fmt: skip
+        return obs, info
 
 
 def _col(mask, v):
