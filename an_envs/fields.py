@@ -182,6 +182,19 @@ class D1Plume(Field):
         tangent = np.stack(np.broadcast_arrays(p2.derivative(z), p3.derivative(z), 1.0), axis=-1)
         return tangent / np.linalg.norm(tangent, axis=-1, keepdims=True)
 
+    def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Distance of ``point`` ``(B, 3)`` from the axis, and the axis's outward unit tangent.
+
+        The distance is perpendicular to the axis to first order: the horizontal offset at the
+        point's altitude, projected off the tangent. Shapes ``(B,)`` and ``(B, 3)``.
+        """
+        z = point[:, 2]
+        offset = point[:, :2] - self.axis(z, t)
+        tangent = self.axis_tangent(z)
+        h = np.concatenate([offset, np.zeros_like(z)[:, None]], axis=-1)
+        perp = h - np.sum(h * tangent, axis=-1)[:, None] * tangent
+        return np.linalg.norm(perp, axis=-1), tangent
+
     def _parts(self, pos, t):
         p1, p2, p3, xp, yp = self._p
         z = np.clip(pos[..., 2], self.z_min, self.z_max)
@@ -212,6 +225,100 @@ class D1Plume(Field):
         inside = (pos[..., 2] > self.z_min) & (pos[..., 2] < self.z_max)
         gz = np.where(inside, gz, 0.0)
         return np.stack(np.broadcast_arrays(gx, gy, gz), axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class LinePlume(Field):
+    """A straight plume with an end: the synthetic plume the plume-following tests fly.
+
+    D1's plumes bend with altitude and never end (their axis is a function of ``z``, so a nearly
+    horizontal one is a ribbon a few metres thick). This one runs from ``source`` along
+    ``direction`` for ``length`` metres, with D1's Lorentzian cross-section::
+
+        S = p1 a(d) / ((r / width)^2 + 1),
+        a(d) = min(1, (length - d) / taper)   for 0 <= d <= length,
+        a(d) = 1 / ((d / width)^2 + 1)        upstream of the source (d < 0),
+        a(d) = 0                              beyond the end,
+
+    where ``d`` is the distance along the axis and ``r`` the distance from it: the source is the
+    maximum, the strength is constant, then falls linearly to zero over the last ``taper``
+    metres, and so does the prominence of eq 27 along the axis.
+
+    Args:
+        source: the upstream end of the axis (x, y, z).
+        direction: the axis direction, outward (normalised here).
+        length: axis length (m).
+        p1: amplitude on the constant part.
+        width: cross-section half-width (m).
+        taper: length of the fall to zero at the end (m), at most ``length``; None (default)
+            for all of it, a strength falling linearly from the source to the end.
+    """
+
+    source: tuple = (0.0, 0.0, 50.0)
+    direction: tuple = (1.0, 0.0, 0.0)
+    length: float = 500.0
+    p1: float = 300.0
+    width: float = 30.0
+    taper: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.taper is None:
+            object.__setattr__(self, "taper", self.length)
+        for name in ("length", "p1", "width", "taper"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"LinePlume.{name} must be positive and finite, got {v!r}")
+        if self.taper > self.length:
+            raise ValueError(
+                f"LinePlume.taper ({self.taper!r}) must not exceed its length ({self.length!r})"
+            )
+        src = as_array("source", self.source, (3,))
+        u = as_array("direction", self.direction, (3,))
+        n = float(np.linalg.norm(u))
+        if not n > 0.0:
+            raise ValueError(f"LinePlume.direction must be non-zero, got {self.direction!r}")
+        object.__setattr__(self, "source", tuple(src.tolist()))
+        object.__setattr__(self, "direction", tuple((u / n).tolist()))
+
+    def _along_across(self, pos):
+        rel = pos - np.asarray(self.source)
+        u = np.asarray(self.direction)
+        d = rel @ u
+        perp = rel - d[..., None] * u
+        return d, perp
+
+    def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Distance of ``point`` ``(B, 3)`` from the axis line, and the outward unit tangent."""
+        _, perp = self._along_across(point)
+        tangent = np.broadcast_to(np.asarray(self.direction), point.shape)
+        return np.linalg.norm(perp, axis=-1), tangent
+
+    def _strength(self, d):
+        """``p1 a(d)`` and its derivative along the axis."""
+        inside = (d >= 0.0) & (d <= self.length)
+        tapering = inside & (d > self.length - self.taper)
+        up = 1.0 / ((d / self.width) ** 2 + 1.0)
+        amp = np.where(inside, self.p1 * np.minimum(1.0, (self.length - d) / self.taper), 0.0)
+        amp = np.where(d < 0.0, self.p1 * up, amp)
+        slope = np.where(tapering, -self.p1 / self.taper, 0.0)
+        slope = np.where(d < 0.0, -2.0 * self.p1 * up * up * d / self.width**2, slope)
+        return amp, slope
+
+    def _value(self, pos, t):
+        d, perp = self._along_across(pos)
+        q = np.sum(perp * perp, axis=-1) / self.width**2
+        return self._strength(d)[0] / (q + 1.0) + 0.0 * np.asarray(t)
+
+    def _gradient(self, pos, t):
+        d, perp = self._along_across(pos)
+        u = np.asarray(self.direction)
+        w2 = self.width**2
+        q = np.sum(perp * perp, axis=-1) / w2
+        amp, d_amp = self._strength(d)
+        grad = (d_amp / (q + 1.0))[..., None] * u - (amp / (q + 1.0) ** 2 * 2.0 / w2)[
+            ..., None
+        ] * perp
+        return grad + 0.0 * np.asarray(t)[..., None]
 
 
 @dataclass(frozen=True, eq=False)

@@ -7,6 +7,8 @@ Stable-Baselines3's ``predict`` signature, so ``evaluate_policy`` works with it.
 
 from __future__ import annotations
 
+import inspect
+
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.envs.tasks import (
     IsosurfaceMapping,
@@ -29,17 +31,20 @@ from .policies import (
 from .state_machine import StateMachine, TransitionRecord
 
 
-def for_env(env, search: bool = False, **search_kwargs) -> ScriptedPolicy:
+def for_env(env, search: bool = False, policy_kwargs: dict | None = None,
+            **search_kwargs) -> ScriptedPolicy:  # fmt: skip
     """The scripted policy for ``env``'s task, configured from the env (cluster actions).
 
-    With ``search=True`` it is wrapped in Sec. VII's lawnmower search (``LawnmowerSearch``,
-    configured by ``search_kwargs``) for fields too flat for the primitive to react to.
+    ``policy_kwargs`` override the policy's own options (for example
+    ``{"rotation_law": "normalised"}`` for plume following). With ``search=True`` it is wrapped
+    in Sec. VII's lawnmower search (``LawnmowerSearch``, configured by ``search_kwargs``) for
+    fields too flat for the primitive to react to.
     """
-    policy = _primitive_for(env)
+    policy = _primitive_for(env, dict(policy_kwargs or {}))
     return LawnmowerSearch(policy, **search_kwargs) if search else policy
 
 
-def _primitive_for(env) -> ScriptedPolicy:
+def _primitive_for(env, extra: dict) -> ScriptedPolicy:
     engine = getattr(env, "engine", None) or env.unwrapped.engine
     if engine.action_mode != "cluster":
         raise ValueError(
@@ -47,18 +52,25 @@ def _primitive_for(env) -> ScriptedPolicy:
         )
     task, layout, dt = engine.task, ObservationLayout(engine), engine.dt
     if isinstance(task, IsosurfaceMapping):
-        return IsosurfaceMappingPolicy(layout, dt, task.params, task.speed, d_orbit=task.d_orbit,
-                                       K_surf=task.K_surf, K_n=task.K_n)  # fmt: skip
-    if isinstance(task, IsosurfaceNavigation):
-        return IsosurfaceNavigationPolicy(layout, dt, d_orbit=task.d_orbit, K_surf=task.K_surf)
-    if isinstance(task, PlumeFollowing):
-        return PlumeFollowingPolicy(layout, dt, task.rot_speed, s_prom=task.s_prom,
-                                    s_term=task.s_term, delta_threshold=task.delta_threshold,
-                                    psi_threshold=task.psi_threshold,
-                                    K_rot_hold=task.K_rot_hold)  # fmt: skip
-    if isinstance(task, SourceSeeking | MovingSourceSeeking):
-        return ExtremaSeekingPolicy(layout, dt)
-    raise ValueError(f"no scripted policy for task {type(task).__name__}")
+        cls, args = IsosurfaceMappingPolicy, (task.params, task.speed)
+        options = {"d_orbit": task.d_orbit, "K_surf": task.K_surf, "K_n": task.K_n}
+    elif isinstance(task, IsosurfaceNavigation):
+        cls, args = IsosurfaceNavigationPolicy, ()
+        options = {"d_orbit": task.d_orbit, "K_surf": task.K_surf}
+    elif isinstance(task, PlumeFollowing):
+        cls, args = PlumeFollowingPolicy, (task.rot_speed,)
+        options = {"s_prom": task.s_prom, "s_term": task.s_term,
+                   "delta_threshold": task.delta_threshold, "psi_threshold": task.psi_threshold,
+                   "K_rot_hold": task.K_rot_hold, "speed": task.speed}  # fmt: skip
+    elif isinstance(task, SourceSeeking | MovingSourceSeeking):
+        cls, args, options = ExtremaSeekingPolicy, (), {}
+    else:
+        raise ValueError(f"no scripted policy for task {type(task).__name__}")
+    known = set(inspect.signature(cls.__init__).parameters) - {"self", "layout", "dt", "_"}
+    unknown = sorted(set(extra) - known)
+    if unknown:
+        raise ValueError(f"{cls.__name__} has no option(s) {unknown}; known: {sorted(known)}")
+    return cls(layout, dt, *args, **{**options, **extra})
 
 
 __all__ = [

@@ -171,8 +171,13 @@ class PlumeFollowingPolicy(ScriptedPolicy):
 
     Transitions: A1 needs eq 29 (differentials below ``delta_threshold``), eq 27 (prominence above
     ``s_prom``) and eqs 30-31 (cluster yaw within ``psi_threshold`` of the downstream heading);
-    B is ``0 < prominence < s_term`` (eq 36 as read in docs/paper-notes.md); C1 is eq 34, C2 eq 35.
-    At the end the cluster holds position and attitude (zero action).
+    B is ``0 < prominence < s_term`` while eq 29's differentials are below ``delta_threshold``
+    (eq 36 as read in docs/paper-notes.md); C1 is eq 34, C2 eq 35.
+    At the end the cluster holds the measured position and attitude it had at Transition B, by
+    proportional commands (gain ``K_pos_hold`` in 1/s on position, ``K_rot_hold`` on attitude):
+    a zero velocity command alone would let the wind carry it off. ``rotation_law`` selects eq
+    24 as printed (``"paper"``) or with relative differences (``"normalised"``, see
+    :func:`baselines.primitives.plume_rotation`).
     """
 
     TABLE = {
@@ -183,10 +188,14 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     }
 
     def __init__(self, layout, dt, rot_speed: float, s_prom=20.0, s_term=2.0,
-                 delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5,
-                 **_) -> None:  # fmt: skip
+                 delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5, speed=5.0,
+                 K_pos_hold=0.2, rotation_law="paper", **_) -> None:  # fmt: skip
         super().__init__(layout, dt, 5)
-        self.rot_speed = float(rot_speed)
+        if rotation_law not in P.ROTATION_LAWS:
+            raise ValueError(f"rotation_law must be one of {P.ROTATION_LAWS}, got {rotation_law!r}")
+        self.rotation_law = rotation_law
+        self.rot_speed, self.speed = float(rot_speed), float(speed)
+        self.K_pos_hold = float(K_pos_hold)
         self.s_prom, self.s_term = float(s_prom), float(s_term)
         self.delta_threshold, self.psi_threshold = float(delta_threshold), float(psi_threshold)
         self.K_rot_hold = float(K_rot_hold)
@@ -195,6 +204,7 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     def _allocate(self, batch):
         self.machine.resize(batch)
         self.hold = np.zeros((batch, 3))
+        self.hold_position = np.zeros((batch, 3))
 
     def _clear(self, mask):
         self.machine.reset(mask)
@@ -215,18 +225,22 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         m = self.machine
         m.fire("A1: plume acquired (eqs 27, 29-31)",
                (diff < self.delta_threshold) & (prom > self.s_prom) & aligned, t)  # fmt: skip
-        ended = m.fire("B: plume ended (eq 36)", (prom > 0) & (prom < self.s_term), t)
+        centred = diff < self.delta_threshold  # still straddling: a low prominence is the plume's
+        ended = m.fire("B: plume ended (eq 36)", (prom > 0) & (prom < self.s_term) & centred, t)
         lost = m.fire("C1: plume lost (eq 34)", (prom <= 0) & ~ended, t)
-        self.hold[lost] = att[lost]
+        self.hold[lost | ended] = att[lost | ended]
+        self.hold_position[ended] = sensed["position"][ended]
         m.fire("C2: plume regained (eq 35)", (prom > 0) & ~lost, t)
         state = m.state
         ascend = (state == PlumeState.LOCATE_PLUME) | (state == PlumeState.REACQUIRE)
         v = P.to_global(P.unit(P.plume_translation(s, ascend)), att)
-        rates = P.plume_rotation(s)[:, 1:]
+        rates = P.plume_rotation(s, self.rotation_law)[:, 1:]
         hold = self.K_rot_hold * wrap_angle(self.hold[:, 1:] - att[:, 1:]) / self.rot_speed
-        rates = np.where((state == PlumeState.REACQUIRE)[:, None], hold, rates)  # eq 28
-        action = np.concatenate([v, rates], axis=-1)
-        return np.where((state == PlumeState.DONE)[:, None], 0.0, action)
+        holding = (state == PlumeState.REACQUIRE) | (state == PlumeState.DONE)
+        rates = np.where(holding[:, None], hold, rates)  # eq 28
+        stay = self.K_pos_hold * (self.hold_position - sensed["position"]) / self.speed
+        v = np.where((state == PlumeState.DONE)[:, None], stay, v)
+        return np.concatenate([v, rates], axis=-1)
 
 
 class SearchState(IntEnum):

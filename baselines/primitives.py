@@ -66,14 +66,33 @@ def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
     return d
 
 
-def plume_rotation(s: np.ndarray) -> np.ndarray:
-    """Eq 24's ``D_rot`` (roll, pitch, yaw), normalised as in eq 26."""
+ROTATION_LAWS = ("paper", "normalised")
+
+
+def _relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(a - b) / (a + b)``, 0 where both read nothing."""
+    total = a + b
+    return np.where(total > 0, (a - b) / np.where(total > 0, total, 1.0), 0.0)
+
+
+def plume_rotation(s: np.ndarray, law: str = "paper") -> np.ndarray:
+    """Eq 24's ``D_rot`` (roll, pitch, yaw), normalised as in eq 26.
+
+    ``law="paper"`` compares the front plane's cross-plume difference with the back plane's, as
+    eq 24 prints. Along a plume whose strength falls outward, the front differences are smaller
+    for the same offset, so an off-centre cluster turns further off (docs/paper-notes.md).
+    ``law="normalised"`` compares each difference relative to its pair's sum, which cancels the
+    fall in strength along the plume.
+    """
     s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
-    d = np.stack([
-        np.zeros_like(s2),
-        np.sign((s7 - s9) - (s6 - s8)),
-        np.sign((s3 - s5) - (s2 - s4)),
-    ], axis=-1)  # fmt: skip
+    if law == "paper":
+        pitch, yaw = (s7 - s9) - (s6 - s8), (s3 - s5) - (s2 - s4)
+    elif law == "normalised":
+        pitch = _relative(s7, s9) - _relative(s6, s8)
+        yaw = _relative(s3, s5) - _relative(s2, s4)
+    else:
+        raise ValueError(f"rotation law must be one of {ROTATION_LAWS}, got {law!r}")
+    d = np.stack([np.zeros_like(s2), np.sign(pitch), np.sign(yaw)], axis=-1)
     return unit(d)
 
 

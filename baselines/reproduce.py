@@ -94,8 +94,13 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
         if name in results:
             runs = results[name]
             vals = [r["time_to_surface_s"] for r in runs]
-            checks.append(Check("V.B", f"trial {tag}: time to reach s = 7 (s)", "about 200",
-                                _fmt(vals), "+- 100 s", _near(vals, 200.0, 100.0)))  # fmt: skip
+            if tag == "B":  # the paper times trial B only (Figs. 12-13); both start alike
+                checks.append(Check("V.B", "trial B: time to reach s = 7 (s)", "about 200",
+                                    _fmt(vals), "+- 100 s", _near(vals, 200.0, 100.0)))  # fmt: skip
+            else:
+                checks.append(Check("V.B", "trial A: reaches s = 7", "yes (not timed)",
+                                    _fmt(vals, " s"), "every run",
+                                    all(v is not None for v in vals)))  # fmt: skip
             checks.append(Check("V.B", f"trial {tag}: surface held (60 s on it)", "held",
                                 f"{sum(r['success'] for r in runs)} of {len(runs)} runs",
                                 "every run", all(r["success"] for r in runs)))  # fmt: skip

@@ -58,9 +58,17 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
         rec["gradient"].append(sensed["gradient"][0] * engine.reading_scale / engine.length_scale)
         rec["velocity"].append(engine.true_point_velocity()[0])
         rec["point"].append(engine.truth.point[0].copy())
-        rec["n_des"].append(float(info.get("n_des", np.nan)))
-        rec["slices"].append(float(info.get("slices_completed", 0.0)))
-        rec["phase"].append(int(info["phase"]))
+        # Mapping slices as the mission's own state machine saw them: the scripted policy's
+        # tracker (on measured data) when it has one, else the env's judge (on ground truth).
+        tracker = getattr(agent, "tracker", None)
+        if tracker is not None:
+            rec["n_des"].append(float(tracker.n_des[0]))
+            rec["slices"].append(float(tracker.slices[0]))
+            rec["phase"].append(int(tracker.phase[0]))
+        else:
+            rec["n_des"].append(float(info.get("n_des", np.nan)))
+            rec["slices"].append(float(info.get("slices_completed", 0.0)))
+            rec["phase"].append(int(info["phase"]))
     wall = time.perf_counter() - tic
     traj = {k: np.asarray(v) for k, v in rec.items()}
     metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)
@@ -104,8 +112,13 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         error = np.abs(traj["true_readings"].mean(axis=1) - task.s_des)
         slices = slice_segments(t, traj["phase"], traj["n_des"], traj["slices"], error)
         out["slices"] = slices
-        out["terminated_by"] = ("C" if info["is_success"] else
+        log = getattr(getattr(agent, "machine", None), "log", [])
+        by_c = any(r.cause.startswith("C:") for r in log) or info["is_success"]
+        out["terminated_by"] = ("C" if by_c else
                                 "out_of_bounds" if info["out_of_bounds"] else "time")  # fmt: skip
+        out["time_mapping_complete_s"] = next(
+            (r.t for r in log if r.cause.startswith("C:")), success_t
+        )
     elif scenario.task == "PlumeFollowing":
         log = agent.machine.log if agent is not None else []
         out["transitions"] = [{"t": r.t, "from": r.source, "to": r.target} for r in log]
@@ -118,9 +131,9 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
 
 
 def slice_segments(t, phase, n_des, completed, error) -> list[dict]:
-    """Mapping slices from the env's per-step record, from its own Transition A onward.
+    """Mapping slices from the per-step record, from Transition A onward.
 
-    A slice runs while the env's completed-slice count is constant; each gives its plane
+    A slice runs while the completed-slice count is constant; each gives its plane
     ``n_des``, whether it was completed, its surface-error RMS and its duration.
     """
     slices = []

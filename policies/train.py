@@ -59,19 +59,22 @@ def make_training_env(
 
     With ``randomize_fields`` every episode gets its own field (:class:`policies.heldout.
     FieldSampler`); as the native vector env shares one field across its batch, the clusters are
-    then single envs in SB3's ``DummyVecEnv`` (slower per step, but each its own field).
+    then single envs in SB3's ``DummyVecEnv`` (slower per step, but each its own field). Per drone,
+    every PettingZoo env is a single cluster anyway and draws its own field.
     """
     from stable_baselines3.common.vec_env import VecMonitor
 
     env_kwargs = dict(env_kwargs or {})
-    if randomize_fields:
+    if randomize_fields and per_drone:
+        from .heldout import FieldSampler
+
+        env_kwargs["field_sampler"] = FieldSampler(task)
+    elif randomize_fields:
         import gymnasium as gym
         from stable_baselines3.common.vec_env import DummyVecEnv
 
         from .heldout import FieldSampler
 
-        if per_drone:
-            raise ValueError("randomize_fields is for cluster-level training")
         steps = MAX_EPISODE_STEPS[task] if max_episode_steps is None else int(max_episode_steps)
         sampler = FieldSampler(task)
 

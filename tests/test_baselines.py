@@ -88,11 +88,20 @@ def test_plume_state_machine_transitions_on_crafted_readings():
     lost[0] = 40.0
     assert step(lost) == PlumeState.REACQUIRE  # C1: s1 <= max(s2, s4, s6, s8)
     assert step(centred) == PlumeState.FOLLOW_OUTWARD  # C2
+    off_centre = ring.copy()
+    off_centre[[1, 2]] = 70.0  # +Y side 20 above -Y: eq 29's differentials exceed 10
+    off_centre[0] = 71.0
+    assert step(off_centre) == PlumeState.FOLLOW_OUTWARD  # faint only because off the axis
     faint = ring.copy()
     faint[0] = 51.0
-    assert step(faint) == PlumeState.DONE  # B: 0 < prominence < s_term
+    assert step(faint) == PlumeState.DONE  # B: 0 < prominence < s_term, centred
     a, _ = pol.predict(obs)
-    np.testing.assert_array_equal(a, 0.0)  # holds position and attitude
+    np.testing.assert_array_equal(a, 0.0)  # where it was at B, as it was: nothing to correct
+    moved = obs.copy()
+    moved[layout.slices["position"]] += 10.0 / layout.half
+    moved[layout.slices["attitude"]] = np.array([0.0, 0.1, -0.1]) / np.pi
+    a, _ = pol.predict(moved)
+    assert np.all(a[:3] < 0) and a[3] < 0 and a[4] > 0  # back to the position and attitude at B
     causes = [rec.cause.split(":")[0] for rec in pol.machine.log]
     assert causes == ["A1", "C1", "C2", "B"]
 
@@ -257,3 +266,55 @@ def test_lawnmower_search_finds_a_source_the_primitive_alone_cannot():
     assert [r.cause for r in search.machine.log] == ["signal significant"]
     plain, _ = fly(gym.make("an_envs/SourceSeeking-v0", **kwargs), seed=0, steps=2000)
     assert not plain["is_success"]  # flat here: eq 11 alone has nothing to follow
+
+
+def test_normalised_rotation_law_ignores_the_plumes_fall_in_strength():
+    # The axis runs parallel to X_C, below the cluster (robot 6 at -Z reads more than 8 at +Z)
+    # in both planes; the front plane reads half as much as the back, as along a plume that fades
+    # outward.
+    back = {2: 50.0, 4: 50.0, 6: 60.0, 8: 40.0}
+    s = np.zeros((1, 9))
+    for k, v in back.items():
+        s[0, k - 1] = v
+        s[0, k] = v / 2  # robots 3, 5, 7, 9 are one link ahead of 2, 4, 6, 8
+    paper = P.plume_rotation(s, "paper")[0]
+    assert paper[1] < 0  # eq 24 as printed pitches X_C up (toward +Z_C), away from the axis
+    np.testing.assert_array_equal(P.plume_rotation(s, "normalised")[0], 0.0)
+    with pytest.raises(ValueError, match="sideways"):
+        P.plume_rotation(s, "sideways")
+
+
+def test_plume_following_flies_a_straight_plume_outward_and_stops_at_its_end():
+    from an_envs.fields import LinePlume
+
+    plume = LinePlume(source=(0.0, 0.0, 60.0), direction=(1.0, 0.0, 0.0), length=400.0,
+                      p1=150.0, width=30.0)  # fmt: skip
+    # min_follow beyond reach: the env never ends the episode, so the policy's own B is tested.
+    env = gym.make("an_envs/PlumeFollowing-v0", field=plume, min_follow=1e6,
+                   max_episode_steps=4000)  # fmt: skip
+    obs, _ = env.reset(seed=2, options={"start": [20.0, 5.0, 60.0, 0.2]})
+    pol = baselines.for_env(env)
+    engine = env.unwrapped.engine
+    path, states = [], []
+    for _ in range(4000):
+        obs, *_ = env.step(pol.predict(obs)[0])
+        path.append(engine.truth.cluster[0, :3].copy())
+        states.append(pol.machine.state[0])
+    path, states = np.array(path), np.array(states)
+    following = states == PlumeState.FOLLOW_OUTWARD
+    done = states == PlumeState.DONE
+    assert following.any() and done.any()
+    off_axis = np.hypot(path[:, 1], path[:, 2] - 60.0)
+    assert off_axis[following].max() < 35.0  # straddling: within one arm of the axis
+    end = np.argmax(done)
+    assert path[end, 0] > 0.75 * plume.length  # followed outward, to near the end
+    assert np.all(done[end:])  # and stayed done
+    assert np.linalg.norm(path[end:] - path[end], axis=-1).max() < 10.0  # holding its position
+
+
+def test_for_env_rejects_an_unknown_policy_option():
+    env = gym.make("an_envs/PlumeFollowing-v0")
+    with pytest.raises(ValueError, match="rotation_lw"):
+        baselines.for_env(env, policy_kwargs={"rotation_lw": "normalised"})
+    with pytest.raises(ValueError, match="sideways"):
+        baselines.for_env(env, policy_kwargs={"rotation_law": "sideways"})

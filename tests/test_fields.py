@@ -102,3 +102,39 @@ def test_bad_field_inputs():
         paper_field("seek_static").value(np.zeros((4, 2)))
     with pytest.raises(ValueError, match="period"):
         Profile(amplitude=1.0, period=0.0)
+
+
+def test_line_plume_is_straight_peaks_at_its_source_and_ends():
+    plume = fields.LinePlume(source=(10.0, 0.0, 50.0), direction=(3.0, 4.0, 0.0), length=500.0,
+                             p1=200.0, width=20.0)  # fmt: skip
+    u = np.array([0.6, 0.8, 0.0])
+    src = np.array([10.0, 0.0, 50.0])
+    along = src + np.outer([0.0, 100.0, 250.0, 500.0, 600.0], u)
+    np.testing.assert_allclose(plume.value(along), [200.0, 160.0, 100.0, 0.0, 0.0])
+    side = along[1] + 20.0 * np.array([0.0, 0.0, 1.0])  # one width off the axis: half strength
+    assert plume.value(side) == pytest.approx(80.0)
+    assert plume.value(src - 20.0 * u) == pytest.approx(100.0)  # rounded cap upstream
+    dist, tangent = plume.axis_offset(np.stack([side, along[2]]))
+    np.testing.assert_allclose(dist, [20.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(tangent, [u, u])
+
+
+def test_line_plume_gradient_matches_central_differences():
+    plume = fields.LinePlume(source=(0.0, 0.0, 60.0), direction=(1.0, 0.5, 0.2), length=400.0,
+                             taper=150.0)  # fmt: skip
+    rng = np.random.default_rng(1)
+    pos = rng.uniform([-60, -80, 0], [420, 280, 160], (300, 3))
+    h = 1e-5
+    fd = np.stack(
+        [(plume.value(pos + h * e) - plume.value(pos - h * e)) / (2 * h) for e in np.eye(3)], -1
+    )
+    np.testing.assert_allclose(plume.gradient(pos), fd, atol=1e-6 * np.abs(fd).max())
+
+
+def test_line_plume_rejects_bad_shapes():
+    with pytest.raises(ValueError, match="direction"):
+        fields.LinePlume(direction=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="width"):
+        fields.LinePlume(width=-1.0)
+    with pytest.raises(ValueError, match="taper"):
+        fields.LinePlume(length=100.0, taper=200.0)

@@ -95,7 +95,7 @@ def test_supersuit_to_sb3_vec_env():
     venv = ss.pettingzoo_env_to_vec_env_v1(source_seeking_v0.parallel_env(max_cycles=30))
     venv = ss.concat_vec_envs_v1(venv, 2, num_cpus=0, base_class="stable_baselines3")
     obs = venv.reset()
-    assert obs.shape == (8, 24)
+    assert obs.shape == (8, 27)
     dones = 0
     for _ in range(65):
         obs, rew, done, _ = venv.step(np.stack([venv.action_space.sample() for _ in range(8)]))

@@ -200,3 +200,15 @@ def test_off_policy_algorithms_train_and_evaluate(tmp_path, algo):
     assert {p.name for p in out.iterdir()} == {"model.zip", "vecnormalize.pkl", "config.json"}
     report = evaluate("SourceSeeking", str(out), episodes=1, max_episode_steps=20)
     assert report["per_episode"][0]["steps"] == 20
+
+
+def test_randomized_per_drone_training_env_draws_a_field_per_cluster():
+    pytest.importorskip("supersuit")
+    from policies.train import make_training_env
+
+    venv = make_training_env("SourceSeeking", 3, 7, per_drone=True, randomize_fields=True,
+                             max_episode_steps=5)  # fmt: skip
+    venv.reset()
+    pz_envs = [v.par_env for v in venv.venv.venv.venv.vec_envs]
+    widths = {e.engine.field.p4 for e in pz_envs}
+    assert len(widths) == 3

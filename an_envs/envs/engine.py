@@ -346,6 +346,11 @@ class TaskEngine:
         else:
             self._measured_cluster[rows], self._measured_gradient[rows] = C, grad
 
+    @property
+    def measured_gradient(self) -> np.ndarray:
+        """The eq 9 gradient from the latest sample (B, 3), times length over reading scale."""
+        return self._measured_gradient
+
     def observation_parts(self) -> dict[str, np.ndarray]:
         """The observation's named parts, each (B, k), from measurements only."""
         meas = self.sim.measurement

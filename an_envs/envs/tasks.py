@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import non_negative, positive
-from ..fields import D1Plume, SumField
+from ..fields import D1Plume, LinePlume, SumField
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
 
 DEG5, DEG10, DEG15 = math.radians(5.0), math.radians(10.0), math.radians(15.0)
@@ -331,7 +331,7 @@ class PlumeFollowing(Task):
 
     def bind(self, field, batch):
         super().bind(field, batch)
-        self.plume = _single_plume(field)
+        self.plume = field if isinstance(field, LinePlume) else _single_plume(field)
         self.acquired = np.zeros(batch, bool)
         self.acquired_at = np.zeros((batch, 3))
 
@@ -340,12 +340,7 @@ class PlumeFollowing(Task):
 
     def axis_offset(self, point, t):
         """Distance from the plume axis (perpendicular to it, to first order) and its tangent."""
-        z = point[:, 2]
-        offset = point[:, :2] - self.plume.axis(z, t)
-        tangent = self.plume.axis_tangent(z)
-        h = np.concatenate([offset, np.zeros_like(z)[:, None]], axis=-1)
-        perp = h - np.sum(h * tangent, axis=-1)[:, None] * tangent
-        return np.linalg.norm(perp, axis=-1), tangent
+        return self.plume.axis_offset(point, t)
 
     def reset(self, mask, truth):
         self.acquired[mask] = False

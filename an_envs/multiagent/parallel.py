@@ -3,10 +3,13 @@
 One class serves all five tasks; the ``<task>_v0`` modules bind it to a task. Agents are
 ``uav_0 ... uav_{n-1}``. Each drone observes its own noisy GPS position and reading, plus what the
 cluster shares on its synchronised sensor clock: the other drones' measured positions relative to
-its own and their readings, and the mission parameters. Actions are a drone's
-``(vx, vy, vz, yaw rate)`` in ``[-1, 1]^4`` scaled by the task's ``speed`` and ``rot_speed``:
-``control="residual"`` (default) adds them to the cluster controller's command for that drone
-while eq 8 holds the formation, ``control="direct"`` uses them alone. The team reward is the
+its own and their readings, the mission parameters and, with ``shared_gradient=True``
+(default), the cluster's eq 9 gradient estimate, which every drone can compute from the shared
+positions and readings (the same normalised vector the cluster-level observation carries).
+Actions are a drone's ``(vx, vy, vz, yaw rate)`` in ``[-1, 1]^4`` scaled by the task's
+``speed`` and ``rot_speed``: ``control="residual"`` (default) adds them to the cluster
+controller's command for that drone while eq 8 holds the formation, ``control="direct"`` uses
+them alone. The team reward is the
 task's reward, shared; ``formation_weight`` adds a per-agent term, minus the weight times the
 mean normalised true error of the formation lengths that drone belongs to.
 """
@@ -46,6 +49,7 @@ class ClusterParallelEnv(ParallelEnv):
         task: str = "SourceSeeking",
         control: str = "residual",
         formation_weight: float = 0.0,
+        shared_gradient: bool = True,
         max_cycles: int | None = None,
         render_mode: str | None = None,
         **kwargs: Any,
@@ -57,6 +61,9 @@ class ClusterParallelEnv(ParallelEnv):
         self.render_mode = render_mode
         self.control = choice("control", control, ("residual", "direct"))
         self.formation_weight = float(formation_weight)
+        if not isinstance(shared_gradient, bool):
+            raise ValueError(f"shared_gradient must be True or False, got {shared_gradient!r}")
+        self.shared_gradient = shared_gradient
         if "action_mode" in kwargs:
             raise TypeError(
                 "the PettingZoo envs take per-drone actions; action_mode does not apply"
@@ -67,7 +74,7 @@ class ClusterParallelEnv(ParallelEnv):
         self.n = n
         self.possible_agents = [f"uav_{i}" for i in range(n)]
         self.agents: list[str] = []
-        size = 3 + 1 + 3 * (n - 1) + (n - 1) + 4 + 4
+        size = 3 + 1 + 3 * (n - 1) + (n - 1) + 4 + 4 + (3 if shared_gradient else 0)
         self._obs_space = {a: spaces.Box(-OBS_BOUND, OBS_BOUND, (size,), np.float32)
                            for a in self.possible_agents}  # fmt: skip
         self._act_space = {a: spaces.Box(-1.0, 1.0, (4,), np.float32) for a in self.possible_agents}
@@ -145,13 +152,14 @@ class ClusterParallelEnv(ParallelEnv):
         pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
         mission = np.array([eng.task.s_des / eng.reading_scale, *eng.task.n_hat])
         prev = eng.prev_action[0].reshape(self.n, 4)
+        shared = eng.measured_gradient[0] if self.shared_gradient else np.zeros(0)
         out = {}
         for i, agent in enumerate(self.possible_agents):
             others = [j for j in range(self.n) if j != i]
             vec = np.concatenate([
                 (pos[i] - centre) / half, readings[i : i + 1],
                 ((pos[others] - pos[i]) / eng.length_scale).ravel(), readings[others],
-                mission, prev[i],
+                mission, prev[i], shared,
             ])  # fmt: skip
             out[agent] = np.clip(vec, -OBS_BOUND, OBS_BOUND).astype(np.float32)
         return out
