@@ -66,7 +66,9 @@ def _primitive_for(env, extra: dict) -> ScriptedPolicy:
         cls, args, options = ExtremaSeekingPolicy, (), {}
     else:
         raise ValueError(f"no scripted policy for task {type(task).__name__}")
-    known = set(inspect.signature(cls.__init__).parameters) - {"self", "layout", "dt", "_"}
+    # Options are what follows self, layout, dt and the positional arguments the env fills in.
+    names = list(inspect.signature(cls.__init__).parameters)[3 + len(args) :]
+    known = set(names) - {"_"}
     unknown = sorted(set(extra) - known)
     if unknown:
         raise ValueError(f"{cls.__name__} has no option(s) {unknown}; known: {sorted(known)}")

@@ -20,6 +20,7 @@ from . import primitives as P
 from .state_machine import StateMachine
 
 DEG15 = np.deg2rad(15.0)
+DEG60 = np.deg2rad(60.0)
 
 
 class ScriptedPolicy:
@@ -177,7 +178,9 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     proportional commands (gain ``K_pos_hold`` in 1/s on position, ``K_rot_hold`` on attitude):
     a zero velocity command alone would let the wind carry it off. ``rotation_law`` selects eq
     24 as printed (``"paper"``) or with relative differences (``"normalised"``, see
-    :func:`baselines.primitives.plume_rotation`).
+    :func:`baselines.primitives.plume_rotation`). Eq 24 never commands pitch beyond
+    ``pitch_limit`` (60 degrees; None for none): at +-90 degrees B20's roll-pitch-yaw angles lock,
+    and the prism's formation control falls apart there.
     """
 
     TABLE = {
@@ -189,13 +192,17 @@ class PlumeFollowingPolicy(ScriptedPolicy):
 
     def __init__(self, layout, dt, rot_speed: float, s_prom=20.0, s_term=2.0,
                  delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5, speed=5.0,
-                 K_pos_hold=0.2, rotation_law="paper", **_) -> None:  # fmt: skip
+                 K_pos_hold=0.2, rotation_law="paper", pitch_limit=DEG60,
+                 **_) -> None:  # fmt: skip
         super().__init__(layout, dt, 5)
         if rotation_law not in P.ROTATION_LAWS:
             raise ValueError(f"rotation_law must be one of {P.ROTATION_LAWS}, got {rotation_law!r}")
         self.rotation_law = rotation_law
         self.rot_speed, self.speed = float(rot_speed), float(speed)
         self.K_pos_hold = float(K_pos_hold)
+        if pitch_limit is not None and not 0.0 < pitch_limit < np.pi / 2:
+            raise ValueError(f"pitch_limit must lie in (0, pi/2) rad or be None, got {pitch_limit}")
+        self.pitch_limit = None if pitch_limit is None else float(pitch_limit)
         self.s_prom, self.s_term = float(s_prom), float(s_term)
         self.delta_threshold, self.psi_threshold = float(delta_threshold), float(psi_threshold)
         self.K_rot_hold = float(K_rot_hold)
@@ -234,7 +241,15 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         state = m.state
         ascend = (state == PlumeState.LOCATE_PLUME) | (state == PlumeState.REACQUIRE)
         v = P.to_global(P.unit(P.plume_translation(s, ascend)), att)
-        rates = P.plume_rotation(s, self.rotation_law)[:, 1:]
+        rates = P.plume_rotation(s, self.rotation_law)
+        if self.pitch_limit is not None:  # keep clear of B20's gimbal lock at pitch +-90 deg
+            pitch = att[:, 1]
+            stop = ((pitch >= self.pitch_limit) & (rates[:, 1] > 0)) | (
+                (pitch <= -self.pitch_limit) & (rates[:, 1] < 0)
+            )
+            rates[stop, 1] = 0.0
+            rates = P.unit(rates)
+        rates = rates[:, 1:]
         hold = self.K_rot_hold * wrap_angle(self.hold[:, 1:] - att[:, 1:]) / self.rot_speed
         holding = (state == PlumeState.REACQUIRE) | (state == PlumeState.DONE)
         rates = np.where(holding[:, None], hold, rates)  # eq 28

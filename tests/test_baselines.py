@@ -318,3 +318,26 @@ def test_for_env_rejects_an_unknown_policy_option():
         baselines.for_env(env, policy_kwargs={"rotation_lw": "normalised"})
     with pytest.raises(ValueError, match="sideways"):
         baselines.for_env(env, policy_kwargs={"rotation_law": "sideways"})
+
+
+def test_plume_policy_stops_pitching_at_its_pitch_limit():
+    env = gym.make("an_envs/PlumeFollowing-v0")
+    pol = baselines.for_env(env)
+    lay = pol.layout
+    obs = np.zeros(lay.size, np.float32)
+    s = np.full(9, 50.0)
+    s[5], s[7] = 60.0, 40.0  # robot 6 (-Z) above robot 8 (+Z) in the back plane: eq 24 pitches -
+    obs[lay.slices["readings"]] = s / lay.reading_scale
+
+    def pitch_rate(pitch_deg):
+        pol.reset()
+        o = obs.copy()
+        o[lay.slices["attitude"]] = np.array([0.0, np.deg2rad(pitch_deg), 0.0]) / np.pi
+        return pol.predict(o)[0][3]
+
+    assert pitch_rate(-30.0) < 0
+    assert pitch_rate(-65.0) == 0.0  # beyond the 60 degree limit: no further
+    unlimited = baselines.for_env(env, policy_kwargs={"pitch_limit": None})
+    o = obs.copy()
+    o[lay.slices["attitude"]] = np.array([0.0, np.deg2rad(-65.0), 0.0]) / np.pi
+    assert unlimited.predict(o)[0][3] < 0

@@ -5,6 +5,7 @@ import pytest
 from pettingzoo.test import parallel_api_test, seed_test
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from an_envs.envs.engine import OBS_BOUND
 from an_envs.multiagent import (
     isosurface_mapping_v0,
     isosurface_navigation_v0,
@@ -113,3 +114,30 @@ def test_parallel_env_renders_its_trajectory():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.shape[2] == 3
     assert len(env._renderer.viewer.trail) == 5
+
+
+def test_every_drone_sees_the_clusters_eq9_gradient_unless_told_not_to():
+    env = source_seeking_v0.parallel_env()
+    obs, _ = env.reset(seed=4)
+    grad = np.clip(env.engine.measured_gradient[0], -OBS_BOUND, OBS_BOUND).astype(np.float32)
+    assert np.any(grad != 0)
+    for agent in env.agents:
+        np.testing.assert_array_equal(obs[agent][-3:], grad)  # the same shared estimate
+    plain = source_seeking_v0.parallel_env(shared_gradient=False)
+    assert plain.observation_space("uav_0").shape[0] == env.observation_space("uav_0").shape[0] - 3
+    with pytest.raises(ValueError, match="shared_gradient"):
+        source_seeking_v0.parallel_env(shared_gradient="yes")
+
+
+def test_consensus_term_penalises_only_the_drones_that_act_differently():
+    env = source_seeking_v0.parallel_env(consensus_weight=2.0)
+    env.reset(seed=1)
+    same = {a: np.array([0.5, 0.0, 0.0, 0.0], np.float32) for a in env.agents}
+    _, r_same, *_ = env.step(same)
+    assert len(set(r_same.values())) == 1  # all agree: the shared team reward only
+    odd = dict(same)
+    odd["uav_0"] = np.array([-0.5, 0.0, 0.0, 0.0], np.float32)
+    _, r_odd, *_ = env.step(odd)
+    assert r_odd["uav_0"] < r_odd["uav_1"] == r_odd["uav_2"] == r_odd["uav_3"]
+    with pytest.raises(ValueError, match="consensus_weight"):
+        source_seeking_v0.parallel_env(consensus_weight=-1.0)

@@ -11,7 +11,9 @@ Actions are a drone's ``(vx, vy, vz, yaw rate)`` in ``[-1, 1]^4`` scaled by the 
 controller's command for that drone while eq 8 holds the formation, ``control="direct"`` uses
 them alone. The team reward is the
 task's reward, shared; ``formation_weight`` adds a per-agent term, minus the weight times the
-mean normalised true error of the formation lengths that drone belongs to.
+mean normalised true error of the formation lengths that drone belongs to, and
+``consensus_weight`` another, minus the weight times the mean squared difference between the
+drone's action and the team's mean action.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ class ClusterParallelEnv(ParallelEnv):
         control: str = "residual",
         formation_weight: float = 0.0,
         shared_gradient: bool = True,
+        consensus_weight: float = 0.0,
         max_cycles: int | None = None,
         render_mode: str | None = None,
         **kwargs: Any,
@@ -64,6 +67,9 @@ class ClusterParallelEnv(ParallelEnv):
         if not isinstance(shared_gradient, bool):
             raise ValueError(f"shared_gradient must be True or False, got {shared_gradient!r}")
         self.shared_gradient = shared_gradient
+        self.consensus_weight = float(consensus_weight)
+        if not (np.isfinite(self.consensus_weight) and self.consensus_weight >= 0):
+            raise ValueError(f"consensus_weight must be >= 0, got {consensus_weight!r}")
         if "action_mode" in kwargs:
             raise TypeError(
                 "the PettingZoo envs take per-drone actions; action_mode does not apply"
@@ -120,7 +126,7 @@ class ClusterParallelEnv(ParallelEnv):
         self.cycles += 1
         self._renderer.on_step(self.engine)
         team = float(reward[0])
-        per_agent = self._formation_terms()
+        per_agent = self._formation_terms() + self._consensus_terms(np.stack(stacked))
         done = bool(terminated[0])
         timeout = bool(truncated[0]) or (self.cycles >= self.max_cycles and not done)
         info0 = {k: np.asarray(v)[0] for k, v in info.items()}
@@ -144,6 +150,14 @@ class ClusterParallelEnv(ParallelEnv):
             total[list(members)] += e
             count[list(members)] += 1
         return -self.formation_weight * total / np.maximum(count, 1)
+
+    def _consensus_terms(self, actions: np.ndarray) -> np.ndarray:
+        # Identical velocity residuals translate the formation without distorting it, so the
+        # per-agent term penalises each drone's departure from the team's mean action.
+        if not self.consensus_weight:
+            return np.zeros(self.n)
+        spread = actions - actions.mean(axis=0)
+        return -self.consensus_weight * np.mean(spread * spread, axis=-1)
 
     def _observations(self) -> dict[str, np.ndarray]:
         eng = self.engine
