@@ -37,6 +37,9 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
     rec = {k: [] for k in ("t", "true_pos", "meas_pos", "readings", "true_readings", "action",
                            "lengths", "state", "gradient", "velocity", "point", "n_des",
                            "slices", "phase")}  # fmt: skip
+    # Mapping slices as the mission's own state machine saw them: the scripted policy's tracker
+    # (on measured data) when it has one, else the env's judge (on ground truth).
+    tracker = getattr(agent, "tracker", None)
     tic = time.perf_counter()
     terminated = truncated = False
     while not (terminated or truncated):
@@ -58,9 +61,6 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
         rec["gradient"].append(sensed["gradient"][0] * engine.reading_scale / engine.length_scale)
         rec["velocity"].append(engine.true_point_velocity()[0])
         rec["point"].append(engine.truth.point[0].copy())
-        # Mapping slices as the mission's own state machine saw them: the scripted policy's
-        # tracker (on measured data) when it has one, else the env's judge (on ground truth).
-        tracker = getattr(agent, "tracker", None)
         if tracker is not None:
             rec["n_des"].append(float(tracker.n_des[0]))
             rec["slices"].append(float(tracker.slices[0]))
@@ -113,12 +113,10 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         slices = slice_segments(t, traj["phase"], traj["n_des"], traj["slices"], error)
         out["slices"] = slices
         log = getattr(getattr(agent, "machine", None), "log", [])
-        by_c = any(r.cause.startswith("C:") for r in log) or info["is_success"]
-        out["terminated_by"] = ("C" if by_c else
+        by_c = [r.t for r in log if r.cause.startswith("C:")]
+        out["terminated_by"] = ("C" if by_c or info["is_success"] else
                                 "out_of_bounds" if info["out_of_bounds"] else "time")  # fmt: skip
-        out["time_mapping_complete_s"] = next(
-            (r.t for r in log if r.cause.startswith("C:")), success_t
-        )
+        out["time_mapping_complete_s"] = by_c[0] if by_c else success_t
     elif scenario.task == "PlumeFollowing":
         log = agent.machine.log if agent is not None else []
         out["transitions"] = [{"t": r.t, "from": r.source, "to": r.target} for r in log]

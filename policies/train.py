@@ -65,22 +65,18 @@ def make_training_env(
     from stable_baselines3.common.vec_env import VecMonitor
 
     env_kwargs = dict(env_kwargs or {})
-    if randomize_fields and per_drone:
+    if randomize_fields:
         from .heldout import FieldSampler
 
         env_kwargs["field_sampler"] = FieldSampler(task)
-    elif randomize_fields:
+    if randomize_fields and not per_drone:
         import gymnasium as gym
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        from .heldout import FieldSampler
-
         steps = MAX_EPISODE_STEPS[task] if max_episode_steps is None else int(max_episode_steps)
-        sampler = FieldSampler(task)
 
         def make():
-            return gym.make(f"an_envs/{task}-v0", max_episode_steps=steps,
-                            field_sampler=sampler, **env_kwargs)  # fmt: skip
+            return gym.make(f"an_envs/{task}-v0", max_episode_steps=steps, **env_kwargs)
 
         vec = DummyVecEnv([make] * int(n_envs))
         vec.seed(seed)

@@ -120,13 +120,14 @@ class ClusterParallelEnv(ParallelEnv):
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"action for {agent} has a non-finite entry: {a.tolist()}")
             stacked.append(a)
+        stacked = np.stack(stacked)
         _, reward, terminated, truncated, info = self.engine.step_robots(
-            np.stack(stacked)[None], residual=self.control == "residual"
+            stacked[None], residual=self.control == "residual"
         )
         self.cycles += 1
         self._renderer.on_step(self.engine)
         team = float(reward[0])
-        per_agent = self._formation_terms() + self._consensus_terms(np.stack(stacked))
+        per_agent = self._formation_terms() + self._consensus_terms(stacked)
         done = bool(terminated[0])
         timeout = bool(truncated[0]) or (self.cycles >= self.max_cycles and not done)
         info0 = {k: np.asarray(v)[0] for k, v in info.items()}
