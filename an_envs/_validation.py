@@ -25,8 +25,19 @@ def as_array(name: str, value: object, last_dims: Sequence[int] = (), dtype=floa
     return arr
 
 
+def all_finite(arr: np.ndarray) -> bool:
+    """True if no entry of ``arr`` is NaN or infinite.
+
+    One sum instead of an element-wise test: any NaN or infinity makes the sum non-finite. (So
+    does overflow past 1e308, which no state of this simulator reaches unless it already failed.)
+    """
+    return bool(np.isfinite(np.add.reduce(arr, axis=None)))
+
+
 def check_finite(name: str, arr: np.ndarray) -> None:
     """Raise ``ValueError`` naming the first non-finite entry of ``arr``."""
+    if all_finite(arr):
+        return
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])

@@ -125,7 +125,9 @@ def _train(args) -> int:
                    max_episode_steps=args.max_episode_steps, progress_bar=not args.no_progress,
                    checkpoint_every=args.checkpoint_every,
                    randomize_fields=args.randomize_fields,
-                   env_kwargs=_json_object(args.env_kwargs, "--env-kwargs"))  # fmt: skip
+                   env_kwargs=_json_object(args.env_kwargs, "--env-kwargs"),
+                   hyper=_json_object(args.hyper, "--hyper") or None,
+                   init_from=args.init_from)  # fmt: skip
     print(f"{task}: trained {kind} for {config['timesteps']:,} steps in "
           f"{config['wall_time_s']:.0f} s; wrote {out}")  # fmt: skip
     return 0
@@ -199,6 +201,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="a new field per episode, from the held-out distribution")  # fmt: skip
     tr.add_argument("--env-kwargs", default=None, metavar="JSON",
                     help='env keyword arguments, e.g. \'{"formation_weight": 1.0}\'')  # fmt: skip
+    tr.add_argument("--hyper", default=None, metavar="JSON",
+                    help='hyper-parameter overrides, e.g. \'{"learning_rate": 1e-4}\'')  # fmt: skip
+    tr.add_argument("--init-from", default=None, metavar="RUN",
+                    help="continue an earlier run folder (a curriculum stage)")  # fmt: skip
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(fn=_train)
     ev = sub.add_parser("evaluate", help="success, time to goal, return and formation RMS")

@@ -141,7 +141,8 @@ class ClusterController:
         """Body-frame autopilot command ``u`` (B, n, 4) for world-frame commands ``(B, n, 4)``.
 
         ``yaw_meas`` (B, n) rotates into the body frame; ``rates_meas`` (B, n, 4) are the onboard
-        velocity and yaw-rate estimates used by the velocity-tracking compensator.
+        velocity and yaw-rate estimates used by the velocity-tracking compensator (unused, and
+        may be None, in ``mode="paper"``).
         """
         v_ref = to_body(R_dot_com, yaw_meas)
         if self.config.mode == "paper":

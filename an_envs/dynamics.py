@@ -148,6 +148,34 @@ def to_world(vec_body: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return to_body(vec_body, -yaw)
 
 
+def substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r, ux, uy, uz, ur, wx, wy, wz, k):
+    """Eq 2 over one substep, channel by channel, on numbers or on equal-shaped arrays.
+
+    ``c, s`` are the held heading's cosine and sine, ``(px, py, pz, yaw, vx, vy, vz, r)`` the
+    state, ``(ux, uy, uz, ur)`` the body-frame command and ``(wx, wy, wz)`` the world-frame wind.
+    ``k`` is :attr:`VehicleModel.constants`: ``Ku``, ``e^{-k h}``, its integral and double
+    integral per channel (x, y, z, psi), then eq 3's drag per unit mass. Returns the state after
+    the substep. The one definition serves a batch (arrays) and a single cluster (floats, where a
+    NumPy call's overhead would exceed its arithmetic).
+    """
+    ku0, ku1, ku2, ku3, d0, d1, d2, d3, g0, g1, g2, g3, h0, h1, h2, h3, kd = k
+    w0x = c * vx + s * vy  # F(psi)^T v: body-frame rates
+    w0y = c * vy - s * vx
+    fx = ku0 * ux + kd * (c * wx + s * wy)  # Ku u + D / M, in the body frame
+    fy = ku1 * uy + kd * (c * wy - s * wx)
+    fz = ku2 * uz + kd * wz
+    fr = ku3 * ur
+    w1x = d0 * w0x + g0 * fx
+    w1y = d1 * w0y + g1 * fy
+    ex = g0 * w0x + h0 * fx  # body-frame displacement over the substep
+    ey = g1 * w0y + h1 * fy
+    return (
+        px + (c * ex - s * ey), py + (s * ex + c * ey), pz + (g2 * vz + h2 * fz),
+        yaw + (g3 * r + h3 * fr),
+        c * w1x - s * w1y, s * w1x + c * w1y, d2 * vz + g2 * fz, d3 * r + g3 * fr,
+    )  # fmt: skip
+
+
 class VehicleModel:
     """Exact substep integration of eq 2 for a fixed substep ``h``."""
 
@@ -155,57 +183,58 @@ class VehicleModel:
         self.params = params
         self.h = positive("physics substep", h)
         k = np.asarray(params.kv, float).copy()
-        self._drag_per_mass = params.drag_coefficient / params.mass
+        drag_per_mass = params.drag_coefficient / params.mass
         if params.drag == "airspeed":
-            k[:3] += self._drag_per_mass
-        decay = np.exp(-k * h)
-        self._decay = decay  # e^{-k h}
-        self._gain = (1.0 - decay) / k  # integral of e^{-k s} over the substep
-        self._pos_gain = (h - self._gain) / k  # its double integral
-        self._ku = np.asarray(params.ku, float)
-        self._full: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
-
-    def _coefficients(self, shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-        # Ku, e^{-kh} and the two gains tiled to the batch's full (B, n, 4) shape, made once:
-        # NumPy broadcasts a length-4 last axis about 4x slower than it multiplies equal shapes.
-        if shape not in self._full:
-            self._full[shape] = tuple(
-                np.ascontiguousarray(np.broadcast_to(k, shape))
-                for k in (self._ku, self._decay, self._gain, self._pos_gain)
-            )
-        return self._full[shape]
+            k[:3] += drag_per_mass
+        decay = np.exp(-k * h)  # e^{-k h}
+        gain = (1.0 - decay) / k  # integral of e^{-k s} over the substep
+        pos_gain = (h - gain) / k  # its double integral
+        #: The constants of :func:`substep_channels`, as Python floats.
+        self.constants = tuple(
+            float(v) for v in (*params.ku, *decay, *gain, *pos_gain, drag_per_mass)
+        )
 
     def saturate(self, u: np.ndarray) -> np.ndarray:
         """The autopilot command clipped to ``[-1, 1]`` if the vehicle saturates."""
-        return np.clip(u, -1.0, 1.0) if self.params.saturate else u
+        if not self.params.saturate:
+            return u
+        return np.minimum(np.maximum(u, -1.0), 1.0)
 
     def step(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
         """Advance one substep under a held command ``u_body`` (B, n, 4) and wind (B, n, 3)."""
+        if state.pos.shape[0] == 1:
+            return self._step_one(state, u_body, wind)
         c, s = sincos(state.yaw)
-        vx, vy = state.vel[..., 0], state.vel[..., 1]
-        w0 = np.empty(u_body.shape)  # body-frame rates F(psi)^T (v, psi_dot)
-        w0[..., 0] = c * vx + s * vy
-        w0[..., 1] = c * vy - s * vx
-        w0[..., 2] = state.vel[..., 2]
-        w0[..., 3] = state.yaw_rate
-        ku, decay, gain, pos_gain = self._coefficients(u_body.shape)
-        forcing = ku * u_body
-        if self._drag_per_mass:
-            k = self._drag_per_mass
-            wx, wy = wind[..., 0], wind[..., 1]
-            forcing[..., 0] += k * (c * wx + s * wy)
-            forcing[..., 1] += k * (c * wy - s * wx)
-            forcing[..., 2] += k * wind[..., 2]
-        w1 = w0 * decay
-        w1 += forcing * gain
-        disp = w0 * gain
-        disp += forcing * pos_gain
-        pos = state.pos.copy()
-        pos[..., 0] += c * disp[..., 0] - s * disp[..., 1]
-        pos[..., 1] += s * disp[..., 0] + c * disp[..., 1]
-        pos[..., 2] += disp[..., 2]
-        vel = np.empty_like(state.vel)
-        vel[..., 0] = c * w1[..., 0] - s * w1[..., 1]
-        vel[..., 1] = s * w1[..., 0] + c * w1[..., 1]
-        vel[..., 2] = w1[..., 2]
-        return DroneState(pos=pos, yaw=state.yaw + disp[..., 3], vel=vel, yaw_rate=w1[..., 3])
+        pos, vel = state.pos, state.vel
+        out = substep_channels(
+            c, s, pos[..., 0], pos[..., 1], pos[..., 2], state.yaw,
+            vel[..., 0], vel[..., 1], vel[..., 2], state.yaw_rate,
+            u_body[..., 0], u_body[..., 1], u_body[..., 2], u_body[..., 3],
+            wind[..., 0], wind[..., 1], wind[..., 2], self.constants,
+        )  # fmt: skip
+        new_pos, new_vel = np.empty_like(pos), np.empty_like(vel)
+        for i in range(3):
+            new_pos[..., i] = out[i]
+            new_vel[..., i] = out[4 + i]
+        return DroneState(pos=new_pos, yaw=out[3], vel=new_vel, yaw_rate=out[7])
+
+    def _step_one(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
+        # One cluster: Python floats drone by drone, through the same substep_channels.
+        k = self.constants
+        rows = []
+        # NumPy's tan, not math.tan (they can differ in the last bit), so that a cluster steps
+        # bit for bit as it would in a batch; the rest is IEEE arithmetic either way.
+        half_tan = np.tan(0.5 * state.yaw[0]).tolist()
+        for t, (px, py, pz), yaw, (vx, vy, vz), r, (ux, uy, uz, ur), (wx, wy, wz) in zip(
+            half_tan, state.pos[0].tolist(), state.yaw[0].tolist(), state.vel[0].tolist(),
+            state.yaw_rate[0].tolist(), u_body[0].tolist(), wind[0].tolist(),
+        ):  # fmt: skip
+            t2 = t * t  # sincos's half-angle form, as on arrays
+            inv = 1.0 / (1.0 + t2)
+            rows.append(substep_channels(
+                (1.0 - t2) * inv, (t + t) * inv, px, py, pz, yaw, vx, vy, vz, r,
+                ux, uy, uz, ur, wx, wy, wz, k,
+            ))  # fmt: skip
+        a = np.array(rows)[None]
+        return DroneState(pos=a[..., 0:3].copy(), yaw=a[..., 3].copy(), vel=a[..., 4:7].copy(),
+                          yaw_rate=a[..., 7].copy())  # fmt: skip

@@ -26,6 +26,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ._validation import as_array
+from ._vec import norm
 
 
 @runtime_checkable
@@ -157,6 +158,7 @@ class D1Plume(Field):
     z_min: float = -9.0
     z_max: float = 5000.0
     _p: tuple = field(init=False, repr=False)
+    _c: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.p4) and self.p4 > 0.0):
@@ -168,6 +170,13 @@ class D1Plume(Field):
             )
         profiles = tuple(Profile.of(getattr(self, n)) for n in ("p1", "p2", "p3", "x_p", "y_p"))
         object.__setattr__(self, "_p", profiles)
+        # Constant profiles enter the hot path as plain numbers (a profile call is a few ufuncs).
+        object.__setattr__(self, "_c", tuple(p.offset if p.is_constant else p for p in profiles))
+
+    @property
+    def source_is_static(self) -> bool:
+        """True if the source (the axis at ``z = 0``) never moves: ``x_p`` and ``y_p`` constant."""
+        return self._p[3].is_constant and self._p[4].is_constant
 
     def axis(self, z, t=0.0) -> np.ndarray:
         """The plume axis's horizontal position ``(..., 2)`` at altitude ``z`` and time ``t``."""
@@ -180,7 +189,7 @@ class D1Plume(Field):
         _, p2, p3, _, _ = self._p
         z = np.clip(z, self.z_min, self.z_max)
         tangent = np.stack(np.broadcast_arrays(p2.derivative(z), p3.derivative(z), 1.0), axis=-1)
-        return tangent / np.linalg.norm(tangent, axis=-1, keepdims=True)
+        return tangent / norm(tangent)[..., None]
 
     def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
         """Distance of ``point`` ``(B, 3)`` from the axis, and the axis's outward unit tangent.
@@ -193,16 +202,18 @@ class D1Plume(Field):
         tangent = self.axis_tangent(z)
         h = np.concatenate([offset, np.zeros_like(z)[:, None]], axis=-1)
         perp = h - np.sum(h * tangent, axis=-1)[:, None] * tangent
-        return np.linalg.norm(perp, axis=-1), tangent
+        return norm(perp), tangent
 
     def _parts(self, pos, t):
-        p1, p2, p3, xp, yp = self._p
-        z = np.clip(pos[..., 2], self.z_min, self.z_max)
-        amp = p1(t)
+        p1, p2, p3, xp, yp = self._c
+        z = np.minimum(np.maximum(pos[..., 2], self.z_min), self.z_max)
+        amp = p1 if isinstance(p1, float) else p1(t)
         decay = np.exp(-0.002 * np.maximum(z, 0.0))  # exp(-|0.001 z| (sign z + 1))
         width = self.p4 * (0.1 * z + 1.0)
-        dx = pos[..., 0] - (xp(t) + p2(z))
-        dy = pos[..., 1] - (yp(t) + p3(z))
+        cx = xp if isinstance(xp, float) else xp(t)
+        cy = yp if isinstance(yp, float) else yp(t)
+        dx = pos[..., 0] - (cx + (p2 if isinstance(p2, float) else p2(z)))
+        dy = pos[..., 1] - (cy + (p3 if isinstance(p3, float) else p3(z)))
         q = (dx * dx + dy * dy) / (width * width)
         return z, amp, decay, width, dx, dy, q
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._validation import as_array
+from ._vec import cross
 
 # Below this normalised determinant the positions are treated as coplanar.
 _SINGULAR_TOL = 1e-9
@@ -41,7 +42,7 @@ def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     m = np.einsum("...ni,...nj->...ij", a, a)
     rhs = np.einsum("...ni,...n->...i", a, y)
     r0, r1, r2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
-    c0, c1, c2 = np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)
+    c0, c1, c2 = cross(r1, r2), cross(r2, r0), cross(r0, r1)
     det = np.einsum("...i,...i->...", r0, c0)
     scale = (np.trace(m, axis1=-2, axis2=-1) / 3.0) ** 3
     if np.any(~(np.abs(det) > _SINGULAR_TOL * scale)):

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import positive
+from ._vec import norm
 
 LOCATE, MAP, DONE = 0, 1, 2
 PHASE_NAMES = ("locate_surface", "map_slices", "mapping_complete")
@@ -126,7 +127,7 @@ class MappingTracker:
         self.anchor[start] = planar_pos[start]
 
         chord = planar_pos - self.anchor
-        length = np.linalg.norm(chord, axis=-1)
+        length = norm(chord)
         moving = self.started & (length >= p.min_chord)
         unit = chord / np.maximum(length, 1e-12)[:, None]
         cross = self.prev_dir[:, 0] * unit[:, 1] - self.prev_dir[:, 1] * unit[:, 0]
@@ -137,7 +138,7 @@ class MappingTracker:
         self.anchor = np.where(moving[:, None], planar_pos, self.anchor)
         self.has_dir |= moving
 
-        delta = np.linalg.norm(p_b - self.start_pos, axis=-1)
+        delta = norm(p_b - self.start_pos)
         # eq 20: the travel direction is back within rho of its start after a full revolution
         # (checked as "turned at least 2 pi - rho", so coarse chords cannot skip the window)
         full_turn = np.abs(self.turned) >= 2.0 * np.pi - p.rho_threshold
@@ -146,7 +147,7 @@ class MappingTracker:
         self.n_des = np.where(done_slice, self.n_des + p.delta_n, self.n_des)  # eq 21
         self.started &= ~done_slice
 
-        g_norm = np.linalg.norm(gradient, axis=-1)
+        g_norm = norm(gradient)
         cos_gamma = (gradient @ self.n) / np.maximum(g_norm, 1e-300)
         aligned = (g_norm > 0) & (cos_gamma > np.cos(p.gamma_threshold))  # eq 22
         complete = mapping & aligned

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_array, positive, wrap_angle
+from ._validation import all_finite, as_array, check_finite, positive, wrap_angle
 from .cluster import ClusterKinematics, Prism, Tetrahedron
 from .controller import ClusterController, ControllerConfig
 from .dynamics import DroneState, VehicleModel, VehicleParams
@@ -205,14 +205,20 @@ class ClusterSim:
                 np.zeros((B, dim)) if setpoint.velocity is None
                 else self._batched("setpoint.velocity", setpoint.velocity, dim)
             )  # fmt: skip
+            mask = setpoint.velocity_mask
             mask = (
-                np.zeros((B, dim), bool) if setpoint.velocity_mask is None
-                else np.broadcast_to(np.asarray(setpoint.velocity_mask, bool), (B, dim))
+                np.zeros((B, dim), bool) if mask is None
+                else mask if isinstance(mask, np.ndarray) and mask.dtype == bool
+                and mask.shape in ((dim,), (B, dim))
+                else np.broadcast_to(np.asarray(mask, bool), (B, dim))
             )  # fmt: skip
             c_act, c_dot_act = self.kin.forward_jvp(meas.robot_space, meas.robot_rates)
             c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des, mask)
             command = command + self.controller.robot_rates(c_act, c_dot_com).reshape(B, n, 4)
-        rates_meas = np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
+        rates_meas = (
+            None if self.controller.config.mode == "paper"  # the paper's chain ignores them
+            else np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
+        )  # fmt: skip
         u = self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
 
         state = self.state
@@ -226,7 +232,7 @@ class ClusterSim:
         due = since >= self.sample_steps
         new_meas = self._measure(state, t, meas, sample=due, rates=np.ones(B, bool))
         for name in ("pos", "vel"):
-            if not np.all(np.isfinite(getattr(state, name))):
+            if not all_finite(getattr(state, name)):
                 raise FloatingPointError(f"simulation produced a non-finite drone {name}")
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         self._since_sample = np.where(due, 0, since)
@@ -250,13 +256,17 @@ class ClusterSim:
     # --- internals --------------------------------------------------------------------------
 
     def _batched(self, name: str, value: np.ndarray, dim: int) -> np.ndarray:
-        return np.broadcast_to(as_array(name, value, (dim,)), (self.batch_size, dim))
+        want = (self.batch_size, dim)
+        if isinstance(value, np.ndarray) and value.shape == want and value.dtype == np.float64:
+            check_finite(name, value)  # the engine's own (B, dim) arrays: no conversion needed
+            return value
+        return np.broadcast_to(as_array(name, value, (dim,)), want)
 
     def _field_values(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
         f = self.field
         raw = f._value(pos, t[:, None]) if isinstance(f, Field) else f.value(pos, t[:, None])
         values = np.asarray(raw, float)
-        if values.shape != pos.shape[:-1] or not np.all(np.isfinite(values)):
+        if values.shape != pos.shape[:-1] or not all_finite(values):
             raise ValueError(
                 f"field returned shape {values.shape} or non-finite values at drone positions"
             )
@@ -281,10 +291,9 @@ class ClusterSim:
             values = self._field_values(state.pos, t) + noise[..., 4]
             reading = np.where(s, values, reading)
             sample_time = np.where(sample, t, sample_time)
-        r = rates[:, None]
-        return Measurement(
-            pos=pos, yaw=yaw, reading=reading,
-            vel=np.where(r[..., None], vel, prev.vel),
-            yaw_rate=np.where(r, yaw_rate, prev.yaw_rate),
-            sample_time=sample_time,
-        )  # fmt: skip
+        if not rates.all():
+            r = rates[:, None]
+            vel = np.where(r[..., None], vel, prev.vel)
+            yaw_rate = np.where(r, yaw_rate, prev.yaw_rate)
+        return Measurement(pos=pos, yaw=yaw, reading=reading, vel=vel, yaw_rate=yaw_rate,
+                           sample_time=sample_time)  # fmt: skip

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from an_envs._vec import cross, norm
 from an_envs.cluster.frames import frame_from_euler
 from an_envs.gradient import estimate_gradient  # noqa: F401  (eq 9, re-exported)
 
 
 def unit(v: np.ndarray) -> np.ndarray:
     """``v / |v|`` along the last axis, 0 where ``v`` is 0."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = norm(v)[..., None]
     return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
 
 
@@ -25,7 +26,7 @@ def extrema_direction(gradient: np.ndarray, d_extrema: float = 1.0) -> np.ndarra
 
 def isosurface_direction(gradient, s_cluster, s_des, n_hat, d_orbit=1.0, K_surf=30.0):
     """Eqs 12-13: orbit ``n_hat`` within the surface, corrected toward ``s_des`` along ``g``."""
-    tangent = unit(np.cross(gradient, n_hat))
+    tangent = unit(cross(gradient, n_hat))
     v = d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
     return unit(v)
 
@@ -34,7 +35,7 @@ def mapping_direction(gradient, s_cluster, s_des, n_hat, n_des, p_b, d_orbit=1.0
                       K_n=0.05):  # fmt: skip
     """Eqs 14-16: isosurface navigation plus ``K_n (n_des - P_B_proj) n_hat`` (eq 15)."""
     n = np.asarray(n_hat, float)
-    tangent = unit(np.cross(gradient, n))
+    tangent = unit(cross(gradient, n))
     proj = p_b @ n
     v = (d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
          + K_n * (n_des - proj)[..., None] * n)  # fmt: skip

@@ -100,6 +100,23 @@ def make_training_env(
     return VecMonitor(vec)
 
 
+def _parent_config(init_from: str | Path, task: str, algo: str, per_drone: bool) -> dict:
+    """The ``config.json`` of the run to continue from, checked against this run's settings."""
+    src = Path(init_from)
+    files = ("model.zip", "vecnormalize.pkl", "config.json")
+    missing = [n for n in files if not (src / n).is_file()]
+    if missing:
+        raise ValueError(f"init_from={str(init_from)!r} is not a run folder (missing {missing})")
+    parent = json.loads((src / "config.json").read_text())
+    for key, value in (("task", task), ("algo", algo), ("per_drone", bool(per_drone))):
+        if parent.get(key) != value:
+            raise ValueError(
+                f"init_from={str(init_from)!r} was trained with {key}={parent.get(key)!r}, "
+                f"this run has {key}={value!r}"
+            )
+    return parent
+
+
 def train(
     task: str,
     *,
@@ -115,6 +132,7 @@ def train(
     checkpoint_every: int = 100_000,
     progress_bar: bool = True,
     randomize_fields: bool = False,
+    init_from: str | Path | None = None,
 ) -> dict:
     """Train one agent; returns the ``config.json`` it writes.
 
@@ -133,6 +151,10 @@ def train(
         progress_bar: show SB3's progress bar (needs tqdm and rich).
         randomize_fields: a new field per episode, from the held-out set's distribution
             (:class:`policies.heldout.FieldSampler`) with the training seeds.
+        init_from: a run folder of an earlier ``train`` to continue from (a curriculum stage):
+            its model and normalisation statistics are loaded and trained further on this
+            call's env (the task, per-drone flag and algorithm must match; ``hyper`` overrides
+            the loaded model's hyper-parameters). Its ``config.json`` is kept under ``parent``.
     """
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
@@ -148,17 +170,28 @@ def train(
             f"timesteps and n_envs must be positive integers, got {timesteps!r}, {n_envs!r}"
         )
     cls = _algo_class(algo)
+    parent = _parent_config(init_from, task, algo, per_drone) if init_from is not None else None
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     venv = make_training_env(task, n_envs, seed, per_drone, max_episode_steps, env_kwargs,
                              randomize_fields)  # fmt: skip
-    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.995)
-    params = {**DEFAULT_HYPER[algo], **(hyper or {})}
-    if algo == "ppo":
-        params["batch_size"] = min(params["batch_size"], params["n_steps"] * venv.num_envs)
     tb = str(out / "tb") if importlib.util.find_spec("tensorboard") else None
-    model = cls("MlpPolicy", venv, seed=int(seed), verbose=0, tensorboard_log=tb, device="cpu",
-                **params)  # fmt: skip
+    if parent is None:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.995)
+        params = {**DEFAULT_HYPER[algo], **(hyper or {})}
+        if algo == "ppo":
+            params["batch_size"] = min(params["batch_size"], params["n_steps"] * venv.num_envs)
+        model = cls("MlpPolicy", venv, seed=int(seed), verbose=0, tensorboard_log=tb,
+                    device="cpu", **params)  # fmt: skip
+    else:
+        src = Path(init_from)
+        venv = VecNormalize.load(str(src / "vecnormalize.pkl"), venv)
+        venv.training, venv.norm_reward = True, True
+        params = {**parent["hyper"], **(hyper or {})}
+        # Loading with env= makes SB3 check that the observation and action spaces match.
+        model = cls.load(src / "model.zip", env=venv, device="cpu", tensorboard_log=tb,
+                         custom_objects=dict(hyper or {}))  # fmt: skip
+        model.set_random_seed(int(seed))
     checkpoints = None
     if checkpoint_every:
         checkpoints = CheckpointCallback(
@@ -179,6 +212,7 @@ def train(
         "n_envs": int(n_envs), "seed": int(seed), "max_episode_steps": max_episode_steps,
         "randomize_fields": bool(randomize_fields),
         "env_kwargs": env_kwargs or {}, "hyper": params, "wall_time_s": wall,
+        "init_from": None if init_from is None else str(init_from), "parent": parent,
         "machine": {"python": platform.python_version(), "numpy": np.__version__},
     }  # fmt: skip
     (out / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")

@@ -71,6 +71,27 @@ def test_exact_integration_matches_fine_step_reference(drag):
     np.testing.assert_allclose(s.vel[0, 0], ref[3:], atol=1e-9)
 
 
+@pytest.mark.parametrize("drag", ["wind", "airspeed"])
+def test_a_single_cluster_steps_as_its_row_of_a_batch(drag):
+    # B = 1 runs eq 2 on Python floats, a batch on arrays: one definition, the same bits.
+    rng = np.random.default_rng(4)
+    model = VehicleModel(VehicleParams(drag=drag), 0.05)
+    B, n = 5, 4
+    state = DroneState(rng.normal(0, 50, (B, n, 3)), rng.uniform(-np.pi, np.pi, (B, n)),
+                       rng.normal(0, 3, (B, n, 3)), rng.normal(0, 0.5, (B, n)))  # fmt: skip
+    u, wind = rng.uniform(-1, 1, (B, n, 4)), rng.normal(0, 4, (B, n, 3))
+    batched = model.step(state, u, wind)
+    for b in range(B):
+        one = DroneState(state.pos[b : b + 1], state.yaw[b : b + 1], state.vel[b : b + 1],
+                         state.yaw_rate[b : b + 1])  # fmt: skip
+        single = model.step(one, u[b : b + 1], wind[b : b + 1])
+        for name in ("pos", "yaw", "vel", "yaw_rate"):
+            got, want = getattr(single, name), getattr(batched, name)[b : b + 1]
+            assert got.shape == want.shape
+            np.testing.assert_array_equal(got, want)
+    assert not np.shares_memory(batched.pos, state.pos)
+
+
 def test_saturation_clips_autopilot_command():
     u = np.array([[[5.0, -3.0, 0.2, 1.5]]])
     np.testing.assert_array_equal(

@@ -122,6 +122,38 @@ def test_per_drone_training_writes_a_run_that_evaluates(tmp_path):
     assert report["per_episode"][0]["steps"] == 20
 
 
+def test_a_curriculum_stage_continues_the_earlier_run(tmp_path):
+    hyper = {"n_steps": 32, "batch_size": 64, "n_epochs": 1}
+    tiny = dict(n_envs=2, seed=0, per_drone=True, max_episode_steps=64, progress_bar=False,
+                checkpoint_every=0, hyper=hyper)  # fmt: skip
+    first = train("SourceSeeking", timesteps=512, out=tmp_path / "a", env_kwargs=QUIET, **tiny)
+    second = train("SourceSeeking", timesteps=512, out=tmp_path / "b", init_from=tmp_path / "a",
+                   env_kwargs={**QUIET, "consensus_weight": 4.0}, **tiny)  # fmt: skip
+    assert second["parent"] == first and second["init_from"] == str(tmp_path / "a")
+    assert second["env_kwargs"]["consensus_weight"] == 4.0
+    # The normalisation statistics carry on from the first stage's instead of restarting.
+    before = VecNormalize.load(str(tmp_path / "a" / "vecnormalize.pkl"), _dummy_venv())
+    after = VecNormalize.load(str(tmp_path / "b" / "vecnormalize.pkl"), _dummy_venv())
+    assert after.obs_rms.count > before.obs_rms.count + 500
+    a = PPO.load(tmp_path / "a" / "model.zip").policy.state_dict()
+    b = PPO.load(tmp_path / "b" / "model.zip").policy.state_dict()
+    assert any(not np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)  # trained further
+    with pytest.raises(ValueError, match="per_drone"):
+        train("SourceSeeking", timesteps=64, out=tmp_path / "c", init_from=tmp_path / "a",
+              n_envs=2, progress_bar=False)  # fmt: skip
+    with pytest.raises(ValueError, match="not a run folder"):
+        train("SourceSeeking", timesteps=64, out=tmp_path / "d", init_from=tmp_path / "nothing")
+
+
+def _dummy_venv():
+    import supersuit as ss
+
+    from an_envs.multiagent.parallel import ClusterParallelEnv
+
+    vec = ss.pettingzoo_env_to_vec_env_v1(ClusterParallelEnv(**QUIET))
+    return ss.concat_vec_envs_v1(vec, 1, num_cpus=0, base_class="stable_baselines3")
+
+
 def test_training_rejects_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match="algo"):
         train("SourceSeeking", algo="dqn", out=tmp_path)

@@ -12,7 +12,7 @@ from dataclasses import fields as dataclass_fields
 
 import numpy as np
 
-from .._validation import as_array, choice
+from .._validation import as_array, check_finite, choice
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams
 from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma
@@ -202,11 +202,8 @@ class TaskEngine:
         want = (self.num_envs, self.action_dim)
         if a.shape != want:
             raise ValueError(f"{name} must have shape {want}, got {a.shape}")
-        bad = ~np.isfinite(a)
-        if bad.any():
-            idx = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise ValueError(f"{name} has a non-finite entry {a[idx]!r} at index {idx}")
-        return np.clip(a, -1.0, 1.0)
+        check_finite(name, a)
+        return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def setpoint(self, action: np.ndarray):
         """``(ClusterSetpoint or None, robot_velocity or None)`` for clipped actions (B, A)."""
@@ -360,7 +357,11 @@ class TaskEngine:
         L, S = self.length_scale, self.reading_scale
         shape_err = self.kin.difference(C, self.targets)[:, self._shape_slice] / self._shape_scale
         task = self.task
-        mission = np.broadcast_to(np.array([task.s_des / S, *task.n_hat]), (self.num_envs, 4))
+        key = (task.s_des, *task.n_hat, S)
+        if getattr(self, "_mission_key", None) != key:  # built again only if the mission changes
+            self._mission_key = key
+            self._mission = np.tile([task.s_des / S, *task.n_hat], (self.num_envs, 1))
+        mission = self._mission
         return {
             "position": (point - centre) / half,
             "attitude": C[:, 3:6] / np.pi,
@@ -373,13 +374,11 @@ class TaskEngine:
         }
 
     def observe(self):
-        parts = {
-            k: np.clip(v, -OBS_BOUND, OBS_BOUND).astype(np.float32)
-            for k, v in self.observation_parts().items()
-        }
+        parts = self.observation_parts()
         if self.obs_mode == "dict":
-            return parts
-        return np.concatenate(list(parts.values()), axis=-1)
+            return {k: _bounded(v.astype(np.float32)) for k, v in parts.items()}
+        # One cast and one clip of the joined vector: per part they were a third of a step at B=1.
+        return _bounded(np.concatenate(list(parts.values()), axis=-1, dtype=np.float32))
 
     def info(self, success, phase, reward_info, out) -> dict[str, np.ndarray]:
         truth = self.truth
@@ -401,6 +400,12 @@ class TaskEngine:
             "phase": np.zeros(self.num_envs, int), "true_cluster": self.truth.cluster,
             "true_readings": self.truth.readings,
         }  # fmt: skip
+
+
+def _bounded(obs: np.ndarray) -> np.ndarray:
+    """``obs`` clipped to the observation box in place (ufuncs: ``np.clip``'s wrapper is slow)."""
+    np.maximum(obs, -OBS_BOUND, out=obs)
+    return np.minimum(obs, OBS_BOUND, out=obs)
 
 
 def _merge(old: Truth, new: Truth, mask: np.ndarray) -> Truth:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import non_negative, positive
+from .._vec import norm
 from ..fields import D1Plume, LinePlume, SumField
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
 
@@ -134,7 +135,9 @@ class SourceSeeking(Task):
         # Each step's distance is needed again as the next step's previous one: keep the last.
         if self._last_distance is not None and self._last_distance[0] is truth:
             return self._last_distance[1]
-        d = np.linalg.norm(truth.point - self.source(truth.t), axis=-1)
+        source = self._static_source if self._static_source is not None else self.source(truth.t)
+        gap = truth.point - source
+        d = np.sqrt(np.sum(gap * gap, axis=-1))
         self._last_distance = (truth, d)
         return d
 
@@ -143,6 +146,9 @@ class SourceSeeking(Task):
         self.hold = np.zeros(batch)
         self._last_distance = None
         self.source(np.zeros(1))  # validates that the field has a source
+        # A source that cannot move is located once, not every step.
+        static = self.fixed_source is not None or _single_plume(field).source_is_static
+        self._static_source = self.source(np.zeros(1))[0].copy() if static else None
 
     def reset(self, mask, truth):
         self.hold[mask] = 0.0
@@ -334,6 +340,7 @@ class PlumeFollowing(Task):
         self.plume = field if isinstance(field, LinePlume) else _single_plume(field)
         self.acquired = np.zeros(batch, bool)
         self.acquired_at = np.zeros((batch, 3))
+        self._last_offset = None
 
     def start_box(self):
         return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 90.0]])
@@ -342,13 +349,21 @@ class PlumeFollowing(Task):
         """Distance from the plume axis (perpendicular to it, to first order) and its tangent."""
         return self.plume.axis_offset(point, t)
 
+    _last_offset: tuple[Truth, tuple[np.ndarray, np.ndarray]] | None = None
+
+    def _truth_offset(self, truth: Truth) -> tuple[np.ndarray, np.ndarray]:
+        # This step's offset is the next step's previous one: keep the last.
+        if self._last_offset is None or self._last_offset[0] is not truth:
+            self._last_offset = (truth, self.axis_offset(truth.point, truth.t))
+        return self._last_offset[1]
+
     def reset(self, mask, truth):
         self.acquired[mask] = False
 
     def evaluate(self, truth, prev, dt):
         prom = plume_prominence(truth.readings)
-        r, tangent = self.axis_offset(truth.point, truth.t)
-        r_prev, _ = self.axis_offset(prev.point, prev.t)
+        r_prev, _ = self._truth_offset(prev)
+        r, tangent = self._truth_offset(truth)
         centred = r < self.centre_tolerance
         newly = ~self.acquired & centred & (prom > self.s_prom)
         self.acquired |= newly
@@ -357,7 +372,7 @@ class PlumeFollowing(Task):
         approach = (r_prev - r) / step
         outward = np.sum((truth.point - prev.point) * tangent, axis=-1) / step
         follow = np.where(centred & (prom > 0), outward, -0.1)
-        followed = np.linalg.norm(truth.point - self.acquired_at, axis=-1) >= self.min_follow
+        followed = norm(truth.point - self.acquired_at) >= self.min_follow
         success = self.acquired & centred & followed & (prom > 0) & (prom < self.s_term)
         reward = (np.where(self.acquired, follow, approach) + 2.0 * newly
                   + SUCCESS_BONUS * success)  # fmt: skip
