@@ -52,7 +52,7 @@ def _reproduce(args) -> int:
     from baselines.reproduce import reproduce
 
     out = Path(args.out)
-    report = reproduce(out, seeds=args.seeds, quick=args.quick)
+    report = reproduce(out, seeds=args.seeds, quick=args.quick, workers=args.workers)
     checks = report["checks"]
     print(f"{sum(c['passed'] for c in checks)} of {len(checks)} checks pass; "
           f"report: {out / 'report.md'}")  # fmt: skip
@@ -170,6 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--out", default="runs/reproduce", help="output folder")
     rep.add_argument("--seeds", type=int, default=1, help="seeds per scenario")
     rep.add_argument("--quick", action="store_true", help="two short scenarios (for tests)")
+    rep.add_argument("--workers", type=int, default=1, help="processes flying the runs")
     rep.set_defaults(fn=_reproduce)
     ben = sub.add_parser("bench", help="throughput and memory, side by side (and against VMAS)")
     ben.add_argument("--json", action="store_true", help="print the report as JSON")

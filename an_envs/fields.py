@@ -178,17 +178,28 @@ class D1Plume(Field):
         """True if the source (the axis at ``z = 0``) never moves: ``x_p`` and ``y_p`` constant."""
         return self._p[3].is_constant and self._p[4].is_constant
 
+    def _axis_xy(self, z, t):
+        # The axis at the (clipped) altitude z: constant profiles as plain numbers.
+        _, p2, p3, xp, yp = self._c
+        x = (xp if isinstance(xp, float) else xp(t)) + (p2 if isinstance(p2, float) else p2(z))
+        y = (yp if isinstance(yp, float) else yp(t)) + (p3 if isinstance(p3, float) else p3(z))
+        return x, y
+
+    def _axis_slopes(self, z):
+        # d(axis x)/dz and d(axis y)/dz at the (clipped) altitude z.
+        _, p2, p3, _, _ = self._p
+        return (0.0 if p2.is_constant else p2.derivative(z),
+                0.0 if p3.is_constant else p3.derivative(z))  # fmt: skip
+
     def axis(self, z, t=0.0) -> np.ndarray:
         """The plume axis's horizontal position ``(..., 2)`` at altitude ``z`` and time ``t``."""
-        _, p2, p3, xp, yp = self._p
-        z = np.clip(z, self.z_min, self.z_max)
-        return np.stack(np.broadcast_arrays(xp(t) + p2(z), yp(t) + p3(z)), axis=-1)
+        z = np.minimum(np.maximum(z, self.z_min), self.z_max)
+        return np.stack(np.broadcast_arrays(*self._axis_xy(z, t), z, t)[:2], axis=-1)
 
     def axis_tangent(self, z) -> np.ndarray:
         """Unit tangent ``(..., 3)`` of the axis at altitude ``z``, pointing up (outward)."""
-        _, p2, p3, _, _ = self._p
-        z = np.clip(z, self.z_min, self.z_max)
-        tangent = np.stack(np.broadcast_arrays(p2.derivative(z), p3.derivative(z), 1.0), axis=-1)
+        z = np.minimum(np.maximum(z, self.z_min), self.z_max)
+        tangent = np.stack(np.broadcast_arrays(*self._axis_slopes(z), 1.0, z)[:3], axis=-1)
         return tangent / norm(tangent)[..., None]
 
     def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -197,12 +208,16 @@ class D1Plume(Field):
         The distance is perpendicular to the axis to first order: the horizontal offset at the
         point's altitude, projected off the tangent. Shapes ``(B,)`` and ``(B, 3)``.
         """
-        z = point[:, 2]
-        offset = point[:, :2] - self.axis(z, t)
-        tangent = self.axis_tangent(z)
-        h = np.concatenate([offset, np.zeros_like(z)[:, None]], axis=-1)
-        perp = h - np.sum(h * tangent, axis=-1)[:, None] * tangent
-        return norm(perp), tangent
+        z = np.minimum(np.maximum(point[:, 2], self.z_min), self.z_max)
+        ax, ay = self._axis_xy(z, t)
+        hx, hy = point[:, 0] - ax, point[:, 1] - ay  # the horizontal offset h = (hx, hy, 0)
+        sx, sy = self._axis_slopes(z)
+        length = np.sqrt(sx * sx + sy * sy + 1.0)
+        tx, ty, tz = sx / length, sy / length, 1.0 / length
+        along = hx * tx + hy * ty  # h . tangent
+        px, py, pz = hx - along * tx, hy - along * ty, -along * tz
+        tangent = np.stack(np.broadcast_arrays(tx, ty, tz, hx)[:3], axis=-1)
+        return np.sqrt(px * px + py * py + pz * pz), tangent
 
     def _parts(self, pos, t):
         p1, p2, p3, xp, yp = self._c

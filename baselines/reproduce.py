@@ -143,21 +143,51 @@ def _progress(done: int, total: int, label: str) -> None:
     sys.stderr.flush()
 
 
-def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = True) -> dict:
-    """Run the scenarios, write every run's outputs and the report; returns the report."""
+def _fly_and_write(job: tuple[str, int, str]) -> tuple[str, int, dict]:
+    name, k, out = job
+    scenario = load_scenario(name)
+    metrics, traj = fly(scenario, seed=scenario.seed + k)
+    write_outputs(Path(out) / name / f"seed-{scenario.seed + k}", metrics, traj, scenario)
+    return name, k, metrics
+
+
+def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = True,
+              workers: int = 1) -> dict:  # fmt: skip
+    """Run the scenarios, write every run's outputs and the report; returns the report.
+
+    ``workers`` > 1 flies the runs in that many processes (longest scenarios first); every run
+    is seeded on its own, so the report is the same.
+    """
+    if int(seeds) != seeds or seeds < 1:
+        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
     names = QUICK if quick else SCENARIO_NAMES
-    jobs = [(name, k) for name in names for k in range(seeds)]
-    results: dict[str, list[dict]] = {}
-    for i, (name, k) in enumerate(jobs):
-        if progress:
-            _progress(i, len(jobs), f"{name} seed {k}")
-        scenario = load_scenario(name)
-        metrics, traj = fly(scenario, seed=scenario.seed + k)
-        write_outputs(out / name / f"seed-{scenario.seed + k}", metrics, traj, scenario)
-        results.setdefault(name, []).append(metrics)
+    jobs = [(name, k, str(out)) for name in names for k in range(seeds)]
+    done: dict[tuple[str, int], dict] = {}
     if progress:
-        _progress(len(jobs), len(jobs), "done")
+        _progress(0, len(jobs), "")
+    if workers == 1:
+        for job in jobs:
+            name, k, metrics = _fly_and_write(job)
+            done[name, k] = metrics
+            if progress:
+                _progress(len(done), len(jobs), f"{name} seed {k}")
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        longest_first = sorted(jobs, key=lambda j: -load_scenario(j[0]).duration)
+        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+            for future in as_completed([pool.submit(_fly_and_write, j) for j in longest_first]):
+                name, k, metrics = future.result()
+                done[name, k] = metrics
+                if progress:
+                    _progress(len(done), len(jobs), f"{name} seed {k}")
+    if progress:
         sys.stderr.write("\n")
+    results: dict[str, list[dict]] = {}
+    for name, k, _ in jobs:
+        results.setdefault(name, []).append(done[name, k])
     checks = build_checks(results)
     report = {"seeds": seeds, "quick": quick, "checks": [asdict(c) for c in checks],
               "runs": results}  # fmt: skip

@@ -140,6 +140,24 @@ def test_reproduce_quick_mode_checks_real_outcomes(tmp_path, capsys):
     assert (tmp_path / "iso-nav-B" / "seed-0" / "heading_error.png").is_file()
 
 
+def test_reproduce_in_worker_processes_gives_the_same_report(tmp_path):
+    pytest.importorskip("matplotlib")
+    from baselines.reproduce import reproduce
+
+    def outcome(report):
+        runs = {name: [{k: v for k, v in m.items() if k != "wall_time_s"} for m in ms]
+                for name, ms in report["runs"].items()}  # fmt: skip
+        return report["checks"], runs
+
+    serial = reproduce(tmp_path / "a", seeds=2, quick=True, progress=False)
+    pooled = reproduce(tmp_path / "b", seeds=2, quick=True, progress=False, workers=2)
+    assert outcome(serial) == outcome(pooled)
+    assert [m["seed"] for m in pooled["runs"]["seek-static-1"]] == [0, 1]
+    assert (tmp_path / "b" / "seek-static-1" / "seed-1" / "metrics.json").is_file()
+    with pytest.raises(ValueError, match="workers"):
+        reproduce(tmp_path / "c", quick=True, workers=0)
+
+
 def test_report_checks_fail_honestly():
     from baselines.reproduce import build_checks
 
