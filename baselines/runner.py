@@ -38,8 +38,9 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
                            "lengths", "state", "gradient", "velocity", "point", "n_des",
                            "slices", "phase")}  # fmt: skip
     # Mapping slices as the mission's own state machine saw them: the scripted policy's tracker
-    # (on measured data) when it has one, else the env's judge (on ground truth).
-    tracker = getattr(agent, "tracker", None)
+    # (on measured data) when it has one, else the env's judge (on ground truth). A policy
+    # allocates its tracker on its first predict, so it is looked up after that.
+    tracker = None
     tic = time.perf_counter()
     terminated = truncated = False
     while not (terminated or truncated):
@@ -47,6 +48,8 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
             action = env.action_space.sample()
         else:
             action, _ = agent.predict(obs)
+            if tracker is None:
+                tracker = getattr(agent, "tracker", None)
         obs, _, terminated, truncated, info = env.step(action)
         sensed = engine.observation_parts()
         rec["t"].append(float(info["sim_time"]))

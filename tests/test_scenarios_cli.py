@@ -168,3 +168,27 @@ def test_report_checks_fail_honestly():
     assert not checks["trial IV heading error RMS (rad)"].passed
     assert not checks["trial IV time to source (s)"].passed
     assert not checks["L12 RMS error (m)"].passed and checks["L13 RMS error (m)"].passed
+
+
+def test_run_reports_the_mapping_policys_own_slices(monkeypatch):
+    # The report counts slices and n_des as the scripted mission's tracker (on measurements)
+    # saw them, not the env's judge (on ground truth); the policy builds its tracker lazily.
+    import dataclasses
+
+    import baselines.runner as runner
+    from baselines import for_env
+
+    agents = []
+
+    def spy(env, **kwargs):
+        agents.append(for_env(env, **kwargs))
+        return agents[-1]
+
+    monkeypatch.setattr(runner, "for_env", spy)
+    scenario = dataclasses.replace(load_scenario("iso-map-A"), duration=150.0)
+    metrics, traj = runner.fly(scenario)
+    tracker = agents[0].tracker
+    assert tracker.phase[0] == 1  # Transition A came (at about 71 s)
+    assert traj["n_des"][-1] == tracker.n_des[0] and traj["slices"][-1] == tracker.slices[0]
+    assert traj["phase"][-1] == tracker.phase[0]
+    assert metrics["slices"] and metrics["slices"][0]["n_des"] == tracker.n_des[0]
