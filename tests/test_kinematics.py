@@ -168,3 +168,28 @@ def test_point_velocity_is_the_first_rows_of_the_jvp(kin):
     np.testing.assert_allclose(
         kin.point_velocity(R, v), kin.forward_jvp(R, v)[1][:, :3], atol=1e-12
     )
+
+
+def test_batched_kinematics_write_into_registers_without_changing_a_bit(kin):
+    # The batched path runs each statement as a ufunc into a preallocated register. It must give
+    # exactly what the same statements give as plain array expressions, call after call, and a
+    # result must not change when the registers are reused.
+    from an_envs.cluster._trace import NUMPY_NAMESPACE
+
+    rng = np.random.default_rng(8)
+    cm = kin._compiled("forward")
+    plain = dict(NUMPY_NAMESPACE)
+    exec(cm.value_source + cm.jvp_source, plain)
+    first = None
+    for batch in ((5,), (5,), (2, 3)):
+        R = kin.inverse(random_cluster(kin, rng, batch=int(np.prod(batch)))).reshape(
+            batch + (kin.dim,)
+        )
+        V = rng.normal(size=R.shape)
+        cols = np.moveaxis(np.concatenate([R, V], axis=-1), -1, 0)
+        want = cm._stack(plain["jvp"](*cols), batch)
+        value, tangent = cm.jvp(R, V)
+        np.testing.assert_array_equal(np.concatenate([value, tangent], axis=-1), want)
+        if first is None:
+            first, kept = tangent, tangent.copy()
+    np.testing.assert_array_equal(first, kept)

@@ -40,6 +40,12 @@ _EMIT = {
     "cos": "cos({})",
     "atan2": "atan2({}, {})",
 }
+#: Each operation as the ufunc that writes into a preallocated register (the batched path).
+_UFUNC = {
+    "add": "np.add", "sub": "np.subtract", "mul": "np.multiply", "div": "np.true_divide",
+    "neg": "np.negative", "sqrt": "np.sqrt", "sin": "np.sin", "cos": "np.cos",
+    "atan2": "np.arctan2",
+}  # fmt: skip
 #: The functions the generated code calls, for batched NumPy arrays.
 NUMPY_NAMESPACE = {"sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "atan2": np.arctan2}
 #: The same for one row of plain floats, where a NumPy call's overhead would dominate.
@@ -221,25 +227,46 @@ def _schedule(graph: Graph, outputs: Sequence[object]) -> tuple[list[str], list[
             return f"x{args[0]}" if op == "input" else register[a]
         return repr(float(a))
 
-    statements = []
+    steps = []
     for line, i in enumerate(order):
         op, args = graph.nodes[i]
-        rhs = _EMIT[op].format(*(ref(a) for a in args))
+        refs = tuple(ref(a) for a in args)
         for a in set(args):
             if isinstance(a, int) and last_use.get(a) == line and a not in keep:
                 free.append(register[a])
         register[i] = free.pop() if free else f"r{len(register)}"
-        statements.append(f"{register[i]} = {rhs}")
-    return statements, [ref(o.id) if isinstance(o, Traced) else repr(float(o)) for o in outputs]
+        steps.append((register[i], op, refs))
+    return steps, [ref(o.id) if isinstance(o, Traced) else repr(float(o)) for o in outputs]
+
+
+def _statements(steps) -> list[str]:
+    return [f"{reg} = {_EMIT[op].format(*refs)}" for reg, op, refs in steps]
 
 
 def _emit(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> str:
     """Python source of ``name(x0, ..., x{n_args-1}) -> tuple`` computing ``outputs``."""
-    statements, outs = _schedule(graph, outputs)
+    steps, outs = _schedule(graph, outputs)
     lines = [f"def {name}({', '.join(f'x{k}' for k in range(n_args))}):"]
-    lines += [f"    {st}" for st in statements]
+    lines += [f"    {st}" for st in _statements(steps)]
     lines.append(f"    return ({', '.join(outs)},)")
     return "\n".join(lines) + "\n"
+
+
+def _emit_into(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> tuple[str, int]:
+    """Source of ``name(x0, ..., R)`` for batches, allocating nothing, and its register count.
+
+    The statements of :func:`_emit` as ufunc calls writing into ``R``, a list of preallocated
+    ``(B,)`` arrays, one per register (``np.multiply(a, b, r3)`` computes exactly ``a * b``).
+    The returned outputs are registers: read them before the next call.
+    """
+    steps, outs = _schedule(graph, outputs)
+    regs = sorted({reg for reg, _, _ in steps}, key=lambda r: int(r[1:]))
+    lines = [f"def {name}({', '.join(f'x{k}' for k in range(n_args))}, R):"]
+    if regs:
+        lines.append(f"    {', '.join(regs)}, = R")
+    lines += [f"    {_UFUNC[op]}({', '.join(refs)}, {reg})" for reg, op, refs in steps]
+    lines.append(f"    return ({', '.join(outs)},)")
+    return "\n".join(lines) + "\n", len(regs)
 
 
 def _emit_loop(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> str:
@@ -248,10 +275,10 @@ def _emit_loop(graph: Graph, outputs: Sequence[object], n_args: int, name: str) 
     ``X`` is ``(B, n_args)``; ``out`` ``(B, len(outputs))`` is filled. This is what a compiler
     (the numba backend) takes.
     """
-    statements, outs = _schedule(graph, outputs)
+    steps, outs = _schedule(graph, outputs)
     lines = [f"def {name}(X, out):", "    for b in range(X.shape[0]):"]
     lines += [f"        x{k} = X[b, {k}]" for k in range(n_args)]
-    lines += [f"        {st}" for st in statements]
+    lines += [f"        {st}" for st in _statements(steps)]
     lines += [f"        out[b, {j}] = {o}" for j, o in enumerate(outs)]
     return "\n".join(lines) + "\n"
 
@@ -293,15 +320,26 @@ class CompiledMap:
             )
         )  # fmt: skip
         self.n_nodes = len(graph.nodes)
-        namespace = dict(NUMPY_NAMESPACE)
         source = self.value_source + self.jvp_source + self.tangent_source
-        code = compile(source, f"<kinematics {fn.__qualname__}>", "exec")
-        exec(code, namespace)
         scalar = dict(MATH_NAMESPACE)
-        exec(code, scalar)
+        exec(compile(source, f"<kinematics {fn.__qualname__}>", "exec"), scalar)
         names = ("value", "jvp", "tangent")
-        self._arrays = {name: namespace[name] for name in names}
         self._scalar = {name: scalar[name] for name in names}
+        # The batched path: the same statements as ufunc calls into preallocated registers.
+        into = [
+            _emit_into(graph, outs, k, name)
+            for outs, k, name in (
+                (outputs, n, "value"), (outputs + tangents, 2 * n, "jvp"),
+                (tangents, 2 * n, "tangent"),
+            )
+        ]  # fmt: skip
+        self.into_source = "".join(text + "\n" for text, _ in into)
+        namespace = {"np": np}
+        exec(compile(self.into_source, f"<kinematics {fn.__qualname__} (batched)>", "exec"),
+             namespace)  # fmt: skip
+        self._into = {name: namespace[name] for name in names}
+        self._n_registers = {name: count for name, (_, count) in zip(names, into)}
+        self._registers: dict[tuple[str, tuple[int, ...]], list[np.ndarray]] = {}
         self._loops = None
         if backend == "numba":
             from . import _numba
@@ -326,7 +364,19 @@ class CompiledMap:
                 batch + (m,)
             )
         cols = np.ascontiguousarray(np.moveaxis(X, -1, 0))
-        return self._stack(self._arrays[name](*cols), batch)
+        return self._stack(self._into[name](*cols, self._registers_for(name, batch)), batch)
+
+    def _registers_for(self, name: str, batch: tuple[int, ...]) -> list[np.ndarray]:
+        key = (name, batch)
+        regs = self._registers.get(key)
+        if regs is None:
+            # Batch shapes recur step after step; the few odd ones (partial resets, resampled
+            # rows) must not pile up buffers.
+            if len(self._registers) >= 8:
+                self._registers.clear()
+            regs = list(np.empty((self._n_registers[name],) + batch))
+            self._registers[key] = regs
+        return regs
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""
