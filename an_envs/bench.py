@@ -267,6 +267,13 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
         "block_seconds": s.block_seconds, "repeats": s.repeats, "backend": backend,
     }}  # fmt: skip
 
+    # The mission first, in a fresh process as a user flies one: measured after the batched
+    # sections (VMAS's torch included), the same code once took 2.23 s against 1.30 s.
+    say("600 s mission")
+    runs = [mission_wall_time(s.mission_seconds, backend) for _ in range(3)]
+    walls = [r["wall_s"] for r in runs]
+    report["mission"] = {**runs[0], "wall_s": statistics.median(walls), "runs": walls}
+
     say("core step")
     report["core"] = []
     for cluster in ("tetrahedron", "prism"):
@@ -325,11 +332,6 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
                     "native_steps_per_s": rates["native"]["per_s"],
                     "ratio": rates["native"]["per_s"] / rates["vmas"]["per_s"],
                 })  # fmt: skip
-
-    say("600 s mission")
-    runs = [mission_wall_time(s.mission_seconds, backend) for _ in range(3)]
-    walls = [r["wall_s"] for r in runs]
-    report["mission"] = {**runs[0], "wall_s": statistics.median(walls), "runs": walls}
 
     say("memory")
     report["memory"] = memory_growth(s.memory_steps, s.memory_batch, backend)

@@ -176,12 +176,52 @@ def substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r, ux, uy, uz, ur, wx, w
     )  # fmt: skip
 
 
-class VehicleModel:
-    """Exact substep integration of eq 2 for a fixed substep ``h``."""
+_SUBSTEP_LOOP = """
+@njit(cache=True)
+def substep_batch(pos, yaw, vel, rate, u, wind, k, new_pos, new_yaw, new_vel, new_rate):
+    for b in range(pos.shape[0]):
+        for i in range(pos.shape[1]):
+            t = np.tan(0.5 * yaw[b, i])
+            t2 = t * t
+            inv = 1.0 / (1.0 + t2)
+            out = substep_channels(
+                (1.0 - t2) * inv, (t + t) * inv, pos[b, i, 0], pos[b, i, 1], pos[b, i, 2],
+                yaw[b, i], vel[b, i, 0], vel[b, i, 1], vel[b, i, 2], rate[b, i],
+                u[b, i, 0], u[b, i, 1], u[b, i, 2], u[b, i, 3], wind[b, i, 0], wind[b, i, 1],
+                wind[b, i, 2], k,
+            )
+            new_pos[b, i, 0], new_pos[b, i, 1], new_pos[b, i, 2] = out[0], out[1], out[2]
+            new_yaw[b, i] = out[3]
+            new_vel[b, i, 0], new_vel[b, i, 1], new_vel[b, i, 2] = out[4], out[5], out[6]
+            new_rate[b, i] = out[7]
+"""
 
-    def __init__(self, params: VehicleParams, h: float) -> None:
+
+def _compiled_substep():
+    # numba compiles substep_channels from its own source text: eq 2 keeps one definition.
+    import inspect
+
+    from .cluster import _numba
+
+    _numba.require()
+    text = ("import numpy as np\nfrom numba import njit\n\n\n@njit(cache=True)\n"
+            + inspect.getsource(substep_channels) + _SUBSTEP_LOOP)  # fmt: skip
+    return _numba.load_module(text, "dynamics").substep_batch
+
+
+class VehicleModel:
+    """Exact substep integration of eq 2 for a fixed substep ``h``.
+
+    ``backend="numba"`` runs :func:`substep_channels` compiled by numba (the ``fast`` extra),
+    for a batch and for one cluster alike; ``"numpy"`` (default) runs it on arrays for a batch
+    and on floats for one cluster.
+    """
+
+    def __init__(self, params: VehicleParams, h: float, backend: str = "numpy") -> None:
         self.params = params
         self.h = positive("physics substep", h)
+        self.backend = choice("backend", backend, ("numpy", "numba"))
+        self._compiled = _compiled_substep() if backend == "numba" else None
         k = np.asarray(params.kv, float).copy()
         drag_per_mass = params.drag_coefficient / params.mass
         if params.drag == "airspeed":
@@ -202,6 +242,8 @@ class VehicleModel:
 
     def step(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
         """Advance one substep under a held command ``u_body`` (B, n, 4) and wind (B, n, 3)."""
+        if self._compiled is not None:
+            return self._step_compiled(state, u_body, wind)
         if state.pos.shape[0] == 1:
             return self._step_one(state, u_body, wind)
         c, s = sincos(state.yaw)
@@ -217,6 +259,15 @@ class VehicleModel:
             new_pos[..., i] = out[i]
             new_vel[..., i] = out[4 + i]
         return DroneState(pos=new_pos, yaw=out[3], vel=new_vel, yaw_rate=out[7])
+
+    def _step_compiled(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray):
+        new = DroneState(np.empty_like(state.pos), np.empty_like(state.yaw),
+                         np.empty_like(state.vel), np.empty_like(state.yaw_rate))  # fmt: skip
+        c = np.ascontiguousarray
+        self._compiled(c(state.pos, float), c(state.yaw, float), c(state.vel, float),
+                       c(state.yaw_rate, float), c(u_body, float), c(wind, float),
+                       self.constants, new.pos, new.yaw, new.vel, new.yaw_rate)  # fmt: skip
+        return new
 
     def _step_one(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
         # One cluster: Python floats drone by drone, through the same substep_channels.

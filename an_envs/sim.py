@@ -106,7 +106,7 @@ class ClusterSim:
         self.sensor_config = sensors or SensorConfig()
         self.controller_config = controller or ControllerConfig()
         h = self.dt / self.substeps
-        self.vehicle = VehicleModel(self.vehicle_params, h)
+        self.vehicle = VehicleModel(self.vehicle_params, h, backend=self.kin.backend)
         # The gusts are sampled once per control period and held: their shortest time constant
         # (L_w / V, seconds) is far above dt, and a draw per substep doubled the step's cost.
         self.wind = WindField(self.wind_config, self.n, self.dt)

@@ -52,3 +52,22 @@ def test_env_backend_argument():
     np.testing.assert_allclose(obs[0], obs[1], rtol=1e-6, atol=1e-6)
     with pytest.raises(ValueError, match="backend"):
         gym.make("an_envs/SourceSeeking-v0", backend="cuda")
+
+
+@pytest.mark.parametrize("drag", ["wind", "airspeed"])
+@pytest.mark.parametrize("batch", [1, 300])
+def test_numba_substep_is_the_same_definition_compiled(drag, batch):
+    from an_envs.dynamics import DroneState, VehicleModel, VehicleParams
+
+    ref = VehicleModel(VehicleParams(drag=drag), 0.05)
+    fast = VehicleModel(VehicleParams(drag=drag), 0.05, backend="numba")
+    rng = np.random.default_rng(2)
+    n = 9
+    state = DroneState(rng.normal(0, 50, (batch, n, 3)), rng.uniform(-np.pi, np.pi, (batch, n)),
+                       rng.normal(0, 3, (batch, n, 3)), rng.normal(0, 0.5, (batch, n)))  # fmt: skip
+    u, wind = rng.uniform(-1, 1, (batch, n, 4)), rng.normal(0, 4, (batch, n, 3))
+    a, b = ref.step(state, u, wind), fast.step(state, u, wind)
+    for name in ("pos", "yaw", "vel", "yaw_rate"):
+        # libm's tan (numba) and NumPy's can differ in the last bit; nothing else differs.
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-13, atol=1e-12)
+    assert ClusterSim("prism", backend="numba").vehicle.backend == "numba"

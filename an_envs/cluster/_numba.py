@@ -1,4 +1,4 @@
-"""The optional compiled backend: the kinematics' generated code compiled by numba.
+"""The optional compiled backend: the kinematics' generated code, and eq 2, compiled by numba.
 
 :mod:`an_envs.cluster._trace` emits the forward and inverse kinematics and their Jacobian-vector
 products as straight-line statements. With ``backend="numba"`` the same statements, in a loop over
@@ -34,26 +34,16 @@ def _cache_dir() -> Path:
     return path
 
 
-def compile_loops(loop_source: str, names: tuple[str, ...]) -> dict[str, object]:
-    """Compile ``loop_source`` (functions ``name(X, out)``).
+def load_module(text: str, stem: str):
+    """Import ``text`` (source whose functions carry ``@njit(cache=True)``) from the cache.
 
-    Returns ``{name: dispatcher}``.
-
-    Raises:
-        ImportError: if numba is not installed.
+    The file is named by a hash of its text and numba's version, so a changed definition is
+    compiled afresh and never read from a stale cache.
     """
-    if not available():
-        raise ImportError(
-            "backend='numba' needs numba: pip install 'an-envs[fast]' (or pip install numba)"
-        )
     import numba
 
-    src = loop_source
-    for name in names:
-        src = src.replace(f"def {name}(X, out):", f"@njit(cache=True)\ndef {name}(X, out):")
-    text = _HEADER + src
     digest = hashlib.sha256((text + numba.__version__).encode()).hexdigest()[:20]
-    path = _cache_dir() / f"an_envs_kinematics_{digest}.py"
+    path = _cache_dir() / f"an_envs_{stem}_{digest}.py"
     if not path.exists():
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)
@@ -65,4 +55,28 @@ def compile_loops(loop_source: str, names: tuple[str, ...]) -> dict[str, object]
         # numba's on-disk cache finds a function's globals by importing its module by name.
         sys.modules[path.stem] = module
         spec.loader.exec_module(module)
+    return module
+
+
+def require() -> None:
+    """Raise ``ImportError`` with the install hint if numba is missing."""
+    if not available():
+        raise ImportError(
+            "backend='numba' needs numba: pip install 'an-envs[fast]' (or pip install numba)"
+        )
+
+
+def compile_loops(loop_source: str, names: tuple[str, ...]) -> dict[str, object]:
+    """Compile ``loop_source`` (functions ``name(X, out)``).
+
+    Returns ``{name: dispatcher}``.
+
+    Raises:
+        ImportError: if numba is not installed.
+    """
+    require()
+    src = loop_source
+    for name in names:
+        src = src.replace(f"def {name}(X, out):", f"@njit(cache=True)\ndef {name}(X, out):")
+    module = load_module(_HEADER + src, "kinematics")
     return {n: getattr(module, n) for n in names}
