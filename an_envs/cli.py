@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         "--backend",
         default="numpy",
         choices=["numpy", "numba"],
-        help="kinematics backend to measure (numba needs the fast extra)",
+        help="backend to measure (numba needs the fast extra)",
     )
     ben.add_argument("--out", default=None, help="also write the report to this file")
     ben.set_defaults(fn=_bench)

@@ -72,7 +72,7 @@ class ClusterSim:
         sensors: sensor noise and timing.
         controller: eq 8 settings.
         rng: the generator every draw uses; an int seeds a new one.
-        backend: ``"numpy"`` (default) or ``"numba"`` for the kinematics' compiled hot path; None
+        backend: ``"numpy"`` (default) or ``"numba"``, which compiles the kinematics and eq 2; None
             keeps a given ClusterKinematics' own.
     """
 
