@@ -136,8 +136,7 @@ class SourceSeeking(Task):
         if self._last_distance is not None and self._last_distance[0] is truth:
             return self._last_distance[1]
         source = self._static_source if self._static_source is not None else self.source(truth.t)
-        gap = truth.point - source
-        d = np.sqrt(np.sum(gap * gap, axis=-1))
+        d = norm(truth.point - source)
         self._last_distance = (truth, d)
         return d
 
