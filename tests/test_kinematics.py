@@ -193,3 +193,13 @@ def test_batched_kinematics_write_into_registers_without_changing_a_bit(kin):
         if first is None:
             first, kept = tangent, tangent.copy()
     np.testing.assert_array_equal(first, kept)
+
+
+def test_register_buffers_do_not_pile_up_over_batch_shapes(kin):
+    # Partial resets and resampled rows give the batched path many one-off batch sizes; the
+    # preallocated registers for them must stay bounded.
+    rng = np.random.default_rng(9)
+    cm = kin._compiled("forward")
+    for size in range(2, 30):
+        cm.value(kin.inverse(random_cluster(kin, rng, batch=size)))
+    assert len(cm._registers) <= 8
