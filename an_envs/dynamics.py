@@ -128,7 +128,11 @@ def sincos(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     On batches of headings NumPy's tan is about 4x faster than its sin or cos, and every rotation
     by ``F(psi)`` needs both.
     """
-    t = np.tan(0.5 * a)
+    return half_angle(np.tan(0.5 * a))
+
+
+def half_angle(t):
+    """``(cos a, sin a)`` from ``t = tan(a / 2)``, on numbers or arrays (the same bits)."""
     t2 = t * t
     inv = 1.0 / (1.0 + t2)
     return (1.0 - t2) * inv, (t + t) * inv
@@ -181,11 +185,9 @@ _SUBSTEP_LOOP = """
 def substep_batch(pos, yaw, vel, rate, u, wind, k, new_pos, new_yaw, new_vel, new_rate):
     for b in range(pos.shape[0]):
         for i in range(pos.shape[1]):
-            t = np.tan(0.5 * yaw[b, i])
-            t2 = t * t
-            inv = 1.0 / (1.0 + t2)
+            c, s = half_angle(np.tan(0.5 * yaw[b, i]))
             out = substep_channels(
-                (1.0 - t2) * inv, (t + t) * inv, pos[b, i, 0], pos[b, i, 1], pos[b, i, 2],
+                c, s, pos[b, i, 0], pos[b, i, 1], pos[b, i, 2],
                 yaw[b, i], vel[b, i, 0], vel[b, i, 1], vel[b, i, 2], rate[b, i],
                 u[b, i, 0], u[b, i, 1], u[b, i, 2], u[b, i, 3], wind[b, i, 0], wind[b, i, 1],
                 wind[b, i, 2], k,
@@ -198,14 +200,21 @@ def substep_batch(pos, yaw, vel, rate, u, wind, k, new_pos, new_yaw, new_vel, ne
 
 
 def _compiled_substep():
-    # numba compiles substep_channels from its own source text: eq 2 keeps one definition.
+    # numba compiles substep_channels and half_angle from their own source text: eq 2 keeps one
+    # definition.
     import inspect
 
     from .cluster import _numba
 
     _numba.require()
-    text = ("import numpy as np\nfrom numba import njit\n\n\n@njit(cache=True)\n"
-            + inspect.getsource(substep_channels) + _SUBSTEP_LOOP)  # fmt: skip
+    text = (
+        "import numpy as np\nfrom numba import njit\n"
+        + "".join(
+            "\n\n@njit(cache=True)\n" + inspect.getsource(fn)
+            for fn in (half_angle, substep_channels)
+        )
+        + _SUBSTEP_LOOP
+    )
     return _numba.load_module(text, "dynamics").substep_batch
 
 
@@ -280,12 +289,9 @@ class VehicleModel:
             half_tan, state.pos[0].tolist(), state.yaw[0].tolist(), state.vel[0].tolist(),
             state.yaw_rate[0].tolist(), u_body[0].tolist(), wind[0].tolist(),
         ):  # fmt: skip
-            t2 = t * t  # sincos's half-angle form, as on arrays
-            inv = 1.0 / (1.0 + t2)
-            rows.append(substep_channels(
-                (1.0 - t2) * inv, (t + t) * inv, px, py, pz, yaw, vx, vy, vz, r,
-                ux, uy, uz, ur, wx, wy, wz, k,
-            ))  # fmt: skip
+            c, s = half_angle(t)
+            rows.append(substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r,
+                                         ux, uy, uz, ur, wx, wy, wz, k))  # fmt: skip
         a = np.array(rows)[None]
         return DroneState(pos=a[..., 0:3].copy(), yaw=a[..., 3].copy(), vel=a[..., 4:7].copy(),
                           yaw_rate=a[..., 7].copy())  # fmt: skip

@@ -134,6 +134,11 @@ class Field:
     __rmul__ = __mul__
 
 
+def _at(profile, u):
+    """A D1 parameter at ``u``: a constant one is already a number (``D1Plume._c``)."""
+    return profile if isinstance(profile, float) else profile(u)
+
+
 @dataclass(frozen=True, eq=False)
 class D1Plume(Field):
     """One plume of eq D1.
@@ -178,12 +183,13 @@ class D1Plume(Field):
         """True if the source (the axis at ``z = 0``) never moves: ``x_p`` and ``y_p`` constant."""
         return self._p[3].is_constant and self._p[4].is_constant
 
+    def _clip_z(self, z):
+        return np.minimum(np.maximum(z, self.z_min), self.z_max)
+
     def _axis_xy(self, z, t):
         # The axis at the (clipped) altitude z: constant profiles as plain numbers.
         _, p2, p3, xp, yp = self._c
-        x = (xp if isinstance(xp, float) else xp(t)) + (p2 if isinstance(p2, float) else p2(z))
-        y = (yp if isinstance(yp, float) else yp(t)) + (p3 if isinstance(p3, float) else p3(z))
-        return x, y
+        return _at(xp, t) + _at(p2, z), _at(yp, t) + _at(p3, z)
 
     def _axis_slopes(self, z):
         # d(axis x)/dz and d(axis y)/dz at the (clipped) altitude z.
@@ -193,12 +199,12 @@ class D1Plume(Field):
 
     def axis(self, z, t=0.0) -> np.ndarray:
         """The plume axis's horizontal position ``(..., 2)`` at altitude ``z`` and time ``t``."""
-        z = np.minimum(np.maximum(z, self.z_min), self.z_max)
+        z = self._clip_z(z)
         return np.stack(np.broadcast_arrays(*self._axis_xy(z, t), z, t)[:2], axis=-1)
 
     def axis_tangent(self, z) -> np.ndarray:
         """Unit tangent ``(..., 3)`` of the axis at altitude ``z``, pointing up (outward)."""
-        z = np.minimum(np.maximum(z, self.z_min), self.z_max)
+        z = self._clip_z(z)
         tangent = np.stack(np.broadcast_arrays(*self._axis_slopes(z), 1.0, z)[:3], axis=-1)
         return tangent / norm(tangent)[..., None]
 
@@ -208,7 +214,7 @@ class D1Plume(Field):
         The distance is perpendicular to the axis to first order: the horizontal offset at the
         point's altitude, projected off the tangent. Shapes ``(B,)`` and ``(B, 3)``.
         """
-        z = np.minimum(np.maximum(point[:, 2], self.z_min), self.z_max)
+        z = self._clip_z(point[:, 2])
         ax, ay = self._axis_xy(z, t)
         hx, hy = point[:, 0] - ax, point[:, 1] - ay  # the horizontal offset h = (hx, hy, 0)
         sx, sy = self._axis_slopes(z)
@@ -220,15 +226,13 @@ class D1Plume(Field):
         return np.sqrt(px * px + py * py + pz * pz), tangent
 
     def _parts(self, pos, t):
-        p1, p2, p3, xp, yp = self._c
-        z = np.minimum(np.maximum(pos[..., 2], self.z_min), self.z_max)
-        amp = p1 if isinstance(p1, float) else p1(t)
+        z = self._clip_z(pos[..., 2])
+        amp = _at(self._c[0], t)
         decay = np.exp(-0.002 * np.maximum(z, 0.0))  # exp(-|0.001 z| (sign z + 1))
         width = self.p4 * (0.1 * z + 1.0)
-        cx = xp if isinstance(xp, float) else xp(t)
-        cy = yp if isinstance(yp, float) else yp(t)
-        dx = pos[..., 0] - (cx + (p2 if isinstance(p2, float) else p2(z)))
-        dy = pos[..., 1] - (cy + (p3 if isinstance(p3, float) else p3(z)))
+        ax, ay = self._axis_xy(z, t)
+        dx = pos[..., 0] - ax
+        dy = pos[..., 1] - ay
         q = (dx * dx + dy * dy) / (width * width)
         return z, amp, decay, width, dx, dy, q
 
@@ -238,14 +242,12 @@ class D1Plume(Field):
 
     def _gradient(self, pos, t):
         z, amp, decay, width, dx, dy, q = self._parts(pos, t)
-        _, p2, p3, _, _ = self._p
+        sx, sy = self._axis_slopes(z)
         s_over = amp * decay / (q + 1.0) ** 2  # -dS/dq
         w2 = width * width
         gx = -s_over * 2.0 * dx / w2
         gy = -s_over * 2.0 * dy / w2
-        dq_dz = (-2.0 * dx * p2.derivative(z) - 2.0 * dy * p3.derivative(z)) / w2 - 2.0 * q * (
-            0.1 * self.p4
-        ) / width
+        dq_dz = (-2.0 * dx * sx - 2.0 * dy * sy) / w2 - 2.0 * q * (0.1 * self.p4) / width
         d_decay = np.where(z > 0.0, -0.002 * decay, 0.0)
         gz = amp * d_decay / (q + 1.0) - s_over * dq_dz
         inside = (pos[..., 2] > self.z_min) & (pos[..., 2] < self.z_max)
@@ -317,7 +319,7 @@ class LinePlume(Field):
         """Distance of ``point`` ``(B, 3)`` from the axis line, and the outward unit tangent."""
         _, perp = self._along_across(point)
         tangent = np.broadcast_to(np.asarray(self.direction), point.shape)
-        return np.linalg.norm(perp, axis=-1), tangent
+        return norm(perp), tangent
 
     def _strength(self, d):
         """``p1 a(d)`` and its derivative along the axis."""

@@ -13,6 +13,7 @@ from enum import IntEnum
 import numpy as np
 
 from an_envs._validation import wrap_angle
+from an_envs._vec import norm
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.missions import MappingParams, MappingTracker, plume_prominence
 
@@ -225,7 +226,7 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         s, att = sensed["readings"], sensed["attitude"]
         t = self.time
         prom = plume_prominence(s)
-        diff = np.linalg.norm(P.plume_differentials(s), axis=-1)
+        diff = norm(P.plume_differentials(s))
         aligned = (
             np.abs(wrap_angle(self.downstream_heading(s, att) - att[:, 2])) < self.psi_threshold
         )
@@ -318,14 +319,14 @@ class LawnmowerSearch(ScriptedPolicy):
         pos = sensed["position"][:, :2]
         fresh = np.isnan(self.origin[:, 0])
         self.origin[fresh] = pos[fresh]
-        strong = np.linalg.norm(sensed["gradient"], axis=-1) * self.layout.length_scale
+        strong = norm(sensed["gradient"]) * self.layout.length_scale
         self.machine.fire("signal significant", strong > self.significance, self.time)
         target = self.origin + self.waypoints(self.waypoint)
-        reached = np.linalg.norm(target - pos, axis=-1) < self.waypoint_radius
+        reached = norm(target - pos) < self.waypoint_radius
         self.waypoint = self.waypoint + reached
         target = self.origin + self.waypoints(self.waypoint)
         heading = target - pos
-        heading /= np.maximum(np.linalg.norm(heading, axis=-1, keepdims=True), 1e-9)
+        heading /= np.maximum(norm(heading), 1e-9)[:, None]
         sweep = np.zeros((self.batch, self.action_dim))
         sweep[:, :2] = heading
         searching = (self.machine.state == SearchState.SEARCH)[:, None]
