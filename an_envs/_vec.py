@@ -1,4 +1,4 @@
-"""Norms and cross products of 3-vectors along the last axis, for the per-step hot paths.
+"""Norms, cross products and stacking of 3-vectors on the last axis, for the per-step hot paths.
 
 ``np.linalg.norm`` and ``np.cross`` are general (any axis, any dimension, complex input), and on the
 small batches of a step their argument handling costs more than their arithmetic (about 5 and 15
@@ -21,5 +21,17 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a, b = np.asarray(a), np.asarray(b)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0),
-                    axis=-1)  # fmt: skip
+    c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    return columns(np.broadcast_shapes(c0.shape, c1.shape, c2.shape), c0, c1, c2)
+
+
+def columns(shape: tuple[int, ...], *parts) -> np.ndarray:
+    """``parts`` (arrays or numbers, each broadcast to ``shape``) stacked on a new last axis.
+
+    ``np.stack(np.broadcast_arrays(*parts), axis=-1)``, filled in place: a quarter of its cost on
+    the small batches of a step.
+    """
+    out = np.empty(tuple(shape) + (len(parts),))
+    for i, part in enumerate(parts):
+        out[..., i] = part
+    return out

@@ -68,6 +68,16 @@ def gains_by_kind(kin: ClusterKinematics, table: dict[str, float]) -> np.ndarray
     return np.array([table.get(name, table[k]) for name, k in zip(kin.names, variable_kinds(kin))])
 
 
+def eq8_rates(pos_err, vel_err, velocity_mask, position_gains, velocity_gains):
+    """Eq 8's ``Kp [Q (C_des - C_act) + Q' (C_dot_des - C_dot_act)]``, before ``J^-1``.
+
+    ``velocity_mask`` is ``Q'``'s diagonal; each variable takes the gain of the term that controls
+    it. On NumPy arrays and, compiled, in the numba backend's control period
+    (:mod:`an_envs.flight`).
+    """
+    return np.where(velocity_mask, velocity_gains * vel_err, position_gains * pos_err)
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Cluster-space controller settings.
@@ -125,10 +135,10 @@ class ClusterController:
         """``C_dot_com`` of eq 8 (before ``J^-1``)."""
         pos_err = self.kin.difference(C_des, C_act)
         if self.config.mode == "paper":
-            vel_err = C_dot_des - C_dot_act
-            return np.where(
-                velocity_mask, self.velocity_gains * vel_err, self.position_gains * pos_err
-            )
+            return eq8_rates(
+                pos_err, C_dot_des - C_dot_act, velocity_mask, self.position_gains,
+                self.velocity_gains,
+            )  # fmt: skip
         return np.where(velocity_mask, C_dot_des, self.position_gains * pos_err)
 
     def robot_rates(self, C_act: np.ndarray, C_dot_com: np.ndarray) -> np.ndarray:

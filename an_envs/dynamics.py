@@ -147,6 +147,11 @@ def to_body(vec_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return out
 
 
+def clip_unit(u):
+    """``u`` clipped to ``[-1, 1]``: the AR.Drone autopilot's command saturation (App. A)."""
+    return np.minimum(np.maximum(u, -1.0), 1.0)
+
+
 def to_world(vec_body: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """``F(psi) v``: a ``(..., 3 or 4)`` body-frame vector in the world frame."""
     return to_body(vec_body, -yaw)
@@ -247,14 +252,27 @@ class VehicleModel:
         """The autopilot command clipped to ``[-1, 1]`` if the vehicle saturates."""
         if not self.params.saturate:
             return u
-        return np.minimum(np.maximum(u, -1.0), 1.0)
+        return clip_unit(u)
 
     def step(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
         """Advance one substep under a held command ``u_body`` (B, n, 4) and wind (B, n, 3)."""
+        return self.advance(state, u_body, wind, 1)
+
+    def advance(
+        self, state: DroneState, u_body: np.ndarray, wind: np.ndarray, substeps: int
+    ) -> DroneState:
+        """Advance ``substeps`` substeps under a held command and wind: :meth:`step` repeated."""
         if self._compiled is not None:
-            return self._step_compiled(state, u_body, wind)
+            for _ in range(substeps):
+                state = self._step_compiled(state, u_body, wind)
+            return state
         if state.pos.shape[0] == 1:
-            return self._step_one(state, u_body, wind)
+            return self._step_one(state, u_body, wind, substeps)
+        for _ in range(substeps):
+            state = self._step_batch(state, u_body, wind)
+        return state
+
+    def _step_batch(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
         c, s = sincos(state.yaw)
         pos, vel = state.pos, state.vel
         out = substep_channels(
@@ -278,20 +296,27 @@ class VehicleModel:
                        self.constants, new.pos, new.yaw, new.vel, new.yaw_rate)  # fmt: skip
         return new
 
-    def _step_one(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
-        # One cluster: Python floats drone by drone, through the same substep_channels.
+    def _step_one(
+        self, state: DroneState, u_body: np.ndarray, wind: np.ndarray, substeps: int
+    ) -> DroneState:
+        # One cluster: Python floats drone by drone, through the same substep_channels, all the
+        # substeps before going back to arrays.
         k = self.constants
-        rows = []
-        # NumPy's tan, not math.tan (they can differ in the last bit), so that a cluster steps
-        # bit for bit as it would in a batch; the rest is IEEE arithmetic either way.
-        half_tan = np.tan(0.5 * state.yaw[0]).tolist()
-        for t, (px, py, pz), yaw, (vx, vy, vz), r, (ux, uy, uz, ur), (wx, wy, wz) in zip(
-            half_tan, state.pos[0].tolist(), state.yaw[0].tolist(), state.vel[0].tolist(),
-            state.yaw_rate[0].tolist(), u_body[0].tolist(), wind[0].tolist(),
-        ):  # fmt: skip
-            c, s = half_angle(t)
-            rows.append(substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r,
-                                         ux, uy, uz, ur, wx, wy, wz, k))  # fmt: skip
+        rows = [
+            (*p, yaw, *v, r) for p, yaw, v, r in zip(
+                state.pos[0].tolist(), state.yaw[0].tolist(), state.vel[0].tolist(),
+                state.yaw_rate[0].tolist(),
+            )
+        ]  # fmt: skip
+        commands = [(*u, *w) for u, w in zip(u_body[0].tolist(), wind[0].tolist())]
+        for _ in range(substeps):
+            # NumPy's tan, not math.tan (they can differ in the last bit), so that a cluster
+            # steps bit for bit as it would in a batch; the rest is IEEE arithmetic either way.
+            half_tan = np.tan(0.5 * np.array([row[3] for row in rows])).tolist()
+            rows = [
+                substep_channels(*half_angle(t), *row, *command, k)
+                for t, row, command in zip(half_tan, rows, commands)
+            ]
         a = np.array(rows)[None]
         return DroneState(pos=a[..., 0:3].copy(), yaw=a[..., 3].copy(), vel=a[..., 4:7].copy(),
                           yaw_rate=a[..., 7].copy())  # fmt: skip

@@ -26,7 +26,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ._validation import as_array
-from ._vec import norm
+from ._vec import columns, norm
 
 
 @runtime_checkable
@@ -222,7 +222,7 @@ class D1Plume(Field):
         tx, ty, tz = sx / length, sy / length, 1.0 / length
         along = hx * tx + hy * ty  # h . tangent
         px, py, pz = hx - along * tx, hy - along * ty, -along * tz
-        tangent = np.stack(np.broadcast_arrays(tx, ty, tz, hx)[:3], axis=-1)
+        tangent = columns(hx.shape, tx, ty, tz)
         return np.sqrt(px * px + py * py + pz * pz), tangent
 
     def _parts(self, pos, t):
@@ -252,7 +252,7 @@ class D1Plume(Field):
         gz = amp * d_decay / (q + 1.0) - s_over * dq_dz
         inside = (pos[..., 2] > self.z_min) & (pos[..., 2] < self.z_max)
         gz = np.where(inside, gz, 0.0)
-        return np.stack(np.broadcast_arrays(gx, gy, gz), axis=-1)
+        return columns(np.broadcast_shapes(np.shape(gx), np.shape(gy), np.shape(gz)), gx, gy, gz)
 
 
 @dataclass(frozen=True, eq=False)

@@ -162,4 +162,4 @@ class MappingTracker:
 
 def plume_prominence(readings: np.ndarray) -> np.ndarray:
     """Eq 27's prominence ``s1 - max(s2, s4, s6, s8)`` of a 9-robot cluster, ``(B,)``."""
-    return readings[..., 0] - np.max(readings[..., [1, 3, 5, 7]], axis=-1)
+    return readings[..., 0] - readings[..., 1:9:2].max(axis=-1)  # robots 2, 4, 6, 8

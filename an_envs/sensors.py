@@ -112,15 +112,17 @@ class Sensors:
         c = config
         self._sample_sigma = np.array([c.gps_sigma] * 3 + [c.yaw_sigma, self.scalar_sigma])
         self._rate_sigma = np.array([c.velocity_sigma] * 3 + [c.yaw_rate_sigma])
+        self._sample_noisy = bool(self._sample_sigma.any())
+        self._rate_noisy = bool(self._rate_sigma.any())
 
     def sample_noise(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
         """Noise for one GPS/compass/scalar sample: ``(B, n, 5)`` (x, y, z, yaw, scalar)."""
-        if not self._sample_sigma.any():
+        if not self._sample_noisy:
             return np.zeros(shape + (5,))
         return rng.standard_normal(shape + (5,)) * self._sample_sigma
 
     def rate_noise(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
         """Noise for the onboard rate estimates: ``(B, n, 4)`` (vx, vy, vz, yaw rate)."""
-        if not self._rate_sigma.any():
+        if not self._rate_noisy:
             return np.zeros(shape + (4,))
         return rng.standard_normal(shape + (4,)) * self._rate_sigma

@@ -116,8 +116,16 @@ class ClusterSim:
         self.sensors = Sensors(self.sensor_config, scalar_sigma)
         self.sample_steps = self.sensor_config.period_steps(self.dt)
         self.controller = ClusterController(self.kin, self.controller_config, self.vehicle_params)
+        # The numba backend runs eq 8 and eq 2 as one compiled call (an_envs.flight); the
+        # velocity-tracking compensator is not part of it and keeps the stage-by-stage path.
+        self._period = None
+        if self.kin.backend == "numba" and self.controller_config.mode == "paper":
+            from .flight import CompiledPeriod
+
+            self._period = CompiledPeriod(self.kin, self.controller, self.vehicle, self.substeps)
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.state: DroneState | None = None
+        self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
         self.measurement: Measurement | None = None
         self.t = np.zeros(self.batch_size)
         self._since_sample = np.zeros(self.batch_size, int)
@@ -138,6 +146,8 @@ class ClusterSim:
         self,
         setpoint: ClusterSetpoint | None = None,
         robot_velocity: np.ndarray | None = None,
+        *,
+        checked: bool = False,
     ) -> Measurement:
         """Advance one control period.
 
@@ -145,13 +155,17 @@ class ClusterSim:
             setpoint: cluster-space command for eq 8, or None to bypass the cluster controller.
             robot_velocity: per-drone world-frame velocity commands ``(B, n, 4)`` (x, y, z, yaw
                 rate) added to the controller's ``R_dot_com`` (or used alone).
+            checked: the caller guarantees that the setpoint's arrays are finite float64 ``(B, 4
+                n)`` (the mask boolean ``(4 n,)`` or ``(B, 4 n)``) and ``robot_velocity`` finite
+                float64 ``(B, n, 4)``, as :class:`~an_envs.envs.engine.TaskEngine` does; they are
+                then used without a second check.
 
         Returns:
             The new measurement.
         """
         if self.state is None:
             raise RuntimeError("ClusterSim.step() called before reset()")
-        return self._atomic(self._step, setpoint, robot_velocity)
+        return self._atomic(self._step, setpoint, robot_velocity, checked)
 
     def _atomic(self, fn, *args):
         # A rejected call must leave everything as it was, the generator's stream included.
@@ -189,48 +203,37 @@ class ClusterSim:
         self.sampled = mask
         self.last_input = np.zeros((B, n, 4))
         self.last_wind = self.wind.velocity(wind_state)
+        self._true_cluster = None
         return meas
 
-    def _step(self, setpoint, robot_velocity) -> Measurement:
-        B, n, dim = self.batch_size, self.n, self.kin.dim
-        command = np.zeros((B, n, 4))
+    def _step(self, setpoint, robot_velocity, checked) -> Measurement:
+        B, n = self.batch_size, self.n
+        command = None
         if robot_velocity is not None:
-            command = np.broadcast_to(
-                as_array("robot_velocity", robot_velocity, (n, 4)), (B, n, 4)
-            ).copy()
+            command = (
+                robot_velocity if checked
+                else np.broadcast_to(as_array("robot_velocity", robot_velocity, (n, 4)), (B, n, 4))
+            )  # fmt: skip
         meas = self.measurement
+        arrays = None
         if setpoint is not None:
-            c_des = self._batched("setpoint.position", setpoint.position, dim)
-            c_dot_des = (
-                np.zeros((B, dim)) if setpoint.velocity is None
-                else self._batched("setpoint.velocity", setpoint.velocity, dim)
+            arrays = (
+                (setpoint.position, setpoint.velocity, setpoint.velocity_mask) if checked
+                else self._checked_setpoint(setpoint)
             )  # fmt: skip
-            mask = setpoint.velocity_mask
-            mask = (
-                np.zeros((B, dim), bool) if mask is None
-                else mask if isinstance(mask, np.ndarray) and mask.dtype == bool
-                and mask.shape in ((dim,), (B, dim))
-                else np.broadcast_to(np.asarray(mask, bool), (B, dim))
-            )  # fmt: skip
-            c_act, c_dot_act = self.kin.forward_jvp(meas.robot_space, meas.robot_rates)
-            c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des, mask)
-            command = command + self.controller.robot_rates(c_act, c_dot_com).reshape(B, n, 4)
-        rates_meas = (
-            None if self.controller.config.mode == "paper"  # the paper's chain ignores them
-            else np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
-        )  # fmt: skip
-        u = self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
-
-        state = self.state
         wind = self.wind.velocity(self.wind_state)
-        for _ in range(self.substeps):
-            state = self.vehicle.step(state, u, wind)
+        true_cluster = None
+        if self._period is not None:
+            state, u, true_cluster = self._period(meas, arrays, command, self.state, wind)
+        else:
+            u = self._vehicle_input(meas, arrays, command)
+            state = self.vehicle.advance(self.state, u, wind, self.substeps)
+            state.yaw = wrap_angle(state.yaw)
         wind_state = self.wind.step(self.wind_state, self.rng)
-        state.yaw = wrap_angle(state.yaw)
         t = self.t + self.dt
         since = self._since_sample + 1
         due = since >= self.sample_steps
-        new_meas = self._measure(state, t, meas, sample=due, rates=np.ones(B, bool))
+        new_meas = self._measure(state, t, meas, sample=due, rates=None)
         for name in ("pos", "vel"):
             if not all_finite(getattr(state, name)):
                 raise FloatingPointError(f"simulation produced a non-finite drone {name}")
@@ -238,6 +241,7 @@ class ClusterSim:
         self._since_sample = np.where(due, 0, since)
         self.sampled = due
         self.last_input, self.last_wind = u, wind
+        self._true_cluster = true_cluster
         return new_meas
 
     @property
@@ -247,13 +251,53 @@ class ClusterSim:
 
     def true_cluster(self) -> np.ndarray:
         """True cluster pose ``C = KIN(R_true)`` (B, 4 n), for info and metrics only."""
-        return self.kin.forward_unchecked(self.state.robot_space)
+        if self._true_cluster is None:  # the compiled period computes it with the state
+            self._true_cluster = self.kin.forward_unchecked(self.state.robot_space)
+        return self._true_cluster
 
     def true_readings(self) -> np.ndarray:
         """Noise-free field values at the drones (B, n), for info and metrics only."""
         return self._field_values(self.state.pos, self.t)
 
     # --- internals --------------------------------------------------------------------------
+
+    def _vehicle_input(self, meas: Measurement, setpoint, command) -> np.ndarray:
+        """The autopilot command ``u`` (B, n, 4): eq 8 on the measured state, plus ``command``.
+
+        ``setpoint`` is the checked ``(C_des, C_dot_des, mask)`` or None; ``command`` the
+        per-drone world-frame commands or None.
+        """
+        B, n = self.batch_size, self.n
+        if setpoint is not None:
+            c_des, c_dot_des, mask = setpoint
+            c_act, c_dot_act = self.kin.forward_jvp(meas.robot_space, meas.robot_rates)
+            c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des, mask)
+            rates = self.controller.robot_rates(c_act, c_dot_com).reshape(B, n, 4)
+            command = rates if command is None else command + rates
+        if command is None:
+            command = np.zeros((B, n, 4))
+        rates_meas = (
+            None if self.controller.config.mode == "paper"  # the paper's chain ignores them
+            else np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
+        )  # fmt: skip
+        return self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
+
+    def _checked_setpoint(self, setpoint: ClusterSetpoint):
+        """``(C_des, C_dot_des, mask)`` of a caller's setpoint: checked, ``(B, 4 n)`` each."""
+        B, dim = self.batch_size, self.kin.dim
+        c_des = self._batched("setpoint.position", setpoint.position, dim)
+        c_dot_des = (
+            np.zeros((B, dim)) if setpoint.velocity is None
+            else self._batched("setpoint.velocity", setpoint.velocity, dim)
+        )  # fmt: skip
+        mask = setpoint.velocity_mask
+        mask = (
+            np.zeros((B, dim), bool) if mask is None
+            else mask if isinstance(mask, np.ndarray) and mask.dtype == bool
+            and mask.shape in ((dim,), (B, dim))
+            else np.broadcast_to(np.asarray(mask, bool), (B, dim))
+        )  # fmt: skip
+        return c_des, c_dot_des, mask
 
     def _batched(self, name: str, value: np.ndarray, dim: int) -> np.ndarray:
         want = (self.batch_size, dim)
@@ -291,7 +335,7 @@ class ClusterSim:
             values = self._field_values(state.pos, t) + noise[..., 4]
             reading = np.where(s, values, reading)
             sample_time = np.where(sample, t, sample_time)
-        if not rates.all():
+        if rates is not None and not rates.all():  # None: every cluster's rates are fresh
             r = rates[:, None]
             vel = np.where(r[..., None], vel, prev.vel)
             yaw_rate = np.where(r, yaw_rate, prev.yaw_rate)

@@ -7,7 +7,7 @@ from test_sim import mission_like
 
 import an_envs  # noqa: F401
 from an_envs.cluster import Prism, Tetrahedron
-from an_envs.sim import ClusterSim
+from an_envs.sim import ClusterSetpoint, ClusterSim
 
 pytest.importorskip("numba")
 
@@ -71,3 +71,52 @@ def test_numba_substep_is_the_same_definition_compiled(drag, batch):
         # libm's tan (numba) and NumPy's can differ in the last bit; nothing else differs.
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-13, atol=1e-12)
     assert ClusterSim("prism", backend="numba").vehicle.backend == "numba"
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+@pytest.mark.parametrize("batch", [1, 4])
+def test_compiled_control_period_computes_what_the_stages_do(cluster, batch):
+    """numba's one-call period (eq 8, J^-1, eq 2, wrap) against NumPy's stage-by-stage step, for
+    every kind of command an env sends: cluster setpoints (one mask for all or one per cluster),
+    per-drone commands alone, and both (the residual mode)."""
+    rng = np.random.default_rng(11)
+    sims = [ClusterSim(cluster, "plume_1", batch_size=batch, rng=4, backend=b)
+            for b in ("numpy", "numba")]  # fmt: skip
+    assert sims[0]._period is None and sims[1]._period is not None
+    kin = sims[0].kin
+    C0 = kin.nominal(position=(0.0, 0.0, 60.0), attitude=(0.0, 0.2, 0.5))
+    for sim in sims:
+        sim.reset(kin.inverse(C0))
+    n, dim = kin.n_robots, kin.dim
+    for k in range(40):
+        C_des = C0 + rng.normal(0, 0.05, (batch, dim))
+        C_dot = rng.normal(0, 1.0, (batch, dim))
+        mask = rng.random(dim) < 0.5 if k % 2 else rng.random((batch, dim)) < 0.5
+        extra = rng.uniform(-1, 1, (batch, n, 4))
+        kind = k % 4
+        setpoint = None if kind == 3 else ClusterSetpoint(C_des, C_dot, mask)
+        robot = extra if kind >= 2 else None
+        for sim in sims:
+            sim.step(setpoint, robot)
+        ref, fast = sims
+        for name in ("pos", "yaw", "vel", "yaw_rate"):
+            np.testing.assert_allclose(
+                getattr(fast.state, name), getattr(ref.state, name), rtol=1e-11, atol=1e-11
+            )
+        np.testing.assert_allclose(fast.last_input, ref.last_input, rtol=1e-11, atol=1e-11)
+        # The compiled period's true pose is the backend's own forward kinematics, bit for bit.
+        np.testing.assert_array_equal(
+            fast.true_cluster(), fast.kin.forward_unchecked(fast.state.robot_space)
+        )
+        assert np.all((fast.state.yaw >= -np.pi) & (fast.state.yaw < np.pi))
+
+
+def test_velocity_tracking_keeps_the_stage_by_stage_step():
+    from an_envs.controller import ControllerConfig
+
+    sim = ClusterSim("tetrahedron", backend="numba",
+                     controller=ControllerConfig(mode="velocity_tracking"))  # fmt: skip
+    assert sim._period is None  # the compensator is not part of the compiled period
+    sim.reset(sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
+    sim.step(ClusterSetpoint(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
+    assert np.all(np.isfinite(sim.state.pos))

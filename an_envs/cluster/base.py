@@ -14,7 +14,7 @@ import abc
 
 import numpy as np
 
-from .._validation import as_array, wrap_angle
+from .._validation import _TWO_PI, as_array
 from . import _dual
 from ._trace import BACKENDS, CompiledMap
 
@@ -22,6 +22,20 @@ _COMPILED: dict[tuple[type, str, str], CompiledMap] = {}
 
 #: A formation closer than this (in sine or cosine of an angle) to degenerate is rejected.
 DEGENERATE_TOL = 1e-6
+
+
+def angle_difference(C_a, C_b, angle_weight):
+    """``C_a - C_b`` with the variables where ``angle_weight`` is 1 wrapped to ``[-pi, pi)``.
+
+    ``angle_weight`` is 1.0 at angle variables and 0.0 elsewhere. On NumPy arrays and, compiled,
+    in the numba backend's control period (:mod:`an_envs.flight`).
+    """
+    diff = np.subtract(C_a, C_b)
+    # wrap_angle's arithmetic with the turn count zeroed off the angles: the same bits as
+    # np.where(angle_mask, wrap_angle(diff), diff), in half the NumPy calls.
+    turns = np.floor((diff + np.pi) / _TWO_PI)
+    turns *= angle_weight
+    return diff - _TWO_PI * turns
 
 
 class ClusterKinematics(abc.ABC):
@@ -54,6 +68,7 @@ class ClusterKinematics(abc.ABC):
         self.backend = backend
         self._index = {name: i for i, name in enumerate(self.names)}
         self.angle_mask = np.isin(np.array(self.names), self.angle_names)
+        self._angle_weight = self.angle_mask.astype(float)
         self.length_index = np.array([self._index[n] for n in self.length_names])
 
     # --- the two equations, written once by each definition ---------------------------------
@@ -212,8 +227,7 @@ class ClusterKinematics(abc.ABC):
 
     def difference(self, C_a: np.ndarray, C_b: np.ndarray) -> np.ndarray:
         """``C_a - C_b`` with angle variables wrapped to ``[-pi, pi)`` (eq 8's error terms)."""
-        diff = np.asarray(C_a) - np.asarray(C_b)
-        return np.where(self.angle_mask, wrap_angle(diff), diff)
+        return angle_difference(C_a, C_b, self._angle_weight)
 
     def _reject_angle(self, C, name, key, bad, why) -> None:
         """Raise ``ValueError`` if ``bad(angle)`` holds for variable ``key`` anywhere in ``C``."""

@@ -7,6 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .._validation import all_finite
 from .engine import TaskEngine
 from .spaces import action_space, observation_space
 from .viewer import Renderer
@@ -133,10 +134,11 @@ class ClusterEnv(gym.Env):
         a = np.asarray(action, dtype=float)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        bad = np.flatnonzero(~np.isfinite(a))
-        if bad.size:
+        bad = () if all_finite(a) else np.flatnonzero(~np.isfinite(a))
+        if len(bad):
             raise ValueError(f"action has a non-finite entry {a[bad[0]]!r} at index {bad[0]}")
-        obs, reward, terminated, truncated, info = self.engine.step(a[None])
+        clipped = np.minimum(np.maximum(a[None], -1.0), 1.0)
+        obs, reward, terminated, truncated, info = self.engine.step_clipped(clipped)
         self._renderer.on_step(self.engine)
         return _first(obs), float(reward[0]), bool(terminated[0]), bool(truncated[0]), _first(info)
 
@@ -151,7 +153,7 @@ class ClusterEnv(gym.Env):
 
 def _first(x):
     if isinstance(x, dict):
-        return {k: _first(v) for k, v in x.items()}
+        return {k: v[0] if isinstance(v, np.ndarray) else _first(v) for k, v in x.items()}
     return np.asarray(x)[0]
 
 

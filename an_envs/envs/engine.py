@@ -167,7 +167,11 @@ class TaskEngine:
         self.steps = np.zeros(num_envs, int)
         self.prev_action = np.zeros((num_envs, self.action_dim))
         self.truth: Truth | None = None
+        self._no_gradient = np.zeros((num_envs, 3))  # Truth.gradient of tasks that never read it
+        self._no_gradient.flags.writeable = False
         self._mission_key: tuple | None = None  # the mission the cached observation part is for
+        self._sample_epoch = 0  # counts the changes of what the observation derives from
+        self._observed_key: tuple | None = None
 
     # --- actions -------------------------------------------------------------------------------
 
@@ -215,6 +219,13 @@ class TaskEngine:
         velocity[:, self.action_vars] = scaled
         return ClusterSetpoint(self.targets, velocity, self.velocity_mask), None
 
+    def step_clipped(self, action: np.ndarray):
+        """:meth:`step` for actions already checked finite, shaped ``(B, A)`` and clipped."""
+        if self.truth is None:
+            raise RuntimeError("step() called before reset()")
+        setpoint, robot_velocity = self.setpoint(action)
+        return self._advance(setpoint, robot_velocity, action)
+
     # --- episode -------------------------------------------------------------------------------
 
     def _parse_start(self, start) -> np.ndarray:
@@ -245,6 +256,7 @@ class TaskEngine:
             C0[:, :3], C0[:, 5] = pos, yaw
         self.kin.inverse(C0)  # validates
         self.targets[mask] = C0[mask]
+        self._sample_epoch += 1
         self.sim.reset(self.kin.inverse(C0), mask=mask if self.truth is not None else None)
         self._refresh_measured()
         self.steps[mask] = 0
@@ -256,11 +268,7 @@ class TaskEngine:
 
     def step(self, action):
         """One step for all clusters: ``(obs, reward, terminated, truncated, info)``, batched."""
-        if self.truth is None:
-            raise RuntimeError("step() called before reset()")
-        a = self.check_action(action)
-        setpoint, robot_velocity = self.setpoint(a)
-        return self._advance(setpoint, robot_velocity, a)
+        return self.step_clipped(self.check_action(action))
 
     def step_robots(self, action, residual: bool):
         """Per-drone actions (B, n, 4) in [-1, 1], scaled like ``action_mode="robot"``.
@@ -284,7 +292,7 @@ class TaskEngine:
         return self._advance(setpoint, velocity, a)
 
     def _advance(self, setpoint, robot_velocity, action):
-        self.sim.step(setpoint, robot_velocity)
+        self.sim.step(setpoint, robot_velocity, checked=True)
         self._refresh_measured()
         prev, truth = self.truth, self._truth()
         reward, reward_info, success, phase = self.task.evaluate(truth, prev, self.dt)
@@ -303,15 +311,15 @@ class TaskEngine:
 
     def _truth(self) -> Truth:
         sim = self.sim
-        C = self.kin.forward_unchecked(sim.robot_space)
+        C = sim.true_cluster()
         point = C[:, :3]
         ws = self.task.workspace
-        inside = np.all((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
+        inside = ((point >= ws[:, 0]) & (point <= ws[:, 1])).all(axis=-1)
         return Truth(
             t=sim.t.copy(), cluster=C, point=point,
             readings=sim.true_readings(),
             gradient=(self.field.gradient(point, sim.t) if self.task.uses_true_gradient
-                      else np.zeros_like(point)),
+                      else self._no_gradient),
             inside=inside,
         )  # fmt: skip
 
@@ -328,9 +336,10 @@ class TaskEngine:
         Everything the observation derives from GPS, compass and scalar readings changes only when
         a sample arrives (1 Hz by default), so it is cached between samples.
         """
-        rows = np.flatnonzero(self.sim.sampled)
-        if rows.size == 0:
+        if not self.sim.sampled.any():
             return
+        self._sample_epoch += 1
+        rows = np.flatnonzero(self.sim.sampled)
         meas = self.sim.measurement
         pos, reading = meas.pos[rows], meas.reading[rows]
         R = np.concatenate([pos, meas.yaw[rows, :, None]], axis=-1).reshape(rows.size, -1)
@@ -375,12 +384,25 @@ class TaskEngine:
         }
 
     def observe(self):
-        parts = self.observation_parts()
         if self.obs_mode == "dict":
-            return {k: _bounded(v.astype(np.float32)) for k, v in parts.items()}
-        # One cast and one clip of the joined vector: done per part, their per-call overhead cost
-        # more than the arithmetic at small batches (86 against 20 us of a B = 1 step).
-        return _bounded(np.concatenate(list(parts.values()), axis=-1, dtype=np.float32))
+            return {k: _bounded(v.astype(np.float32)) for k, v in self.observation_parts().items()}
+        # Every part but the previous action derives from the sensor samples (1 Hz by default)
+        # and the targets, so the joined vector is rebuilt only when a sample, a reset or the
+        # mission changed it; a step writes the previous action into a copy.
+        task = self.task
+        key = (self._sample_epoch, task.s_des, *task.n_hat)
+        if self._observed_key != key:
+            # One cast and one clip of the joined vector: done per part, their per-call overhead
+            # cost more than the arithmetic at small batches.
+            parts = self.observation_parts()
+            self._observed = _bounded(
+                np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
+            )
+            self._observed_key = key
+            return self._observed.copy()
+        obs = self._observed.copy()
+        obs[:, obs.shape[1] - self.action_dim :] = self.prev_action  # in [-1, 1]: no clip
+        return obs
 
     def info(self, success, phase, reward_info, out) -> dict[str, np.ndarray]:
         truth = self.truth

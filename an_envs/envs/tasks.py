@@ -365,11 +365,12 @@ class PlumeFollowing(Task):
         r, tangent = self._truth_offset(truth)
         centred = r < self.centre_tolerance
         newly = ~self.acquired & centred & (prom > self.s_prom)
-        self.acquired |= newly
-        self.acquired_at[newly] = truth.point[newly]
+        if newly.any():
+            self.acquired |= newly
+            self.acquired_at[newly] = truth.point[newly]
         step = self.speed * dt
         approach = (r_prev - r) / step
-        outward = np.sum((truth.point - prev.point) * tangent, axis=-1) / step
+        outward = np.add.reduce((truth.point - prev.point) * tangent, axis=-1) / step
         follow = np.where(centred & (prom > 0), outward, -0.1)
         followed = norm(truth.point - self.acquired_at) >= self.min_follow
         success = self.acquired & centred & followed & (prom > 0) & (prom < self.s_term)
