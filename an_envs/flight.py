@@ -1,17 +1,20 @@
-"""The numba backend's control period as one compiled call: eq 8, then eq 2 over the substeps.
+"""The numba backend's control period as one compiled call: eq 8, the wind, eq 2, the rate sensors.
 
 One control period composes, per cluster: the measured pose and rates through the forward
 kinematics and their Jacobian (eqs 6-7), eq 8's rates (:func:`~an_envs.controller.eq8_rates`),
 ``J^-1`` (the inverse kinematics' tangent), the body-frame command
-(:func:`~an_envs.dynamics.to_body`), the autopilot's saturation, the substeps of eq 2
-(:func:`~an_envs.dynamics.substep_channels`) and the wrap of the headings. With NumPy,
-:class:`~an_envs.sim.ClusterSim` calls these one by one, each a handful of array operations; at a
-batch of one, the per-call overhead of those operations is most of a step.
+(:func:`~an_envs.dynamics.to_body`), the autopilot's saturation, the gusts at every drone
+(:func:`~an_envs.wind.gust_velocity`), the substeps of eq 2
+(:func:`~an_envs.dynamics.substep_channels`), the wrap of the headings, the gust filters' update
+(:func:`~an_envs.wind.filter_step`), the onboard rate estimates and the true cluster pose. With
+NumPy, :class:`~an_envs.sim.ClusterSim` calls these one by one, each a handful of array
+operations; at a batch of one, the per-call overhead of those operations is most of a step.
 
-Here numba compiles the *same* functions from their own source text, and only the loop that
+Here numba compiles the *same* functions from their own source text, and only the code that
 chains them is written here: the physics keeps one definition. The generated kinematics are the
-backend's already-compiled loops, imported by their module names. Compiled modules are cached on
-disk like the kinematics (:mod:`an_envs.cluster._numba`).
+backend's already-compiled loops, imported by their module names. The random normals are drawn
+before the call, from the simulator's generator, in the order the NumPy path draws them. Compiled
+modules are cached on disk like the kinematics (:mod:`an_envs.cluster._numba`).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import inspect
 
 import numpy as np
 
-from . import _validation, controller, dynamics
+from . import _validation, controller, dynamics, wind
 from .cluster import ClusterKinematics, _numba
 from .cluster import base as cluster_base
 
@@ -28,62 +31,91 @@ from .cluster import base as cluster_base
 SHARED = (
     _validation.wrap_angle, cluster_base.angle_difference, controller.eq8_rates,
     dynamics.half_angle, dynamics.sincos, dynamics.to_body, dynamics.clip_unit,
-    dynamics.substep_channels,
+    dynamics.substep_channels, wind.filter_step, wind.gust_velocity,
 )  # fmt: skip
 
 _PERIOD_LOOP = """
 @njit(cache=True)
-def control_period(pos_m, yaw_m, vel_m, rate_m, has_setpoint, c_des, c_dot_des, mask, extra,
-                   has_extra, angle_weight, kp, kv, saturate, pos, yaw, vel, rate, wind,
-                   substeps, k, u_out, new_pos, new_yaw, new_vel, new_rate, true_cluster):
+def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, saturate, drones,
+                   substeps, k, gusts, rate_noise, out):
+    # Whole-batch stages, as NumPy runs them: a few large temporaries, not a few per cluster.
+    pos_m, yaw_m, vel_m, rate_m = measured
+    c_des, c_dot_des, mask = setpoint
+    angle_weight, kp, kv = gains
+    pos, yaw, vel, rate = drones
+    gusty, wind_state, z, Ad_T, noise_T, to_gusts, wind_mean = gusts
+    (u_out, new_pos, new_yaw, new_vel, new_rate, true_cluster, wind, new_wind, vel_out,
+     rate_out) = out
     B, n = pos.shape[0], pos.shape[1]
     dim = 4 * n
-    X = np.empty((1, 2 * dim))
-    CJ = np.empty((1, 2 * dim))
-    T = np.empty((1, dim))
-    for b in range(B):
-        if has_setpoint:
+    X = np.empty((B, 2 * dim))
+    if has_setpoint:
+        for b in range(B):
             for i in range(n):
                 for j in range(3):
-                    X[0, 4 * i + j] = pos_m[b, i, j]
-                    X[0, dim + 4 * i + j] = vel_m[b, i, j]
-                X[0, 4 * i + 3] = yaw_m[b, i]
-                X[0, dim + 4 * i + 3] = rate_m[b, i]
-            forward_jvp(X, CJ)  # C_act, C_dot_act
-            pos_err = angle_difference(c_des[b], CJ[0, :dim], angle_weight)
-            row_mask = mask[b] if mask.shape[0] > 1 else mask[0]
-            com = eq8_rates(pos_err, c_dot_des[b] - CJ[0, dim:], row_mask, kp, kv)
-            X[0, :dim] = CJ[0, :dim]
-            X[0, dim:] = com
-            inverse_tangent(X, T)  # R_dot_com = J^-1 C_dot_com
-            command = T[0].reshape((n, 4))
-            if has_extra:
-                command = extra[b] + command
-        else:
-            command = extra[b].copy()
-        u = to_body(command, yaw_m[b])
-        if saturate:
-            u = clip_unit(u)
-        u_out[b] = u
+                    X[b, 4 * i + j] = pos_m[b, i, j]
+                    X[b, dim + 4 * i + j] = vel_m[b, i, j]
+                X[b, 4 * i + 3] = yaw_m[b, i]
+                X[b, dim + 4 * i + 3] = rate_m[b, i]
+        CJ = np.empty((B, 2 * dim))
+        forward_jvp(X, CJ)  # C_act, C_dot_act
+        if mask.shape[0] != B:  # one mask for every cluster
+            mask = np.repeat(mask, B).reshape((dim, B)).T.copy()
+        pos_err = angle_difference(c_des, CJ[:, :dim], angle_weight)
+        com = eq8_rates(pos_err, c_dot_des - CJ[:, dim:], mask, kp, kv)
+        X[:, :dim] = CJ[:, :dim]
+        X[:, dim:] = com
+        T = np.empty((B, dim))
+        inverse_tangent(X, T)  # R_dot_com = J^-1 C_dot_com
+        command = T.reshape((B, n, 4))
+        if has_extra:
+            command = extra + command
+    else:
+        command = extra.copy()
+    u = to_body(command, yaw_m)
+    if saturate:
+        u = clip_unit(u)
+    u_out[:] = u
+    if gusty:
+        wind[:] = gust_velocity(wind_state, to_gusts, wind_mean)
+        m = wind_state.shape[2]
+        new_wind[:] = filter_step(wind_state.reshape((B * (n + 1), m)), z, Ad_T,
+                                  noise_T).reshape((B, n + 1, m))
+    else:
+        for b in range(B):
+            for i in range(n):
+                wind[b, i] = wind_mean
+    for b in range(B):
         for i in range(n):
             px, py, pz, y = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], yaw[b, i]
             vx, vy, vz, r = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2], rate[b, i]
             for _ in range(substeps):
                 c, s = half_angle(np.tan(0.5 * y))
                 px, py, pz, y, vx, vy, vz, r = substep_channels(
-                    c, s, px, py, pz, y, vx, vy, vz, r, u[i, 0], u[i, 1], u[i, 2], u[i, 3],
-                    wind[b, i, 0], wind[b, i, 1], wind[b, i, 2], k,
+                    c, s, px, py, pz, y, vx, vy, vz, r, u[b, i, 0], u[b, i, 1], u[b, i, 2],
+                    u[b, i, 3], wind[b, i, 0], wind[b, i, 1], wind[b, i, 2], k,
                 )
             new_pos[b, i, 0], new_pos[b, i, 1], new_pos[b, i, 2] = px, py, pz
             new_vel[b, i, 0], new_vel[b, i, 1], new_vel[b, i, 2] = vx, vy, vz
             new_yaw[b, i] = y
             new_rate[b, i] = r
-        new_yaw[b] = wrap_angle(new_yaw[b])
-        for i in range(n):  # the true pose after the period, for the truth the task judges
+            # The onboard estimates: true rates plus this period's sensor noise.
             for j in range(3):
-                X[0, 4 * i + j] = new_pos[b, i, j]
-            X[0, 4 * i + 3] = new_yaw[b, i]
-        forward_value(X[:, :dim], true_cluster[b:b + 1])
+                vel_out[b, i, j] = new_vel[b, i, j] + rate_noise[b, i, j]
+            rate_out[b, i] = r + rate_noise[b, i, 3]
+    new_yaw[:] = wrap_angle(new_yaw)
+    for b in range(B):  # the true pose after the period, for the truth the task judges
+        for i in range(n):
+            for j in range(3):
+                X[b, 4 * i + j] = new_pos[b, i, j]
+            X[b, 4 * i + 3] = new_yaw[b, i]
+    forward_value(X, true_cluster)
+    # 0 if the state is finite, else which part is not (a sum is non-finite if any entry is).
+    if not np.isfinite(new_pos.sum()):
+        return 1
+    if not np.isfinite(new_vel.sum()):
+        return 2
+    return 0
 """
 
 
@@ -110,47 +142,73 @@ def compiled_period(kin: ClusterKinematics):
 
 
 class CompiledPeriod:
-    """One control period of eq 8 (``mode="paper"``) and eq 2 for a batch, in one numba call.
+    """One control period of a :class:`~an_envs.sim.ClusterSim` in one numba call.
 
-    It computes what :meth:`an_envs.sim.ClusterSim.step` computes from the controller to the
-    wrapped headings, and the true cluster pose ``KIN(R)`` after it, to rounding
-    (``tests/test_backends.py``).
+    It computes what the simulator's NumPy path computes from the controller (eq 8,
+    ``mode="paper"``) to the rate sensors, and the true cluster pose ``KIN(R)`` after it, to
+    rounding (``tests/test_backends.py``).
     """
 
-    def __init__(self, kin: ClusterKinematics, ctrl: controller.ClusterController,
-                 vehicle: dynamics.VehicleModel, substeps: int) -> None:  # fmt: skip
+    def __init__(
+        self,
+        kin: ClusterKinematics,
+        ctrl: controller.ClusterController,
+        vehicle: dynamics.VehicleModel,
+        gusts: wind.WindField,
+        substeps: int,
+    ) -> None:
         self.kin = kin
         self._fn = compiled_period(kin)
-        self._gains = (ctrl.position_gains, ctrl.velocity_gains)
-        self._angle_weight = kin._angle_weight
+        self._gains = (kin._angle_weight, ctrl.position_gains, ctrl.velocity_gains)
         self._saturate = bool(vehicle.params.saturate)
         self._constants = vehicle.constants
         self._substeps = int(substeps)
+        self._wind = gusts
+        if gusts.order:
+            c = np.ascontiguousarray  # numba's matrix product takes contiguous operands
+            self._wind_maps = (c(gusts.Ad.T), c(gusts._noise.T), gusts._to_gusts, gusts.mean)
+        else:
+            none = np.zeros((1, 1))
+            self._wind_maps = (none, none, np.zeros((1, 3 * kin.n_robots)), gusts.mean)
 
-    def __call__(self, meas, setpoint, extra, state: dynamics.DroneState, wind: np.ndarray):
-        """``(new state, u, true cluster pose)`` after one period.
+    def __call__(self, meas, setpoint, extra, state: dynamics.DroneState, wind_state, z,
+                 rate_noise):  # fmt: skip
+        """One period: ``(state, u, wind, wind_state, true cluster, (vel, yaw_rate) measured)``.
 
         ``setpoint`` is the checked ``(C_des, C_dot_des, mask)``, ``(B, 4 n)`` each (the mask
         may be ``(4 n,)``), or None; ``extra`` the per-drone commands ``(B, n, 4)`` added to eq
-        8's (or used alone), or None.
+        8's (or used alone), or None. ``z`` are the gust filters' normals
+        (:meth:`~an_envs.wind.WindField.draws`) and ``rate_noise`` the rate sensors' noise.
+
+        Raises:
+            FloatingPointError: if the new state is not finite.
         """
         B, n = state.yaw.shape
         dim = 4 * n
-        u, cluster = np.empty((B, n, 4)), np.empty((B, dim))
-        new = dynamics.DroneState(np.empty((B, n, 3)), np.empty((B, n)), np.empty((B, n, 3)),
-                                  np.empty((B, n)))  # fmt: skip
-        if setpoint is None:
-            c_des = c_dot_des = np.zeros((1, dim))
-            mask = np.zeros((1, dim), bool)
+        e = np.empty
+        u, cluster, wind_now = e((B, n, 4)), e((B, dim)), e((B, n, 3))
+        new = dynamics.DroneState(e((B, n, 3)), e((B, n)), e((B, n, 3)), e((B, n)))
+        vel, yaw_rate = e((B, n, 3)), e((B, n))
+        has_setpoint = setpoint is not None
+        if not has_setpoint:
+            setpoint = (np.zeros((1, dim)), np.zeros((1, dim)), np.zeros((1, dim), bool))
         else:
             c_des, c_dot_des, mask = setpoint
-            mask = mask.reshape(-1, dim)  # one row for all, or one per cluster
-        has_extra = extra is not None
-        self._fn(
-            meas.pos, meas.yaw, meas.vel, meas.yaw_rate, setpoint is not None, c_des, c_dot_des,
-            mask, extra if has_extra else u, has_extra, self._angle_weight, *self._gains,
-            self._saturate, state.pos, state.yaw, state.vel, state.yaw_rate, wind,
-            self._substeps, self._constants, u, new.pos, new.yaw, new.vel, new.yaw_rate,
-            cluster,
+            setpoint = (c_des, c_dot_des, mask.reshape(-1, dim))  # one mask row, or one each
+        gusty = self._wind.order > 0
+        new_wind = e(wind_state.shape) if gusty else wind_state
+        bad = self._fn(
+            (meas.pos, meas.yaw, meas.vel, meas.yaw_rate), has_setpoint, setpoint,
+            u if extra is None else extra, extra is not None, self._gains, self._saturate,
+            (state.pos, state.yaw, state.vel, state.yaw_rate), self._substeps, self._constants,
+            (gusty, wind_state if gusty else np.zeros((B, n + 1, 1)),
+             z if gusty else np.zeros((1, 1)), *self._wind_maps),
+            rate_noise,
+            (u, new.pos, new.yaw, new.vel, new.yaw_rate, cluster, wind_now,
+             new_wind if gusty else np.zeros((B, n + 1, 1)), vel, yaw_rate),
         )  # fmt: skip
-        return new, u, cluster
+        if bad:
+            raise FloatingPointError(
+                f"simulation produced a non-finite drone {'pos' if bad == 1 else 'vel'}"
+            )
+        return new, u, wind_now, new_wind, cluster, (vel, yaw_rate)

@@ -116,13 +116,16 @@ class ClusterSim:
         self.sensors = Sensors(self.sensor_config, scalar_sigma)
         self.sample_steps = self.sensor_config.period_steps(self.dt)
         self.controller = ClusterController(self.kin, self.controller_config, self.vehicle_params)
-        # The numba backend runs eq 8 and eq 2 as one compiled call (an_envs.flight); the
-        # velocity-tracking compensator is not part of it and keeps the stage-by-stage path.
+        # The numba backend runs the control period (eq 8 to the rate sensors) as one compiled
+        # call (an_envs.flight); the velocity-tracking compensator is not part of it and keeps
+        # the stage-by-stage path.
         self._period = None
         if self.kin.backend == "numba" and self.controller_config.mode == "paper":
             from .flight import CompiledPeriod
 
-            self._period = CompiledPeriod(self.kin, self.controller, self.vehicle, self.substeps)
+            self._period = CompiledPeriod(
+                self.kin, self.controller, self.vehicle, self.wind, self.substeps
+            )
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.state: DroneState | None = None
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
@@ -221,22 +224,28 @@ class ClusterSim:
                 (setpoint.position, setpoint.velocity, setpoint.velocity_mask) if checked
                 else self._checked_setpoint(setpoint)
             )  # fmt: skip
-        wind = self.wind.velocity(self.wind_state)
-        true_cluster = None
-        if self._period is not None:
-            state, u, true_cluster = self._period(meas, arrays, command, self.state, wind)
-        else:
-            u = self._vehicle_input(meas, arrays, command)
-            state = self.vehicle.advance(self.state, u, wind, self.substeps)
-            state.yaw = wrap_angle(state.yaw)
-        wind_state = self.wind.step(self.wind_state, self.rng)
         t = self.t + self.dt
         since = self._since_sample + 1
         due = since >= self.sample_steps
-        new_meas = self._measure(state, t, meas, sample=due, rates=None)
-        for name in ("pos", "vel"):
-            if not all_finite(getattr(state, name)):
-                raise FloatingPointError(f"simulation produced a non-finite drone {name}")
+        if self._period is not None:
+            # The same draws in the same order as below: the gust filters', then the rates'.
+            z = self.wind.draws(self.rng, B)
+            rate_noise = self.sensors.rate_noise(self.rng, (B, n))
+            state, u, wind, wind_state, true_cluster, rates = self._period(
+                meas, arrays, command, self.state, self.wind_state, z, rate_noise
+            )
+            new_meas = self._measure(state, t, meas, sample=due, measured_rates=rates)
+        else:
+            u = self._vehicle_input(meas, arrays, command)
+            wind = self.wind.velocity(self.wind_state)
+            state = self.vehicle.advance(self.state, u, wind, self.substeps)
+            state.yaw = wrap_angle(state.yaw)
+            wind_state = self.wind.step(self.wind_state, self.rng)
+            true_cluster = None
+            new_meas = self._measure(state, t, meas, sample=due)
+            for name in ("pos", "vel"):
+                if not all_finite(getattr(state, name)):
+                    raise FloatingPointError(f"simulation produced a non-finite drone {name}")
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         self._since_sample = np.where(due, 0, since)
         self.sampled = due
@@ -316,11 +325,20 @@ class ClusterSim:
             )
         return values
 
-    def _measure(self, state, t, prev, *, sample, rates) -> Measurement:
+    def _measure(self, state, t, prev, *, sample, rates=None, measured_rates=None) -> Measurement:
+        """The measurement after ``state``: fresh rates, and a fresh sample where ``sample``.
+
+        ``rates`` (B,) marks the clusters whose rate estimates are new (None: all).
+        ``measured_rates`` are this period's ``(vel, yaw_rate)`` estimates if already taken
+        (the compiled period takes them with the state); else their noise is drawn here.
+        """
         B, n = self.batch_size, self.n
-        rate_noise = self.sensors.rate_noise(self.rng, (B, n))
-        vel = state.vel + rate_noise[..., :3]
-        yaw_rate = state.yaw_rate + rate_noise[..., 3]
+        if measured_rates is None:
+            rate_noise = self.sensors.rate_noise(self.rng, (B, n))
+            vel = state.vel + rate_noise[..., :3]
+            yaw_rate = state.yaw_rate + rate_noise[..., 3]
+        else:
+            vel, yaw_rate = measured_rates
         if prev is None:
             prev = Measurement(
                 np.zeros((B, n, 3)), np.zeros((B, n)), np.zeros((B, n)),

@@ -194,16 +194,23 @@ class WindField:
         z = rng.standard_normal((batch, self.n + 1, self.order))
         return z @ self._stationary.T
 
+    def draws(self, rng: np.random.Generator, batch: int) -> np.ndarray | None:
+        """The normals one :meth:`step` of ``batch`` clusters takes from ``rng`` (None if none)."""
+        if not self.order:
+            return None
+        return rng.standard_normal((batch * (self.n + 1), self.order))
+
     def step(self, state: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The filter state one period ``h`` later."""
+        return self.advance(state, self.draws(rng, state.shape[0]))
+
+    def advance(self, state: np.ndarray, z: np.ndarray | None) -> np.ndarray:
+        """The filter state one period later, driven by the normals ``z`` of :meth:`draws`."""
         if not self.order:
             return state
-        # One (B (n + 1), m) matrix product each: a batched matmul of tiny matrices is 3x slower.
-        flat = state.reshape(-1, self.order)
-        z = rng.standard_normal(flat.shape)
-        out = flat @ self.Ad.T
-        out += z @ self._noise.T
-        return out.reshape(state.shape)
+        return filter_step(state.reshape(-1, self.order), z, self.Ad.T, self._noise.T).reshape(
+            state.shape
+        )
 
     def axis_gusts(self, state: np.ndarray) -> np.ndarray:
         """Gust (u, v, w) per drone in the gust axes, ``(B, n, 3)``, before the mean wind."""
@@ -216,5 +223,27 @@ class WindField:
         """Wind velocity at every drone in the global frame, ``(B, n, 3)``: gusts plus mean."""
         if not self.order:
             return np.broadcast_to(self.mean, state.shape[:1] + (self.n, 3)).copy()
-        gusts = state.reshape(state.shape[0], -1) @ self._to_gusts
-        return gusts.reshape(state.shape[0], self.n, 3) + self.mean
+        return gust_velocity(state, self._to_gusts, self.mean)
+
+
+def filter_step(flat, z, Ad_T, noise_T):
+    """The shaping filters one period on: ``x' = Ad x + Qd^(1/2) z`` for rows ``flat`` (k, m).
+
+    ``Ad_T`` and ``noise_T`` are the transposed discrete matrices of Van Loan's method. One (k, m)
+    matrix product each: a batched matmul of tiny matrices is 3x slower. On NumPy arrays and,
+    compiled, in the numba backend's control period (:mod:`an_envs.flight`).
+    """
+    out = flat @ Ad_T
+    out += z @ noise_T
+    return out
+
+
+def gust_velocity(state, to_gusts, mean):
+    """Wind at every drone ``(B, n, 3)``: filter states ``(B, n + 1, m)`` mapped, plus the mean.
+
+    ``to_gusts`` is the output map, coherence weights and heading rotation in one matrix. On
+    NumPy arrays and, compiled, in the numba backend's control period.
+    """
+    B = state.shape[0]
+    gusts = state.reshape((B, state.shape[1] * state.shape[2])) @ to_gusts
+    return gusts.reshape((B, to_gusts.shape[1] // 3, 3)) + mean

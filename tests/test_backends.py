@@ -75,13 +75,23 @@ def test_numba_substep_is_the_same_definition_compiled(drag, batch):
 
 @pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
 @pytest.mark.parametrize("batch", [1, 4])
-def test_compiled_control_period_computes_what_the_stages_do(cluster, batch):
-    """numba's one-call period (eq 8, J^-1, eq 2, wrap) against NumPy's stage-by-stage step, for
-    every kind of command an env sends: cluster setpoints (one mask for all or one per cluster),
-    per-drone commands alone, and both (the residual mode)."""
+@pytest.mark.parametrize("weather", ["paper", "calm"])
+def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, weather):
+    """numba's one-call period (eq 8, J^-1, the gusts, eq 2, the wrap, the rate sensors) against
+    NumPy's stage-by-stage step, for every kind of command an env sends: cluster setpoints (one
+    mask for all or one per cluster), per-drone commands alone, and both (the residual mode);
+    with the paper's wind and noise, and with neither (no gust filter, no draws)."""
+    from an_envs.sensors import SensorConfig
+    from an_envs.wind import WindConfig
+
+    calm = weather == "calm"
     rng = np.random.default_rng(11)
-    sims = [ClusterSim(cluster, "plume_1", batch_size=batch, rng=4, backend=b)
-            for b in ("numpy", "numba")]  # fmt: skip
+    sims = [
+        ClusterSim(cluster, "plume_1", batch_size=batch, rng=4, backend=b,
+                   wind=WindConfig.off() if calm else None,
+                   sensors=SensorConfig.noiseless() if calm else None)
+        for b in ("numpy", "numba")
+    ]  # fmt: skip
     assert sims[0]._period is None and sims[1]._period is not None
     kin = sims[0].kin
     C0 = kin.nominal(position=(0.0, 0.0, 60.0), attitude=(0.0, 0.2, 0.5))
@@ -103,7 +113,16 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch):
             np.testing.assert_allclose(
                 getattr(fast.state, name), getattr(ref.state, name), rtol=1e-11, atol=1e-11
             )
-        np.testing.assert_allclose(fast.last_input, ref.last_input, rtol=1e-11, atol=1e-11)
+        for name in ("last_input", "last_wind", "wind_state"):
+            np.testing.assert_allclose(
+                getattr(fast, name), getattr(ref, name), rtol=1e-11, atol=1e-11
+            )
+        # The same draws in the same order: the measurements match too.
+        for name in ("pos", "yaw", "reading", "vel", "yaw_rate"):
+            np.testing.assert_allclose(
+                getattr(fast.measurement, name), getattr(ref.measurement, name), rtol=1e-9,
+                atol=1e-9,
+            )  # fmt: skip
         # The compiled period's true pose is the backend's own forward kinematics, bit for bit.
         np.testing.assert_array_equal(
             fast.true_cluster(), fast.kin.forward_unchecked(fast.state.robot_space)
@@ -120,3 +139,20 @@ def test_velocity_tracking_keeps_the_stage_by_stage_step():
     sim.reset(sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
     sim.step(ClusterSetpoint(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
     assert np.all(np.isfinite(sim.state.pos))
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend):
+    from an_envs.dynamics import VehicleParams
+
+    sim = ClusterSim("tetrahedron", "seek_static", rng=1, backend=backend,
+                     vehicle=VehicleParams(saturate=False))  # fmt: skip
+    C0 = sim.kin.nominal(position=(0.0, 0.0, 60.0))
+    sim.reset(sim.kin.inverse(C0))
+    before, stream = sim.state.pos.copy(), sim.rng.bit_generator.state
+    v, mask = np.zeros(sim.kin.dim), np.zeros(sim.kin.dim, bool)
+    v[0], mask[0] = 1e308, True  # finite, but eq 2 overflows with the saturation off
+    with pytest.raises(FloatingPointError, match="non-finite drone pos"):
+        sim.step(ClusterSetpoint(C0, v, mask))
+    np.testing.assert_array_equal(sim.state.pos, before)
+    assert sim.rng.bit_generator.state == stream
