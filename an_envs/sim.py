@@ -129,6 +129,7 @@ class ClusterSim:
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.state: DroneState | None = None
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
+        self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample
         self.measurement: Measurement | None = None
         self.t = np.zeros(self.batch_size)
         self._since_sample = np.zeros(self.batch_size, int)
@@ -266,6 +267,9 @@ class ClusterSim:
 
     def true_readings(self) -> np.ndarray:
         """Noise-free field values at the drones (B, n), for info and metrics only."""
+        cached = self._sampled_values
+        if cached is not None and cached[0] is self.state and cached[1] is self.t:
+            return cached[2]  # every cluster just sampled the field at this state and time
         return self._field_values(self.state.pos, self.t)
 
     # --- internals --------------------------------------------------------------------------
@@ -350,7 +354,10 @@ class ClusterSim:
             s = sample[:, None]
             pos = np.where(s[..., None], state.pos + noise[..., :3], pos)
             yaw = np.where(s, wrap_angle(state.yaw + noise[..., 3]), yaw)
-            values = self._field_values(state.pos, t) + noise[..., 4]
+            true_values = self._field_values(state.pos, t)
+            if sample.all():
+                self._sampled_values = (state, t, true_values)
+            values = true_values + noise[..., 4]
             reading = np.where(s, values, reading)
             sample_time = np.where(sample, t, sample_time)
         if rates is not None and not rates.all():  # None: every cluster's rates are fresh
