@@ -82,14 +82,15 @@ class Profile:
         """True if the profile does not vary."""
         return self.rate == 0.0 and self.amplitude == 0.0 and self.exp_scale == 0.0
 
+    @property
+    def coefficients(self) -> tuple[float, ...]:
+        """The coefficients of :func:`profile_at`, in the order of the fields above."""
+        return (self.offset, self.rate, self.amplitude, self.period, self.phase, self.exp_scale,
+                self.exp_rate)  # fmt: skip
+
     def __call__(self, u):
         """The profile's value at ``u``."""
-        out = self.offset + self.rate * u
-        if self.amplitude:
-            out = out + self.amplitude * np.sin(2.0 * np.pi * u / self.period + self.phase)
-        if self.exp_scale:
-            out = out + self.exp_scale * np.exp(self.exp_rate * u)
-        return out
+        return profile_at(self.coefficients, u)
 
     def derivative(self, u):
         """``d value / d u``."""
@@ -100,6 +101,39 @@ class Profile:
         if self.exp_scale:
             out = out + self.exp_scale * self.exp_rate * np.exp(self.exp_rate * u)
         return out
+
+
+def profile_at(c, u):
+    """A :class:`Profile` with :attr:`~Profile.coefficients` ``c`` at ``u`` (numbers or arrays).
+
+    Also compiled, from this source, by the numba backend's field values
+    (:mod:`an_envs.field_kernel`).
+    """
+    out = c[0] + c[1] * u
+    if c[2]:
+        out = out + c[2] * np.sin(2.0 * np.pi * u / c[3] + c[4])
+    if c[5]:
+        out = out + c[5] * np.exp(c[6] * u)
+    return out
+
+
+def d1_terms(x, y, z, ax, ay, p4):
+    """Eq D1's pieces at ``(x, y, z)``: ``(decay, width, dx, dy, q)``, numbers or arrays.
+
+    ``z`` is already clipped to the plume's range and ``(ax, ay)`` is the axis at that altitude;
+    the value is :func:`d1_value` of them. Also compiled, from this source, by the numba backend.
+    """
+    decay = np.exp(-0.002 * np.maximum(z, 0.0))  # exp(-|0.001 z| (sign z + 1))
+    width = p4 * (0.1 * z + 1.0)
+    dx = x - ax
+    dy = y - ay
+    q = (dx * dx + dy * dy) / (width * width)
+    return decay, width, dx, dy, q
+
+
+def d1_value(amp, decay, q):
+    """Eq D1: ``p1 e^(-|0.001 z| (sign z + 1)) / (q + 1)`` from :func:`d1_terms`."""
+    return amp * decay / (q + 1.0)
 
 
 class Field:
@@ -228,17 +262,12 @@ class D1Plume(Field):
     def _parts(self, pos, t):
         z = self._clip_z(pos[..., 2])
         amp = _at(self._c[0], t)
-        decay = np.exp(-0.002 * np.maximum(z, 0.0))  # exp(-|0.001 z| (sign z + 1))
-        width = self.p4 * (0.1 * z + 1.0)
         ax, ay = self._axis_xy(z, t)
-        dx = pos[..., 0] - ax
-        dy = pos[..., 1] - ay
-        q = (dx * dx + dy * dy) / (width * width)
-        return z, amp, decay, width, dx, dy, q
+        return (z, amp, *d1_terms(pos[..., 0], pos[..., 1], z, ax, ay, self.p4))
 
     def _value(self, pos, t):
         _, amp, decay, _, _, _, q = self._parts(pos, t)
-        return amp * decay / (q + 1.0)
+        return d1_value(amp, decay, q)
 
     def _gradient(self, pos, t):
         z, amp, decay, width, dx, dy, q = self._parts(pos, t)

@@ -130,6 +130,7 @@ class ClusterSim:
         self.state: DroneState | None = None
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
         self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample
+        self._compiled_field: tuple | None = None  # (field, its numba evaluation or None)
         self.measurement: Measurement | None = None
         self.t = np.zeros(self.batch_size)
         self._since_sample = np.zeros(self.batch_size, int)
@@ -321,6 +322,17 @@ class ClusterSim:
 
     def _field_values(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
         f = self.field
+        if self.kin.backend == "numba":
+            compiled = self._compiled_field
+            if compiled is None or compiled[0] is not f:  # a new field (the engine's sampler)
+                from .field_kernel import CompiledField
+
+                compiled = self._compiled_field = (f, CompiledField.of(f))
+            if compiled[1] is not None:
+                values = compiled[1](pos, t)
+                if not all_finite(values):
+                    raise ValueError("field returned non-finite values at drone positions")
+                return values
         raw = f._value(pos, t[:, None]) if isinstance(f, Field) else f.value(pos, t[:, None])
         values = np.asarray(raw, float)
         if values.shape != pos.shape[:-1] or not all_finite(values):

@@ -156,3 +156,42 @@ def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend):
         sim.step(ClusterSetpoint(C0, v, mask))
     np.testing.assert_array_equal(sim.state.pos, before)
     assert sim.rng.bit_generator.state == stream
+
+
+def test_compiled_field_values_equal_numpy_for_every_paper_field():
+    from an_envs.field_kernel import CompiledField
+    from an_envs.fields import PAPER_FIELD_NAMES, LinePlume, as_field
+
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(-300, 300, (6, 9, 3))
+    pos[..., 2] = rng.uniform(-30, 900, (6, 9))  # below z_min and high up too
+    t = rng.uniform(0, 600, 6)
+    for name in PAPER_FIELD_NAMES:
+        field = as_field(name)
+        ref = field._value(pos, t[:, None])
+        got = CompiledField.of(field)(pos, t)
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12, err_msg=name)
+    scaled = 2.0 * as_field("seek_static") + as_field("plume_1")
+    np.testing.assert_allclose(CompiledField.of(scaled)(pos, t), scaled._value(pos, t[:, None]),
+                               rtol=1e-12, atol=1e-12)  # fmt: skip
+    assert CompiledField.of(LinePlume()) is None  # not D1: it keeps its NumPy code
+    assert CompiledField.of(LinePlume() + as_field("seek_static")) is None
+
+
+def test_numba_env_reads_each_sampled_field():
+    """A field drawn at every reset (domain randomisation) is the one the compiled values use."""
+    from an_envs.fields import D1Plume
+
+    def sampler(rng):
+        return D1Plume(p1=float(rng.uniform(100, 300)), p4=float(rng.uniform(10, 30)))
+
+    envs = [gym.make("an_envs/SourceSeeking-v0", backend=b, field_sampler=sampler,
+                     source=(0.0, 0.0, 0.0)) for b in ("numpy", "numba")]  # fmt: skip
+    for seed in (1, 2):
+        infos = [env.reset(seed=seed)[1] for env in envs]
+        np.testing.assert_allclose(infos[1]["true_readings"], infos[0]["true_readings"],
+                                   rtol=1e-12)  # fmt: skip
+        for _ in range(3):
+            infos = [env.step(np.zeros(3))[4] for env in envs]
+        np.testing.assert_allclose(infos[1]["true_readings"], infos[0]["true_readings"],
+                                   rtol=1e-9)  # fmt: skip
