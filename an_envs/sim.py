@@ -72,7 +72,8 @@ class ClusterSim:
         sensors: sensor noise and timing.
         controller: eq 8 settings.
         rng: the generator every draw uses; an int seeds a new one.
-        backend: ``"numpy"`` (default) or ``"numba"``, which compiles the kinematics and eq 2; None
+        backend: ``"numpy"`` (default) or ``"numba"``, which compiles the kinematics, the control
+            period (:mod:`an_envs.flight`) and D1 field values (:mod:`an_envs.field_kernel`); None
             keeps a given ClusterKinematics' own.
     """
 

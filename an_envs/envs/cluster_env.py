@@ -33,7 +33,7 @@ _COMMON_ARGS = """
     | ``controller``, ``vehicle`` | paper | ``ControllerConfig``, ``VehicleParams`` of the core |
     | ``reading_scale`` | field peak | readings are divided by this in observations |
     | ``field_sampler`` | None | a callable ``rng -> field`` drawn at every reset, from the env's generator (domain randomisation; single env only) |
-    | ``backend`` | ``"numpy"`` | ``"numba"`` runs the kinematics and eq 2 compiled (the ``fast`` extra); same definitions, tested equal |
+    | ``backend`` | ``"numpy"`` | ``"numba"`` runs the control period and the field values compiled (the ``fast`` extra); same definitions, tested equal |
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
 {task_args}
     Action Space:
