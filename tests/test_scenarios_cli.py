@@ -63,6 +63,10 @@ duration = 20.0
         ("[wind]\nw20 = -5.0\n", "w20"),
         ("seed = -1\n", "seed must be >= 0"),
         ("[field]\nplumes = [{ p1 = 10.0, p9 = 1.0 }]\n", r"unknown key\(s\) \['p9'\]"),
+        ("[vehicle]\nku = [12.63, 7.61, 6.63]\n", "vehicle.ku must be a list of 4 numbers"),
+        ("[vehicle]\nkv = [1.43, 0.84, -7.56, 0.54]\n", "VehicleParams.kv entry"),
+        ('[vehicle]\ndrag = "tailwind"\n', "VehicleParams.drag"),
+        ("[vehicle]\nwings = 2\n", r"unknown key\(s\) \['wings'\] in \[vehicle\]"),
     ],
 )
 def test_schema_errors_name_the_key_and_the_file(tmp_path, extra, match):
@@ -192,3 +196,19 @@ def test_run_reports_the_mapping_policys_own_slices(monkeypatch):
     assert traj["n_des"][-1] == tracker.n_des[0] and traj["slices"][-1] == tracker.slices[0]
     assert traj["phase"][-1] == tracker.phase[0]
     assert metrics["slices"] and metrics["slices"][0]["n_des"] == tracker.n_des[0]
+
+
+def test_a_vehicle_table_reaches_the_simulator(tmp_path):
+    """``[vehicle]`` sets eq 2's constants for the mission (here the vertical channel's gain,
+    whose App. A value caps climb and descent at 0.877 m/s)."""
+    from baselines.runner import make_env
+
+    text = BASE + "[vehicle]\nku = [12.63, 7.61, 13.26, 1.89]\nsaturate = true\n"
+    env = make_env(load_scenario(write(tmp_path, text)))
+    params = env.unwrapped.engine.sim.vehicle_params
+    assert params.ku == (12.63, 7.61, 13.26, 1.89) and params.saturate is True
+    assert params.max_speeds[2] == pytest.approx(13.26 / 7.56)
+    default = make_env(load_scenario(write(tmp_path, BASE, "plain.toml")))
+    assert default.unwrapped.engine.sim.vehicle_params.ku[2] == 6.63
+    with pytest.raises(ValueError, match="unknown VehicleParams field"):
+        gym.make("an_envs/SourceSeeking-v0", vehicle={"wings": 2})

@@ -30,7 +30,7 @@ _COMMON_ARGS = """
     | ``workspace`` | see Starting State | ``((xmin, xmax), (ymin, ymax), (zmin, zmax))`` in m |
     | ``action_mode`` | ``"cluster"`` | ``"cluster"``, ``"cluster_full"`` or ``"robot"`` (Action Space) |
     | ``obs_mode`` | ``"flat"`` | ``"flat"`` (Box) or ``"dict"`` (Dict of the parts below) |
-    | ``controller``, ``vehicle`` | paper | ``ControllerConfig``, ``VehicleParams`` of the core |
+    | ``controller``, ``vehicle`` | paper | ``ControllerConfig``, ``VehicleParams`` (or a dict of its fields) of the core |
     | ``reading_scale`` | field peak | readings are divided by this in observations |
     | ``field_sampler`` | None | a callable ``rng -> field`` drawn at every reset, from the env's generator (domain randomisation; single env only) |
     | ``backend`` | ``"numpy"`` | ``"numba"`` runs the control period and the field values compiled (the ``fast`` extra); same definitions, tested equal |

@@ -73,6 +73,17 @@ def sensor_config(value) -> SensorConfig:
                    {"paper": SensorConfig, "off": SensorConfig.noiseless})  # fmt: skip
 
 
+def vehicle_config(value) -> VehicleParams:
+    """``VehicleParams`` from an instance, a dict of its fields or None (the paper's App. A)."""
+    if isinstance(value, bool):
+        raise ValueError(
+            f"vehicle must be a VehicleParams, a dict of its fields or None, got {value!r}"
+        )
+    if isinstance(value, dict):
+        value = {k: tuple(v) if isinstance(v, list | tuple) else v for k, v in value.items()}
+    return _config(VehicleParams, value, VehicleParams, {})
+
+
 def split_task_kwargs(task_name: str, kwargs: dict) -> tuple[Task, dict]:
     """Build the task from the kwargs its constructor accepts; return it and the rest."""
     if task_name not in TASKS:
@@ -107,7 +118,7 @@ class TaskEngine:
         obs_mode: str = "flat",
         max_time: float | None = None,
         controller: ControllerConfig | None = None,
-        vehicle: VehicleParams | None = None,
+        vehicle: VehicleParams | dict | None = None,
         reading_scale: float | None = None,
         backend: str = "numpy",
         field_sampler=None,
@@ -142,7 +153,8 @@ class TaskEngine:
         self.field = as_field(field_spec)
         self.sim = ClusterSim(
             self.kin, self.field, batch_size=num_envs, dt=dt, substeps=substeps,
-            vehicle=vehicle, wind=wind_config(wind), sensors=sensors, controller=controller,
+            vehicle=vehicle_config(vehicle), wind=wind_config(wind), sensors=sensors,
+            controller=controller,
         )  # fmt: skip
         self.num_envs = num_envs
         self.dt = self.sim.dt

@@ -19,6 +19,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
+from ..dynamics import VehicleParams
 from ..envs.tasks import TASKS
 from ..fields import PAPER_FIELD_NAMES, D1Plume, Profile, SumField
 from ..sensors import SensorConfig
@@ -28,7 +29,7 @@ DATA = resources.files(__package__) / "data"
 SCENARIO_NAMES = tuple(sorted(p.name[:-5] for p in DATA.iterdir() if p.name.endswith(".toml")))
 
 TOP_KEYS = {"name", "task", "description", "duration", "dt", "seed", "field", "formation",
-            "start", "speeds", "mission", "wind", "noise", "paper"}  # fmt: skip
+            "start", "speeds", "mission", "wind", "noise", "vehicle", "paper"}  # fmt: skip
 PROFILE_KEYS = {f.name for f in dataclass_fields(Profile)}
 PLUME_KEYS = {"p1", "p2", "p3", "p4", "x_p", "y_p"}
 
@@ -142,9 +143,12 @@ def _config_table(value, kind, key, src) -> dict:
     known = {f.name for f in dataclass_fields(kind)}
     _unknown(table, known, f"[{key}]", src)
     out = {}
+    defaults = kind()
     for k, v in table.items():
         if isinstance(v, list):
-            out[k] = _vector(v, f"{key}.{k}", src)
+            out[k] = _vector(v, f"{key}.{k}", src, size=len(getattr(defaults, k)))
+        elif isinstance(v, bool):
+            out[k] = v
         elif isinstance(v, str):
             out[k] = v
         else:
@@ -209,6 +213,8 @@ def parse_scenario(data: dict, src: str) -> Scenario:
         kwargs["wind"] = _config_table(data["wind"], WindConfig, "wind", src)
     if "noise" in data:
         kwargs["noise"] = _config_table(data["noise"], SensorConfig, "noise", src)
+    if "vehicle" in data:
+        kwargs["vehicle"] = _config_table(data["vehicle"], VehicleParams, "vehicle", src)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{src}: description must be a string")
