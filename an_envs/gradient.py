@@ -37,15 +37,17 @@ def estimate_gradient(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
 
 def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     """:func:`estimate_gradient` without the shape and finiteness checks (the hot path)."""
-    a = pos - pos.mean(axis=-2, keepdims=True)
-    y = readings - readings.mean(axis=-1, keepdims=True)
+    n = pos.shape[-2]
+    # Means as sums over n (what np.mean computes, without its wrapper's cost at small batches).
+    a = pos - np.add.reduce(pos, axis=-2, keepdims=True) / n
+    y = readings - np.add.reduce(readings, axis=-1, keepdims=True) / n
     m = np.einsum("...ni,...nj->...ij", a, a)
     rhs = np.einsum("...ni,...n->...i", a, y)
     r0, r1, r2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
     c0, c1, c2 = cross(r1, r2), cross(r2, r0), cross(r0, r1)
     det = np.einsum("...i,...i->...", r0, c0)
-    scale = (np.trace(m, axis1=-2, axis2=-1) / 3.0) ** 3
-    if np.any(~(np.abs(det) > _SINGULAR_TOL * scale)):
+    scale = ((m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]) / 3.0) ** 3  # the trace, in order
+    if not (np.abs(det) > _SINGULAR_TOL * scale).all():
         raise ValueError(
             "degenerate formation: the robots are (nearly) coplanar, so eq 9's matrix is "
             f"singular (normalised determinant {float(np.min(np.abs(det) / scale))!r})"

@@ -351,16 +351,16 @@ class TaskEngine:
         if not self.sim.sampled.any():
             return
         self._sample_epoch += 1
-        rows = np.flatnonzero(self.sim.sampled)
         meas = self.sim.measurement
+        every = self.sim.sampled.all()  # a single env, or a batch sampling in step
+        rows = slice(None) if every else np.flatnonzero(self.sim.sampled)
         pos, reading = meas.pos[rows], meas.reading[rows]
-        R = np.concatenate([pos, meas.yaw[rows, :, None]], axis=-1).reshape(rows.size, -1)
-        C = self.kin.forward_unchecked(R)
+        C = self.kin.forward_unchecked(meas.robot_space[rows])
         try:
             grad = gradient_unchecked(pos, reading) * (self.length_scale / self.reading_scale)
         except ValueError:  # a momentarily coplanar measured formation: no estimate this sample
-            grad = np.zeros((rows.size, 3))
-        if rows.size == self.num_envs:
+            grad = np.zeros((pos.shape[0], 3))
+        if every:
             self._measured_cluster, self._measured_gradient = C, grad
         else:
             self._measured_cluster[rows], self._measured_gradient[rows] = C, grad
