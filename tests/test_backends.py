@@ -106,6 +106,8 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
         kind = k % 4
         setpoint = None if kind == 3 else ClusterSetpoint(C_des, C_dot, mask)
         robot = extra if kind >= 2 else None
+        if kind == 3 and k % 8 == 7:
+            robot = extra[0]  # one (n, 4) command for every cluster, broadcast
         for sim in sims:
             sim.step(setpoint, robot)
         ref, fast = sims
