@@ -24,7 +24,7 @@ import numpy as np
 
 from ._validation import choice
 from .cluster import ClusterKinematics
-from .dynamics import VehicleParams, to_body
+from .dynamics import VehicleParams, body_frame
 
 #: Default position gains by cluster-variable kind (a variable's name overrides its kind), tuned
 #: under the paper's noise and wind so that the formation length RMS errors of a 300 s hover fall
@@ -154,8 +154,8 @@ class ClusterController:
         velocity and yaw-rate estimates used by the velocity-tracking compensator (unused, and
         may be None, in ``mode="paper"``).
         """
-        v_ref = to_body(R_dot_com, yaw_meas)
+        v_ref = body_frame(R_dot_com, yaw_meas)
         if self.config.mode == "paper":
             return v_ref
-        v_est = to_body(rates_meas, yaw_meas)
+        v_est = body_frame(rates_meas, yaw_meas)
         return (self._kv * v_ref + self._kc * (v_ref - v_est)) / self._ku

@@ -138,13 +138,35 @@ def half_angle(t):
     return (1.0 - t2) * inv, (t + t) * inv
 
 
+def yaw_to_body(c, s, x, y):
+    """``F(psi)^T`` on the horizontal components ``(x, y)``, for ``(c, s) = (cos, sin) psi``.
+
+    On numbers or arrays (the same bits).
+    """
+    return c * x + s * y, -s * x + c * y
+
+
 def to_body(vec_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """``F(psi)^T v``: a ``(..., 3 or 4)`` world-frame vector in the yaw-rotated body frame."""
     c, s = sincos(yaw)
     out = vec_world.copy()
-    out[..., 0] = c * vec_world[..., 0] + s * vec_world[..., 1]
-    out[..., 1] = -s * vec_world[..., 0] + c * vec_world[..., 1]
+    out[..., 0], out[..., 1] = yaw_to_body(c, s, vec_world[..., 0], vec_world[..., 1])
     return out
+
+
+def body_frame(vec_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """:func:`to_body` for ``(B, n, k)`` vectors; for one cluster, on Python floats.
+
+    At B = 1 NumPy's per-call cost exceeds the arithmetic. The half-angle tangent still comes
+    from NumPy's ``tan``, so both paths give the same bits.
+    """
+    if vec_world.shape[0] != 1:
+        return to_body(vec_world, yaw)
+    rows = []
+    for t, (x, y, *rest) in zip(np.tan(0.5 * yaw[0]).tolist(), vec_world[0].tolist()):
+        c, s = half_angle(t)
+        rows.append((*yaw_to_body(c, s, x, y), *rest))
+    return np.array(rows)[None]
 
 
 def clip_unit(u):

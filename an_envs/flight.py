@@ -30,7 +30,8 @@ from .cluster import base as cluster_base
 #: The element-wise definitions the compiled period calls, compiled from their own source.
 SHARED = (
     _validation.wrap_angle, cluster_base.angle_difference, controller.eq8_rates,
-    dynamics.half_angle, dynamics.sincos, dynamics.to_body, dynamics.clip_unit,
+    dynamics.half_angle, dynamics.sincos, dynamics.yaw_to_body, dynamics.to_body,
+    dynamics.clip_unit,
     dynamics.substep_channels, wind.filter_step, wind.gust_velocity,
 )  # fmt: skip
 

@@ -92,6 +92,24 @@ def test_a_single_cluster_steps_as_its_row_of_a_batch(drag):
     assert not np.shares_memory(batched.pos, state.pos)
 
 
+@pytest.mark.parametrize("k", [3, 4])
+def test_body_frame_of_one_cluster_is_its_row_of_a_batch(k):
+    # B = 1 rotates on Python floats, a batch on arrays: one definition, the same bits.
+    from an_envs.dynamics import body_frame, to_body
+
+    rng = np.random.default_rng(7)
+    vec, yaw = rng.normal(0, 3, (6, 9, k)), rng.uniform(-4, 4, (6, 9))
+    batched = body_frame(vec, yaw)
+    np.testing.assert_array_equal(batched, to_body(vec, yaw))
+    for b in range(6):
+        one = body_frame(vec[b : b + 1], yaw[b : b + 1])
+        assert one.shape == (1, 9, k)
+        np.testing.assert_array_equal(one, batched[b : b + 1])
+    # F(psi)^T turns a world +x vector by -psi: at psi = 90 degrees it points along body -y.
+    np.testing.assert_allclose(body_frame(np.array([[[1.0, 0.0, 0.0]]]), np.array([[np.pi / 2]])),
+                               [[[0.0, -1.0, 0.0]]], atol=1e-15)  # fmt: skip
+
+
 def test_saturation_clips_autopilot_command():
     u = np.array([[[5.0, -3.0, 0.2, 1.5]]])
     np.testing.assert_array_equal(
