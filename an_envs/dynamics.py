@@ -170,7 +170,10 @@ def body_frame(vec_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 
 
 def clip_unit(u):
-    """``u`` clipped to ``[-1, 1]``: the AR.Drone autopilot's command saturation (App. A)."""
+    """``u`` clipped to ``[-1, 1]``: the AR.Drone autopilot's command saturation (App. A).
+
+    The envs clip their normalised actions with it too.
+    """
     return np.minimum(np.maximum(u, -1.0), 1.0)
 
 
@@ -207,42 +210,58 @@ def substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r, ux, uy, uz, ur, wx, w
     )  # fmt: skip
 
 
-_SUBSTEP_LOOP = """
-@njit(cache=True)
-def substep_batch(pos, yaw, vel, rate, u, wind, k, new_pos, new_yaw, new_vel, new_rate):
+def substep_drones(pos, yaw, vel, rate, u, wind, k, substeps, new_pos, new_yaw, new_vel, new_rate):
+    """``substeps`` substeps of eq 2 for every drone of a batch, written into ``new_*``.
+
+    The loop over drones that numba compiles around :func:`substep_channels`, for
+    :class:`VehicleModel` and for the numba backend's control period (:mod:`an_envs.flight`);
+    ``yaw`` is not wrapped between substeps, as on the NumPy path.
+    """
     for b in range(pos.shape[0]):
         for i in range(pos.shape[1]):
-            c, s = half_angle(np.tan(0.5 * yaw[b, i]))
-            out = substep_channels(
-                c, s, pos[b, i, 0], pos[b, i, 1], pos[b, i, 2],
-                yaw[b, i], vel[b, i, 0], vel[b, i, 1], vel[b, i, 2], rate[b, i],
-                u[b, i, 0], u[b, i, 1], u[b, i, 2], u[b, i, 3], wind[b, i, 0], wind[b, i, 1],
-                wind[b, i, 2], k,
-            )
-            new_pos[b, i, 0], new_pos[b, i, 1], new_pos[b, i, 2] = out[0], out[1], out[2]
-            new_yaw[b, i] = out[3]
-            new_vel[b, i, 0], new_vel[b, i, 1], new_vel[b, i, 2] = out[4], out[5], out[6]
-            new_rate[b, i] = out[7]
-"""
+            px, py, pz, y = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], yaw[b, i]
+            vx, vy, vz, r = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2], rate[b, i]
+            for _ in range(substeps):
+                c, s = half_angle(np.tan(0.5 * y))
+                px, py, pz, y, vx, vy, vz, r = substep_channels(
+                    c,
+                    s,
+                    px,
+                    py,
+                    pz,
+                    y,
+                    vx,
+                    vy,
+                    vz,
+                    r,
+                    u[b, i, 0],
+                    u[b, i, 1],
+                    u[b, i, 2],
+                    u[b, i, 3],
+                    wind[b, i, 0],
+                    wind[b, i, 1],
+                    wind[b, i, 2],
+                    k,
+                )
+            new_pos[b, i, 0], new_pos[b, i, 1], new_pos[b, i, 2] = px, py, pz
+            new_vel[b, i, 0], new_vel[b, i, 1], new_vel[b, i, 2] = vx, vy, vz
+            new_yaw[b, i] = y
+            new_rate[b, i] = r
 
 
 def _compiled_substep():
-    # numba compiles substep_channels and half_angle from their own source text: eq 2 keeps one
-    # definition.
+    # numba compiles half_angle, substep_channels and substep_drones from their own source
+    # text: eq 2 keeps one definition.
     import inspect
 
     from .cluster import _numba
 
     _numba.require()
-    text = (
-        "import numpy as np\nfrom numba import njit\n"
-        + "".join(
-            "\n\n@njit(cache=True)\n" + inspect.getsource(fn)
-            for fn in (half_angle, substep_channels)
-        )
-        + _SUBSTEP_LOOP
+    text = "import numpy as np\nfrom numba import njit\n" + "".join(
+        "\n\n@njit(cache=True)\n" + inspect.getsource(fn)
+        for fn in (half_angle, substep_channels, substep_drones)
     )
-    return _numba.load_module(text, "dynamics").substep_batch
+    return _numba.load_module(text, "dynamics").substep_drones
 
 
 class VehicleModel:
@@ -285,9 +304,7 @@ class VehicleModel:
     ) -> DroneState:
         """Advance ``substeps`` substeps under a held command and wind: :meth:`step` repeated."""
         if self._compiled is not None:
-            for _ in range(substeps):
-                state = self._step_compiled(state, u_body, wind)
-            return state
+            return self._step_compiled(state, u_body, wind, substeps)
         if state.pos.shape[0] == 1:
             return self._step_one(state, u_body, wind, substeps)
         for _ in range(substeps):
@@ -309,13 +326,15 @@ class VehicleModel:
             new_vel[..., i] = out[4 + i]
         return DroneState(pos=new_pos, yaw=out[3], vel=new_vel, yaw_rate=out[7])
 
-    def _step_compiled(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray):
+    def _step_compiled(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray,
+                       substeps: int) -> DroneState:  # fmt: skip
         new = DroneState(np.empty_like(state.pos), np.empty_like(state.yaw),
                          np.empty_like(state.vel), np.empty_like(state.yaw_rate))  # fmt: skip
         c = np.ascontiguousarray
         self._compiled(c(state.pos, float), c(state.yaw, float), c(state.vel, float),
                        c(state.yaw_rate, float), c(u_body, float), c(wind, float),
-                       self.constants, new.pos, new.yaw, new.vel, new.yaw_rate)  # fmt: skip
+                       self.constants, substeps, new.pos, new.yaw, new.vel,
+                       new.yaw_rate)  # fmt: skip
         return new
 
     def _step_one(

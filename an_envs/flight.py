@@ -5,8 +5,9 @@ kinematics and their Jacobian (eqs 6-7), eq 8's rates (:func:`~an_envs.controlle
 ``J^-1`` (the inverse kinematics' tangent), the body-frame command
 (:func:`~an_envs.dynamics.to_body`), the autopilot's saturation, the gusts at every drone
 (:func:`~an_envs.wind.gust_velocity`), the substeps of eq 2
-(:func:`~an_envs.dynamics.substep_channels`), the wrap of the headings, the gust filters' update
-(:func:`~an_envs.wind.filter_step`), the onboard rate estimates and the true cluster pose. With
+(:func:`~an_envs.dynamics.substep_drones`), the wrap of the headings, the gust filters' update
+(:func:`~an_envs.wind.filter_step`), the onboard rate estimates
+(:func:`~an_envs.sensors.rate_estimates`) and the true cluster pose. With
 NumPy, :class:`~an_envs.sim.ClusterSim` calls these one by one, each a handful of array
 operations; at a batch of one, the per-call overhead of those operations is most of a step.
 
@@ -23,7 +24,7 @@ import inspect
 
 import numpy as np
 
-from . import _validation, controller, dynamics, wind
+from . import _validation, controller, dynamics, sensors, wind
 from .cluster import ClusterKinematics, _numba
 from .cluster import base as cluster_base
 
@@ -32,7 +33,8 @@ SHARED = (
     _validation.wrap_angle, cluster_base.angle_difference, controller.eq8_rates,
     dynamics.half_angle, dynamics.sincos, dynamics.yaw_to_body, dynamics.to_body,
     dynamics.clip_unit,
-    dynamics.substep_channels, wind.filter_step, wind.gust_velocity,
+    dynamics.substep_channels, dynamics.substep_drones, wind.filter_step, wind.gust_velocity,
+    sensors.rate_estimates,
 )  # fmt: skip
 
 _PERIOD_LOOP = """
@@ -86,24 +88,9 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
         for b in range(B):
             for i in range(n):
                 wind[b, i] = wind_mean
-    for b in range(B):
-        for i in range(n):
-            px, py, pz, y = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], yaw[b, i]
-            vx, vy, vz, r = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2], rate[b, i]
-            for _ in range(substeps):
-                c, s = half_angle(np.tan(0.5 * y))
-                px, py, pz, y, vx, vy, vz, r = substep_channels(
-                    c, s, px, py, pz, y, vx, vy, vz, r, u[b, i, 0], u[b, i, 1], u[b, i, 2],
-                    u[b, i, 3], wind[b, i, 0], wind[b, i, 1], wind[b, i, 2], k,
-                )
-            new_pos[b, i, 0], new_pos[b, i, 1], new_pos[b, i, 2] = px, py, pz
-            new_vel[b, i, 0], new_vel[b, i, 1], new_vel[b, i, 2] = vx, vy, vz
-            new_yaw[b, i] = y
-            new_rate[b, i] = r
-            # The onboard estimates: true rates plus this period's sensor noise.
-            for j in range(3):
-                vel_out[b, i, j] = new_vel[b, i, j] + rate_noise[b, i, j]
-            rate_out[b, i] = r + rate_noise[b, i, 3]
+    substep_drones(pos, yaw, vel, rate, u, wind, k, substeps, new_pos, new_yaw, new_vel,
+                   new_rate)
+    vel_out[:], rate_out[:] = rate_estimates(new_vel, new_rate, rate_noise)
     new_yaw[:] = wrap_angle(new_yaw)
     for b in range(B):  # the true pose after the period, for the truth the task judges
         for i in range(n):

@@ -103,6 +103,14 @@ class Measurement:
         )
 
 
+def rate_estimates(vel, yaw_rate, noise):
+    """The onboard estimates ``(vel, yaw_rate)``: the true rates plus :meth:`Sensors.rate_noise`.
+
+    On NumPy arrays and, compiled, in the numba backend's control period (:mod:`an_envs.flight`).
+    """
+    return vel + noise[..., :3], yaw_rate + noise[..., 3]
+
+
 class Sensors:
     """Draws measurements for a batch; every draw comes from the generator passed in."""
 

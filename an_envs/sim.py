@@ -21,7 +21,7 @@ from .cluster import ClusterKinematics, Prism, Tetrahedron
 from .controller import ClusterController, ControllerConfig
 from .dynamics import DroneState, VehicleModel, VehicleParams
 from .fields import Field, as_field, default_sensor_sigma
-from .sensors import Measurement, SensorConfig, Sensors
+from .sensors import Measurement, SensorConfig, Sensors, rate_estimates
 from .wind import WindConfig, WindField
 
 
@@ -317,7 +317,7 @@ class ClusterSim:
     def _batched(self, name: str, value: np.ndarray, dim: int) -> np.ndarray:
         want = (self.batch_size, dim)
         if isinstance(value, np.ndarray) and value.shape == want and value.dtype == np.float64:
-            check_finite(name, value)  # the engine's own (B, dim) arrays: no conversion needed
+            check_finite(name, value)  # already (B, dim) float64: no conversion needed
             return value
         return np.broadcast_to(as_array(name, value, (dim,)), want)
 
@@ -351,9 +351,9 @@ class ClusterSim:
         """
         B, n = self.batch_size, self.n
         if measured_rates is None:
-            rate_noise = self.sensors.rate_noise(self.rng, (B, n))
-            vel = state.vel + rate_noise[..., :3]
-            yaw_rate = state.yaw_rate + rate_noise[..., 3]
+            vel, yaw_rate = rate_estimates(
+                state.vel, state.yaw_rate, self.sensors.rate_noise(self.rng, (B, n))
+            )
         else:
             vel, yaw_rate = measured_rates
         if prev is None:

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from .._validation import all_finite
+from ..dynamics import clip_unit
 from .engine import TaskEngine
 from .spaces import action_space, observation_space
 from .viewer import Renderer
@@ -137,8 +138,7 @@ class ClusterEnv(gym.Env):
         bad = () if all_finite(a) else np.flatnonzero(~np.isfinite(a))
         if len(bad):
             raise ValueError(f"action has a non-finite entry {a[bad[0]]!r} at index {bad[0]}")
-        clipped = np.minimum(np.maximum(a[None], -1.0), 1.0)
-        obs, reward, terminated, truncated, info = self.engine.step_clipped(clipped)
+        obs, reward, terminated, truncated, info = self.engine.step_clipped(clip_unit(a[None]))
         self._renderer.on_step(self.engine)
         return _first(obs), float(reward[0]), bool(terminated[0]), bool(truncated[0]), _first(info)
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from .._validation import as_array, check_finite, choice
 from ..controller import ControllerConfig
-from ..dynamics import VehicleParams
+from ..dynamics import VehicleParams, clip_unit
 from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma
 from ..gradient import gradient_unchecked
 from ..sensors import SensorConfig
@@ -220,7 +220,7 @@ class TaskEngine:
         if a.shape != want:
             raise ValueError(f"{name} must have shape {want}, got {a.shape}")
         check_finite(name, a)
-        return np.minimum(np.maximum(a, -1.0), 1.0)
+        return clip_unit(a)
 
     def setpoint(self, action: np.ndarray):
         """``(ClusterSetpoint or None, robot_velocity or None)`` for clipped actions (B, A)."""
