@@ -72,3 +72,19 @@ def test_markdown_report_lists_the_targets(report):
 def test_compare_vmas_without_the_extra_is_a_clear_error(capsys):
     assert main(["bench", "--quick", "--compare", "vmas"]) == 2
     assert "pip install 'an-envs[bench]'" in capsys.readouterr().err
+
+
+def test_step_breakdown_times_every_engine_stage():
+    """examples/step_breakdown.py wraps the stages the engine really calls each step: every
+    stage is timed (a renamed stage would fail here), and they add up to less than the step."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "step_breakdown.py"
+    spec = importlib.util.spec_from_file_location("step_breakdown", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = module.breakdown("SourceSeeking", "numpy", 300)
+    stages = ["simulator", "refresh", "truth", "reward", "info", "observation"]
+    assert all(out[s] > 0.0 for s in stages)
+    assert sum(out[s] for s in stages) < out["whole step"]
