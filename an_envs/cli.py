@@ -53,8 +53,11 @@ def _reproduce(args) -> int:
 
     out = Path(args.out)
     report = reproduce(out, seeds=args.seeds, quick=args.quick, workers=args.workers)
-    checks = report["checks"]
-    print(f"{sum(c['passed'] for c in checks)} of {len(checks)} checks pass; "
+    paper = [c for c in report["checks"] if not c["departure"]]
+    departures = [c for c in report["checks"] if c["departure"]]
+    extra = (f" (documented departures: {sum(c['passed'] for c in departures)} of "
+             f"{len(departures)})" if departures else "")  # fmt: skip
+    print(f"{sum(c['passed'] for c in paper)} of {len(paper)} checks pass{extra}; "
           f"report: {out / 'report.md'}")  # fmt: skip
     return 0
 

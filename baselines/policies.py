@@ -168,6 +168,10 @@ class PlumeState(IntEnum):
     DONE = 4
 
 
+#: Readings of Transition B (eq 36), docs/paper-notes.md.
+TRANSITION_B_READINGS = ("read", "printed")
+
+
 class PlumeFollowingPolicy(ScriptedPolicy):
     """Fig. 23's mission: locate (eq 23 with x negated), follow (eqs 23-26), reacquire (eq 28).
 
@@ -181,7 +185,9 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     24 as printed (``"paper"``) or with relative differences (``"normalised"``, see
     :func:`baselines.primitives.plume_rotation`). Eq 24 never commands pitch beyond
     ``pitch_limit`` (60 degrees; None for none): at +-90 degrees B20's roll-pitch-yaw angles lock,
-    and the prism's formation control falls apart there.
+    and the prism's formation control falls apart there. ``transition_b="printed"`` fires B by
+    eq 36 as printed, ``max(s2, s4, s6, s8) - s1 >= s_term``, checked before C1 so that it can
+    fire at all (C1 takes any prominence <= 0); the default ``"read"`` is the reading above.
     """
 
     TABLE = {
@@ -194,11 +200,16 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     def __init__(self, layout, dt, rot_speed: float, s_prom=20.0, s_term=2.0,
                  delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5, speed=5.0,
                  K_pos_hold=0.2, rotation_law="paper", pitch_limit=DEG60,
-                 **_) -> None:  # fmt: skip
+                 transition_b="read", **_) -> None:  # fmt: skip
         super().__init__(layout, dt, 5)
         if rotation_law not in P.ROTATION_LAWS:
             raise ValueError(f"rotation_law must be one of {P.ROTATION_LAWS}, got {rotation_law!r}")
         self.rotation_law = rotation_law
+        if transition_b not in TRANSITION_B_READINGS:
+            raise ValueError(
+                f"transition_b must be one of {TRANSITION_B_READINGS}, got {transition_b!r}"
+            )
+        self.transition_b = transition_b
         self.rot_speed, self.speed = float(rot_speed), float(speed)
         self.K_pos_hold = float(K_pos_hold)
         if pitch_limit is not None and not 0.0 < pitch_limit < np.pi / 2:
@@ -233,8 +244,12 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         m = self.machine
         m.fire("A1: plume acquired (eqs 27, 29-31)",
                (diff < self.delta_threshold) & (prom > self.s_prom) & aligned, t)  # fmt: skip
-        centred = diff < self.delta_threshold  # still straddling: a low prominence is the plume's
-        ended = m.fire("B: plume ended (eq 36)", (prom > 0) & (prom < self.s_term) & centred, t)
+        if self.transition_b == "printed":  # before C1, which would take it to State 3 first
+            ended = m.fire("B: plume ended (eq 36)", prom <= -self.s_term, t)
+        else:
+            # Still straddling, so a low prominence is the plume's, not an offset's.
+            centred = diff < self.delta_threshold
+            ended = m.fire("B: plume ended (eq 36)", (prom > 0) & (prom < self.s_term) & centred, t)
         lost = m.fire("C1: plume lost (eq 34)", (prom <= 0) & ~ended, t)
         self.hold[lost | ended] = att[lost | ended]
         self.hold_position[ended] = sensed["position"][ended]

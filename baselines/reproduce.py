@@ -2,13 +2,15 @@
 
 Each check states the paper's value, ours (mean and sd over seeds), a tolerance and pass or fail.
 The formation checks use the paper's own acceptance band, 0.5-2 times the 1.8 m GPS sigma.
+Scenarios that fly a documented departure from the paper as printed (:data:`DEPARTURES`) are
+checked against the same figures in a table of their own, not counted with the paper's.
 """
 
 from __future__ import annotations
 
 import json
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +22,12 @@ from .runner import fly, write_outputs
 GPS_SIGMA = 1.8
 BAND = (0.5 * GPS_SIGMA, 2.0 * GPS_SIGMA)
 QUICK = ("seek-static-1", "iso-nav-B")
+#: Shipped scenarios that fly a documented departure (docs/paper-notes.md), and the paper
+#: scenario whose figures they are checked against.
+DEPARTURES = {
+    "seek-static-4-vertical-x2": "seek-static-4",  # App. A's vertical input gain doubled
+    "seek-moving-vertical-x2": "seek-moving",
+}
 
 
 @dataclass
@@ -32,6 +40,7 @@ class Check:
     ours: str
     tolerance: str
     passed: bool
+    departure: str = ""  # the departure's scenario, or "" for the paper as printed
 
 
 def _stat(values) -> tuple[float, float]:
@@ -133,6 +142,10 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             in_band = all(BAND[0] <= v <= BAND[1] for v in rms)
             checks.append(Check("VI.D", f"{name}: mean length RMS (m)", "about 3", _fmt(rms),
                                 "within 0.9-3.6 m", in_band))  # fmt: skip
+    for variant, base in DEPARTURES.items():
+        if variant in results:
+            flown = build_checks({base: results[variant]})
+            checks += [replace(c, departure=variant) for c in flown]
     return checks
 
 
@@ -197,19 +210,36 @@ def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = T
     return report
 
 
+def _table(checks: list[Check], first: str) -> list[str]:
+    lines = [f"| {first} | quantity | paper | ours (mean +- sd) | tolerance | result |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for c in checks:
+        verdict = "pass" if c.passed else "**fail**"
+        lines.append(f"| {c.departure or c.section} | {c.quantity} | {c.paper} | {c.ours} | "
+                     f"{c.tolerance} | {verdict} |")  # fmt: skip
+    return lines
+
+
 def _markdown(checks: list[Check], seeds: int, quick: bool) -> str:
-    passed = sum(c.passed for c in checks)
+    paper = [c for c in checks if not c.departure]
+    departures = [c for c in checks if c.departure]
     lines = [
         "# Reproduction report",
         "",
         f"Seeds per scenario: {seeds}{' (quick mode)' if quick else ''}. "
-        f"{passed} of {len(checks)} checks pass.",
+        f"{sum(c.passed for c in paper)} of {len(paper)} checks pass.",
         "",
-        "| section | quantity | paper | ours (mean +- sd) | tolerance | result |",
-        "|---|---|---|---|---|---|",
+        *_table(paper, "section"),
     ]
-    for c in checks:
-        verdict = "pass" if c.passed else "**fail**"
-        lines.append(f"| {c.section} | {c.quantity} | {c.paper} | {c.ours} | {c.tolerance} | "
-                     f"{verdict} |")  # fmt: skip
+    if departures:
+        lines += [
+            "",
+            "## Documented departures from the paper as printed",
+            "",
+            "The same figures, flown with an option that `docs/paper-notes.md` argues the paper's "
+            f"results imply. {sum(c.passed for c in departures)} of {len(departures)} checks pass; "
+            "they are not counted above.",
+            "",
+            *_table(departures, "scenario"),
+        ]
     return "\n".join(lines) + "\n"

@@ -128,6 +128,9 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         out["time_plume_acquired_s"] = acquired[0] if acquired else None
         out["time_plume_end_s"] = ended[0] if ended else None
         out["reacquisitions"] = sum(1 for r in log if r.target == "REACQUIRE")
+        # The env's own judge, on ground truth: eq 36 as read, after min_follow outward.
+        out["time_success_s"] = success_t
+        out["outward_progress_m"] = float(info["outward_progress"])
     return out
 
 

@@ -106,6 +106,30 @@ def test_plume_state_machine_transitions_on_crafted_readings():
     assert causes == ["A1", "C1", "C2", "B"]
 
 
+def test_plume_transition_b_as_printed_ends_on_a_deep_loss_and_reacquires_a_shallow_one():
+    env = gym.make("an_envs/PlumeFollowing-v0")
+    pol = baselines.for_env(env, policy_kwargs={"transition_b": "printed"})
+    layout = pol.layout
+    obs = np.zeros(layout.size, np.float32)
+
+    def step(s1):
+        s = np.full(9, 50.0)
+        s[0] = s1
+        s[[2, 4, 6, 8]] -= 4.0  # the front reads lower: aligned downstream
+        o = obs.copy()
+        o[layout.slices["readings"]] = s / layout.reading_scale
+        pol.predict(o)
+        return PlumeState(pol.machine.state[0])
+
+    assert step(80.0) == PlumeState.FOLLOW_OUTWARD  # A1
+    assert step(51.0) == PlumeState.FOLLOW_OUTWARD  # faint is not the end as printed
+    assert step(49.0) == PlumeState.REACQUIRE  # 1 below the ring: C1 (eq 34)
+    assert step(80.0) == PlumeState.FOLLOW_OUTWARD  # C2
+    assert step(47.0) == PlumeState.DONE  # 3 below the ring >= s_term = 2: eq 36 as printed
+    with pytest.raises(ValueError, match="transition_b"):
+        baselines.for_env(env, policy_kwargs={"transition_b": "backwards"})
+
+
 def test_mapping_state_machine_runs_transition_a_then_c():
     env = gym.make("an_envs/IsosurfaceMapping-v0")
     pol = baselines.for_env(env)

@@ -138,3 +138,23 @@ def test_line_plume_rejects_bad_shapes():
         fields.LinePlume(width=-1.0)
     with pytest.raises(ValueError, match="taper"):
         fields.LinePlume(length=100.0, taper=200.0)
+
+
+def test_the_prisms_ring_sees_d1_plumes_rise_outward_below_a_peak():
+    """docs/paper-notes.md: one arm off the axis, D1's value rises with altitude up to z = 93 m
+    (plume_1, 35 m) or 73 m (plume_2, 25 m), so eq 23's ring-only descent leads inward below it.
+    """
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "plume_ring_profile.py"
+    spec = importlib.util.spec_from_file_location("plume_ring_profile", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    z = np.linspace(0.0, 400.0, 401)
+    for name, arm, peak in (("plume_1", 35.0, 93.0), ("plume_2", 25.0, 73.0)):
+        on, off = example.ring_profile(name, arm, z)
+        assert abs(z[np.argmax(off)] - peak) <= 1.0
+        assert np.all(np.diff(on) < 0)  # the axis itself falls outward all the way
+        below, above = z < peak - 1.0, z > peak + 1.0
+        assert np.all(np.diff(off[below]) > 0) and np.all(np.diff(off[above]) < 0)

@@ -112,3 +112,33 @@ def test_plume_success_needs_straddled_acquisition_then_following_to_a_faint_pro
     assert not task.evaluate(truth_with(lost, on_axis(100.0)), prev, 0.1)[2][0]
     assert not task.evaluate(truth_with(faint, (60.0, 28.0, 95.0)), prev, 0.1)[2][0]  # off axis
     assert task.evaluate(truth_with(faint, on_axis(100.0)), prev, 0.1)[2][0]
+
+
+def test_plume_success_counts_only_progress_outward_along_the_axis():
+    # The old judge counted distance from the acquisition point, so a cluster that followed the
+    # plume back toward its source "succeeded" (plume-1-3 did, 60 m inward of where it acquired).
+    task = PlumeFollowing()
+    task.bind(paper_field("plume_1"), 1)
+    ring = [10.0] * 9
+    strong, faint = [40.0] + ring[1:], [11.0] + ring[1:]
+
+    def on_axis(z):
+        return (0.0, float(np.exp(0.035 * z)), z)
+
+    prev = truth_with(strong, on_axis(100.0))
+    task.evaluate(prev, prev, 0.1)
+    assert task.acquired[0]
+    for z in np.arange(95.0, 39.0, -5.0):  # 60 m back down the axis, straddling all the way
+        now = truth_with(faint, on_axis(z))
+        assert not task.evaluate(now, prev, 0.1)[2][0]
+        prev = now
+    assert task.progress[0] < -50.0
+    for z in np.arange(45.0, 161.0, 5.0):  # out again, past the acquisition point by 50 m
+        now = truth_with(faint, on_axis(z))
+        success = task.evaluate(now, prev, 0.1)[2][0]
+        prev = now
+        if success:
+            break
+    assert success and z > 100.0 + 20.0  # beyond the acquisition point (the axis bends in y)
+    _, info, _, _ = task.evaluate(now, prev, 0.1)
+    assert info["outward_progress"][0] == task.progress[0]

@@ -212,3 +212,43 @@ def test_a_vehicle_table_reaches_the_simulator(tmp_path):
     assert default.unwrapped.engine.sim.vehicle_params.ku[2] == 6.63
     with pytest.raises(ValueError, match="unknown VehicleParams field"):
         gym.make("an_envs/SourceSeeking-v0", vehicle={"wings": 2})
+
+
+def test_plume_run_reports_the_policys_transitions_and_the_envs_judge():
+    import dataclasses
+
+    from baselines.runner import fly
+
+    scenario = dataclasses.replace(load_scenario("plume-2"), duration=100.0)
+    metrics, traj = fly(scenario, seed=0)
+    for key in ("transitions", "time_plume_acquired_s", "time_plume_end_s", "reacquisitions",
+                "time_success_s", "outward_progress_m"):  # fmt: skip
+        assert key in metrics
+    first = metrics["transitions"][0]
+    assert (first["from"], first["to"]) == ("LOCATE_PLUME", "FOLLOW_OUTWARD")
+    assert metrics["time_plume_acquired_s"] == first["t"]
+    assert np.diff(traj["state"]).any()  # the recorded state follows the machine
+    assert metrics["success"] == (metrics["time_success_s"] is not None)
+    if metrics["success"]:  # the judge needs min_follow = 50 m outward
+        assert metrics["outward_progress_m"] >= 50.0
+
+
+def test_report_checks_documented_departures_apart_from_the_paper():
+    from baselines.reproduce import DEPARTURES, _markdown, build_checks
+
+    assert set(DEPARTURES) <= set(SCENARIO_NAMES)
+    fast = load_scenario("seek-static-4-vertical-x2")
+    assert fast.env_kwargs["vehicle"]["ku"][2] == 2 * 6.63  # App. A's Ku_z doubled
+    good = {"success": True, "heading_error_rms_rad": 0.30, "time_to_source_s": 520.0,
+            "formation_rms_m": {"L12": 3.0, "L13": 3.0, "LB4": 1.0}}  # fmt: skip
+    bad = {**good, "heading_error_rms_rad": 0.47}
+    checks = build_checks({"seek-static-4": [bad], "seek-static-4-vertical-x2": [good]})
+    paper = [c for c in checks if not c.departure]
+    apart = [c for c in checks if c.departure == "seek-static-4-vertical-x2"]
+    assert len(paper) == len(apart) and len(paper) + len(apart) == len(checks)
+    heading = "trial IV heading error RMS (rad)"
+    assert not next(c for c in paper if c.quantity == heading).passed
+    assert next(c for c in apart if c.quantity == heading).passed
+    text = _markdown(checks, 1, False)
+    assert f"{sum(c.passed for c in paper)} of {len(paper)} checks pass." in text
+    assert "## Documented departures" in text and "| seek-static-4-vertical-x2 |" in text

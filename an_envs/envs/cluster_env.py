@@ -234,7 +234,9 @@ PlumeFollowingEnv = _task_class(
         its source, at 5 m/s and 5 deg/s (Sec. VI, Table XI).""",
     task_args="    | ``s_prom``, ``s_term`` | 20, 2 | prominence thresholds, start and end (eqs 27, 36) |\n"
     "    | ``delta_threshold``, ``psi_threshold`` | 10, 15 deg | eqs 29, 30 |\n"
-    "    | ``K_rot_hold`` | 0.5 | eq 28 gain (for scripted policies) |\n",
+    "    | ``K_rot_hold`` | 0.5 | eq 28 gain (for scripted policies) |\n"
+    "    | ``centre_tolerance``, ``min_follow`` | 17.5, 50 m | success: robot 1 this near the "
+    "true axis, after moving this far outward along it since acquisition |\n",
     cluster_action="the cluster's velocity (X_C, Y_C, Z_C) and its pitch and yaw rates, 5 entries "
     "(Q' of Sec. VI.B)",
     rewards="        Before the plume is acquired (prominence > s_prom, eq 27): decrease of the "

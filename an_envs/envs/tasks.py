@@ -309,9 +309,11 @@ class PlumeFollowing(Task):
 
     The env judges on ground truth. The plume is *acquired* when robot 1 straddles it (within
     ``centre_tolerance`` of the true plume axis, measured perpendicular to it) with prominence
-    (eq 27) above ``s_prom``. Success comes later, still straddling, at least ``min_follow`` from
-    the acquisition point, with the prominence positive but below ``s_term`` (Transition B, eq 36
-    as read in docs/paper-notes.md). Sweeping across the plume never counts.
+    (eq 27) above ``s_prom``. Success comes later, still straddling, once the cluster has moved
+    at least ``min_follow`` *outward* along the axis since then (its displacement along the
+    axis's outward tangent, summed over the steps it straddled), with the prominence positive but
+    below ``s_term`` (Transition B, eq 36 as read in docs/paper-notes.md). Sweeping across the
+    plume, or following it back toward its source, never counts.
     """
 
     name = "PlumeFollowing"
@@ -338,7 +340,7 @@ class PlumeFollowing(Task):
         super().bind(field, batch)
         self.plume = field if isinstance(field, LinePlume) else _single_plume(field)
         self.acquired = np.zeros(batch, bool)
-        self.acquired_at = np.zeros((batch, 3))
+        self.progress = np.zeros(batch)  # outward along the axis since acquisition, m
         self._last_offset = None
 
     def start_box(self):
@@ -358,6 +360,7 @@ class PlumeFollowing(Task):
 
     def reset(self, mask, truth):
         self.acquired[mask] = False
+        self.progress[mask] = 0.0
 
     def evaluate(self, truth, prev, dt):
         prom = plume_prominence(truth.readings)
@@ -367,16 +370,23 @@ class PlumeFollowing(Task):
         newly = ~self.acquired & centred & (prom > self.s_prom)
         if newly.any():
             self.acquired |= newly
-            self.acquired_at[newly] = truth.point[newly]
+            self.progress[newly] = 0.0
         step = self.speed * dt
         approach = (r_prev - r) / step
-        outward = np.add.reduce((truth.point - prev.point) * tangent, axis=-1) / step
-        follow = np.where(centred & (prom > 0), outward, -0.1)
-        followed = norm(truth.point - self.acquired_at) >= self.min_follow
+        moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
+        straddling = centred & (prom > 0)
+        self.progress += np.where(self.acquired & straddling, moved, 0.0)
+        follow = np.where(straddling, moved / step, -0.1)
+        followed = self.progress >= self.min_follow
         success = self.acquired & centred & followed & (prom > 0) & (prom < self.s_term)
         reward = (np.where(self.acquired, follow, approach) + 2.0 * newly
                   + SUCCESS_BONUS * success)  # fmt: skip
-        info = {"prominence": prom, "distance_to_axis": r, "acquired": self.acquired.astype(float)}
+        info = {
+            "prominence": prom,
+            "distance_to_axis": r,
+            "acquired": self.acquired.astype(float),
+            "outward_progress": self.progress.copy(),
+        }
         return reward, info, success, np.where(success, 2, np.where(self.acquired, 1, 0))
 
 

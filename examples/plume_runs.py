@@ -1,0 +1,89 @@
+"""Fig. 23's plume mission on the paper's scenarios, judged by the policy's own state machine.
+
+    python examples/plume_runs.py [--scenarios plume-1-1 ...] [--seeds 0 1 2]
+                                  [--transition-b read|printed] [--workers 2]
+
+The env's own judge (ground truth) is switched off (``min_follow`` beyond reach), so each run
+lasts until the scripted policy's Transition B or the scenario's time limit. For each run it
+prints Transition A1's and B's times, the number of transitions, and how far the cluster point
+moved along the true plume axis's outward tangent in each of States 1, 2 and 3 (negative:
+toward the source), then where it ended: its altitude and its distance from the axis.
+docs/paper-notes.md quotes these tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+
+import gymnasium as gym
+import numpy as np
+
+import an_envs  # noqa: F401  (registers the envs)
+from an_envs.scenarios import load_scenario
+from baselines import PlumeState, for_env
+
+SCENARIOS = ("plume-1-1", "plume-1-2", "plume-1-3", "plume-1-4", "plume-2")
+
+
+def fly(name: str, seed: int, transition_b: str) -> dict:
+    """One run; the outward displacement per state, in m, and the policy's transition times."""
+    scenario = load_scenario(name)
+    kwargs = {**scenario.env_kwargs, "min_follow": 1e9}
+    env = gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps, **kwargs)
+    engine = env.unwrapped.engine
+    obs, _ = env.reset(seed=seed)
+    policy = for_env(env, policy_kwargs={"transition_b": transition_b})
+    plume = engine.task.plume
+    outward = {state: 0.0 for state in PlumeState}
+    prev = engine.truth.point.copy()
+    done = False
+    while not done:
+        action, _ = policy.predict(obs)
+        state = PlumeState(policy.machine.state[0])
+        obs, _, terminated, truncated, _ = env.step(action)
+        point = engine.truth.point
+        _, tangent = plume.axis_offset(point, 0.0)
+        outward[state] += float(np.sum((point - prev) * tangent))
+        prev = point.copy()
+        done = terminated or truncated or policy.machine.state[0] == PlumeState.DONE
+    offset, _ = plume.axis_offset(prev, 0.0)
+    log = policy.machine.log
+    a1 = [r.t for r in log if r.cause.startswith("A1")]
+    b = [r.t for r in log if r.cause.startswith("B")]
+    return {
+        "scenario": name, "seed": seed, "A1": a1[0] if a1 else None, "B": b[0] if b else None,
+        "transitions": len(log), "outward": outward, "z": float(prev[0, 2]),
+        "offset": float(offset[0]),
+    }  # fmt: skip
+
+
+def _row(r: dict) -> str:
+    def t(v):
+        return "-" if v is None else f"{v:.0f}"
+
+    moved = " / ".join(f"{r['outward'][s]:+.0f}" for s in PlumeState if s != PlumeState.DONE)
+    return (f"| {r['scenario']} | {r['seed']} | {t(r['A1'])} | {t(r['B'])} | {r['transitions']} "
+            f"| {moved} | {r['z']:.0f} | {r['offset']:.0f} |")  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--transition-b", default="read", choices=("read", "printed"))
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args(argv)
+    jobs = [(n, s, args.transition_b) for n in args.scenarios for s in args.seeds]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        rows = list(pool.map(fly, *zip(*jobs)))
+    print(f"transition_b = {args.transition_b!r}")
+    print("| scenario | seed | A1 (s) | B (s) | transitions | outward in States 1 / 2 / 3 (m) "
+          "| final z (m) | off the axis (m) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(_row(r))
+
+
+if __name__ == "__main__":
+    main()
