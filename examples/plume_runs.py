@@ -2,12 +2,16 @@
 
     python examples/plume_runs.py [--scenarios plume-1-1 ...] [--seeds 0 1 2]
                                   [--transition-b read|printed] [--workers 2]
+    python examples/plume_runs.py --scenarios plume-1-3 --seeds 4 --samples 120 160
 
 The env's own judge (ground truth) is switched off (``min_follow`` beyond reach), so each run
 lasts until the scripted policy's Transition B or the scenario's time limit. For each run it
 prints Transition A1's and B's times, the number of transitions, and how far the cluster point
 moved along the true plume axis's outward tangent in each of States 1, 2 and 3 (negative:
 toward the source), then where it ended: its altitude and its distance from the axis.
+``--samples T0 T1`` instead prints every 1 Hz sample of each run between T0 and T1 seconds: the
+policy's state, eq 27's prominence measured and true, eq 29's differentials (along the prism,
+and the magnitude of the two across it), robot 1's distance from the true axis and its altitude.
 docs/paper-notes.md quotes these tables.
 """
 
@@ -20,14 +24,19 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the envs)
+from an_envs.missions import plume_prominence
 from an_envs.scenarios import load_scenario
 from baselines import PlumeState, for_env
+from baselines.primitives import plume_differentials
 
 SCENARIOS = ("plume-1-1", "plume-1-2", "plume-1-3", "plume-1-4", "plume-2")
 
 
-def fly(name: str, seed: int, transition_b: str) -> dict:
-    """One run; the outward displacement per state, in m, and the policy's transition times."""
+def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) -> dict:
+    """One run; the outward displacement per state, in m, and the policy's transition times.
+
+    With ``window = (t0, t1)`` the result also lists the samples taken in it (``"samples"``).
+    """
     scenario = load_scenario(name)
     kwargs = {**scenario.env_kwargs, "min_follow": 1e9}
     env = gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps, **kwargs)
@@ -37,6 +46,7 @@ def fly(name: str, seed: int, transition_b: str) -> dict:
     plume = engine.task.plume
     outward = {state: 0.0 for state in PlumeState}
     prev = engine.truth.point.copy()
+    samples = []
     done = False
     while not done:
         action, _ = policy.predict(obs)
@@ -46,6 +56,23 @@ def fly(name: str, seed: int, transition_b: str) -> dict:
         _, tangent = plume.axis_offset(point, 0.0)
         outward[state] += float(np.sum((point - prev) * tangent))
         prev = point.copy()
+        t = float(engine.truth.t[0])
+        if window is not None and window[0] <= t <= window[1] and engine.sim.sampled[0]:
+            readings = engine.sim.measurement.reading
+            d = plume_differentials(readings)[0]
+            off, _ = plume.axis_offset(point, 0.0)
+            prominence = plume_prominence(readings)[0], plume_prominence(engine.truth.readings)[0]
+            samples.append(
+                (
+                    t,
+                    int(policy.machine.state[0]),
+                    *map(float, prominence),
+                    float(d[0]),
+                    float(np.hypot(d[1], d[2])),
+                    float(off[0]),
+                    float(point[0, 2]),
+                )
+            )
         done = terminated or truncated or policy.machine.state[0] == PlumeState.DONE
     offset, _ = plume.axis_offset(prev, 0.0)
     log = policy.machine.log
@@ -54,7 +81,7 @@ def fly(name: str, seed: int, transition_b: str) -> dict:
     return {
         "scenario": name, "seed": seed, "A1": a1[0] if a1 else None, "B": b[0] if b else None,
         "transitions": len(log), "outward": outward, "z": float(prev[0, 2]),
-        "offset": float(offset[0]),
+        "offset": float(offset[0]), "samples": samples,
     }  # fmt: skip
 
 
@@ -73,11 +100,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--transition-b", default="read", choices=("read", "printed"))
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--samples", type=float, nargs=2, metavar=("T0", "T1"), default=None)
     args = parser.parse_args(argv)
-    jobs = [(n, s, args.transition_b) for n in args.scenarios for s in args.seeds]
+    window = None if args.samples is None else tuple(args.samples)
+    jobs = [(n, s, args.transition_b, window) for n in args.scenarios for s in args.seeds]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = list(pool.map(fly, *zip(*jobs)))
     print(f"transition_b = {args.transition_b!r}")
+    if window is not None:
+        for r in rows:
+            print(f"{r['scenario']}, seed {r['seed']}")
+            print("| t (s) | state | prominence measured / true | eq 29 along / across "
+                  "| off the axis (m) | z (m) |")  # fmt: skip
+            print("|---|---|---|---|---|---|")
+            for t, st, pm, pt, along, across, off, z in r["samples"]:
+                print(f"| {t:.0f} | {PlumeState(st).name} | {pm:.2f} / {pt:.2f} | "
+                      f"{along:.1f} / {across:.1f} | {off:.1f} | {z:.1f} |")  # fmt: skip
+        return
     print("| scenario | seed | A1 (s) | B (s) | transitions | outward in States 1 / 2 / 3 (m) "
           "| final z (m) | off the axis (m) |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|")
