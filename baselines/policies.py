@@ -177,8 +177,9 @@ class PlumeFollowingPolicy(ScriptedPolicy):
 
     Transitions: A1 needs eq 29 (differentials below ``delta_threshold``), eq 27 (prominence above
     ``s_prom``) and eqs 30-31 (cluster yaw within ``psi_threshold`` of the downstream heading);
-    B is ``0 < prominence < s_term`` while eq 29's differentials are below ``delta_threshold``
-    (eq 36 as read in docs/paper-notes.md); C1 is eq 34, C2 eq 35.
+    B is ``0 < prominence < s_term`` while eq 29's two differentials across the prism (``+Y``
+    minus ``-Y``, ``+Z`` minus ``-Z``) are below ``delta_threshold`` (eq 36 as read in
+    docs/paper-notes.md); C1 is eq 34, C2 eq 35.
     At the end the cluster holds the measured position and attitude it had at Transition B, by
     proportional commands (gain ``K_pos_hold`` in 1/s on position, ``K_rot_hold`` on attitude):
     a zero velocity command alone would let the wind carry it off. ``rotation_law`` selects eq
@@ -237,7 +238,8 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         s, att = sensed["readings"], sensed["attitude"]
         t = self.time
         prom = plume_prominence(s)
-        diff = norm(P.plume_differentials(s))
+        differentials = P.plume_differentials(s)
+        diff = norm(differentials)
         aligned = (
             np.abs(wrap_angle(self.downstream_heading(s, att) - att[:, 2])) < self.psi_threshold
         )
@@ -247,8 +249,9 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         if self.transition_b == "printed":  # before C1, which would take it to State 3 first
             ended = m.fire("B: plume ended (eq 36)", prom <= -self.s_term, t)
         else:
-            # Still straddling, so a low prominence is the plume's, not an offset's.
-            centred = diff < self.delta_threshold
+            # Still straddling, so a low prominence is the plume's, not an offset's. Only the
+            # differentials across the prism say so: the one along it is the plume's own fall.
+            centred = norm(differentials[:, 1:]) < self.delta_threshold
             ended = m.fire("B: plume ended (eq 36)", (prom > 0) & (prom < self.s_term) & centred, t)
         lost = m.fire("C1: plume lost (eq 34)", (prom <= 0) & ~ended, t)
         self.hold[lost | ended] = att[lost | ended]

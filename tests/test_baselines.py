@@ -92,9 +92,10 @@ def test_plume_state_machine_transitions_on_crafted_readings():
     off_centre[[1, 2]] = 70.0  # +Y side 20 above -Y: eq 29's differentials exceed 10
     off_centre[0] = 71.0
     assert step(off_centre) == PlumeState.FOLLOW_OUTWARD  # faint only because off the axis
-    faint = ring.copy()
-    faint[0] = 51.0
-    assert step(faint) == PlumeState.DONE  # B: 0 < prominence < s_term, centred
+    falling = ring.copy()
+    falling[[2, 4, 6, 8]] -= 30.0  # the front plane 30 below the back: the plume's own fall
+    falling[0] = 51.0
+    assert step(falling) == PlumeState.DONE  # B: 0 < prominence < s_term, centred across
     a, _ = pol.predict(obs)
     np.testing.assert_array_equal(a, 0.0)  # where it was at B, as it was: nothing to correct
     moved = obs.copy()
