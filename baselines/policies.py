@@ -229,9 +229,10 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     def _clear(self, mask):
         self.machine.reset(mask)
 
-    def downstream_heading(self, s, attitude) -> np.ndarray:
-        """Eq 31: ``atan2(-D_y, -D_x)`` of eq 29's differentials rotated to the global frame."""
-        d = P.to_global(P.plume_differentials(s), attitude)
+    @staticmethod
+    def downstream_heading(differentials, attitude) -> np.ndarray:
+        """Eq 31: ``atan2(-D_y, -D_x)`` of eq 29's ``differentials`` rotated to the global frame."""
+        d = P.to_global(differentials, attitude)
         return np.arctan2(-d[..., 1], -d[..., 0])
 
     def _act(self, sensed):
@@ -241,7 +242,8 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         differentials = P.plume_differentials(s)
         diff = norm(differentials)
         aligned = (
-            np.abs(wrap_angle(self.downstream_heading(s, att) - att[:, 2])) < self.psi_threshold
+            np.abs(wrap_angle(self.downstream_heading(differentials, att) - att[:, 2]))
+            < self.psi_threshold
         )
         m = self.machine
         m.fire("A1: plume acquired (eqs 27, 29-31)",

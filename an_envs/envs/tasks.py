@@ -368,9 +368,7 @@ class PlumeFollowing(Task):
         r, tangent = self._truth_offset(truth)
         centred = r < self.centre_tolerance
         newly = ~self.acquired & centred & (prom > self.s_prom)
-        if newly.any():
-            self.acquired |= newly
-            self.progress[newly] = 0.0
+        self.acquired |= newly  # progress is 0 until acquired: only acquired rows accumulate
         step = self.speed * dt
         approach = (r_prev - r) / step
         moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
