@@ -248,16 +248,26 @@ class D1Plume(Field):
         The distance is perpendicular to the axis to first order: the horizontal offset at the
         point's altitude, projected off the tangent. Shapes ``(B,)`` and ``(B, 3)``.
         """
-        z = self._clip_z(point[:, 2])
+        if point.shape[0] == 1 and np.size(t) == 1:
+            # One cluster (the single env's judge, every step): the same arithmetic on NumPy
+            # scalars, the same bits, about a third of the cost of (1,) arrays.
+            x, y, z = point[0]
+            r, tx, ty, tz = self._offset_terms(x, y, z, np.reshape(t, -1)[0])
+            return np.array([r]), np.array([[tx, ty, tz]])
+        r, tx, ty, tz = self._offset_terms(point[:, 0], point[:, 1], point[:, 2], t)
+        return r, columns(np.shape(r), tx, ty, tz)
+
+    def _offset_terms(self, x, y, z, t):
+        # axis_offset's distance and tangent components, on numbers or arrays alike.
+        z = self._clip_z(z)
         ax, ay = self._axis_xy(z, t)
-        hx, hy = point[:, 0] - ax, point[:, 1] - ay  # the horizontal offset h = (hx, hy, 0)
+        hx, hy = x - ax, y - ay  # the horizontal offset h = (hx, hy, 0)
         sx, sy = self._axis_slopes(z)
         length = np.sqrt(sx * sx + sy * sy + 1.0)
         tx, ty, tz = sx / length, sy / length, 1.0 / length
         along = hx * tx + hy * ty  # h . tangent
         px, py, pz = hx - along * tx, hy - along * ty, -along * tz
-        tangent = columns(hx.shape, tx, ty, tz)
-        return np.sqrt(px * px + py * py + pz * pz), tangent
+        return np.sqrt(px * px + py * py + pz * pz), tx, ty, tz
 
     def _parts(self, pos, t):
         z = self._clip_z(pos[..., 2])

@@ -119,6 +119,32 @@ def test_line_plume_is_straight_peaks_at_its_source_and_ends():
     np.testing.assert_allclose(tangent, [u, u])
 
 
+@pytest.mark.parametrize("name", ["plume_1", "plume_2"])
+def test_d1_axis_offset_measures_from_the_axis_and_one_row_has_the_batch_bits(name):
+    plume = paper_field(name)
+    rng = np.random.default_rng(2)
+    z = rng.uniform(-20.0, 1200.0, 50)
+    t = rng.uniform(0.0, 600.0, 50)
+    on_axis = np.column_stack([plume.axis(z, t), z])
+    dist, tangent = plume.axis_offset(on_axis, t)
+    np.testing.assert_allclose(dist, 0.0, atol=1e-9)
+    np.testing.assert_allclose(tangent, plume.axis_tangent(z), rtol=1e-15)
+    # Off the axis by 7 m along a direction perpendicular to the tangent: 7 m, to first order.
+    side = np.cross(tangent, [0.0, 0.0, 1.0]) + np.cross(tangent, [1.0, 0.0, 0.0]) * 1e-3
+    side /= np.linalg.norm(side, axis=-1, keepdims=True)
+    off, _ = plume.axis_offset(on_axis + 7.0 * side, t)
+    np.testing.assert_allclose(off, 7.0, rtol=1e-3)
+    # One cluster (the single env's judge) takes a scalar path; it must give the batch's bits.
+    points = on_axis + rng.normal(0.0, 30.0, on_axis.shape)
+    dist, tangent = plume.axis_offset(points, t)
+    for i in range(len(z)):
+        for ti in (t[i : i + 1], float(t[i])):
+            d1, t1 = plume.axis_offset(points[i : i + 1], ti)
+            assert d1.shape == (1,) and t1.shape == (1, 3)
+            assert d1.tobytes() == dist[i : i + 1].tobytes()
+            assert t1.tobytes() == tangent[i : i + 1].tobytes()
+
+
 def test_line_plume_gradient_matches_central_differences():
     plume = fields.LinePlume(source=(0.0, 0.0, 60.0), direction=(1.0, 0.5, 0.2), length=400.0,
                              taper=150.0)  # fmt: skip

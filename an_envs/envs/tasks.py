@@ -367,25 +367,25 @@ class PlumeFollowing(Task):
         r_prev, _ = self._truth_offset(prev)
         r, tangent = self._truth_offset(truth)
         centred = r < self.centre_tolerance
-        newly = ~self.acquired & centred & (prom > self.s_prom)
-        self.acquired |= newly  # progress is 0 until acquired: only acquired rows accumulate
+        newly = (prom > self.s_prom) & centred & ~self.acquired
+        acquired = self.acquired
+        acquired |= newly  # progress is 0 until acquired: only acquired rows accumulate
         step = self.speed * dt
-        approach = (r_prev - r) / step
         moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
         straddling = centred & (prom > 0)
-        self.progress += np.where(self.acquired & straddling, moved, 0.0)
+        counted = acquired & straddling
+        np.add(self.progress, moved, out=self.progress, where=counted)
+        success = counted & (prom < self.s_term) & (self.progress >= self.min_follow)
         follow = np.where(straddling, moved / step, -0.1)
-        followed = self.progress >= self.min_follow
-        success = self.acquired & centred & followed & (prom > 0) & (prom < self.s_term)
-        reward = (np.where(self.acquired, follow, approach) + 2.0 * newly
+        reward = (np.where(acquired, follow, (r_prev - r) / step) + 2.0 * newly
                   + SUCCESS_BONUS * success)  # fmt: skip
         info = {
             "prominence": prom,
             "distance_to_axis": r,
-            "acquired": self.acquired.astype(float),
+            "acquired": acquired.astype(float),
             "outward_progress": self.progress.copy(),
         }
-        return reward, info, success, np.where(success, 2, np.where(self.acquired, 1, 0))
+        return reward, info, success, np.add(acquired, success, dtype=int)  # 0, 1 or 2
 
 
 TASKS = {
