@@ -307,24 +307,23 @@ class VehicleModel:
             return self._step_compiled(state, u_body, wind, substeps)
         if state.pos.shape[0] == 1:
             return self._step_one(state, u_body, wind, substeps)
-        for _ in range(substeps):
-            state = self._step_batch(state, u_body, wind)
-        return state
+        return self._step_batch(state, u_body, wind, substeps)
 
-    def _step_batch(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray) -> DroneState:
-        c, s = sincos(state.yaw)
-        pos, vel = state.pos, state.vel
-        out = substep_channels(
-            c, s, pos[..., 0], pos[..., 1], pos[..., 2], state.yaw,
-            vel[..., 0], vel[..., 1], vel[..., 2], state.yaw_rate,
-            u_body[..., 0], u_body[..., 1], u_body[..., 2], u_body[..., 3],
-            wind[..., 0], wind[..., 1], wind[..., 2], self.constants,
-        )  # fmt: skip
-        new_pos, new_vel = np.empty_like(pos), np.empty_like(vel)
-        for i in range(3):
-            new_pos[..., i] = out[i]
-            new_vel[..., i] = out[4 + i]
-        return DroneState(pos=new_pos, yaw=out[3], vel=new_vel, yaw_rate=out[7])
+    def _step_batch(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray,
+                    substeps: int) -> DroneState:  # fmt: skip
+        # Each channel once as its own contiguous array, for every substep: the interleaved
+        # (B, n, 3) views would make each operation reading them a strided one.
+        def split(a):
+            return tuple(np.ascontiguousarray(np.moveaxis(a, -1, 0)))
+
+        held = (*split(u_body), *split(wind), self.constants)
+        px, py, pz = split(state.pos)
+        vx, vy, vz = split(state.vel)
+        x = (px, py, pz, state.yaw, vx, vy, vz, state.yaw_rate)
+        for _ in range(substeps):
+            x = substep_channels(*sincos(x[3]), *x, *held)
+        return DroneState(pos=np.stack(x[0:3], axis=-1), yaw=x[3],
+                          vel=np.stack(x[4:7], axis=-1), yaw_rate=x[7])  # fmt: skip
 
     def _step_compiled(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray,
                        substeps: int) -> DroneState:  # fmt: skip

@@ -264,7 +264,7 @@ class ClusterSim:
     def true_cluster(self) -> np.ndarray:
         """True cluster pose ``C = KIN(R_true)`` (B, 4 n), for info and metrics only."""
         if self._true_cluster is None:  # the compiled period computes it with the state
-            self._true_cluster = self.kin.forward_unchecked(self.state.robot_space)
+            self._true_cluster = self.kin.forward_of_drones(self.state.pos, self.state.yaw)
         return self._true_cluster
 
     def true_readings(self) -> np.ndarray:
@@ -285,7 +285,8 @@ class ClusterSim:
         B, n = self.batch_size, self.n
         if setpoint is not None:
             c_des, c_dot_des, mask = setpoint
-            c_act, c_dot_act = self.kin.forward_jvp(meas.robot_space, meas.robot_rates)
+            c_act, c_dot_act = self.kin.forward_jvp_of_drones(meas.pos, meas.yaw, meas.vel,
+                                                              meas.yaw_rate)  # fmt: skip
             c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des, mask)
             rates = self.controller.robot_rates(c_act, c_dot_com).reshape(B, n, 4)
             command = rates if command is None else command + rates

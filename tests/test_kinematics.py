@@ -7,6 +7,7 @@ import pytest
 from conftest import random_cluster, wrapped
 
 from an_envs.cluster import Prism, Tetrahedron
+from an_envs.cluster.base import robot_columns
 
 
 def test_variable_counts_and_order():
@@ -193,6 +194,28 @@ def test_batched_kinematics_write_into_registers_without_changing_a_bit(kin):
         if first is None:
             first, kept = tangent, tangent.copy()
     np.testing.assert_array_equal(first, kept)
+
+
+@pytest.mark.parametrize("batch", [1, 6])
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_per_drone_entry_points_give_the_bits_of_joined_robot_space(kin, batch, backend):
+    # The simulator passes its per-drone state (pos (B, n, 3), yaw (B, n)) straight to the
+    # kinematics; that must be exactly the map of the joined R of eq 5.
+    if backend == "numba":
+        pytest.importorskip("numba")
+        kin = type(kin)(backend="numba")
+    rng = np.random.default_rng(10)
+    R = kin.inverse(random_cluster(kin, rng, batch=batch))
+    V = rng.normal(size=R.shape)
+    drones = R.reshape(batch, kin.n_robots, 4)
+    rates = V.reshape(batch, kin.n_robots, 4)
+    pos, yaw = drones[..., :3].copy(), drones[..., 3].copy()
+    vel, yaw_rate = rates[..., :3].copy(), rates[..., 3].copy()
+    np.testing.assert_array_equal(robot_columns((pos, yaw)), R.T)
+    np.testing.assert_array_equal(kin.forward_of_drones(pos, yaw), kin.forward_unchecked(R))
+    for got, want in zip(kin.forward_jvp_of_drones(pos, yaw, vel, yaw_rate),
+                         kin.forward_jvp(R, V)):  # fmt: skip
+        np.testing.assert_array_equal(got, want)
 
 
 def test_register_buffers_do_not_pile_up_over_batch_shapes(kin):

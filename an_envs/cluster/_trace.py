@@ -306,6 +306,7 @@ class CompiledMap:
         graph = Graph()
         outputs = list(fn([graph.input(k) for k in range(n)]))
         self.n, self.m = n, len(outputs)
+        self._n_outputs = {"value": self.m, "jvp": 2 * self.m, "tangent": self.m}
         tan = _tangents(graph, n)
         tangents = [tan[o.id] if isinstance(o, Traced) else 0.0 for o in outputs]
         self.value_source = _emit(graph, outputs, n, "value")
@@ -346,25 +347,54 @@ class CompiledMap:
 
             self._loops = _numba.compile_loops(self.loop_source, names)
 
-    def _run(self, name: str, X: np.ndarray, m: int) -> np.ndarray:
-        """Generated function ``name`` on inputs ``X`` ``(..., k)``: ``(..., m)`` outputs.
+    def _run(self, name: str, parts: Sequence[np.ndarray], m: int) -> np.ndarray:
+        """Generated function ``name`` on the inputs ``parts`` ``(..., k_i)``, in order.
 
-        Compiled loops when the backend is numba; else Python floats for a single row (NumPy's
-        per-call cost would dominate) and NumPy arrays for a batch.
+        Returns the ``(..., m)`` outputs. The inputs are never joined into one array: a batch
+        copies each part once, into the columns the generated code reads.
         """
-        X = np.asarray(X, float)
-        batch = X.shape[:-1]
+        parts = [np.asarray(p, float) for p in parts]
+        batch = parts[0].shape[:-1]
+        k = sum(p.shape[-1] for p in parts)
         if self._loops is not None:
-            rows = np.ascontiguousarray(X.reshape(-1, X.shape[-1]))
-            out = np.empty((rows.shape[0], m))
-            self._loops[name](rows, out)
-            return out.reshape(batch + (m,))
-        if X.size == X.shape[-1]:
-            return np.array(self._scalar[name](*X.reshape(-1).tolist()), float).reshape(
-                batch + (m,)
-            )
-        cols = np.ascontiguousarray(np.moveaxis(X, -1, 0))
+            X = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
+            return self._run_loop(name, X.reshape(-1, k), m).reshape(batch + (m,))
+        if math.prod(batch) == 1:
+            args = parts[0].reshape(-1).tolist()
+            for p in parts[1:]:
+                args += p.reshape(-1).tolist()
+            return self._run_one(name, args, m, batch)
+        cols = np.empty((k,) + batch)
+        start = 0
+        for p in parts:
+            cols[start : start + p.shape[-1]] = np.moveaxis(p, -1, 0)
+            start += p.shape[-1]
+        return self.run_columns(name, cols)
+
+    def run_columns(self, name: str, cols: np.ndarray) -> np.ndarray:
+        """Generated function ``name`` on inputs given as columns ``(k, ...)``: ``(..., m)``.
+
+        The layout the batched code reads, so a caller holding its inputs per drone (the
+        simulator's state) fills it directly instead of joining ``R`` first.
+        """
+        m = self._n_outputs[name]
+        batch = cols.shape[1:]
+        if self._loops is not None:
+            rows = np.ascontiguousarray(cols.reshape(cols.shape[0], -1).T)
+            return self._run_loop(name, rows, m).reshape(batch + (m,))
+        if math.prod(batch) == 1:
+            return self._run_one(name, cols.reshape(-1).tolist(), m, batch)
         return self._stack(self._into[name](*cols, self._registers_for(name, batch)), batch)
+
+    def _run_loop(self, name: str, rows: np.ndarray, m: int) -> np.ndarray:
+        # The numba backend: the compiled loop over rows (B, k).
+        out = np.empty((rows.shape[0], m))
+        self._loops[name](np.ascontiguousarray(rows), out)
+        return out
+
+    def _run_one(self, name: str, args: list, m: int, batch: tuple[int, ...]) -> np.ndarray:
+        # A single row on Python floats: NumPy's per-call cost would dominate its arithmetic.
+        return np.array(self._scalar[name](*args), float).reshape(batch + (m,))
 
     def _registers_for(self, name: str, batch: tuple[int, ...]) -> list[np.ndarray]:
         key = (name, batch)
@@ -380,16 +410,16 @@ class CompiledMap:
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""
-        return self._run("value", x, self.m)
+        return self._run("value", (x,), self.m)
 
     def jvp(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(f(x), (df/dx) v)`` for ``x`` and ``v`` of shape ``(..., n)``."""
-        out = self._run("jvp", np.concatenate([x, v], axis=-1), 2 * self.m)
+        out = self._run("jvp", (x, v), 2 * self.m)
         return out[..., : self.m], out[..., self.m :]
 
     def tangent(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``(df/dx) v`` alone, for ``x`` and ``v`` of shape ``(..., n)``."""
-        return self._run("tangent", np.concatenate([x, v], axis=-1), self.m)
+        return self._run("tangent", (x, v), self.m)
 
     @staticmethod
     def _stack(columns: Sequence[object], batch: tuple[int, ...]) -> np.ndarray:

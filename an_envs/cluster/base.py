@@ -38,6 +38,21 @@ def angle_difference(C_a, C_b, angle_weight):
     return diff - _TWO_PI * turns
 
 
+def robot_columns(*pairs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """``R`` of eq 5 (or ``R_dot``) transposed, ``(4 n k, B)``, from per-drone ``(xyz, psi)`` pairs.
+
+    Each pair is ``(B, n, 3)`` and ``(B, n)``; the ``k`` pairs' columns follow one another, as
+    :meth:`CompiledMap.run_columns <an_envs.cluster._trace.CompiledMap.run_columns>` reads them.
+    """
+    xyz, psi = pairs[0]
+    B, n = psi.shape
+    cols = np.empty((len(pairs), n, 4, B))
+    for k, (xyz, psi) in enumerate(pairs):
+        cols[k, :, :3] = xyz.transpose(1, 2, 0)
+        cols[k, :, 3] = psi.T
+    return cols.reshape(-1, B)
+
+
 class ClusterKinematics(abc.ABC):
     """Forward and inverse cluster-space kinematics with a leading batch axis.
 
@@ -210,6 +225,21 @@ class ClusterKinematics(abc.ABC):
     def forward_unchecked(self, R: np.ndarray) -> np.ndarray:
         """``KIN(R)`` without input checks."""
         return self._compiled("forward").value(R)
+
+    def forward_of_drones(self, pos: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """:meth:`forward_unchecked` of ``R = (pos, yaw)`` per drone, ``(B, n, 3)`` and ``(B, n)``.
+
+        The simulator holds its state per drone; this fills the generated code's input columns
+        from it directly, where ``R`` would be joined and then transposed (two copies).
+        """
+        return self._compiled("forward").run_columns("value", robot_columns((pos, yaw)))
+
+    def forward_jvp_of_drones(self, pos, yaw, vel, yaw_rate) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward_jvp` of ``R = (pos, yaw)`` and ``R_dot = (vel, yaw_rate)`` per drone."""
+        out = self._compiled("forward").run_columns(
+            "jvp", robot_columns((pos, yaw), (vel, yaw_rate))
+        )
+        return out[..., : self.dim], out[..., self.dim :]
 
     def point_velocity(self, R: np.ndarray, R_dot: np.ndarray) -> np.ndarray:
         """Velocity of the cluster point: ``C[:3]``'s rate, the first rows of eq 7's ``J R_dot``."""

@@ -355,7 +355,7 @@ class TaskEngine:
         every = self.sim.sampled.all()  # a single env, or a batch sampling in step
         rows = slice(None) if every else np.flatnonzero(self.sim.sampled)
         pos, reading = meas.pos[rows], meas.reading[rows]
-        C = self.kin.forward_unchecked(meas.robot_space[rows])
+        C = self.kin.forward_of_drones(pos, meas.yaw[rows])
         try:
             grad = gradient_unchecked(pos, reading) * (self.length_scale / self.reading_scale)
         except ValueError:  # a momentarily coplanar measured formation: no estimate this sample
