@@ -322,8 +322,9 @@ class VehicleModel:
         x = (px, py, pz, state.yaw, vx, vy, vz, state.yaw_rate)
         for _ in range(substeps):
             x = substep_channels(*sincos(x[3]), *x, *held)
-        return DroneState(pos=np.stack(x[0:3], axis=-1), yaw=x[3],
-                          vel=np.stack(x[4:7], axis=-1), yaw_rate=x[7])  # fmt: skip
+        # Stored channel by channel, seen as (B, n, 3): the next period's split is then free.
+        return DroneState(pos=np.stack(x[0:3]).transpose(1, 2, 0), yaw=x[3],
+                          vel=np.stack(x[4:7]).transpose(1, 2, 0), yaw_rate=x[7])  # fmt: skip
 
     def _step_compiled(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray,
                        substeps: int) -> DroneState:  # fmt: skip
