@@ -84,7 +84,11 @@ def test_step_breakdown_times_every_engine_stage():
     spec = importlib.util.spec_from_file_location("step_breakdown", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    out = module.breakdown("SourceSeeking", "numpy", 300)
     stages = ["simulator", "refresh", "truth", "reward", "info", "observation"]
-    assert all(out[s] > 0.0 for s in stages)
-    assert sum(out[s] for s in stages) < out["whole step"]
+    for num_envs in (1, 8):  # one env through gym.make, and the native vector env
+        out = module.breakdown("SourceSeeking", "numpy", 300, num_envs)
+        assert all(out[s] > 0.0 for s in stages)
+        assert sum(out[s] for s in stages) < out["whole step"]
+        # The simulator's own stages are inside its row.
+        assert all(out[s] > 0.0 for s in module.SIM_STAGES)
+        assert sum(out[s] for s in module.SIM_STAGES) < out["simulator"]
