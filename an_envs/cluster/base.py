@@ -44,8 +44,7 @@ def robot_columns(*pairs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     Each pair is ``(B, n, 3)`` and ``(B, n)``; the ``k`` pairs' columns follow one another, as
     :meth:`CompiledMap.run_columns <an_envs.cluster._trace.CompiledMap.run_columns>` reads them.
     """
-    xyz, psi = pairs[0]
-    B, n = psi.shape
+    B, n = pairs[0][1].shape
     cols = np.empty((len(pairs), n, 4, B))
     for k, (xyz, psi) in enumerate(pairs):
         cols[k, :, :3] = xyz.transpose(1, 2, 0)
