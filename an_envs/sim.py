@@ -18,6 +18,7 @@ import numpy as np
 
 from ._validation import all_finite, as_array, check_finite, positive, wrap_angle
 from .cluster import ClusterKinematics, Prism, Tetrahedron
+from .cluster.base import HeldPose
 from .controller import ClusterController, ControllerConfig
 from .dynamics import DroneState, VehicleModel, VehicleParams
 from .fields import Field, as_field, default_sensor_sigma
@@ -132,6 +133,7 @@ class ClusterSim:
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
         self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample
         self._compiled_field: tuple | None = None  # (field, its numba evaluation or None)
+        self._held: tuple | None = None  # (pos, yaw, HeldPose) of the measured pose
         self.measurement: Measurement | None = None
         self.t = np.zeros(self.batch_size)
         self._since_sample = np.zeros(self.batch_size, int)
@@ -285,10 +287,20 @@ class ClusterSim:
         B, n = self.batch_size, self.n
         if setpoint is not None:
             c_des, c_dot_des, mask = setpoint
-            c_act, c_dot_act = self.kin.forward_jvp_of_drones(meas.pos, meas.yaw, meas.vel,
-                                                              meas.yaw_rate)  # fmt: skip
-            c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des, mask)
-            rates = self.controller.robot_rates(c_act, c_dot_com).reshape(B, n, 4)
+            if self.kin.backend == "numpy":
+                pose = self._held_pose(meas)
+                c_act = pose.cluster
+                c_dot_act = self.kin.held_jacobian_product(pose, meas.vel, meas.yaw_rate)
+                c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des,
+                                                          mask)  # fmt: skip
+                rates = self.kin.held_inverse_jacobian_product(pose, c_dot_com)
+            else:  # the numba backend's compiled loops, in the velocity-tracking mode
+                c_act, c_dot_act = self.kin.forward_jvp_of_drones(meas.pos, meas.yaw, meas.vel,
+                                                                  meas.yaw_rate)  # fmt: skip
+                c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des,
+                                                          mask)  # fmt: skip
+                rates = self.controller.robot_rates(c_act, c_dot_com)
+            rates = rates.reshape(B, n, 4)
             command = rates if command is None else command + rates
         if command is None:
             command = np.zeros((B, n, 4))
@@ -297,6 +309,20 @@ class ClusterSim:
             else np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
         )  # fmt: skip
         return self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
+
+    def _held_pose(self, meas: Measurement) -> HeldPose:
+        """The measured pose's share of eq 8's kinematics (``ClusterKinematics.hold_pose``).
+
+        GPS and compass samples arrive at the sensor rate (1 Hz by default) and are held in
+        between: the measurement keeps the very same ``pos`` and ``yaw`` arrays until a sample
+        or a reset replaces them. So ``KIN(R)`` and the parts of ``J`` and ``J^-1`` that depend
+        on the pose alone (every sine, cosine, arctangent and square root of eq 8's kinematics)
+        are computed once per sample; each step computes only what depends on the rates.
+        """
+        held = self._held
+        if held is None or held[0] is not meas.pos or held[1] is not meas.yaw:
+            held = self._held = (meas.pos, meas.yaw, self.kin.hold_pose(meas.pos, meas.yaw))
+        return held[2]
 
     def _checked_setpoint(self, setpoint: ClusterSetpoint):
         """``(C_des, C_dot_des, mask)`` of a caller's setpoint: checked, ``(B, 4 n)`` each."""

@@ -218,6 +218,25 @@ def test_per_drone_entry_points_give_the_bits_of_joined_robot_space(kin, batch, 
         np.testing.assert_array_equal(got, want)
 
 
+@pytest.mark.parametrize("batch", [1, 6])
+def test_held_pose_products_give_the_bits_of_the_direct_ones(kin, batch):
+    # Eq 8's kinematics split at the pose: what depends on R alone is computed once per GPS
+    # sample, the rest every step. Together they must be exactly J R_dot and J^-1 C_dot.
+    rng = np.random.default_rng(11)
+    R = kin.inverse(random_cluster(kin, rng, batch=batch)).reshape(batch, kin.n_robots, 4)
+    pos, yaw = R[..., :3].copy(), R[..., 3].copy()
+    held = kin.hold_pose(pos, yaw)
+    C, _ = kin.forward_jvp_of_drones(pos, yaw, pos, yaw)
+    np.testing.assert_array_equal(held.cluster, C)
+    for _ in range(3):  # several rates at the same held pose
+        vel, yaw_rate = rng.normal(size=pos.shape), rng.normal(size=yaw.shape)
+        want = kin.forward_jvp_of_drones(pos, yaw, vel, yaw_rate)[1]
+        np.testing.assert_array_equal(kin.held_jacobian_product(held, vel, yaw_rate), want)
+        C_dot = rng.normal(size=C.shape)
+        np.testing.assert_array_equal(kin.held_inverse_jacobian_product(held, C_dot),
+                                      kin.inverse_jacobian_product(C, C_dot))  # fmt: skip
+
+
 def test_register_buffers_do_not_pile_up_over_batch_shapes(kin):
     # Partial resets and resampled rows give the batched path many one-off batch sizes; the
     # preallocated registers for them must stay bounded.

@@ -86,6 +86,34 @@ def test_partial_reset_leaves_other_clusters_alone():
         ClusterSim("tetrahedron", batch_size=2).reset(R0, mask=np.array([True, False]))
 
 
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_held_measured_pose_follows_samples_and_resets_exactly(cluster, monkeypatch):
+    # Eq 8's kinematics of the measured pose are computed once per GPS sample. A batch whose
+    # clusters sample at different steps (partial resets) must fly exactly as when they are
+    # computed afresh every step.
+    def fly(fresh):
+        sim = ClusterSim(cluster, "plume_1", batch_size=3, rng=4)
+        if fresh:
+            monkeypatch.setattr(sim, "_held_pose",
+                                lambda m: sim.kin.hold_pose(m.pos, m.yaw))  # fmt: skip
+        R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0)))
+        sim.reset(R0)
+        trace = mission_like(sim, 14)
+        sim.reset(R0, mask=np.array([False, True, False]))  # row 1 now samples out of phase
+        trace += mission_like(sim, 25)
+        return trace, sim
+
+    held, sim = fly(False)
+    fresh, _ = fly(True)
+    for a, b in zip(held, fresh):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+    pose = sim._held_pose(sim.measurement)
+    assert sim._held_pose(sim.measurement) is pose  # reused until a sample replaces it
+    np.testing.assert_array_equal(pose.cluster, sim.kin.forward_unchecked(
+        sim.measurement.robot_space))  # fmt: skip
+
+
 def snapshot(sim):
     return (sim.state.copy(), sim.measurement.copy(), sim.t.copy(), sim.wind_state.copy(),
             sim.rng.bit_generator.state)  # fmt: skip

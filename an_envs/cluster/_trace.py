@@ -194,16 +194,20 @@ def _tangents(graph: Graph, n_inputs: int) -> list[object]:
     return tan
 
 
-def _schedule(graph: Graph, outputs: Sequence[object]) -> tuple[list[str], list[str]]:
+def _schedule(
+    graph: Graph, outputs: Sequence[object], given: dict[int, str] | None = None
+) -> tuple[list[str], list[str]]:
     """Straight-line statements computing ``outputs`` from inputs ``x0, x1, ...``.
 
-    Returns the statements (``"r3 = r1 * x0"``) and the expression of each output.
+    ``given`` names nodes whose values the caller passes in (they are not computed). Returns the
+    statements (``"r3 = r1 * x0"``) and the expression of each output.
     """
+    given = given or {}
     needed: set[int] = set()
     stack = [o.id for o in outputs if isinstance(o, Traced)]
     while stack:
         i = stack.pop()
-        if i in needed:
+        if i in needed or i in given:
             continue
         needed.add(i)
         if graph.nodes[i][0] != "input":
@@ -213,7 +217,7 @@ def _schedule(graph: Graph, outputs: Sequence[object]) -> tuple[list[str], list[
     last_use: dict[int, int] = {}
     for line, i in enumerate(order):
         for a in graph.nodes[i][1]:
-            if isinstance(a, int) and graph.nodes[a][0] != "input":
+            if isinstance(a, int) and a not in given and graph.nodes[a][0] != "input":
                 last_use[a] = line
     # Linear-scan register allocation: a node's name is reused once its value is dead, so on
     # batches the temporaries are freed as they go instead of hundreds staying alive (and out of
@@ -223,6 +227,8 @@ def _schedule(graph: Graph, outputs: Sequence[object]) -> tuple[list[str], list[
 
     def ref(a):
         if isinstance(a, int):
+            if a in given:
+                return given[a]
             op, args = graph.nodes[a]
             return f"x{args[0]}" if op == "input" else register[a]
         return repr(float(a))
@@ -237,6 +243,37 @@ def _schedule(graph: Graph, outputs: Sequence[object]) -> tuple[list[str], list[
         register[i] = free.pop() if free else f"r{len(register)}"
         steps.append((register[i], op, refs))
     return steps, [ref(o.id) if isinstance(o, Traced) else repr(float(o)) for o in outputs]
+
+
+def _held_nodes(graph: Graph, outputs: Sequence[object], n_held: int) -> list[int]:
+    """The nodes that carry everything ``outputs`` need from inputs ``x0 .. x{n_held - 1}``.
+
+    A node is *held* if it depends on those inputs only and a node that also depends on the
+    others (or an output) uses it: computed once for given held inputs, these values are all the
+    rest needs. Ordered by node id.
+    """
+    moving: dict[int, bool] = {}
+    for i, (op, args) in enumerate(graph.nodes):
+        if op == "input":
+            moving[i] = args[0] >= n_held
+        else:
+            moving[i] = any(moving[a] for a in args if isinstance(a, int))
+    held: set[int] = {o.id for o in outputs if isinstance(o, Traced) and not moving[o.id]}
+    seen: set[int] = set()
+    stack = [o.id for o in outputs if isinstance(o, Traced) and moving[o.id]]
+    while stack:
+        i = stack.pop()
+        if i in seen:
+            continue
+        seen.add(i)
+        for a in graph.nodes[i][1] if graph.nodes[i][0] != "input" else ():
+            if not isinstance(a, int):
+                continue
+            if moving[a]:
+                stack.append(a)
+            else:
+                held.add(a)
+    return sorted(held)
 
 
 def _statements(steps) -> list[str]:
@@ -267,6 +304,44 @@ def _emit_into(graph: Graph, outputs: Sequence[object], n_args: int, name: str) 
     lines += [f"    {_UFUNC[op]}({', '.join(refs)}, {reg})" for reg, op, refs in steps]
     lines.append(f"    return ({', '.join(outs)},)")
     return "\n".join(lines) + "\n", len(regs)
+
+
+def _emit_split(graph: Graph, outputs: Sequence[object], n_held: int, n_args: int, name: str,
+                extra: Sequence[object] = ()) -> dict[str, object]:  # fmt: skip
+    """``name`` split at its first ``n_held`` inputs into a *held* part and a *moving* part.
+
+    ``{name}_held(x0 .. x{n_held - 1})`` computes the :func:`_held_nodes`, then the ``extra``
+    outputs (which depend on those inputs only); ``{name}_moving(h0 .., x{n_held} ..)`` computes
+    ``outputs`` from the held nodes and the other inputs. The two run exactly the statements of
+    :func:`_emit`, so the outputs have the same bits; while the held inputs do not change, the
+    held part need not run again. Sources are given for plain values (``"held"``,
+    ``"moving"``) and for batches writing into registers (``"held_into"``, ``"moving_into"``,
+    with their register counts).
+    """
+    held = [Traced(graph, i) for i in _held_nodes(graph, outputs, n_held)]
+    given = {h.id: f"h{j}" for j, h in enumerate(held)}
+    held_steps, held_outs = _schedule(graph, held + list(extra))
+    moving_steps, moving_outs = _schedule(graph, outputs, given)
+    held_args = [f"x{k}" for k in range(n_held)]
+    moving_args = [f"h{j}" for j in range(len(held))] + [f"x{k}" for k in range(n_held, n_args)]
+    out = {"n_held": len(held), "n_extra": len(extra)}
+    for key, fn, args, steps, outs in (
+        ("held", f"{name}_held", held_args, held_steps, held_outs),
+        ("moving", f"{name}_moving", moving_args, moving_steps, moving_outs),
+    ):
+        lines = [f"def {fn}({', '.join(args)}):"]
+        lines += [f"    {st}" for st in _statements(steps)]
+        lines.append(f"    return ({', '.join(outs)},)")
+        out[key] = "\n".join(lines) + "\n"
+        regs = sorted({reg for reg, _, _ in steps}, key=lambda r: int(r[1:]))
+        lines = [f"def {fn}({', '.join(args + ['R'])}):"]
+        if regs:
+            lines.append(f"    {', '.join(regs)}, = R")
+        lines += [f"    {_UFUNC[op]}({', '.join(refs)}, {reg})" for reg, op, refs in steps]
+        lines.append(f"    return ({', '.join(outs)},)")
+        out[key + "_into"] = "\n".join(lines) + "\n"
+        out[key + "_registers"] = len(regs)
+    return out
 
 
 def _emit_loop(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> str:
@@ -340,6 +415,18 @@ class CompiledMap:
              namespace)  # fmt: skip
         self._into = {name: namespace[name] for name in names}
         self._n_registers = {name: count for name, (_, count) in zip(names, into)}
+        # J v split at x: what depends on x alone (and f(x)) is held while x does not change.
+        split = _emit_split(graph, tangents, n, 2 * n, "tangent", extra=outputs)
+        name = fn.__qualname__
+        exec(compile(split["held"] + split["moving"], f"<kinematics {name} (held)>", "exec"),
+             scalar)  # fmt: skip
+        exec(compile(split["held_into"] + split["moving_into"],
+                     f"<kinematics {name} (held, batched)>", "exec"), namespace)  # fmt: skip
+        self._held_fns = (scalar["tangent_held"], scalar["tangent_moving"],
+                          namespace["tangent_held"], namespace["tangent_moving"])  # fmt: skip
+        self._n_held = split["n_held"]
+        self._n_registers["tangent_held"] = split["held_registers"]
+        self._n_registers["tangent_moving"] = split["moving_registers"]
         self._registers: dict[tuple[str, tuple[int, ...]], list[np.ndarray]] = {}
         self._loops = None
         if backend == "numba":
@@ -394,7 +481,11 @@ class CompiledMap:
 
     def _run_one(self, name: str, args: list, m: int, batch: tuple[int, ...]) -> np.ndarray:
         # A single row on Python floats: NumPy's per-call cost would dominate its arithmetic.
-        return np.array(self._scalar[name](*args), float).reshape(batch + (m,))
+        return self._run_one_fn(self._scalar[name], args, batch)
+
+    @staticmethod
+    def _run_one_fn(fn, args: list, batch: tuple[int, ...]) -> np.ndarray:
+        return np.array(fn(*args), float).reshape(batch + (-1,))
 
     def _registers_for(self, name: str, batch: tuple[int, ...]) -> list[np.ndarray]:
         key = (name, batch)
@@ -407,6 +498,34 @@ class CompiledMap:
             regs = list(np.empty((self._n_registers[name],) + batch))
             self._registers[key] = regs
         return regs
+
+    def hold(self, cols: np.ndarray) -> tuple[tuple, np.ndarray]:
+        """What ``(df/dx) v`` needs of ``x`` alone, and ``f(x)``, at ``x`` given as columns.
+
+        ``cols`` is ``(n, ...)``, as :meth:`run_columns` reads it. Returns ``(held, f(x))``:
+        pass ``held`` to :meth:`tangent_held` for any ``v`` while ``x`` does not change. The
+        held values are the caller's own (a fresh set per call). NumPy backend only.
+        """
+        batch = cols.shape[1:]
+        held_one, _, held_batch, _ = self._held_fns
+        if math.prod(batch) == 1:
+            out = held_one(*cols.reshape(-1).tolist())
+        else:
+            out = held_batch(*cols, list(np.empty((self._n_registers["tangent_held"],) + batch)))
+        held = out[: self._n_held]
+        return held, self._stack(out[self._n_held :], batch)
+
+    def tangent_held(self, held: tuple, v_cols: np.ndarray) -> np.ndarray:
+        """``(df/dx) v`` from :meth:`hold`'s ``held`` and ``v`` as columns ``(n, ...)``.
+
+        The same bits as :meth:`tangent` at the ``x`` that was held.
+        """
+        batch = v_cols.shape[1:]
+        _, moving_one, _, moving_batch = self._held_fns
+        if math.prod(batch) == 1:
+            return self._run_one_fn(moving_one, [*held, *v_cols.reshape(-1).tolist()], batch)
+        registers = self._registers_for("tangent_moving", batch)
+        return self._stack(moving_batch(*held, *v_cols, registers), batch)
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""

@@ -11,6 +11,7 @@ Jacobian-vector products (:mod:`an_envs.cluster._trace`).
 from __future__ import annotations
 
 import abc
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -50,6 +51,15 @@ def robot_columns(*pairs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         cols[k, :, :3] = xyz.transpose(1, 2, 0)
         cols[k, :, 3] = psi.T
     return cols.reshape(-1, B)
+
+
+@dataclass(frozen=True, eq=False)
+class HeldPose:
+    """A cluster pose's share of eq 8's kinematics (:meth:`ClusterKinematics.hold_pose`)."""
+
+    cluster: np.ndarray  #: ``C = KIN(R)``, ``(B, 4 n)``
+    forward: tuple  #: what ``J(R) v`` needs of ``R`` alone
+    inverse: tuple  #: what ``J^-1(C) v`` needs of ``C`` alone
 
 
 class ClusterKinematics(abc.ABC):
@@ -239,6 +249,30 @@ class ClusterKinematics(abc.ABC):
             "jvp", robot_columns((pos, yaw), (vel, yaw_rate))
         )
         return out[..., : self.dim], out[..., self.dim :]
+
+    def hold_pose(self, pos: np.ndarray, yaw: np.ndarray) -> HeldPose:
+        """What eq 8's ``J`` and ``J^-1`` need of the pose ``R = (pos, yaw)`` alone, and ``KIN(R)``.
+
+        ``pos`` is ``(B, n, 3)`` and ``yaw`` ``(B, n)``. With it, :meth:`held_jacobian_product`
+        and :meth:`held_inverse_jacobian_product` do only the work that depends on the rates:
+        the simulator holds the measured pose from one GPS sample to the next. NumPy's batched
+        and one-row code (on any backend), the same bits as :meth:`forward_jvp_of_drones` and
+        :meth:`inverse_jacobian_product`.
+        """
+        forward, C = self._compiled("forward").hold(robot_columns((pos, yaw)))
+        inverse, _ = self._compiled("inverse").hold(np.ascontiguousarray(np.moveaxis(C, -1, 0)))
+        return HeldPose(C, forward, inverse)
+
+    def held_jacobian_product(self, held: HeldPose, vel, yaw_rate) -> np.ndarray:
+        """``J(R) R_dot`` (eq 7) at the held pose, for ``R_dot = (vel, yaw_rate)`` per drone."""
+        return self._compiled("forward").tangent_held(held.forward,
+                                                       robot_columns((vel, yaw_rate)))  # fmt: skip
+
+    def held_inverse_jacobian_product(self, held: HeldPose, C_dot: np.ndarray) -> np.ndarray:
+        """``J^-1 C_dot`` (eq 8) at the held pose's ``C = KIN(R)``; ``C_dot`` is ``(B, 4 n)``."""
+        return self._compiled("inverse").tangent_held(
+            held.inverse, np.ascontiguousarray(np.moveaxis(C_dot, -1, 0))
+        )
 
     def point_velocity(self, R: np.ndarray, R_dot: np.ndarray) -> np.ndarray:
         """Velocity of the cluster point: ``C[:3]``'s rate, the first rows of eq 7's ``J R_dot``."""
