@@ -133,7 +133,9 @@ class ClusterSim:
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
         self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample
         self._compiled_field: tuple | None = None  # (field, its numba evaluation or None)
-        self._held: tuple | None = None  # (pos, yaw, HeldPose) of the measured pose
+        self._held: HeldPose | None = None  # of the measured pose (its own arrays)
+        #: (B,) clusters whose measured pose changed since ``_held`` was computed.
+        self._pose_stale = np.ones(self.batch_size, bool)
         self.measurement: Measurement | None = None
         self.t = np.zeros(self.batch_size)
         self._since_sample = np.zeros(self.batch_size, int)
@@ -209,6 +211,7 @@ class ClusterSim:
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
         self._since_sample = np.where(mask, 0, self._since_sample)
         self.sampled = mask
+        self._pose_stale |= mask
         self.last_input = np.zeros((B, n, 4))
         self.last_wind = self.wind.velocity(wind_state)
         self._true_cluster = None
@@ -254,6 +257,7 @@ class ClusterSim:
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         self._since_sample = np.where(due, 0, since)
         self.sampled = due
+        self._pose_stale |= due
         self.last_input, self.last_wind = u, wind
         self._true_cluster = true_cluster
         return new_meas
@@ -314,15 +318,20 @@ class ClusterSim:
         """The measured pose's share of eq 8's kinematics (``ClusterKinematics.hold_pose``).
 
         GPS and compass samples arrive at the sensor rate (1 Hz by default) and are held in
-        between: the measurement keeps the very same ``pos`` and ``yaw`` arrays until a sample
-        or a reset replaces them. So ``KIN(R)`` and the parts of ``J`` and ``J^-1`` that depend
-        on the pose alone (every sine, cosine, arctangent and square root of eq 8's kinematics)
-        are computed once per sample; each step computes only what depends on the rates.
+        between, so ``KIN(R)`` and the parts of ``J`` and ``J^-1`` that depend on the pose
+        alone (every sine, cosine, arctangent and square root of eq 8's kinematics) are
+        computed once per sample, for the clusters that sampled; each step computes only what
+        depends on the rates.
         """
-        held = self._held
-        if held is None or held[0] is not meas.pos or held[1] is not meas.yaw:
-            held = self._held = (meas.pos, meas.yaw, self.kin.hold_pose(meas.pos, meas.yaw))
-        return held[2]
+        stale = self._pose_stale
+        if self._held is None or stale.all():
+            self._held = self.kin.hold_pose(meas.pos, meas.yaw)
+        elif stale.any():  # clusters out of phase (reset at other times): only those that sampled
+            rows = np.flatnonzero(stale)
+            part = self.kin.hold_pose(meas.pos[rows], meas.yaw[rows], as_batch=True)
+            self._held.update_rows(rows, part)
+        stale[:] = False
+        return self._held
 
     def _checked_setpoint(self, setpoint: ClusterSetpoint):
         """``(C_des, C_dot_des, mask)`` of a caller's setpoint: checked, ``(B, 4 n)`` each."""

@@ -499,16 +499,18 @@ class CompiledMap:
             self._registers[key] = regs
         return regs
 
-    def hold(self, cols: np.ndarray) -> tuple[tuple, np.ndarray]:
+    def hold(self, cols: np.ndarray, as_batch: bool = False) -> tuple[tuple, np.ndarray]:
         """What ``(df/dx) v`` needs of ``x`` alone, and ``f(x)``, at ``x`` given as columns.
 
         ``cols`` is ``(n, ...)``, as :meth:`run_columns` reads it. Returns ``(held, f(x))``:
         pass ``held`` to :meth:`tangent_held` for any ``v`` while ``x`` does not change. The
-        held values are the caller's own (a fresh set per call). NumPy backend only.
+        held values are the caller's own (a fresh set per call). One row runs on Python floats
+        unless ``as_batch`` (rows of a batch must have the batch's bits: ``math`` and NumPy's
+        ``sin`` can differ in the last bit).
         """
         batch = cols.shape[1:]
         held_one, _, held_batch, _ = self._held_fns
-        if math.prod(batch) == 1:
+        if math.prod(batch) == 1 and not as_batch:
             out = held_one(*cols.reshape(-1).tolist())
         else:
             out = held_batch(*cols, list(np.empty((self._n_registers["tangent_held"],) + batch)))

@@ -61,6 +61,12 @@ class HeldPose:
     forward: tuple  #: what ``J(R) v`` needs of ``R`` alone
     inverse: tuple  #: what ``J^-1(C) v`` needs of ``C`` alone
 
+    def update_rows(self, rows: np.ndarray, part: HeldPose) -> None:
+        """Overwrite ``rows`` (indices) with ``part``, the held pose of those rows alone."""
+        self.cluster[rows] = part.cluster
+        for mine, theirs in zip(self.forward + self.inverse, part.forward + part.inverse):
+            mine[rows] = theirs
+
 
 class ClusterKinematics(abc.ABC):
     """Forward and inverse cluster-space kinematics with a leading batch axis.
@@ -250,17 +256,19 @@ class ClusterKinematics(abc.ABC):
         )
         return out[..., : self.dim], out[..., self.dim :]
 
-    def hold_pose(self, pos: np.ndarray, yaw: np.ndarray) -> HeldPose:
+    def hold_pose(self, pos: np.ndarray, yaw: np.ndarray, as_batch: bool = False) -> HeldPose:
         """What eq 8's ``J`` and ``J^-1`` need of the pose ``R = (pos, yaw)`` alone, and ``KIN(R)``.
 
         ``pos`` is ``(B, n, 3)`` and ``yaw`` ``(B, n)``. With it, :meth:`held_jacobian_product`
         and :meth:`held_inverse_jacobian_product` do only the work that depends on the rates:
         the simulator holds the measured pose from one GPS sample to the next. NumPy's batched
         and one-row code (on any backend), the same bits as :meth:`forward_jvp_of_drones` and
-        :meth:`inverse_jacobian_product`.
+        :meth:`inverse_jacobian_product`; ``as_batch`` runs one row with the batched code (see
+        :meth:`CompiledMap.hold <an_envs.cluster._trace.CompiledMap.hold>`).
         """
-        forward, C = self._compiled("forward").hold(robot_columns((pos, yaw)))
-        inverse, _ = self._compiled("inverse").hold(np.ascontiguousarray(np.moveaxis(C, -1, 0)))
+        forward, C = self._compiled("forward").hold(robot_columns((pos, yaw)), as_batch)
+        inverse, _ = self._compiled("inverse").hold(np.ascontiguousarray(np.moveaxis(C, -1, 0)),
+                                                    as_batch)  # fmt: skip
         return HeldPose(C, forward, inverse)
 
     def held_jacobian_product(self, held: HeldPose, vel, yaw_rate) -> np.ndarray:
