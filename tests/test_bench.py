@@ -92,3 +92,6 @@ def test_step_breakdown_times_every_engine_stage():
         # The simulator's own stages are inside its row.
         assert all(out[s] > 0.0 for s in module.SIM_STAGES)
         assert sum(out[s] for s in module.SIM_STAGES) < out["simulator"]
+    # Clusters out of phase: a tenth of them sample on each step.
+    out = module.breakdown("SourceSeeking", "numpy", 20, 20, out_of_phase=True, repeats=2)
+    assert all(out[s] > 0.0 for s in stages + list(module.SIM_STAGES))

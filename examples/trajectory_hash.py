@@ -1,0 +1,92 @@
+"""A hash of env trajectories, to check that a change to the hot path keeps every bit.
+
+    python examples/trajectory_hash.py [--backend numpy|numba]
+
+Flies every task with seeded random actions: one env through ``gym.make`` (400 steps, resetting
+when an episode ends), 8 native vector envs (150 steps), 300 native vector envs (120 steps), and
+1024 clusters of the simulator sampling out of phase (a tenth of them reset on each of ten
+steps, then 40 steps). It prints one hash per part, of every observation, reward, termination
+and info, or of the simulator's state, measurement and commands. Run it before and after a
+change (the old tree on ``PYTHONPATH``): equal hashes mean the same trajectories, bit for bit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+
+import gymnasium as gym
+import numpy as np
+
+import an_envs  # noqa: F401  (registers the envs)
+from an_envs.envs.tasks import TASKS
+from an_envs.sim import ClusterSetpoint, ClusterSim
+
+
+def _feed(h, *xs) -> None:
+    for x in xs:
+        if isinstance(x, dict):
+            for k in sorted(x):
+                _feed(h, x[k])
+        else:
+            h.update(np.asarray(x).tobytes())
+
+
+def env_hashes(backend: str) -> dict[str, str]:
+    """One hash per way of stepping the tasks' envs."""
+    out = {}
+    for label, num_envs, steps in (("one env", 1, 400), ("8 envs", 8, 150),
+                                   ("300 envs", 300, 120)):  # fmt: skip
+        h = hashlib.sha256()
+        for task in TASKS:
+            if num_envs == 1:
+                env = gym.make(f"an_envs/{task}-v0", backend=backend)
+            else:
+                env = gym.make_vec(f"an_envs/{task}-v0", num_envs=num_envs, backend=backend,
+                                   vectorization_mode="vector_entry_point")  # fmt: skip
+            rng = np.random.default_rng(5)
+            _feed(h, *env.reset(seed=3))
+            for _ in range(steps):
+                out_step = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+                _feed(h, *out_step)
+                if num_envs == 1 and (out_step[2] or out_step[3]):
+                    _feed(h, *env.reset())
+        out[label] = h.hexdigest()[:16]
+    return out
+
+
+def out_of_phase_hash(backend: str, batch: int = 1024) -> str:
+    """The simulator's trajectory with its clusters sampling on different steps."""
+    sim = ClusterSim("tetrahedron", "seek_static", batch_size=batch, rng=0, backend=backend)
+    kin = sim.kin
+    C0 = kin.nominal(position=(0.0, 0.0, 60.0))
+    R0 = kin.inverse(C0)
+    sim.reset(R0)
+    velocity = np.zeros(kin.dim)
+    velocity[:3] = (3.0, 0.5, -0.2)
+    mask = np.zeros(kin.dim, bool)
+    mask[:3] = True
+    setpoint = ClusterSetpoint(np.tile(C0, (batch, 1)), np.tile(velocity, (batch, 1)), mask)
+    for k in range(10):
+        rows = np.zeros(batch, bool)
+        rows[k::10] = True
+        sim.reset(R0, mask=rows)
+        sim.step(setpoint)
+    h = hashlib.sha256()
+    for _ in range(40):
+        meas = sim.step(setpoint)
+        _feed(h, sim.state.pos, sim.state.vel, meas.pos, meas.vel, meas.reading, sim.last_input)
+    return h.hexdigest()[:16]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
+    args = parser.parse_args()
+    for label, digest in env_hashes(args.backend).items():
+        print(f"{label:24s} {digest}")
+    print(f"{'1024 clusters out of phase':24s} {out_of_phase_hash(args.backend)}")
+
+
+if __name__ == "__main__":
+    main()
