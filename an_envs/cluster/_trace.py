@@ -280,13 +280,29 @@ def _statements(steps) -> list[str]:
     return [f"{reg} = {_EMIT[op].format(*refs)}" for reg, op, refs in steps]
 
 
-def _emit(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> str:
-    """Python source of ``name(x0, ..., x{n_args-1}) -> tuple`` computing ``outputs``."""
-    steps, outs = _schedule(graph, outputs)
-    lines = [f"def {name}({', '.join(f'x{k}' for k in range(n_args))}):"]
+def _plain_source(name: str, args: Sequence[str], steps, outs: Sequence[str]) -> str:
+    """Python source of ``name(*args) -> tuple`` running ``steps`` (:func:`_schedule`)."""
+    lines = [f"def {name}({', '.join(args)}):"]
     lines += [f"    {st}" for st in _statements(steps)]
     lines.append(f"    return ({', '.join(outs)},)")
     return "\n".join(lines) + "\n"
+
+
+def _into_source(name: str, args: Sequence[str], steps, outs: Sequence[str]) -> tuple[str, int]:
+    """:func:`_plain_source` as ufunc calls into registers ``R``, and the register count."""
+    regs = sorted({reg for reg, _, _ in steps}, key=lambda r: int(r[1:]))
+    lines = [f"def {name}({', '.join([*args, 'R'])}):"]
+    if regs:
+        lines.append(f"    {', '.join(regs)}, = R")
+    lines += [f"    {_UFUNC[op]}({', '.join(refs)}, {reg})" for reg, op, refs in steps]
+    lines.append(f"    return ({', '.join(outs)},)")
+    return "\n".join(lines) + "\n", len(regs)
+
+
+def _emit(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> str:
+    """Python source of ``name(x0, ..., x{n_args-1}) -> tuple`` computing ``outputs``."""
+    steps, outs = _schedule(graph, outputs)
+    return _plain_source(name, [f"x{k}" for k in range(n_args)], steps, outs)
 
 
 def _emit_into(graph: Graph, outputs: Sequence[object], n_args: int, name: str) -> tuple[str, int]:
@@ -297,13 +313,7 @@ def _emit_into(graph: Graph, outputs: Sequence[object], n_args: int, name: str) 
     The returned outputs are registers: read them before the next call.
     """
     steps, outs = _schedule(graph, outputs)
-    regs = sorted({reg for reg, _, _ in steps}, key=lambda r: int(r[1:]))
-    lines = [f"def {name}({', '.join(f'x{k}' for k in range(n_args))}, R):"]
-    if regs:
-        lines.append(f"    {', '.join(regs)}, = R")
-    lines += [f"    {_UFUNC[op]}({', '.join(refs)}, {reg})" for reg, op, refs in steps]
-    lines.append(f"    return ({', '.join(outs)},)")
-    return "\n".join(lines) + "\n", len(regs)
+    return _into_source(name, [f"x{k}" for k in range(n_args)], steps, outs)
 
 
 def _emit_split(graph: Graph, outputs: Sequence[object], n_held: int, n_args: int, name: str,
@@ -329,18 +339,8 @@ def _emit_split(graph: Graph, outputs: Sequence[object], n_held: int, n_args: in
         ("held", f"{name}_held", held_args, held_steps, held_outs),
         ("moving", f"{name}_moving", moving_args, moving_steps, moving_outs),
     ):
-        lines = [f"def {fn}({', '.join(args)}):"]
-        lines += [f"    {st}" for st in _statements(steps)]
-        lines.append(f"    return ({', '.join(outs)},)")
-        out[key] = "\n".join(lines) + "\n"
-        regs = sorted({reg for reg, _, _ in steps}, key=lambda r: int(r[1:]))
-        lines = [f"def {fn}({', '.join(args + ['R'])}):"]
-        if regs:
-            lines.append(f"    {', '.join(regs)}, = R")
-        lines += [f"    {_UFUNC[op]}({', '.join(refs)}, {reg})" for reg, op, refs in steps]
-        lines.append(f"    return ({', '.join(outs)},)")
-        out[key + "_into"] = "\n".join(lines) + "\n"
-        out[key + "_registers"] = len(regs)
+        out[key] = _plain_source(fn, args, steps, outs)
+        out[key + "_into"], out[key + "_registers"] = _into_source(fn, args, steps, outs)
     return out
 
 
