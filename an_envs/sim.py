@@ -324,6 +324,8 @@ class ClusterSim:
         depends on the rates.
         """
         stale = self._pose_stale
+        if self._held is not None and not stale.any():  # most steps: no sample since
+            return self._held
         if self._held is None or stale.all():
             self._held = self.kin.hold_pose(meas.pos, meas.yaw)
         elif stale.any():  # clusters out of phase (reset at other times): only those that sampled

@@ -334,7 +334,7 @@ def _emit_split(graph: Graph, outputs: Sequence[object], n_held: int, n_args: in
     moving_steps, moving_outs = _schedule(graph, outputs, given)
     held_args = [f"x{k}" for k in range(n_held)]
     moving_args = [f"h{j}" for j in range(len(held))] + [f"x{k}" for k in range(n_held, n_args)]
-    out = {"n_held": len(held), "n_extra": len(extra)}
+    out = {"n_held": len(held)}
     for key, fn, args, steps, outs in (
         ("held", f"{name}_held", held_args, held_steps, held_outs),
         ("moving", f"{name}_moving", moving_args, moving_steps, moving_outs),
@@ -359,6 +359,14 @@ def _emit_loop(graph: Graph, outputs: Sequence[object], n_args: int, name: str) 
 
 
 BACKENDS = ("numpy", "numba")
+
+
+def _one_row(fn, args: list, batch: tuple[int, ...]) -> np.ndarray:
+    """A generated function on one row of Python floats, shaped ``batch + (outputs,)``.
+
+    NumPy's per-call cost would dominate the arithmetic of one row.
+    """
+    return np.array(fn(*args), float).reshape(batch + (-1,))
 
 
 class CompiledMap:
@@ -434,10 +442,10 @@ class CompiledMap:
 
             self._loops = _numba.compile_loops(self.loop_source, names)
 
-    def _run(self, name: str, parts: Sequence[np.ndarray], m: int) -> np.ndarray:
+    def _run(self, name: str, parts: Sequence[np.ndarray]) -> np.ndarray:
         """Generated function ``name`` on the inputs ``parts`` ``(..., k_i)``, in order.
 
-        Returns the ``(..., m)`` outputs. The inputs are never joined into one array: a batch
+        Returns its outputs, ``(..., m)``. The inputs are never joined into one array: a batch
         copies each part once, into the columns the generated code reads.
         """
         parts = [np.asarray(p, float) for p in parts]
@@ -445,12 +453,12 @@ class CompiledMap:
         k = sum(p.shape[-1] for p in parts)
         if self._loops is not None:
             X = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
-            return self._run_loop(name, X.reshape(-1, k), m).reshape(batch + (m,))
+            return self._run_loop(name, X.reshape(-1, k)).reshape(batch + (self._n_outputs[name],))
         if math.prod(batch) == 1:
             args = parts[0].reshape(-1).tolist()
             for p in parts[1:]:
                 args += p.reshape(-1).tolist()
-            return self._run_one(name, args, m, batch)
+            return _one_row(self._scalar[name], args, batch)
         cols = np.empty((k,) + batch)
         start = 0
         for p in parts:
@@ -464,28 +472,19 @@ class CompiledMap:
         The layout the batched code reads, so a caller holding its inputs per drone (the
         simulator's state) fills it directly instead of joining ``R`` first.
         """
-        m = self._n_outputs[name]
         batch = cols.shape[1:]
         if self._loops is not None:
             rows = np.ascontiguousarray(cols.reshape(cols.shape[0], -1).T)
-            return self._run_loop(name, rows, m).reshape(batch + (m,))
+            return self._run_loop(name, rows).reshape(batch + (self._n_outputs[name],))
         if math.prod(batch) == 1:
-            return self._run_one(name, cols.reshape(-1).tolist(), m, batch)
+            return _one_row(self._scalar[name], cols.reshape(-1).tolist(), batch)
         return self._stack(self._into[name](*cols, self._registers_for(name, batch)), batch)
 
-    def _run_loop(self, name: str, rows: np.ndarray, m: int) -> np.ndarray:
+    def _run_loop(self, name: str, rows: np.ndarray) -> np.ndarray:
         # The numba backend: the compiled loop over rows (B, k).
-        out = np.empty((rows.shape[0], m))
+        out = np.empty((rows.shape[0], self._n_outputs[name]))
         self._loops[name](np.ascontiguousarray(rows), out)
         return out
-
-    def _run_one(self, name: str, args: list, m: int, batch: tuple[int, ...]) -> np.ndarray:
-        # A single row on Python floats: NumPy's per-call cost would dominate its arithmetic.
-        return self._run_one_fn(self._scalar[name], args, batch)
-
-    @staticmethod
-    def _run_one_fn(fn, args: list, batch: tuple[int, ...]) -> np.ndarray:
-        return np.array(fn(*args), float).reshape(batch + (-1,))
 
     def _registers_for(self, name: str, batch: tuple[int, ...]) -> list[np.ndarray]:
         key = (name, batch)
@@ -525,22 +524,22 @@ class CompiledMap:
         batch = v_cols.shape[1:]
         _, moving_one, _, moving_batch = self._held_fns
         if math.prod(batch) == 1:
-            return self._run_one_fn(moving_one, [*held, *v_cols.reshape(-1).tolist()], batch)
+            return _one_row(moving_one, [*held, *v_cols.reshape(-1).tolist()], batch)
         registers = self._registers_for("tangent_moving", batch)
         return self._stack(moving_batch(*held, *v_cols, registers), batch)
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""
-        return self._run("value", (x,), self.m)
+        return self._run("value", (x,))
 
     def jvp(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(f(x), (df/dx) v)`` for ``x`` and ``v`` of shape ``(..., n)``."""
-        out = self._run("jvp", (x, v), 2 * self.m)
+        out = self._run("jvp", (x, v))
         return out[..., : self.m], out[..., self.m :]
 
     def tangent(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``(df/dx) v`` alone, for ``x`` and ``v`` of shape ``(..., n)``."""
-        return self._run("tangent", (x, v), self.m)
+        return self._run("tangent", (x, v))
 
     @staticmethod
     def _stack(columns: Sequence[object], batch: tuple[int, ...]) -> np.ndarray:
