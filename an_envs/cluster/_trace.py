@@ -425,9 +425,9 @@ class CompiledMap:
         self._n_registers = {name: count for name, (_, count) in zip(names, into)}
         # J v split at x: what depends on x alone (and f(x)) is held while x does not change.
         split = _emit_split(graph, tangents, n, 2 * n, "tangent", extra=outputs)
+        self.held_source = split["held"] + split["moving"]
         name = fn.__qualname__
-        exec(compile(split["held"] + split["moving"], f"<kinematics {name} (held)>", "exec"),
-             scalar)  # fmt: skip
+        exec(compile(self.held_source, f"<kinematics {name} (held)>", "exec"), scalar)
         exec(compile(split["held_into"] + split["moving_into"],
                      f"<kinematics {name} (held, batched)>", "exec"), namespace)  # fmt: skip
         self._held_fns = (scalar["tangent_held"], scalar["tangent_moving"],
