@@ -28,10 +28,12 @@ from .dynamics import VehicleParams, body_frame
 
 #: Default position gains by cluster-variable kind (a variable's name overrides its kind), tuned
 #: under the paper's noise and wind so that the formation length RMS errors of a 300 s hover fall
-#: inside 0.5-2 sigma of the GPS noise (docs/paper-notes.md). The z-dominated lengths (LB4; L_C6
-#: and L_C8, vertical in the nominal prism) get higher gains because eq 2's vertical channel is
-#: heavily damped (Kv_z = 7.56) and saturates at 0.88 m/s. Every default converges with noise and
-#: wind off (tests/test_controller.py).
+#: inside 0.5-2 sigma of the GPS noise (docs/paper-notes.md). The tetrahedron's LB4, vertical in
+#: every task (they hold its roll and pitch at zero), gets a higher gain because eq 2's vertical
+#: channel is heavily damped (Kv_z = 7.56) and saturates at 0.88 m/s. The prism pitches while
+#: following a plume, so none of its lengths has a fixed direction and all take one gain: 1.5 on
+#: L_C6 and L_C8, vertical only when level, rang once they tilted toward the horizontal
+#: (tests/test_controller.py). Every default converges with noise and wind off.
 POSITION_GAINS = {
     "tetrahedron": {
         "position": 0.15, "attitude": 0.15, "length": 0.1, "angle": 0.15, "yaw": 0.5,
@@ -39,7 +41,6 @@ POSITION_GAINS = {
     },
     "prism": {
         "position": 0.15, "attitude": 0.15, "length": 0.1, "angle": 0.15, "yaw": 0.5,
-        "L_C6": 1.5, "L_C8": 1.5,
     },
 }  # fmt: skip
 #: Default velocity gains (the Q' channels).

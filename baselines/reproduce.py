@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from an_envs.envs.tasks import MIN_FOLLOW
 from an_envs.scenarios import SCENARIO_NAMES, load_scenario
 
 from .runner import fly, write_outputs
@@ -22,6 +23,8 @@ from .runner import fly, write_outputs
 GPS_SIGMA = 1.8
 BAND = (0.5 * GPS_SIGMA, 2.0 * GPS_SIGMA)
 QUICK = ("seek-static-1", "iso-nav-B")
+#: How far outward a plume run must follow in State 2: as far as the env's judge asks.
+MIN_OUTWARD = MIN_FOLLOW
 #: Shipped scenarios that fly a documented departure (docs/paper-notes.md), and the paper
 #: scenario whose figures they are checked against.
 DEPARTURES = {
@@ -138,6 +141,13 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             vals = [r["time_plume_end_s"] for r in runs]
             checks.append(Check("VI.D", f"{name}: followed until (s)", f"about {end:.0f}",
                                 _fmt(vals), "+- 60 s", _near(vals, end, 60.0)))  # fmt: skip
+            # Fig. 24: every trial follows the plume away from its source. B's time alone would
+            # pass a cluster that followed it back down (docs/paper-notes.md).
+            vals = [r["outward_following_m"] for r in runs]
+            checks.append(Check("VI.D", f"{name}: outward along the axis in State 2 (m)",
+                                "away from the source", _fmt(vals),
+                                f"at least {MIN_OUTWARD:.0f} m, every run",
+                                all(v >= MIN_OUTWARD for v in vals)))  # fmt: skip
             rms = [float(np.mean(list(r["formation_rms_m"].values()))) for r in runs]
             in_band = all(BAND[0] <= v <= BAND[1] for v in rms)
             checks.append(Check("VI.D", f"{name}: mean length RMS (m)", "about 3", _fmt(rms),

@@ -12,7 +12,7 @@ import numpy as np
 import an_envs  # noqa: F401  (registers the ids)
 from an_envs.scenarios import Scenario
 
-from . import for_env
+from . import PlumeState, for_env
 
 
 def make_env(scenario: Scenario, render_mode=None, **overrides):
@@ -131,7 +131,22 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         # The env's own judge, on ground truth: eq 36 as read, after min_follow outward.
         out["time_success_s"] = success_t
         out["outward_progress_m"] = float(info["outward_progress"])
+        out["outward_following_m"] = following_progress(task, traj)
     return out
+
+
+def following_progress(task, traj) -> float:
+    """How far the cluster point moved along the true plume axis's outward tangent in State 2.
+
+    Summed over the steps flown in Fig. 23's "Follow Plume Outward" (negative: toward the
+    source). The step to ``point[k]`` was flown in ``state[k]``, chosen before it.
+    """
+    point, state = traj["point"], traj["state"]
+    if len(point) < 2:
+        return 0.0
+    _, tangent = task.axis_offset(point[1:], traj["t"][1:])
+    moved = np.sum(np.diff(point, axis=0) * tangent, axis=-1)
+    return float(np.sum(moved[state[1:] == PlumeState.FOLLOW_OUTWARD]))
 
 
 def slice_segments(t, phase, n_des, completed, error) -> list[dict]:

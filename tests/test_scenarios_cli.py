@@ -174,6 +174,38 @@ def test_report_checks_fail_honestly():
     assert not checks["L12 RMS error (m)"].passed and checks["L13 RMS error (m)"].passed
 
 
+def test_plume_checks_need_the_cluster_to_follow_outward():
+    # Transition B at the paper's time passes its own check, but a run that followed the plume
+    # back toward its source fails the outward one (Fig. 24: every trial moves away from it).
+    from baselines.reproduce import MIN_OUTWARD, build_checks
+
+    run = {"time_plume_acquired_s": 99.0, "time_plume_end_s": 163.0,
+           "formation_rms_m": {"L_C2": 3.0}}  # fmt: skip
+    inward = {"plume-1-3": [{**run, "outward_following_m": -80.0}]}
+    outward = {"plume-1-3": [{**run, "outward_following_m": MIN_OUTWARD + 1.0}]}
+    name = "plume-1-3: outward along the axis in State 2 (m)"
+    checks = {c.quantity: c for c in build_checks(inward)}
+    assert checks["plume-1-3: followed until (s)"].passed and not checks[name].passed
+    assert {c.quantity: c for c in build_checks(outward)}[name].passed
+
+
+def test_following_progress_sums_state_2_steps_along_the_axis():
+    from an_envs.envs.tasks import PlumeFollowing
+    from an_envs.fields import LinePlume
+    from baselines import PlumeState
+    from baselines.runner import following_progress
+
+    task = PlumeFollowing()
+    task.bind(LinePlume(direction=(0.0, 1.0, 0.0)), 1)
+    point = np.zeros((6, 3))
+    point[:, 1] = [0.0, 2.0, 4.0, 3.0, 1.0, 6.0]  # along the axis (y)
+    point[:, 0] = np.arange(6.0) * 7.0  # across it: never counts
+    state = np.array([1, 2, 2, 2, 3, 2])  # the step to point[k] was flown in state[k]
+    traj = {"point": point, "state": state, "t": np.arange(6) * 0.1}
+    assert PlumeState.FOLLOW_OUTWARD == 2
+    assert following_progress(task, traj) == pytest.approx(2.0 + 2.0 - 1.0 + 5.0)
+
+
 def test_run_reports_the_mapping_policys_own_slices(monkeypatch):
     # The report counts slices and n_des as the scripted mission's tracker (on measurements)
     # saw them, not the env's judge (on ground truth); the policy builds its tracker lazily.
@@ -219,10 +251,10 @@ def test_plume_run_reports_the_policys_transitions_and_the_envs_judge():
 
     from baselines.runner import fly
 
-    scenario = dataclasses.replace(load_scenario("plume-2"), duration=100.0)
+    scenario = dataclasses.replace(load_scenario("plume-2"), duration=200.0)
     metrics, traj = fly(scenario, seed=0)
     for key in ("transitions", "time_plume_acquired_s", "time_plume_end_s", "reacquisitions",
-                "time_success_s", "outward_progress_m"):  # fmt: skip
+                "time_success_s", "outward_progress_m", "outward_following_m"):  # fmt: skip
         assert key in metrics
     first = metrics["transitions"][0]
     assert (first["from"], first["to"]) == ("LOCATE_PLUME", "FOLLOW_OUTWARD")

@@ -21,6 +21,8 @@ from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_promine
 DEG5, DEG10, DEG15 = math.radians(5.0), math.radians(10.0), math.radians(15.0)
 OUT_OF_BOUNDS_PENALTY = -10.0
 SUCCESS_BONUS = 10.0
+#: How far outward along the plume axis ``PlumeFollowing`` needs a cluster to follow (m).
+MIN_FOLLOW = 50.0
 
 
 @dataclass
@@ -326,7 +328,7 @@ class PlumeFollowing(Task):
     def __init__(self, speed=5.0, rot_speed=DEG5,
                  workspace=((-2000, 2000), (-2000, 4000), (-100, 1500)), s_prom=20.0,
                  s_term=2.0, delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5,
-                 centre_tolerance=17.5, min_follow=50.0):  # fmt: skip
+                 centre_tolerance=17.5, min_follow=MIN_FOLLOW):  # fmt: skip
         super().__init__(speed, rot_speed, workspace)
         self.s_prom = positive("s_prom", s_prom)
         self.s_term = positive("s_term", s_term)
