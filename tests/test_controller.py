@@ -38,37 +38,23 @@ def test_noise_free_formation_converges(cluster):
     assert after < 1e-3
 
 
-@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
-def test_hover_in_paper_noise_and_wind_gives_length_rms_in_band(cluster):
+@pytest.mark.parametrize(
+    "cluster, pitch_deg", [("tetrahedron", 0.0), ("prism", 0.0), ("prism", -60.0)]
+)
+def test_hover_in_paper_noise_and_wind_gives_length_rms_in_band(cluster, pitch_deg):
+    # Plume following pitches the prism 45-70 degrees (Sec. VI.C), so no prism length's gain may
+    # be tuned for one attitude: gains of 1.5 on L_C6 and L_C8, vertical when level, made them
+    # ring at -60 degrees (RMS up to 13 m on L_67 and L_89).
     sim = ClusterSim(cluster, "seek_static", batch_size=4, rng=11)  # defaults: paper's noise, wind
     kin = sim.kin
-    C0 = kin.nominal(position=(0.0, 0.0, 100.0))
+    C0 = kin.nominal(position=(0.0, 0.0, 100.0), attitude=(0.0, np.radians(pitch_deg), 0.0))
     sim.reset(kin.inverse(C0))
     setpoint = ClusterSetpoint(C0, None, translational_mask(kin))
     errors = []
     for _ in range(3000):  # 300 s
         sim.step(setpoint)
         errors.append(sim.true_cluster()[:, kin.length_index] - C0[kin.length_index])
-    rms = np.sqrt(np.mean(np.square(errors), axis=(0, 1)))
-    sigma = 1.8
-    assert np.all(rms >= 0.5 * sigma), dict(zip(kin.length_names, rms))
-    assert np.all(rms <= 2.0 * sigma), dict(zip(kin.length_names, rms))
-
-
-def test_pitched_prism_holds_its_formation_in_paper_noise_and_wind():
-    # Plume following pitches the prism 45-70 degrees (Sec. VI.C). No length's gain may be tuned
-    # for one attitude: gains of 1.5 on L_C6 and L_C8, vertical when level, made them horizontal
-    # and ringing at this pitch (RMS 4-13 m on L_C6 to L_89).
-    sim = ClusterSim("prism", "seek_static", batch_size=4, rng=1)
-    kin = sim.kin
-    C0 = kin.nominal(position=(0.0, 0.0, 300.0), attitude=(0.0, np.radians(-60.0), 0.0))
-    sim.reset(kin.inverse(C0))
-    setpoint = ClusterSetpoint(C0, None, translational_mask(kin))
-    errors = []
-    for _ in range(3000):  # 300 s
-        sim.step(setpoint)
-        errors.append(sim.true_cluster()[:, kin.length_index] - C0[kin.length_index])
-    assert abs(sim.true_cluster()[:, 4].mean() - C0[4]) < 0.1  # still pitched
+    assert abs(sim.true_cluster()[:, 4].mean() - C0[4]) < 0.1  # the attitude held
     rms = np.sqrt(np.mean(np.square(errors), axis=(0, 1)))
     sigma = 1.8
     assert np.all(rms >= 0.5 * sigma), dict(zip(kin.length_names, rms))
