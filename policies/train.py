@@ -157,6 +157,7 @@ def train(
             the loaded model's hyper-parameters). Its ``config.json`` is kept under ``parent``.
     """
     from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
     from .heldout import HELDOUT_SEED
@@ -192,6 +193,9 @@ def train(
         model = cls.load(src / "model.zip", env=venv, device="cpu", tensorboard_log=tb,
                          custom_objects=dict(hyper or {}))  # fmt: skip
         model.set_random_seed(int(seed))
+    if tb is None:
+        # SB3 would otherwise make an empty log folder in the system temp dir on every learn().
+        model.set_logger(Logger(folder=None, output_formats=[]))
     checkpoints = None
     if checkpoint_every:
         checkpoints = CheckpointCallback(

@@ -122,6 +122,28 @@ def test_per_drone_training_writes_a_run_that_evaluates(tmp_path):
     assert report["per_episode"][0]["steps"] == 20
 
 
+def test_training_leaves_nothing_in_the_temp_dir(tmp_path, monkeypatch):
+    # Without tensorboard SB3 would make an empty SB3-<date> folder there on every learn().
+    import importlib.util
+    import tempfile
+
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "tensorboard" else real_find_spec(name, *a),
+    )
+    train("SourceSeeking", timesteps=64, n_envs=2, seed=0, out=tmp_path / "run",
+          max_episode_steps=32, env_kwargs=QUIET, progress_bar=False,
+          hyper={"n_steps": 32, "batch_size": 64, "n_epochs": 1})  # fmt: skip
+    assert list(temp.glob("SB3-*")) == []
+    assert (tmp_path / "run" / "model.zip").is_file()
+
+
 def test_a_curriculum_stage_continues_the_earlier_run(tmp_path):
     hyper = {"n_steps": 32, "batch_size": 64, "n_epochs": 1}
     tiny = dict(n_envs=2, seed=0, per_drone=True, max_episode_steps=64, progress_bar=False,
