@@ -25,6 +25,9 @@ BAND = (0.5 * GPS_SIGMA, 2.0 * GPS_SIGMA)
 QUICK = ("seek-static-1", "iso-nav-B")
 #: How far outward a plume run must follow in State 2: as far as the env's judge asks.
 MIN_OUTWARD = MIN_FOLLOW
+#: The paper's plume missions end by their own Transition B. The env's judge, on ground truth,
+#: would often end the episode first, so here its outward distance is put beyond reach.
+PLUME_JUDGE_OFF = {"min_follow": 1e9}
 #: Shipped scenarios that fly a documented departure (docs/paper-notes.md), and the paper
 #: scenario whose figures they are checked against.
 DEPARTURES = {
@@ -169,7 +172,8 @@ def _progress(done: int, total: int, label: str) -> None:
 def _fly_and_write(job: tuple[str, int, str]) -> tuple[str, int, dict]:
     name, k, out = job
     scenario = load_scenario(name)
-    metrics, traj = fly(scenario, seed=scenario.seed + k)
+    overrides = PLUME_JUDGE_OFF if scenario.task == "PlumeFollowing" else {}
+    metrics, traj = fly(scenario, seed=scenario.seed + k, **overrides)
     write_outputs(Path(out) / name / f"seed-{scenario.seed + k}", metrics, traj, scenario)
     return name, k, metrics
 

@@ -21,10 +21,10 @@ def make_env(scenario: Scenario, render_mode=None, **overrides):
                     render_mode=render_mode, **{**scenario.env_kwargs, **overrides})  # fmt: skip
 
 
-def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None):
-    """Run one episode; returns ``(metrics, trajectory)``."""
+def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None, **overrides):
+    """Run one episode; returns ``(metrics, trajectory)``. ``overrides`` replace env kwargs."""
     seed = scenario.seed if seed is None else int(seed)
-    env = make_env(scenario)
+    env = make_env(scenario, **overrides)
     engine = env.unwrapped.engine
     obs, info = env.reset(seed=seed)
     if policy == "scripted":
@@ -88,7 +88,7 @@ def _angle(a, b):
 def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dict:
     task = engine.task
     setpoints = engine.targets[0, engine.kin.length_index]
-    rms = np.sqrt(np.mean((traj["lengths"] - setpoints) ** 2, axis=0))
+    rms = formation_rms(scenario.task, traj["lengths"], setpoints, traj["state"])
     out = {
         "scenario": scenario.name,
         "task": scenario.task,
@@ -133,6 +133,18 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         out["outward_progress_m"] = float(info["outward_progress"])
         out["outward_following_m"] = following_progress(task, traj)
     return out
+
+
+def formation_rms(task: str, lengths: np.ndarray, setpoints: np.ndarray,
+                  state: np.ndarray) -> np.ndarray:  # fmt: skip
+    """RMS of each formation length's error over the mission, ``(n_lengths,)``.
+
+    A plume mission ends at Transition B (Fig. 23); the hold after it, in ``PlumeState.DONE``,
+    is not part of the navigation whose formation error the paper reports.
+    """
+    if task == "PlumeFollowing":
+        lengths = lengths[state != PlumeState.DONE] if (state != PlumeState.DONE).any() else lengths
+    return np.sqrt(np.mean((lengths - setpoints) ** 2, axis=0))
 
 
 def following_progress(task, traj) -> float:

@@ -28,6 +28,7 @@ from an_envs.missions import plume_prominence
 from an_envs.scenarios import load_scenario
 from baselines import PlumeState, for_env
 from baselines.primitives import plume_differentials
+from baselines.reproduce import PLUME_JUDGE_OFF
 
 SCENARIOS = ("plume-1-1", "plume-1-2", "plume-1-3", "plume-1-4", "plume-2")
 
@@ -38,7 +39,7 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) ->
     With ``window = (t0, t1)`` the result also lists the samples taken in it (``"samples"``).
     """
     scenario = load_scenario(name)
-    kwargs = {**scenario.env_kwargs, "min_follow": 1e9}
+    kwargs = {**scenario.env_kwargs, **PLUME_JUDGE_OFF}
     env = gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps, **kwargs)
     engine = env.unwrapped.engine
     obs, _ = env.reset(seed=seed)

@@ -21,6 +21,7 @@ import numpy as np
 import an_envs  # noqa: F401  (registers the envs)
 from an_envs.scenarios import load_scenario
 from baselines import PlumeState, for_env
+from baselines.reproduce import PLUME_JUDGE_OFF
 
 XS, YS, ZS = (-100, -50, 0, 50, 100), (-100, -50, 0, 50, 100, 150), (40, 70)
 YAWS_DEG = (0, 90, 180, -90)
@@ -30,7 +31,7 @@ def acquisition_time(name: str, start: tuple, seed: int, t_max: float) -> float 
     """Sim time of Transition A1 from ``start`` (x, y, z m, yaw degrees), or None by ``t_max``."""
     scenario = load_scenario(name)
     x, y, z, yaw = start
-    kwargs = {**scenario.env_kwargs, "min_follow": 1e9, "start": (x, y, z, np.radians(yaw))}
+    kwargs = {**scenario.env_kwargs, **PLUME_JUDGE_OFF, "start": (x, y, z, np.radians(yaw))}
     env = gym.make(scenario.env_id, max_episode_steps=round(t_max / scenario.dt), **kwargs)
     obs, _ = env.reset(seed=seed)
     policy = for_env(env)

@@ -189,6 +189,36 @@ def test_plume_checks_need_the_cluster_to_follow_outward():
     assert {c.quantity: c for c in build_checks(outward)}[name].passed
 
 
+def test_plume_formation_rms_ends_at_transition_b():
+    from baselines import PlumeState
+    from baselines.runner import formation_rms
+
+    lengths = np.array([[36.0], [34.0], [35.0], [80.0]])  # the hold after B drifts off
+    state = np.array([1, 2, 2, int(PlumeState.DONE)])
+    setpoint = np.array([35.0])
+    expected = np.sqrt(2.0 / 3.0)
+    assert formation_rms("PlumeFollowing", lengths, setpoint, state) == pytest.approx(expected)
+    assert formation_rms("SourceSeeking", lengths, setpoint, np.zeros(4, int))[0] > 20.0
+
+
+def test_reproduce_flies_plume_missions_to_their_own_transition_b(monkeypatch, tmp_path):
+    # The env's judge, on ground truth, must not end a plume mission before the policy's B.
+    import baselines.reproduce as rep
+
+    seen = {}
+
+    def fake_fly(scenario, seed=None, **overrides):
+        seen[scenario.name] = overrides
+        raise RuntimeError("stop")
+
+    monkeypatch.setattr(rep, "fly", fake_fly)
+    for name in ("plume-2", "seek-static-1"):
+        with pytest.raises(RuntimeError, match="stop"):
+            rep._fly_and_write((name, 0, str(tmp_path)))
+    assert seen["plume-2"] == rep.PLUME_JUDGE_OFF and seen["seek-static-1"] == {}
+    assert rep.PLUME_JUDGE_OFF["min_follow"] > 5.0 * 600.0  # 5 m/s for 600 s: beyond reach
+
+
 def test_following_progress_sums_state_2_steps_along_the_axis():
     from an_envs.envs.tasks import PlumeFollowing
     from an_envs.fields import LinePlume
