@@ -31,9 +31,9 @@ from .dynamics import VehicleParams, body_frame
 #: inside 0.5-2 sigma of the GPS noise (docs/paper-notes.md). The tetrahedron's LB4, vertical in
 #: every task (they hold its roll and pitch at zero), gets a higher gain because eq 2's vertical
 #: channel is heavily damped (Kv_z = 7.56) and saturates at 0.88 m/s. The prism pitches while
-#: following a plume, so none of its lengths has a fixed direction and all take one gain: 1.5 on
-#: L_C6 and L_C8, vertical only when level, rang once they tilted toward the horizontal
-#: (tests/test_controller.py). Every default converges with noise and wind off.
+#: following a plume, so none of its lengths keeps one direction and all take the length gain:
+#: gains of 1.5 on L_C6 and L_C8, vertical only while it is level, amplified the sensor noise
+#: once it pitched (tests/test_controller.py). Every default converges with noise and wind off.
 POSITION_GAINS = {
     "tetrahedron": {
         "position": 0.15, "attitude": 0.15, "length": 0.1, "angle": 0.15, "yaw": 0.5,

@@ -147,9 +147,10 @@ def formation_rms(task: str, lengths: np.ndarray, setpoints: np.ndarray,
     return np.sqrt(np.mean((lengths - setpoints) ** 2, axis=0))
 
 
-def following_progress(task, traj) -> float:
+def following_progress(task, traj: dict[str, np.ndarray]) -> float:
     """How far the cluster point moved along the true plume axis's outward tangent in State 2.
 
+    ``task`` is the env's bound ``PlumeFollowing`` (its ``axis_offset`` gives the tangent).
     Summed over the steps flown in Fig. 23's "Follow Plume Outward" (negative: toward the
     source). The step to ``point[k]`` was flown in ``state[k]``, chosen before it.
     """
