@@ -132,6 +132,11 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         out["time_success_s"] = success_t
         out["outward_progress_m"] = float(info["outward_progress"])
         out["outward_following_m"] = following_progress(task, traj)
+        err = traj["lengths"] - setpoints
+        out["formation_rms_by_state_m"] = {  # the mean over the lengths, per Fig. 23 state
+            PlumeState(k).name: float(np.sqrt(np.mean(err[traj["state"] == k] ** 2, axis=0)).mean())
+            for k in np.unique(traj["state"]) if k in {int(v) for v in PlumeState}
+        }  # fmt: skip
     return out
 
 

@@ -279,6 +279,7 @@ def test_a_vehicle_table_reaches_the_simulator(tmp_path):
 def test_plume_run_reports_the_policys_transitions_and_the_envs_judge():
     import dataclasses
 
+    from baselines import PlumeState
     from baselines.runner import fly
 
     scenario = dataclasses.replace(load_scenario("plume-2"), duration=200.0)
@@ -290,6 +291,9 @@ def test_plume_run_reports_the_policys_transitions_and_the_envs_judge():
     assert (first["from"], first["to"]) == ("LOCATE_PLUME", "FOLLOW_OUTWARD")
     assert metrics["time_plume_acquired_s"] == first["t"]
     assert np.diff(traj["state"]).any()  # the recorded state follows the machine
+    by_state = metrics["formation_rms_by_state_m"]
+    assert set(by_state) == {PlumeState(k).name for k in np.unique(traj["state"])}
+    assert all(v > 0 for v in by_state.values())
     assert metrics["success"] == (metrics["time_success_s"] is not None)
     if metrics["success"]:  # the judge needs min_follow = 50 m outward
         assert metrics["outward_progress_m"] >= 50.0
