@@ -33,6 +33,8 @@ PLUME_JUDGE_OFF = {"min_follow": 1e9}
 DEPARTURES = {
     "seek-static-4-vertical-x2": "seek-static-4",  # App. A's vertical input gain doubled
     "seek-moving-vertical-x2": "seek-moving",
+    "plume-1-3-vertical-x2": "plume-1-3",
+    "plume-2-vertical-x2": "plume-2",
 }
 
 
