@@ -11,8 +11,9 @@ the GPS sigma.
                                       [--gain L_C6=1.5 --gain L_C8=1.5]
 
 ``--pitch-deg`` pitches the clusters (plume following pitches the prism 45-70 degrees),
-``--speed`` replaces the cruise speed (0: hover) and ``--gain NAME=VALUE`` overrides one
-variable's position gain in the cluster's default table (``an_envs.controller``).
+``--speed`` replaces the cruise speed (0: hover) and ``--gain NAME=VALUE`` overrides a
+variable's (or kind's) position gain in the default table of each cluster that has it
+(``an_envs.controller``); a name no cluster has is an error.
 """
 
 import argparse
@@ -35,7 +36,8 @@ def fly(cluster: str, speed: float, clusters: int, seconds: float, seed: int,
     if gains:
         kin = ClusterSim(cluster, "seek_static").kin
         family = "prism" if kin.n_robots == 9 else "tetrahedron"
-        table = {**POSITION_GAINS[family], **gains}
+        known = set(kin.names) | set(POSITION_GAINS[family])
+        table = {**POSITION_GAINS[family], **{k: v for k, v in gains.items() if k in known}}
         controller = ControllerConfig(position_gains=tuple(gains_by_kind(kin, table)))
     sim = ClusterSim(cluster, "seek_static", batch_size=clusters, rng=seed,
                      controller=controller)  # fmt: skip
@@ -77,6 +79,11 @@ def main() -> None:
     parser.add_argument("--speed", type=float, help="cruise speed along X_C (default 3 or 5 m/s)")
     parser.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
+    known = {name for c in SPEEDS for name in ClusterSim(c, "seek_static").kin.names}
+    known |= {kind for table in POSITION_GAINS.values() for kind in table}
+    unknown = sorted({name for name, _ in args.gain} - known)
+    if unknown:
+        parser.error(f"--gain names no cluster variable or kind: {unknown}")
     print(
         f"{args.clusters} clusters each, {args.seconds:.0f} s, GPS sigma {GPS_SIGMA} m, "
         f"Von Karman wind W20 = 5 m/s, pitch {args.pitch_deg:g} deg, seed",
