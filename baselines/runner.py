@@ -132,12 +132,16 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         out["time_success_s"] = success_t
         out["outward_progress_m"] = float(info["outward_progress"])
         out["outward_following_m"] = following_progress(task, traj)
-        err = traj["lengths"] - setpoints
+        err, state = traj["lengths"] - setpoints, traj["state"]
         out["formation_rms_by_state_m"] = {  # the mean over the lengths, per Fig. 23 state
-            PlumeState(k).name: float(np.sqrt(np.mean(err[traj["state"] == k] ** 2, axis=0)).mean())
-            for k in np.unique(traj["state"]) if k in {int(v) for v in PlumeState}
+            PlumeState(k).name: float(_rms(err[state == k]).mean())
+            for k in np.unique(state) if k in {int(v) for v in PlumeState}
         }  # fmt: skip
     return out
+
+
+def _rms(errors: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(errors**2, axis=0))
 
 
 def formation_rms(task: str, lengths: np.ndarray, setpoints: np.ndarray,
@@ -149,22 +153,30 @@ def formation_rms(task: str, lengths: np.ndarray, setpoints: np.ndarray,
     """
     if task == "PlumeFollowing":
         lengths = lengths[state != PlumeState.DONE] if (state != PlumeState.DONE).any() else lengths
-    return np.sqrt(np.mean((lengths - setpoints) ** 2, axis=0))
+    return _rms(lengths - setpoints)
+
+
+def outward_by_state(task, traj: dict[str, np.ndarray]) -> dict[PlumeState, float]:
+    """How far the cluster point moved along the true plume axis's outward tangent, per state.
+
+    ``task`` is the env's bound ``PlumeFollowing`` (its ``axis_offset`` gives the tangent).
+    The step to ``point[k]`` was flown in ``state[k]``, chosen before it; negative is toward
+    the source. Every Fig. 23 state has an entry, 0 if never flown.
+    """
+    point, state = traj["point"], traj["state"]
+    out = dict.fromkeys(PlumeState, 0.0)
+    if len(point) < 2:
+        return out
+    _, tangent = task.axis_offset(point[1:], traj["t"][1:])
+    moved = np.sum(np.diff(point, axis=0) * tangent, axis=-1)
+    for k in out:
+        out[k] = float(np.sum(moved[state[1:] == k]))
+    return out
 
 
 def following_progress(task, traj: dict[str, np.ndarray]) -> float:
-    """How far the cluster point moved along the true plume axis's outward tangent in State 2.
-
-    ``task`` is the env's bound ``PlumeFollowing`` (its ``axis_offset`` gives the tangent).
-    Summed over the steps flown in Fig. 23's "Follow Plume Outward" (negative: toward the
-    source). The step to ``point[k]`` was flown in ``state[k]``, chosen before it.
-    """
-    point, state = traj["point"], traj["state"]
-    if len(point) < 2:
-        return 0.0
-    _, tangent = task.axis_offset(point[1:], traj["t"][1:])
-    moved = np.sum(np.diff(point, axis=0) * tangent, axis=-1)
-    return float(np.sum(moved[state[1:] == PlumeState.FOLLOW_OUTWARD]))
+    """:func:`outward_by_state` in Fig. 23's State 2, "Follow Plume Outward"."""
+    return outward_by_state(task, traj)[PlumeState.FOLLOW_OUTWARD]
 
 
 def slice_segments(t, phase, n_des, completed, error) -> list[dict]:

@@ -29,6 +29,7 @@ from an_envs.scenarios import load_scenario
 from baselines import PlumeState, for_env
 from baselines.primitives import plume_differentials
 from baselines.reproduce import PLUME_JUDGE_OFF
+from baselines.runner import outward_by_state
 
 SCENARIOS = ("plume-1-1", "plume-1-2", "plume-1-3", "plume-1-4", "plume-2")
 
@@ -45,19 +46,18 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) ->
     obs, _ = env.reset(seed=seed)
     policy = for_env(env, policy_kwargs={"transition_b": transition_b})
     plume = engine.task.plume
-    outward = {state: 0.0 for state in PlumeState}
-    prev = engine.truth.point.copy()
+    # The path as baselines.runner records it: the step to points[k] flown in states[k].
+    points, states, times = [engine.truth.point[0].copy()], [0], [0.0]
     samples = []
     done = False
     while not done:
         action, _ = policy.predict(obs)
-        state = PlumeState(policy.machine.state[0])
+        states.append(int(policy.machine.state[0]))
         obs, _, terminated, truncated, _ = env.step(action)
         point = engine.truth.point
-        _, tangent = plume.axis_offset(point, 0.0)
-        outward[state] += float(np.sum((point - prev) * tangent))
-        prev = point.copy()
         t = float(engine.truth.t[0])
+        points.append(point[0].copy())
+        times.append(t)
         if window is not None and window[0] <= t <= window[1] and engine.sim.sampled[0]:
             readings = engine.sim.measurement.reading
             d = plume_differentials(readings)[0]
@@ -75,6 +75,9 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) ->
                 )
             )
         done = terminated or truncated or policy.machine.state[0] == PlumeState.DONE
+    path = {"point": np.array(points), "state": np.array(states), "t": np.array(times)}
+    outward = outward_by_state(engine.task, path)
+    prev = path["point"][-1:]
     offset, _ = plume.axis_offset(prev, 0.0)
     log = policy.machine.log
     a1 = [r.t for r in log if r.cause.startswith("A1")]

@@ -230,9 +230,11 @@ def test_following_progress_sums_state_2_steps_along_the_axis():
     point = np.zeros((6, 3))
     point[:, 1] = [0.0, 2.0, 4.0, 3.0, 1.0, 6.0]  # along the axis (y)
     point[:, 0] = np.arange(6.0) * 7.0  # across it: never counts
-    state = np.array([1, 2, 2, 2, 3, 2])  # the step to point[k] was flown in state[k]
+    locate, follow, reacquire = (PlumeState.LOCATE_PLUME, PlumeState.FOLLOW_OUTWARD,
+                                 PlumeState.REACQUIRE)  # fmt: skip
+    # The step to point[k] was flown in state[k].
+    state = np.array([locate, follow, follow, follow, reacquire, follow])
     traj = {"point": point, "state": state, "t": np.arange(6) * 0.1}
-    assert PlumeState.FOLLOW_OUTWARD == 2
     assert following_progress(task, traj) == pytest.approx(2.0 + 2.0 - 1.0 + 5.0)
 
 
