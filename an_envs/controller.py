@@ -64,6 +64,11 @@ def variable_kinds(kin: ClusterKinematics) -> list[str]:
     return kinds
 
 
+def position_gain_table(kin: ClusterKinematics) -> dict[str, float]:
+    """The cluster's default :data:`POSITION_GAINS` table (by kind; by name where one differs)."""
+    return POSITION_GAINS["prism" if kin.n_robots == 9 else "tetrahedron"]
+
+
 def gains_by_kind(kin: ClusterKinematics, table: dict[str, float]) -> np.ndarray:
     """A ``(4 n,)`` gain diagonal from per-kind gains; a variable's own name overrides its kind."""
     return np.array([table.get(name, table[k]) for name, k in zip(kin.names, variable_kinds(kin))])
@@ -115,8 +120,8 @@ class ClusterController:
     def __init__(self, kin: ClusterKinematics, config: ControllerConfig, vehicle: VehicleParams):
         self.kin = kin
         self.config = config
-        family = "prism" if kin.n_robots == 9 else "tetrahedron"
-        self.position_gains = self._gains(config.position_gains, POSITION_GAINS[family], "position")
+        self.position_gains = self._gains(config.position_gains, position_gain_table(kin),
+                                          "position")  # fmt: skip
         self.velocity_gains = self._gains(config.velocity_gains, VELOCITY_GAINS, "velocity")
         self._ku = np.asarray(vehicle.ku, float)
         self._kv = np.asarray(vehicle.kv, float)

@@ -23,7 +23,12 @@ import numpy as np
 
 from an_envs import ClusterSetpoint, ClusterSim
 from an_envs.cluster.frames import frame_from_euler
-from an_envs.controller import POSITION_GAINS, ControllerConfig, gains_by_kind
+from an_envs.controller import (
+    POSITION_GAINS,
+    ControllerConfig,
+    gains_by_kind,
+    position_gain_table,
+)
 
 GPS_SIGMA = 1.8
 SPEEDS = {"tetrahedron": 3.0, "prism": 5.0}
@@ -35,9 +40,8 @@ def fly(cluster: str, speed: float, clusters: int, seconds: float, seed: int,
     controller = None
     if gains:
         kin = ClusterSim(cluster, "seek_static").kin
-        family = "prism" if kin.n_robots == 9 else "tetrahedron"
-        known = set(kin.names) | set(POSITION_GAINS[family])
-        table = {**POSITION_GAINS[family], **{k: v for k, v in gains.items() if k in known}}
+        table = dict(position_gain_table(kin))
+        table.update((k, v) for k, v in gains.items() if k in table or k in kin.names)
         controller = ControllerConfig(position_gains=tuple(gains_by_kind(kin, table)))
     sim = ClusterSim(cluster, "seek_static", batch_size=clusters, rng=seed,
                      controller=controller)  # fmt: skip
