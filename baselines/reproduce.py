@@ -23,8 +23,6 @@ from .runner import fly, write_outputs
 GPS_SIGMA = 1.8
 BAND = (0.5 * GPS_SIGMA, 2.0 * GPS_SIGMA)
 QUICK = ("seek-static-1", "iso-nav-B")
-#: How far outward a plume run must follow in State 2: as far as the env's judge asks.
-MIN_OUTWARD = MIN_FOLLOW
 #: The paper's plume missions end by their own Transition B. The env's judge, on ground truth,
 #: would often end the episode first, so here its outward distance is put beyond reach.
 PLUME_JUDGE_OFF = {"min_follow": 1e9}
@@ -147,12 +145,13 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             checks.append(Check("VI.D", f"{name}: followed until (s)", f"about {end:.0f}",
                                 _fmt(vals), "+- 60 s", _near(vals, end, 60.0)))  # fmt: skip
             # Fig. 24: every trial follows the plume away from its source. B's time alone would
-            # pass a cluster that followed it back down (docs/paper-notes.md).
+            # pass a cluster that followed it back down (docs/paper-notes.md). As far as the
+            # env's judge asks.
             vals = [r["outward_following_m"] for r in runs]
             checks.append(Check("VI.D", f"{name}: outward along the axis in State 2 (m)",
                                 "away from the source", _fmt(vals),
-                                f"at least {MIN_OUTWARD:.0f} m, every run",
-                                all(v >= MIN_OUTWARD for v in vals)))  # fmt: skip
+                                f"at least {MIN_FOLLOW:.0f} m, every run",
+                                all(v >= MIN_FOLLOW for v in vals)))  # fmt: skip
             rms = [float(np.mean(list(r["formation_rms_m"].values()))) for r in runs]
             in_band = all(BAND[0] <= v <= BAND[1] for v in rms)
             checks.append(Check("VI.D", f"{name}: mean length RMS (m)", "about 3", _fmt(rms),

@@ -177,12 +177,13 @@ def test_report_checks_fail_honestly():
 def test_plume_checks_need_the_cluster_to_follow_outward():
     # Transition B at the paper's time passes its own check, but a run that followed the plume
     # back toward its source fails the outward one (Fig. 24: every trial moves away from it).
-    from baselines.reproduce import MIN_OUTWARD, build_checks
+    from an_envs.envs.tasks import MIN_FOLLOW
+    from baselines.reproduce import build_checks
 
     run = {"time_plume_acquired_s": 99.0, "time_plume_end_s": 163.0,
            "formation_rms_m": {"L_C2": 3.0}}  # fmt: skip
     inward = {"plume-1-3": [{**run, "outward_following_m": -80.0}]}
-    outward = {"plume-1-3": [{**run, "outward_following_m": MIN_OUTWARD + 1.0}]}
+    outward = {"plume-1-3": [{**run, "outward_following_m": MIN_FOLLOW + 1.0}]}
     name = "plume-1-3: outward along the axis in State 2 (m)"
     checks = {c.quantity: c for c in build_checks(inward)}
     assert checks["plume-1-3: followed until (s)"].passed and not checks[name].passed
