@@ -45,23 +45,90 @@ def check_finite(name: str, arr: np.ndarray) -> None:
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise ValueError(f"{name} has a non-finite entry {arr[idx]!r} at index {idx}")
+        raise ValueError(f"{name} has a non-finite entry {arr[idx].item()!r} at index {idx}")
+
+
+def real(name: str, value: object) -> float:
+    """``value`` as a finite float; ``ValueError`` naming ``name`` for anything else.
+
+    Booleans and strings are rejected, not converted: ``dt=True`` or ``speed="3"`` is a mistake.
+    """
+    if isinstance(value, bool | np.bool_ | str | bytes):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real number, got {value!r}") from exc
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
 
 
 def positive(name: str, value: float) -> float:
     """``value`` as a float, which must be finite and > 0."""
-    v = float(value)
-    if not np.isfinite(v) or v <= 0.0:
+    try:
+        v = real(name, value)
+    except ValueError as exc:
+        raise ValueError(f"{name} must be positive and finite, got {value!r}") from exc
+    if v <= 0.0:
         raise ValueError(f"{name} must be positive and finite, got {value!r}")
     return v
 
 
 def non_negative(name: str, value: float) -> float:
     """``value`` as a float, which must be finite and >= 0."""
-    v = float(value)
-    if not np.isfinite(v) or v < 0.0:
+    try:
+        v = real(name, value)
+    except ValueError as exc:
+        raise ValueError(f"{name} must be non-negative and finite, got {value!r}") from exc
+    if v < 0.0:
         raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
     return v
+
+
+def count(name: str, value: object, at_most: int | None = None) -> int:
+    """``value`` as an int >= 1 (and <= ``at_most``); ``ValueError`` naming ``name`` otherwise.
+
+    An integral float (``2.0``) is accepted; ``2.5``, booleans, NaN and strings are not.
+    """
+    bound = "" if at_most is None else f" at most {at_most:,}"
+    bad = ValueError(f"{name} must be a positive integer{bound}, got {value!r}")
+    if isinstance(value, bool | np.bool_ | str | bytes):
+        raise bad
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise bad from exc
+    if not (math.isfinite(v) and v == int(v) and v >= 1) or (at_most is not None and v > at_most):
+        raise bad
+    return int(v)
+
+
+def optional(name: str, value: object, kind: type, default: object) -> object:
+    """``value`` if it is a ``kind``, ``default`` if it is None; ``ValueError`` otherwise."""
+    if value is None:
+        return default
+    if not isinstance(value, kind):
+        raise ValueError(f"{name} must be a {kind.__name__} or None, got {value!r}")
+    return value
+
+
+def generator(name: str, value: object) -> np.random.Generator:
+    """``value`` if it is a ``numpy.random.Generator``, else a new one seeded by it (int >= 0)."""
+    if isinstance(value, np.random.Generator):
+        return value
+    if value is None or (
+        isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0
+    ):
+        return np.random.default_rng(value)
+    raise ValueError(f"{name} must be a numpy Generator, an int seed >= 0 or None, got {value!r}")
+
+
+def sign(name: str, value: object) -> float:
+    """``value`` as +1.0 or -1.0 (an orbit or extremum direction); ``ValueError`` otherwise."""
+    if isinstance(value, bool | np.bool_) or np.ndim(value) != 0 or value not in (1, -1):
+        raise ValueError(f"{name} must be +1 or -1, got {value!r}")
+    return float(value)
 
 
 def choice(name: str, value: str, allowed: Sequence[str]) -> str:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import choice
+from ._validation import choice, non_negative
 from .cluster import ClusterKinematics
 from .dynamics import VehicleParams, body_frame
 
@@ -106,8 +106,14 @@ class ControllerConfig:
         choice("ControllerConfig.mode", self.mode, ("paper", "velocity_tracking"))
         for name in ("position_gains", "velocity_gains", "compensator_gain"):
             vals = getattr(self, name)
-            if vals is not None and not all(np.isfinite(v) and v >= 0 for v in vals):
-                raise ValueError(f"ControllerConfig.{name} must be finite and >= 0, got {vals!r}")
+            if vals is None:
+                continue
+            if isinstance(vals, str) or np.ndim(vals) != 1:
+                raise ValueError(
+                    f"ControllerConfig.{name} must be a sequence of gains, got {vals!r}"
+                )
+            for i, v in enumerate(vals):
+                non_negative(f"ControllerConfig.{name}[{i}]", v)
         if len(self.compensator_gain) != 4:
             raise ValueError(
                 f"ControllerConfig.compensator_gain needs 4 entries, got {self.compensator_gain!r}"

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import positive
+from ._validation import positive, real
 from ._vec import norm
 
 LOCATE, MAP, DONE = 0, 1, 2
@@ -46,14 +46,21 @@ class MappingParams:
     min_chord: float = 10.0
 
     def __post_init__(self) -> None:
-        n = np.asarray(self.n_hat, float)
+        try:
+            n = np.asarray(self.n_hat, float)
+        except (TypeError, ValueError):
+            n = np.zeros(0)
         if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0.0:
             raise ValueError(f"MappingParams.n_hat must be a non-zero 3-vector, got {self.n_hat!r}")
         for name in ("s_threshold", "n_threshold", "delta_threshold", "rho_threshold",
                      "gamma_threshold", "min_chord"):  # fmt: skip
-            positive(f"MappingParams.{name}", getattr(self, name))
-        if not np.isfinite(self.delta_n) or self.delta_n == 0.0:
-            raise ValueError(f"MappingParams.delta_n must be non-zero, got {self.delta_n!r}")
+            object.__setattr__(self, name, positive(f"MappingParams.{name}", getattr(self, name)))
+        # s_des divides the surface error in the tasks' rewards; a zero spacing maps no slices.
+        for name in ("s_des", "delta_n"):
+            value = real(f"MappingParams.{name}", getattr(self, name))
+            if value == 0.0:
+                raise ValueError(f"MappingParams.{name} must be non-zero, got {value!r}")
+            object.__setattr__(self, name, value)
 
     @property
     def unit_n(self) -> np.ndarray:

@@ -16,14 +16,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import all_finite, as_array, check_finite, positive, wrap_angle
+from ._validation import (
+    all_finite,
+    as_array,
+    check_finite,
+    choice,
+    count,
+    generator,
+    optional,
+    positive,
+    wrap_angle,
+)
 from .cluster import ClusterKinematics, Prism, Tetrahedron
+from .cluster._trace import BACKENDS
 from .cluster.base import HeldPose
 from .controller import ClusterController, ControllerConfig
 from .dynamics import DroneState, VehicleModel, VehicleParams
 from .fields import Field, as_field, default_sensor_sigma
 from .sensors import Measurement, SensorConfig, Sensors, rate_estimates
 from .wind import WindConfig, WindField
+
+#: Longest control period accepted (s): the gust filters' discretisation (``wind.van_loan``)
+#: overflows for periods far beyond their time constants, and the sensors sample at most every
+#: period anyway.
+MAX_DT = 10.0
+#: Most physics substeps per control period: a step costs that many substeps, so a mistyped
+#: huge count would hang the first step rather than fail.
+MAX_SUBSTEPS = 1000
 
 
 @dataclass(frozen=True)
@@ -48,6 +67,8 @@ def make_cluster(spec: str | ClusterKinematics, backend: str | None = None) -> C
     ``backend`` (``"numpy"`` or ``"numba"``) picks how its hot path runs; None keeps an instance's
     own and means ``"numpy"`` for a name.
     """
+    if backend is not None:
+        choice("backend", backend, BACKENDS)
     if isinstance(spec, ClusterKinematics):
         if backend is None or backend == spec.backend:
             return spec
@@ -95,18 +116,19 @@ class ClusterSim:
     ) -> None:
         self.kin = make_cluster(cluster, backend)
         self.n = self.kin.n_robots
-        if int(batch_size) != batch_size or batch_size < 1:
-            raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
-        self.batch_size = int(batch_size)
+        self.batch_size = count("batch_size", batch_size)
         self.dt = positive("dt", dt)
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-        self.substeps = int(substeps)
+        if self.dt > MAX_DT:
+            raise ValueError(f"dt must be at most {MAX_DT} s, got {dt!r}")
+        self.substeps = count("substeps", substeps, at_most=MAX_SUBSTEPS)
         self.field = as_field(field)
-        self.vehicle_params = vehicle or VehicleParams()
-        self.wind_config = wind or WindConfig()
-        self.sensor_config = sensors or SensorConfig()
-        self.controller_config = controller or ControllerConfig()
+        self.vehicle_params = optional("vehicle", vehicle, VehicleParams, None) or VehicleParams()
+        self.wind_config = optional("wind", wind, WindConfig, None) or WindConfig()
+        self.sensor_config = optional("sensors", sensors, SensorConfig, None) or SensorConfig()
+        self.controller_config = (
+            optional("controller", controller, ControllerConfig, None) or ControllerConfig()
+        )
+        self.sample_steps = self.sensor_config.period_steps(self.dt)
         h = self.dt / self.substeps
         self.vehicle = VehicleModel(self.vehicle_params, h, backend=self.kin.backend)
         # The gusts are sampled once per control period and held: their shortest time constant
@@ -116,7 +138,6 @@ class ClusterSim:
         if scalar_sigma is None:
             scalar_sigma = default_sensor_sigma(field) if isinstance(field, str) else 0.0
         self.sensors = Sensors(self.sensor_config, scalar_sigma)
-        self.sample_steps = self.sensor_config.period_steps(self.dt)
         self.controller = ClusterController(self.kin, self.controller_config, self.vehicle_params)
         # The numba backend runs the control period (eq 8 to the rate sensors) as one compiled
         # call (an_envs.flight); the velocity-tracking compensator is not part of it and keeps
@@ -128,7 +149,7 @@ class ClusterSim:
             self._period = CompiledPeriod(
                 self.kin, self.controller, self.vehicle, self.wind, self.substeps
             )
-        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.rng = generator("rng", rng)
         self.state: DroneState | None = None
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
         self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample

@@ -12,7 +12,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from an_envs._validation import wrap_angle
+from an_envs._validation import sign, wrap_angle
 from an_envs._vec import norm
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.missions import MappingParams, MappingTracker, plume_prominence
@@ -83,9 +83,7 @@ class ExtremaSeekingPolicy(ScriptedPolicy):
 
     def __init__(self, layout, dt, d_extrema: float = 1.0, **_) -> None:
         super().__init__(layout, dt, 3)
-        if d_extrema not in (1, -1, 1.0, -1.0):
-            raise ValueError(f"d_extrema must be +1 or -1, got {d_extrema!r}")
-        self.d_extrema = float(d_extrema)
+        self.d_extrema = sign("d_extrema", d_extrema)
 
     def _act(self, sensed):
         return P.extrema_direction(sensed["gradient"], self.d_extrema)

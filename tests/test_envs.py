@@ -184,6 +184,56 @@ def test_unknown_kwargs_are_named():
         gym.make("an_envs/SourceSeeking-v0", action_mode="joystick")
 
 
+@pytest.mark.parametrize("task, kwargs, match", [
+    ("SourceSeeking", {"speed": "fast"}, "speed must be positive"),
+    ("SourceSeeking", {"dt": True}, "dt must be positive"),
+    ("SourceSeeking", {"dt": 1e6}, "dt must be at most"),
+    ("SourceSeeking", {"substeps": 1e12}, "substeps must be a positive integer at most"),
+    ("SourceSeeking", {"substeps": float("nan")}, "substeps must be a positive integer"),
+    ("SourceSeeking", {"max_time": -5.0}, "max_time must be positive"),
+    ("SourceSeeking", {"max_time": float("inf")}, "max_time must be positive"),
+    ("SourceSeeking", {"max_time": 1e300}, "max_time must be at most"),
+    ("SourceSeeking", {"reading_scale": 0.0}, "reading_scale must be positive"),
+    ("SourceSeeking", {"reading_scale": float("nan")}, "reading_scale must be positive"),
+    ("SourceSeeking", {"start": "here"}, "start must be numbers"),
+    ("SourceSeeking", {"start": (0.0, 0.0)}, r"start must be \(x, y, z\)"),
+    ("SourceSeeking", {"start": (0.0, 0.0, float("nan"))}, "start has a non-finite entry nan"),
+    ("SourceSeeking", {"start": [0.0] * 16}, "start: .*L12 must be positive"),
+    ("SourceSeeking", {"shape": 3.0}, "shape must be a dict"),
+    ("SourceSeeking", {"shape": {"L12": "long"}}, r"shape\['L12'\] must be a real number"),
+    ("SourceSeeking", {"controller": 3}, "controller must be a ControllerConfig"),
+    ("SourceSeeking", {"controller": {"position_gains": "ab"}},
+     "controller: ControllerConfig.position_gains must be a sequence"),
+    ("SourceSeeking", {"vehicle": 0.0}, "vehicle must be a VehicleParams"),
+    ("SourceSeeking", {"wind": 0.0}, "wind must be a WindConfig"),
+    ("SourceSeeking", {"wind": {"w20": "x"}}, "wind: WindConfig.w20"),
+    ("SourceSeeking", {"noise": float("nan")}, "noise must be a SensorConfig"),
+    ("SourceSeeking", {"backend": 0}, "backend must be one of"),
+    ("SourceSeeking", {"workspace": "everywhere"}, "workspace must be"),
+    ("SourceSeeking", {"source": "there"}, "source must be a finite"),
+    ("SourceSeeking", {"arrival_radius": "near"}, "arrival_radius must be positive"),
+    ("IsosurfaceNavigation", {"s_des": 0.0}, "s_des must be non-zero"),
+    ("IsosurfaceNavigation", {"s_des": float("nan")}, "s_des must be finite"),
+    ("IsosurfaceNavigation", {"d_orbit": True}, "d_orbit must be"),
+    ("IsosurfaceNavigation", {"n_hat": "up"}, "n_hat must be a non-zero 3-vector"),
+    ("IsosurfaceMapping", {"delta_n": [1.0, 2.0]}, "delta_n must be a real number"),
+    ("IsosurfaceMapping", {"s_des": float("inf")}, "s_des must be finite"),
+    ("PlumeFollowing", {"s_prom": "high"}, "s_prom must be positive"),
+])  # fmt: skip
+def test_bad_constructor_arguments_raise_value_error_naming_them(task, kwargs, match):
+    # Each of these once crashed deep inside (AttributeError, OverflowError, ZeroDivisionError,
+    # a hang), was silently accepted, or gave NaN observations.
+    with pytest.raises(ValueError, match=match):
+        gym.make(f"an_envs/{task}-v0", **kwargs)
+
+
+@pytest.mark.parametrize("num_envs", [0, 2.5, "2", True, None])
+def test_bad_num_envs_is_rejected(num_envs):
+    with pytest.raises(ValueError, match="num_envs must be a positive integer"):
+        gym.make_vec("an_envs/SourceSeeking-v0", num_envs=num_envs,
+                     vectorization_mode="vector_entry_point")  # fmt: skip
+
+
 def test_observation_carries_no_ground_truth():
     env = gym.make("an_envs/SourceSeeking-v0", start=(0.0, 0.0, 200.0, 0.0))
     obs, info = env.reset(seed=0)

@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode
 pytest.importorskip("stable_baselines3")
 
 from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.logger import Logger  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
 from an_envs.cli import main  # noqa: E402
@@ -83,6 +84,7 @@ def test_native_vector_env_same_step_mode():
 def test_ppo_runs_on_the_adapter_with_vecnormalize():
     venv = VecNormalize(VecMonitor(ClusterSB3VecEnv("SourceSeeking", 4, max_episode_steps=20)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-<date> folder in /tmp
     model.learn(total_timesteps=256)
     assert model.num_timesteps >= 256
 

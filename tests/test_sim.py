@@ -160,6 +160,19 @@ def test_construction_and_reset_errors():
         ClusterSim("tetrahedron", "seek_dynamic")
     with pytest.raises(ValueError, match="batch_size"):
         ClusterSim("tetrahedron", batch_size=0)
+    for kwargs, match in [
+        ({"batch_size": 2.5}, "batch_size must be a positive integer"),
+        ({"substeps": 10**9}, "substeps must be a positive integer at most 1,000"),  # would hang
+        ({"dt": 1e4}, "dt must be at most"),  # the gust filters' discretisation failed
+        ({"dt": "0.1"}, "dt must be positive"),
+        ({"rng": "seed"}, "rng must be a numpy Generator"),
+        ({"rng": -1}, "rng must be a numpy Generator"),
+        ({"backend": "cuda"}, "backend must be one of"),
+        ({"vehicle": {"ku": 1.0}}, "vehicle must be a VehicleParams or None"),
+        ({"controller": "paper"}, "controller must be a ControllerConfig or None"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            ClusterSim("tetrahedron", **kwargs)
     sim = ClusterSim("tetrahedron")
     with pytest.raises(RuntimeError, match="before reset"):
         sim.step()

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import _TWO_PI, as_array
+from .._validation import _TWO_PI, as_array, real
 from . import _dual
 from ._trace import BACKENDS, CompiledMap
 
@@ -158,12 +158,14 @@ class ClusterKinematics(abc.ABC):
             relative_yaws: robot headings relative to the cluster frame (rad); zeros if None.
         """
         values = dict(self.nominal_shape)
+        if shape is not None and not isinstance(shape, dict):
+            raise ValueError(f"shape must be a dict of shape variables by name, got {shape!r}")
         for key, val in (shape or {}).items():
             if key not in values:
                 raise ValueError(
                     f"unknown {type(self).__name__} shape variable {key!r}; known: {list(values)}"
                 )
-            values[key] = float(val)
+            values[key] = real(f"shape[{key!r}]", val)
         yaws = np.zeros(self.n_robots) if relative_yaws is None else relative_yaws
         C = np.concatenate([
             np.asarray(position, float), np.asarray(attitude, float),

@@ -137,7 +137,9 @@ class ClusterEnv(gym.Env):
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         bad = () if all_finite(a) else np.flatnonzero(~np.isfinite(a))
         if len(bad):
-            raise ValueError(f"action has a non-finite entry {a[bad[0]]!r} at index {bad[0]}")
+            raise ValueError(
+                f"action has a non-finite entry {a[bad[0]].item()!r} at index {bad[0]}"
+            )
         obs, reward, terminated, truncated, info = self.engine.step_clipped(clip_unit(a[None]))
         self._renderer.on_step(self.engine)
         return _first(obs), float(reward[0]), bool(terminated[0]), bool(truncated[0]), _first(info)

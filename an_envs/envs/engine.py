@@ -12,7 +12,7 @@ from dataclasses import fields as dataclass_fields
 
 import numpy as np
 
-from .._validation import as_array, check_finite, choice
+from .._validation import check_finite, choice, count, positive
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
 from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma
@@ -36,8 +36,11 @@ READING_SCALES = {
 }  # fmt: skip
 
 
-def _config(kind, value, off, names: dict):
-    """A config dataclass from an instance, a dict of its fields, a keyword, or True/False."""
+def _config(name: str, kind, value, off, names: dict):
+    """A config dataclass from an instance, a dict of its fields, a keyword, or True/False.
+
+    ``name`` is the argument the value came in as; every rejection names it.
+    """
     if isinstance(value, kind):
         return value
     if value is None or value is True:
@@ -46,22 +49,32 @@ def _config(kind, value, off, names: dict):
         return off()
     if isinstance(value, str):
         if value not in names:
-            raise ValueError(f"unknown {kind.__name__} keyword {value!r}; known: {list(names)}")
+            raise ValueError(
+                f"{name}: unknown {kind.__name__} keyword {value!r}; known: {list(names)}"
+            )
         return names[value]()
     if isinstance(value, dict):
         known = {f.name for f in dataclass_fields(kind)}
         unknown = set(value) - known
         if unknown:
             raise ValueError(
-                f"unknown {kind.__name__} field(s) {sorted(unknown)}; known: {sorted(known)}"
+                f"{name}: unknown {kind.__name__} field(s) {sorted(unknown)}; "
+                f"known: {sorted(known)}"
             )
-        return kind(**value)
-    raise ValueError(f"cannot make a {kind.__name__} from {value!r}")
+        try:
+            return kind(**value)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name}: {exc}") from exc
+    keywords = "".join(f"{k!r}, " for k in names)
+    raise ValueError(
+        f"{name} must be a {kind.__name__}, a dict of its fields, {keywords}True or False, "
+        f"got {value!r}"
+    )
 
 
 def wind_config(value) -> WindConfig:
     """``WindConfig`` from an instance, dict, ``"von_karman"``, ``"dryden"``, ``"off"``, a bool."""
-    return _config(WindConfig, value, WindConfig.off, {
+    return _config("wind", WindConfig, value, WindConfig.off, {
         "von_karman": WindConfig, "dryden": lambda: WindConfig(model="dryden"),
         "off": WindConfig.off,
     })  # fmt: skip
@@ -69,19 +82,32 @@ def wind_config(value) -> WindConfig:
 
 def sensor_config(value) -> SensorConfig:
     """``SensorConfig`` from an instance, dict, ``"paper"``, ``"off"`` or a bool."""
-    return _config(SensorConfig, value, SensorConfig.noiseless,
+    return _config("noise", SensorConfig, value, SensorConfig.noiseless,
                    {"paper": SensorConfig, "off": SensorConfig.noiseless})  # fmt: skip
 
 
 def vehicle_config(value) -> VehicleParams:
     """``VehicleParams`` from an instance, a dict of its fields or None (the paper's App. A)."""
-    if isinstance(value, bool):
+    if isinstance(value, VehicleParams) or value is None:
+        return value or VehicleParams()
+    if not isinstance(value, dict):
         raise ValueError(
             f"vehicle must be a VehicleParams, a dict of its fields or None, got {value!r}"
         )
-    if isinstance(value, dict):
-        value = {k: tuple(v) if isinstance(v, list | tuple) else v for k, v in value.items()}
-    return _config(VehicleParams, value, VehicleParams, {})
+    value = {k: tuple(v) if isinstance(v, list | tuple) else v for k, v in value.items()}
+    return _config("vehicle", VehicleParams, value, VehicleParams, {})
+
+
+def controller_config(value) -> ControllerConfig:
+    """``ControllerConfig`` from an instance, a dict of its fields or None (the paper's eq 8)."""
+    if isinstance(value, ControllerConfig) or value is None:
+        return value or ControllerConfig()
+    if not isinstance(value, dict):
+        raise ValueError(
+            f"controller must be a ControllerConfig, a dict of its fields or None, got {value!r}"
+        )
+    value = {k: tuple(v) if isinstance(v, list) else v for k, v in value.items()}
+    return _config("controller", ControllerConfig, value, ControllerConfig, {})
 
 
 def split_task_kwargs(task_name: str, kwargs: dict) -> tuple[Task, dict]:
@@ -143,6 +169,7 @@ class TaskEngine:
         if sensors.scalar_sigma is None:
             sigma = default_sensor_sigma(field_spec) if isinstance(field_spec, str) else 0.0
             sensors = sensors.with_scalar_sigma(sigma)
+        num_envs = count("num_envs", num_envs)
         if field_sampler is not None and (num_envs != 1 or not callable(field_sampler)):
             raise ValueError(
                 "field_sampler must be a callable rng -> field, and needs a single cluster "
@@ -154,7 +181,7 @@ class TaskEngine:
         self.sim = ClusterSim(
             self.kin, self.field, batch_size=num_envs, dt=dt, substeps=substeps,
             vehicle=vehicle_config(vehicle), wind=wind_config(wind), sensors=sensors,
-            controller=controller,
+            controller=controller_config(controller),
         )  # fmt: skip
         self.num_envs = num_envs
         self.dt = self.sim.dt
@@ -164,10 +191,16 @@ class TaskEngine:
                 READING_SCALES[field_spec] if field_spec in PAPER_FIELD_NAMES
                 else self.task.reading_scale
             )  # fmt: skip
-        self.reading_scale = float(reading_scale)
+        self.reading_scale = positive("reading_scale", reading_scale)
         self.nominal = self.kin.nominal(shape=shape)
         self.length_scale = float(max(self.nominal[self.kin.length_index]))
-        self.max_steps = None if max_time is None else max(1, round(float(max_time) / self.dt))
+        self.max_steps = None
+        if max_time is not None:
+            steps = positive("max_time", max_time) / self.dt
+            if steps > 2.0**53:  # beyond exact integers (and round() of inf raises)
+                raise ValueError(f"max_time must be at most {2.0**53 * self.dt:.3g} s; None "
+                                 f"sets no limit; got {max_time!r}")  # fmt: skip
+            self.max_steps = max(1, round(steps))
         self._start = None if start is None else self._parse_start(start)
         n, dim = self.kin.n_robots, self.kin.dim
         self._shape_slice = slice(6, dim - n)
@@ -241,14 +274,29 @@ class TaskEngine:
     # --- episode -------------------------------------------------------------------------------
 
     def _parse_start(self, start) -> np.ndarray:
-        a = np.asarray(start, float)
-        if a.shape == (3,):
-            a = np.concatenate([a, [0.0]])
-        if a.shape == (4,):
+        """The cluster pose ``start`` names: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full pose."""
+        dim = self.kin.dim
+        try:
+            a = np.asarray(start, float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"start must be numbers, got {start!r}") from exc
+        if a.shape not in ((3,), (4,), (dim,)):
+            raise ValueError(
+                f"start must be (x, y, z), (x, y, z, yaw) or a full cluster pose of {dim} "
+                f"values, got shape {a.shape}"
+            )
+        check_finite("start", a)
+        if a.shape == (dim,):
+            C = a.copy()
+        else:
             C = self.nominal.copy()
-            C[:3], C[5] = a[:3], a[3]
-            return C
-        return as_array("start", a, (self.kin.dim,)).copy()
+            C[:3] = a[:3]
+            C[5] = a[3] if a.shape == (4,) else 0.0
+        try:
+            self.kin.inverse(C)  # a full pose may name a degenerate formation
+        except ValueError as exc:
+            raise ValueError(f"start: {exc}") from exc
+        return C
 
     def reset(self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None):
         """Reset the clusters in ``mask`` (all if None); returns observations (B, ...)."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import non_negative, positive
+from .._validation import non_negative, positive, sign
 from .._vec import norm
 from ..fields import D1Plume, LinePlume, SumField
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
@@ -66,8 +66,11 @@ class Task:
     def __init__(self, speed: float, rot_speed: float, workspace) -> None:
         self.speed = positive("speed", speed)
         self.rot_speed = positive("rot_speed", rot_speed)
-        ws = np.asarray(workspace, float)
-        if ws.shape != (3, 2) or not np.all(ws[:, 1] > ws[:, 0]):
+        try:
+            ws = np.asarray(workspace, float)
+        except (TypeError, ValueError):
+            ws = np.zeros(0)
+        if ws.shape != (3, 2) or not np.all(np.isfinite(ws)) or not np.all(ws[:, 1] > ws[:, 0]):
             raise ValueError(
                 f"workspace must be ((xmin, xmax), (ymin, ymax), (zmin, zmax)), got {workspace!r}"
             )
@@ -116,7 +119,10 @@ class SourceSeeking(Task):
         self.arrival_radius = positive("arrival_radius", arrival_radius)
         self.fixed_source = None
         if source is not None:
-            src = np.asarray(source, float)
+            try:
+                src = np.asarray(source, float)
+            except (TypeError, ValueError):
+                src = np.zeros(0)
             if src.shape != (3,) or not np.all(np.isfinite(src)):
                 raise ValueError(f"source must be a finite (x, y, z) point, got {source!r}")
             self.fixed_source = src
@@ -207,11 +213,9 @@ class IsosurfaceNavigation(Task):
                  n_hat=(0.0, 0.0, 1.0), d_orbit=1.0, K_surf=30.0, s_threshold=0.5,
                  hold_time=60.0):  # fmt: skip
         super().__init__(speed, rot_speed, workspace)
-        self.s_des = float(s_des)
+        self.s_des = MappingParams(s_des=s_des).s_des  # finite and non-zero: rewards divide by it
         self.n_hat = tuple(MappingParams(n_hat=n_hat).unit_n)
-        if d_orbit not in (1, -1, 1.0, -1.0):
-            raise ValueError(f"d_orbit must be +1 or -1, got {d_orbit!r}")
-        self.d_orbit = float(d_orbit)
+        self.d_orbit = sign("d_orbit", d_orbit)
         self.K_surf = non_negative("K_surf", K_surf)
         self.s_threshold = positive("s_threshold", s_threshold)
         self.hold_time = non_negative("hold_time", hold_time)
@@ -260,11 +264,9 @@ class IsosurfaceMapping(Task):
             n_threshold=n_threshold, delta_threshold=delta_threshold,
             rho_threshold=rho_threshold, gamma_threshold=gamma_threshold,
         )  # fmt: skip
-        self.s_des = float(s_des)
+        self.s_des = self.params.s_des
         self.n_hat = tuple(self.params.unit_n)
-        if d_orbit not in (1, -1, 1.0, -1.0):
-            raise ValueError(f"d_orbit must be +1 or -1, got {d_orbit!r}")
-        self.d_orbit = float(d_orbit)
+        self.d_orbit = sign("d_orbit", d_orbit)
         self.K_surf = non_negative("K_surf", K_surf)
         self.K_n = non_negative("K_n", K_n)
 

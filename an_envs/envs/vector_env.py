@@ -9,6 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .._validation import count
 from .engine import TaskEngine
 from .spaces import action_space, observation_space
 
@@ -52,7 +53,7 @@ class ClusterVectorEnv(VectorEnv):
             )
         self.autoreset_mode = modes[mode]
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
-        self.num_envs = int(num_envs)
+        self.num_envs = count("num_envs", num_envs)
         self.engine = TaskEngine(task, self.num_envs, **kwargs)
         self.max_episode_steps = max_episode_steps
         self.single_observation_space = observation_space(self.engine)
