@@ -25,7 +25,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import as_array
+from ._validation import as_array, positive, real
 from ._vec import columns, norm
 
 
@@ -65,17 +65,18 @@ class Profile:
 
     def __post_init__(self) -> None:
         for name in ("offset", "rate", "amplitude", "phase", "exp_scale", "exp_rate"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"Profile.{name} must be finite, got {getattr(self, name)!r}")
-        if not self.period > 0.0:
-            raise ValueError(f"Profile.period must be positive, got {self.period!r}")
+            object.__setattr__(self, name, real(f"Profile.{name}", getattr(self, name)))
+        period = self.period
+        if isinstance(period, bool | str) or not (period == math.inf or real("p", period) > 0.0):
+            raise ValueError(f"Profile.period must be positive (or inf), got {period!r}")
+        object.__setattr__(self, "period", float(period))
 
     @classmethod
-    def of(cls, value: float | Profile) -> Profile:
-        """A constant profile for a number; a profile unchanged."""
+    def of(cls, value: float | Profile, name: str = "value") -> Profile:
+        """A constant profile for a number; a profile unchanged. ``name`` is for errors."""
         if isinstance(value, Profile):
             return value
-        return cls(offset=float(value))
+        return cls(offset=real(name, value))
 
     @property
     def is_constant(self) -> bool:
@@ -200,14 +201,17 @@ class D1Plume(Field):
     _c: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.p4) and self.p4 > 0.0):
-            raise ValueError(f"D1Plume.p4 (plume width) must be positive, got {self.p4!r}")
-        if not (self.z_min > -10.0 and self.z_max > self.z_min and math.isfinite(self.z_max)):
+        object.__setattr__(self, "p4", positive("D1Plume.p4 (plume width)", self.p4))
+        z_min, z_max = real("D1Plume.z_min", self.z_min), real("D1Plume.z_max", self.z_max)
+        if not (z_min > -10.0 and z_max > z_min):
             raise ValueError(
                 f"D1Plume needs -10 < z_min < z_max < inf (D1 is singular at z = -10 m), "
                 f"got z_min={self.z_min!r}, z_max={self.z_max!r}"
             )
-        profiles = tuple(Profile.of(getattr(self, n)) for n in ("p1", "p2", "p3", "x_p", "y_p"))
+        object.__setattr__(self, "z_min", z_min)
+        object.__setattr__(self, "z_max", z_max)
+        profiles = tuple(Profile.of(getattr(self, n), f"D1Plume.{n}")
+                         for n in ("p1", "p2", "p3", "x_p", "y_p"))  # fmt: skip
         object.__setattr__(self, "_p", profiles)
         # Constant profiles enter the hot path as plain numbers (a profile call is a few ufuncs).
         object.__setattr__(self, "_c", tuple(p.offset if p.is_constant else p for p in profiles))
@@ -332,9 +336,7 @@ class LinePlume(Field):
         if self.taper is None:
             object.__setattr__(self, "taper", self.length)
         for name in ("length", "p1", "width", "taper"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"LinePlume.{name} must be positive and finite, got {v!r}")
+            object.__setattr__(self, name, positive(f"LinePlume.{name}", getattr(self, name)))
         if self.taper > self.length:
             raise ValueError(
                 f"LinePlume.taper ({self.taper!r}) must not exceed its length ({self.length!r})"

@@ -365,13 +365,19 @@ class ClusterSim:
             else self._batched("setpoint.velocity", setpoint.velocity, dim)
         )  # fmt: skip
         mask = setpoint.velocity_mask
-        mask = (
-            np.zeros((B, dim), bool) if mask is None
-            else mask if isinstance(mask, np.ndarray) and mask.dtype == bool
-            and mask.shape in ((dim,), (B, dim))
-            else np.broadcast_to(np.asarray(mask, bool), (B, dim))
-        )  # fmt: skip
-        return c_des, c_dot_des, mask
+        if mask is None:
+            return c_des, c_dot_des, np.zeros((B, dim), bool)
+        if isinstance(mask, np.ndarray) and mask.dtype == bool and mask.shape in ((dim,), (B, dim)):
+            return c_des, c_dot_des, mask
+        m = np.asarray(mask)
+        # Booleans, or numbers that are 0 or 1: a string or a weight is not a selector (Q').
+        if not (m.dtype == bool or (m.dtype.kind in "iuf" and np.isin(m, (0, 1)).all())):
+            raise ValueError(f"setpoint.velocity_mask must be booleans, got {mask!r}")
+        if m.shape not in ((dim,), (B, dim)):
+            raise ValueError(
+                f"setpoint.velocity_mask must have shape ({dim},) or ({B}, {dim}), got {m.shape}"
+            )
+        return c_des, c_dot_des, np.broadcast_to(m.astype(bool), (B, dim))
 
     def _batched(self, name: str, value: np.ndarray, dim: int) -> np.ndarray:
         want = (self.batch_size, dim)

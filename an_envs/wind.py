@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg, signal
 
-from ._validation import choice, non_negative, positive
+from ._validation import choice, non_negative, positive, real
 
 FT = 0.3048  # m per ft
 
@@ -61,10 +61,11 @@ class WindConfig:
         non_negative("WindConfig.altitude", self.altitude)
         if self.airspeed is not None:
             positive("WindConfig.airspeed", self.airspeed)
-        if len(self.mean) != 3 or not all(math.isfinite(m) for m in self.mean):
+        if isinstance(self.mean, str) or np.ndim(self.mean) != 1 or len(self.mean) != 3:
             raise ValueError(f"WindConfig.mean must be 3 finite numbers, got {self.mean!r}")
-        if not math.isfinite(self.heading):
-            raise ValueError(f"WindConfig.heading must be finite, got {self.heading!r}")
+        for i, m in enumerate(self.mean):
+            real(f"WindConfig.mean[{i}]", m)
+        real("WindConfig.heading", self.heading)
         non_negative("WindConfig.spacing", self.spacing)
         if self.model != "off" and self.w20 > 0.0 and self.speed <= 0.0:
             raise ValueError("WindConfig needs a positive airspeed (or w20) for turbulence")

@@ -57,13 +57,26 @@ class ScriptedPolicy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """Actions for one observation (O,) or a batch (N, O); returns ``(actions, state)``."""
-        obs = np.asarray(observation, dtype=float)
+        try:
+            obs = np.asarray(observation, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"observation must be numbers, got {observation!r}") from exc
+        if obs.ndim not in (1, 2):
+            raise ValueError(
+                f"observation must be one (O,) or a batch (N, O), got shape {obs.shape}"
+            )
         single = obs.ndim == 1
         obs = np.atleast_2d(obs)
+        starts = None if episode_start is None else np.asarray(episode_start, bool)
+        if starts is not None and starts.size != obs.shape[0]:
+            raise ValueError(
+                f"episode_start must have one entry per observation ({obs.shape[0]}), "
+                f"got shape {starts.shape}"
+            )
         if obs.shape[0] != self.batch:
             self._resize(obs.shape[0])
-        if episode_start is not None:
-            self.reset(np.asarray(episode_start, bool).reshape(self.batch))
+        if starts is not None:
+            self.reset(starts.reshape(self.batch))
         sensed = self.layout.decode(obs)
         actions = np.clip(self._act(sensed), -1.0, 1.0).astype(np.float32)
         self.steps += 1

@@ -337,6 +337,29 @@ def test_plume_following_flies_a_straight_plume_outward_and_stops_at_its_end():
     assert np.linalg.norm(path[end:] - path[end], axis=-1).max() < 10.0  # holding its position
 
 
+def test_predict_rejects_bad_observations_and_keeps_its_memory():
+    env = gym.make("an_envs/PlumeFollowing-v0")
+    obs, _ = env.reset(seed=0)
+    pol = baselines.for_env(env)
+    batch = np.stack([obs, obs])
+    pol.predict(batch)
+    before = (pol.batch, pol.steps.copy(), pol.machine.state.copy())
+    for bad, match in [
+        ("obs", "observation must be numbers"),
+        (batch[None], r"observation must be one \(O,\) or a batch \(N, O\)"),
+        (batch[:, :5], "observation must end in size"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            pol.predict(bad)
+    with pytest.raises(
+        ValueError, match=r"episode_start must have one entry per observation \(3\)"
+    ):
+        pol.predict(np.stack([obs] * 3), episode_start=[True, False])
+    assert pol.batch == before[0]  # the rejected 3-env call did not resize the memory
+    np.testing.assert_array_equal(pol.steps, before[1])
+    np.testing.assert_array_equal(pol.machine.state, before[2])
+
+
 def test_for_env_rejects_an_unknown_policy_option():
     env = gym.make("an_envs/PlumeFollowing-v0")
     with pytest.raises(ValueError, match="rotation_lw"):

@@ -173,6 +173,8 @@ def test_wrong_action_shape_and_step_before_reset():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must have shape"):
         env.step(np.zeros(4, np.float32))
+    with pytest.raises(ValueError, match="action must be numbers, got 'up'"):
+        env.step("up")
 
 
 def test_unknown_kwargs_are_named():

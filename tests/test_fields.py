@@ -102,6 +102,13 @@ def test_bad_field_inputs():
         paper_field("seek_static").value(np.zeros((4, 2)))
     with pytest.raises(ValueError, match="period"):
         Profile(amplitude=1.0, period=0.0)
+    # Strings once reached math.isfinite (a TypeError naming nothing).
+    with pytest.raises(ValueError, match="D1Plume.p4"):
+        D1Plume(1.0, p4="wide")
+    with pytest.raises(ValueError, match="D1Plume.p2 must be a real number"):
+        D1Plume(1.0, p2="east")
+    with pytest.raises(ValueError, match="Profile.offset must be a real number"):
+        Profile(offset="1")
 
 
 def test_line_plume_is_straight_peaks_at_its_source_and_ends():

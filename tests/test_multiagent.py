@@ -82,6 +82,11 @@ def test_bad_actions_name_the_agent():
     del actions["uav_1"]
     with pytest.raises(ValueError, match="uav_1"):
         env.step(actions)
+    actions = {a: np.zeros(4, np.float32) for a in env.agents}
+    with pytest.raises(ValueError, match="action for uav_3 must be 4 numbers"):
+        env.step({**actions, "uav_3": "hover"})
+    with pytest.raises(ValueError, match="actions must be a dict"):
+        env.step(list(actions.values()))
 
 
 def test_formation_term_is_per_agent():

@@ -137,6 +137,15 @@ def assert_same(a, b):
         (dict(setpoint=ClusterSetpoint(np.zeros(16), np.full(16, np.inf))), "setpoint.velocity"),
         (dict(robot_velocity=np.full((4, 4), np.nan)), "robot_velocity has a non-finite"),
         (dict(robot_velocity=np.zeros((3, 4))), "robot_velocity must have shape"),
+        (dict(setpoint=ClusterSetpoint(np.zeros(16), velocity_mask="xyz")), "must be booleans"),
+        (
+            dict(setpoint=ClusterSetpoint(np.zeros(16), velocity_mask=np.full(16, 0.5))),
+            "must be booleans",
+        ),
+        (
+            dict(setpoint=ClusterSetpoint(np.zeros(16), velocity_mask=np.ones(3, bool))),
+            r"velocity_mask must have shape \(16,\) or \(2, 16\)",
+        ),
     ],
 )
 def test_rejected_step_raises_and_changes_nothing(kwargs, match):

@@ -72,6 +72,10 @@ def test_bad_wind_config():
         WindConfig(w20=-1.0)
     with pytest.raises(ValueError, match="mean"):
         WindConfig(mean=(1.0, 2.0))
+    with pytest.raises(ValueError, match="WindConfig.heading must be a real number"):
+        WindConfig(heading="north")
+    with pytest.raises(ValueError, match=r"WindConfig.mean\[1\]"):
+        WindConfig(mean=(1.0, float("nan"), 0.0))
 
 
 def test_world_velocity_is_the_rotated_gusts_plus_the_mean():

@@ -132,7 +132,10 @@ class ClusterEnv(gym.Env):
     def step(self, action):
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
-        a = np.asarray(action, dtype=float)
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action must be numbers, got {action!r}") from exc
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         bad = () if all_finite(a) else np.flatnonzero(~np.isfinite(a))

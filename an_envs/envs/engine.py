@@ -248,7 +248,10 @@ class TaskEngine:
 
     def check_action(self, action, name: str = "action") -> np.ndarray:
         """``(B, A)`` actions, finite, clipped to [-1, 1]; ``ValueError`` otherwise."""
-        a = np.asarray(action, dtype=float)
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be numbers, got {action!r}") from exc
         want = (self.num_envs, self.action_dim)
         if a.shape != want:
             raise ValueError(f"{name} must have shape {want}, got {a.shape}")

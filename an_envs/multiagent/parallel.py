@@ -109,12 +109,22 @@ class ClusterParallelEnv(ParallelEnv):
     def step(self, actions: dict[str, np.ndarray]):
         if not self.agents:
             raise RuntimeError("step() called before reset() or after the episode ended")
+        if not isinstance(actions, dict):
+            raise ValueError(
+                f"actions must be a dict of one action per agent, keyed by {self.agents}; "
+                f"got a {type(actions).__name__}"
+            )
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"missing actions for agent(s) {missing}")
         stacked = []
         for agent in self.agents:
-            a = np.asarray(actions[agent], dtype=float)
+            try:
+                a = np.asarray(actions[agent], dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(
+                    f"action for {agent} must be 4 numbers, got {actions[agent]!r}"
+                ) from exc
             if a.shape != (4,):
                 raise ValueError(f"action for {agent} must have shape (4,), got {a.shape}")
             if not np.all(np.isfinite(a)):
