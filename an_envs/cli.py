@@ -144,6 +144,8 @@ def _evaluate(args) -> int:
     from policies.evaluate import EVAL_SEED, evaluate
 
     task = _task_name(args.task)
+    if args.heldout and args.seed is not None:
+        raise ValueError("--seed does not apply with --heldout: the held-out set fixes its seeds")
     seed = EVAL_SEED if args.seed is None else args.seed
     report = evaluate(task, args.policy, episodes=args.episodes, heldout=args.heldout, seed=seed,
                       workers=args.workers)  # fmt: skip
@@ -158,6 +160,17 @@ def _evaluate(args) -> int:
     return 0
 
 
+def _seed(text: str) -> int:
+    """An argparse type: a seed is an integer >= 0 (what ``reset(seed=...)`` accepts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"a seed must be an integer >= 0, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``an-envs`` console script."""
     parser = argparse.ArgumentParser(prog="an-envs", description=__doc__.splitlines()[0])
@@ -166,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     run = sub.add_parser("run", help="fly a scenario and write metrics, trajectory and figures")
     run.add_argument("scenario", help="a shipped scenario name or a TOML file")
     run.add_argument("--policy", default="scripted", choices=["scripted", "random"])
-    run.add_argument("--seed", type=int, default=None, help="defaults to the scenario's seed")
+    run.add_argument("--seed", type=_seed, default=None, help="defaults to the scenario's seed")
     run.add_argument("--out", default=None, help="output folder (default runs/<scenario>)")
     run.set_defaults(fn=_run)
     rep = sub.add_parser("reproduce", help="every paper scenario, and a report on each figure")
@@ -193,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"])
     tr.add_argument("--timesteps", type=int, default=200_000)
     tr.add_argument("--n-envs", type=int, default=16, help="parallel clusters")
-    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--seed", type=_seed, default=0)
     tr.add_argument("--out", default=None, help="run folder (default runs/train/...)")
     tr.add_argument("--per-drone", action="store_true",
                     help="one shared PPO policy per drone (PettingZoo + SuperSuit)")  # fmt: skip
@@ -217,7 +230,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="scripted, random, or a run folder of an-envs train")  # fmt: skip
     ev.add_argument("--episodes", type=int, default=20)
     ev.add_argument("--heldout", action="store_true", help="the fixed held-out fields and starts")
-    ev.add_argument("--seed", type=int, default=None, help="first reset seed (not with --heldout)")
+    ev.add_argument("--seed", type=_seed, default=None,
+                    help="first reset seed (not with --heldout)")  # fmt: skip
     ev.add_argument("--workers", type=int, default=1, help="processes sharing the episodes")
     ev.add_argument("--json", action="store_true", help="print the report as JSON")
     ev.set_defaults(fn=_evaluate)
@@ -227,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, ValueError) as exc:
         print(f"an-envs: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # an output folder that cannot be made or written
+        print(f"an-envs: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -33,6 +33,11 @@ from ._validation import choice, non_negative, positive, real
 FT = 0.3048  # m per ft
 
 
+#: Fastest ``w20`` or ``airspeed`` accepted (m/s), hurricane force three times over: beyond it
+#: the gust filters' time constants shrink until their discretisation overflows.
+MAX_WIND_SPEED = 100.0
+
+
 @dataclass(frozen=True)
 class WindConfig:
     """Wind and turbulence settings.
@@ -61,6 +66,12 @@ class WindConfig:
         non_negative("WindConfig.altitude", self.altitude)
         if self.airspeed is not None:
             positive("WindConfig.airspeed", self.airspeed)
+        for name in ("w20", "airspeed"):
+            value = getattr(self, name)
+            if value is not None and value > MAX_WIND_SPEED:
+                raise ValueError(
+                    f"WindConfig.{name} must be at most {MAX_WIND_SPEED} m/s, got {value!r}"
+                )
         if isinstance(self.mean, str) or np.ndim(self.mean) != 1 or len(self.mean) != 3:
             raise ValueError(f"WindConfig.mean must be 3 finite numbers, got {self.mean!r}")
         for i, m in enumerate(self.mean):

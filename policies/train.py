@@ -12,6 +12,7 @@ the env, the budget and the wall time), ``checkpoints/`` and, when tensorboard i
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import json
 import platform
 import time
@@ -21,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from an_envs._validation import count
 from an_envs.envs import MAX_EPISODE_STEPS
 
 ALGOS = ("ppo", "sac", "td3")
@@ -117,6 +119,21 @@ def _parent_config(init_from: str | Path, task: str, algo: str, per_drone: bool)
     return parent
 
 
+def _check_hyper(algo: str, hyper: dict | None) -> None:
+    """Reject hyper-parameters the algorithm's constructor does not take, naming them.
+
+    SB3 would raise a ``TypeError`` from deep inside; this names the bad key and the good ones.
+    """
+    if not hyper:
+        return
+    params = set(inspect.signature(_algo_class(algo).__init__).parameters)
+    known = sorted(params - {"self", "policy", "env", "_init_setup_model", "device", "seed",
+                             "verbose", "tensorboard_log"})  # fmt: skip
+    unknown = sorted(set(hyper) - set(known))
+    if unknown:
+        raise ValueError(f"unknown {algo} hyper-parameter(s) {unknown}; known: {known}")
+
+
 def train(
     task: str,
     *,
@@ -170,6 +187,9 @@ def train(
         raise ValueError(
             f"timesteps and n_envs must be positive integers, got {timesteps!r}, {n_envs!r}"
         )
+    if max_episode_steps is not None:
+        count("max_episode_steps", max_episode_steps)
+    _check_hyper(algo, hyper)
     cls = _algo_class(algo)
     parent = _parent_config(init_from, task, algo, per_drone) if init_from is not None else None
     out = Path(out)

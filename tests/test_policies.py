@@ -96,6 +96,18 @@ def _mean_return(path_or_model, seeds):
     return report["return"]["mean"]
 
 
+def test_bad_training_and_evaluation_arguments_are_named_before_any_work(tmp_path, capsys):
+    with pytest.raises(ValueError, match=r"unknown ppo hyper-parameter\(s\) \['lr'\]"):
+        train(
+            "SourceSeeking", timesteps=10, out=tmp_path / "a", hyper={"lr": 1e-3}
+        )  # SB3: TypeError
+    with pytest.raises(ValueError, match="max_episode_steps must be a positive integer"):
+        train("SourceSeeking", timesteps=10, out=tmp_path / "b", max_episode_steps=0)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    assert main(["evaluate", "SourceSeeking", "--heldout", "--seed", "3"]) == 2
+    assert "--seed does not apply with --heldout" in capsys.readouterr().err
+
+
 def test_short_training_raises_the_return(tmp_path):
     # A simplified SourceSeeking (no noise or wind, the source mid-air, 30 s episodes): 20k steps
     # of PPO must beat the untrained policy's return on the same evaluation episodes.

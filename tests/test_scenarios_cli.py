@@ -67,10 +67,22 @@ duration = 20.0
         ("[vehicle]\nkv = [1.43, 0.84, -7.56, 0.54]\n", "VehicleParams.kv entry"),
         ('[vehicle]\ndrag = "tailwind"\n', "VehicleParams.drag"),
         ("[vehicle]\nwings = 2\n", r"unknown key\(s\) \['wings'\] in \[vehicle\]"),
+        # Values of the right type but out of range once reached gym.make, which failed without
+        # naming the file; these others crashed the loader itself.
+        ("[mission]\narrival_radius = -1.0\n", "arrival_radius must be positive"),
+        ("dt = 1e300\n", "dt must be at most"),
+        ("duration = 1e300\n", "more control steps than a run can count"),
+        ('task = ["SourceSeeking"]\n', "task .* is not one of"),
+        ("[speeds]\nrot_speed_deg = true\n", "speeds.rot_speed_deg must be a number"),
+        ("[wind]\nw20 = [5.0]\n", "wind.w20 must be a number"),
+        ("[wind]\nw20 = 1e300\n", "w20 must be at most"),
+        ("[vehicle]\nku = 12.6\n", "vehicle.ku must be a list of 4 numbers"),
     ],
 )
 def test_schema_errors_name_the_key_and_the_file(tmp_path, extra, match):
-    path = write(tmp_path, BASE + extra)
+    key = extra.split("=")[0].strip()
+    base = "\n".join(line for line in BASE.splitlines() if not line.startswith(key + " ="))
+    path = write(tmp_path, extra + base + "\n" if "[" not in key else base + "\n" + extra)
     with pytest.raises(ScenarioError, match=match) as err:
         load_scenario(path)
     assert "mission.toml" in str(err.value)
@@ -95,7 +107,10 @@ plumes = [
 ]
 """
     )
-    sc = load_scenario(write(tmp_path, text))
+    # Two plumes have no single source: SourceSeeking cannot judge arrival without one.
+    with pytest.raises(ScenarioError, match="needs a single D1Plume field"):
+        load_scenario(write(tmp_path, text))
+    sc = load_scenario(write(tmp_path, text + "[mission]\nsource = [0.0, 0.0, 0.0]\n"))
     f = sc.env_kwargs["field"]
     value = f.value(np.array([0.0, 0.0, 0.0]), 10.0)
     expected = 105.0 / ((40.0 / 20.0) ** 2 + 1.0) + 50.0 / (1.0 / 100.0 + 1.0)
@@ -130,6 +145,14 @@ def test_cli_reports_schema_errors_without_a_traceback(tmp_path, capsys):
     bad = write(tmp_path, BASE + "oops = 1\n")
     assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "oops" in capsys.readouterr().err
+    # A negative seed was a Gymnasium traceback; an output folder that cannot be made, an OSError.
+    with pytest.raises(SystemExit) as exit_info:
+        main(["run", str(write(tmp_path, BASE)), "--seed", "-1"])
+    assert exit_info.value.code == 2
+    assert "a seed must be an integer >= 0, got '-1'" in capsys.readouterr().err
+    blocker = write(tmp_path, "", name="not_a_folder")
+    assert main(["run", str(write(tmp_path, BASE)), "--out", str(blocker / "o")]) == 1
+    assert "not_a_folder" in capsys.readouterr().err
 
 
 def test_reproduce_quick_mode_checks_real_outcomes(tmp_path, capsys):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import re
 from dataclasses import dataclass, field
 from dataclasses import fields as dataclass_fields
 from importlib import resources
@@ -95,12 +96,12 @@ def _unknown(table: dict, known: set, where: str, src: str) -> None:
         raise ScenarioError(f"{src}: unknown key(s) {extra} in {where}; known: {sorted(known)}")
 
 
-def _degrees(table: dict) -> dict:
-    """``*_deg`` keys converted to radians under their plain names."""
+def _degrees(table: dict, where: str, src: str) -> dict:
+    """``*_deg`` keys converted to radians under their plain names (checked under their own)."""
     out = {}
     for k, v in table.items():
-        if k.endswith("_deg") and isinstance(v, int | float):
-            out[k[:-4]] = math.radians(v)
+        if k.endswith("_deg"):
+            out[k[:-4]] = math.radians(_number(v, f"{where}.{k}", src))
         else:
             out[k] = v
     return out
@@ -146,7 +147,13 @@ def _config_table(value, kind, key, src) -> dict:
     defaults = kind()
     for k, v in table.items():
         if isinstance(v, list):
-            out[k] = _vector(v, f"{key}.{k}", src, size=len(getattr(defaults, k)))
+            size = getattr(defaults, k)
+            if not isinstance(size, tuple):
+                raise ScenarioError(f"{src}: {key}.{k} must be a number, got {v!r}")
+            out[k] = _vector(v, f"{key}.{k}", src, size=len(size))
+        elif isinstance(getattr(defaults, k), tuple):
+            size = len(getattr(defaults, k))
+            raise ScenarioError(f"{src}: {key}.{k} must be a list of {size} numbers, got {v!r}")
         elif isinstance(v, bool):
             out[k] = v
         elif isinstance(v, str):
@@ -170,19 +177,24 @@ def parse_scenario(data: dict, src: str) -> Scenario:
     if not isinstance(name, str):
         raise ScenarioError(f"{src}: name must be a string, got {name!r}")
     task = data["task"]
-    if task not in TASKS:
+    if not isinstance(task, str) or task not in TASKS:
         raise ScenarioError(f"{src}: task {task!r} is not one of {list(TASKS)}")
     duration = float(_number(data["duration"], "duration", src, positive=True))
     dt = float(_number(data.get("dt", 0.1), "dt", src, positive=True))
+    if duration / dt > 2.0**53:
+        raise ScenarioError(f"{src}: duration {duration!r} s is more control steps than a run "
+                            f"can count (dt = {dt!r} s)")  # fmt: skip
     seed = int(_number(data.get("seed", 0), "seed", src, integer=True, minimum=0))
     kwargs: dict = {"dt": dt}
+    origin: dict[str, str] = {}  # env argument -> the key it came from, where they differ
     if "field" in data:
         kwargs["field"] = _field(data["field"], src)
     task_params = set(inspect.signature(TASKS[task].__init__).parameters) - {"self"}
     if "formation" in data:
         formation = _table(data["formation"], "formation", src)
         _unknown(formation, {"shape"}, "[formation]", src)
-        shape = _degrees(_table(formation.get("shape", {}), "formation.shape", src))
+        shape = _degrees(_table(formation.get("shape", {}), "formation.shape", src),
+                         "formation.shape", src)  # fmt: skip
         kwargs["shape"] = {k: float(_number(v, f"formation.shape.{k}", src))
                            for k, v in shape.items()}  # fmt: skip
     if "start" in data:
@@ -194,21 +206,23 @@ def parse_scenario(data: dict, src: str) -> Scenario:
     if "speeds" in data:
         speeds = _table(data["speeds"], "speeds", src)
         _unknown(speeds, {"speed", "rot_speed_deg"}, "[speeds]", src)
-        for k, v in _degrees(speeds).items():
-            kwargs[k] = float(_number(v, f"speeds.{k}", src, positive=True))
+        for raw, (k, v) in zip(speeds, _degrees(speeds, "speeds", src).items()):
+            kwargs[k] = float(_number(v, f"speeds.{raw}", src, positive=True))
+            origin[k] = f"speeds.{raw}"
     if "mission" in data:
         mission = _table(data["mission"], "mission", src)
-        converted = _degrees(mission)
         allowed = task_params - {"speed", "rot_speed", "workspace"}
-        for raw, k in zip(mission, converted):
-            if k not in allowed:
+        for raw in mission:
+            if (raw[:-4] if raw.endswith("_deg") else raw) not in allowed:
                 raise ScenarioError(
                     f"{src}: unknown key {raw!r} in [mission] for task {task}; known: "
                     f"{sorted(allowed)} (angles may be given in degrees as <name>_deg)"
                 )
-        for k, v in converted.items():
-            kwargs[k] = (_vector(v, f"mission.{k}", src) if isinstance(v, list)
-                         else float(_number(v, f"mission.{k}", src)))  # fmt: skip
+        converted = _degrees(mission, "mission", src)
+        for raw, (k, v) in zip(mission, converted.items()):
+            kwargs[k] = (_vector(v, f"mission.{raw}", src) if isinstance(v, list)
+                         else float(_number(v, f"mission.{raw}", src)))  # fmt: skip
+            origin[k] = f"mission.{raw}"
     if "wind" in data:
         kwargs["wind"] = _config_table(data["wind"], WindConfig, "wind", src)
     if "noise" in data:
@@ -219,7 +233,27 @@ def parse_scenario(data: dict, src: str) -> Scenario:
     if not isinstance(description, str):
         raise ScenarioError(f"{src}: description must be a string")
     paper = _table(data.get("paper", {}), "paper", src)
+    _check_buildable(task, kwargs, origin, src)
     return Scenario(name, task, duration, dt, seed, kwargs, description, src, paper)
+
+
+def _check_buildable(task: str, kwargs: dict, origin: dict[str, str], src: str) -> None:
+    """Build the scenario's task engine once, so out-of-range values fail here, naming the file.
+
+    The task's and the simulator's own checks know each value's range (a positive threshold, a
+    non-zero ``s_des``, a ``dt`` the sensors can sample); the error names the env argument, and
+    the scenario key it came from where the two differ (``psi_threshold`` from ``_deg``).
+    """
+    from ..envs.engine import TaskEngine
+
+    try:
+        TaskEngine(task, 1, **kwargs)
+    except (ValueError, TypeError) as exc:
+        message = str(exc)
+        keys = [key for arg, key in origin.items()
+                if re.search(rf"\b{arg}\b", message) and not key.endswith(f".{arg}")]  # fmt: skip
+        where = f" (key {keys[0]})" if keys else ""
+        raise ScenarioError(f"{src}: {message}{where}") from None
 
 
 def load_scenario(spec: str | Path) -> Scenario:
