@@ -154,6 +154,22 @@ def test_non_finite_action_is_rejected_and_env_unchanged(bad, match):
     np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
 
 
+def test_rejected_reset_start_changes_nothing_not_even_the_field():
+    from policies.heldout import FieldSampler
+
+    env = gym.make("an_envs/SourceSeeking-v0", field_sampler=FieldSampler("SourceSeeking"))
+    env.reset(seed=0)
+    env.step(np.zeros(3, np.float32))
+    twin = copy.deepcopy(env)
+    field = env.unwrapped.engine.field
+    with pytest.raises(ValueError, match="start has a non-finite entry"):
+        env.reset(options={"start": (0.0, 0.0, np.nan)})
+    assert env.unwrapped.engine.field is field  # the sampler drew no new field
+    a = np.full(3, 0.5, np.float32)
+    np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
+    np.testing.assert_array_equal(env.reset()[0], twin.reset()[0])  # the same stream after it
+
+
 def test_out_of_range_action_is_clipped():
     kwargs = dict(QUIET, start=(-200.0, 0.0, 300.0, 0.0))
     big = gym.make("an_envs/SourceSeeking-v0", **kwargs)

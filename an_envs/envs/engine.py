@@ -305,12 +305,13 @@ class TaskEngine:
         """Reset the clusters in ``mask`` (all if None); returns observations (B, ...)."""
         B = self.num_envs
         mask = np.ones(B, bool) if mask is None else mask
+        # Checked first: a rejected start must not have drawn a field or swapped the generator.
+        chosen = self._start if start is None else self._parse_start(start)
         self.sim.rng = rng
         if self.field_sampler is not None:  # domain randomisation: a new field every episode
             self.field = as_field(self.field_sampler(rng))
             self.sim.field = self.field
             self.task.bind(self.field, B)
-        chosen = self._start if start is None else self._parse_start(start)
         if chosen is not None:
             C0 = np.broadcast_to(chosen, (B, self.kin.dim)).copy()
         else:
