@@ -86,28 +86,26 @@ def sensor_config(value) -> SensorConfig:
                    {"paper": SensorConfig, "off": SensorConfig.noiseless})  # fmt: skip
 
 
-def vehicle_config(value) -> VehicleParams:
-    """``VehicleParams`` from an instance, a dict of its fields or None (the paper's App. A)."""
-    if isinstance(value, VehicleParams) or value is None:
-        return value or VehicleParams()
+def _fields_config(name: str, kind, value):
+    """A ``kind`` from an instance, a dict of its fields (lists become tuples) or None."""
+    if isinstance(value, kind) or value is None:
+        return value or kind()
     if not isinstance(value, dict):
         raise ValueError(
-            f"vehicle must be a VehicleParams, a dict of its fields or None, got {value!r}"
+            f"{name} must be a {kind.__name__}, a dict of its fields or None, got {value!r}"
         )
     value = {k: tuple(v) if isinstance(v, list | tuple) else v for k, v in value.items()}
-    return _config("vehicle", VehicleParams, value, VehicleParams, {})
+    return _config(name, kind, value, kind, {})
+
+
+def vehicle_config(value) -> VehicleParams:
+    """``VehicleParams`` from an instance, a dict of its fields or None (the paper's App. A)."""
+    return _fields_config("vehicle", VehicleParams, value)
 
 
 def controller_config(value) -> ControllerConfig:
     """``ControllerConfig`` from an instance, a dict of its fields or None (the paper's eq 8)."""
-    if isinstance(value, ControllerConfig) or value is None:
-        return value or ControllerConfig()
-    if not isinstance(value, dict):
-        raise ValueError(
-            f"controller must be a ControllerConfig, a dict of its fields or None, got {value!r}"
-        )
-    value = {k: tuple(v) if isinstance(v, list) else v for k, v in value.items()}
-    return _config("controller", ControllerConfig, value, ControllerConfig, {})
+    return _fields_config("controller", ControllerConfig, value)
 
 
 def split_task_kwargs(task_name: str, kwargs: dict) -> tuple[Task, dict]:
