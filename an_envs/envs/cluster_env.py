@@ -22,8 +22,8 @@ _COMMON_ARGS = """
     | ``start`` | None | cluster start: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full cluster pose; None samples from the generator below. ``reset(options={{"start": ...}})`` overrides it for one episode |
     | ``wind`` | ``"von_karman"`` | a ``WindConfig``, a dict of its fields, ``"von_karman"``, ``"dryden"``, ``"off"`` |
     | ``noise`` | ``"paper"`` | a ``SensorConfig``, a dict of its fields, ``"paper"`` (1.8 m GPS, field's scalar sigma) or ``"off"`` |
-    | ``dt`` | 0.1 | control period (s) |
-    | ``substeps`` | 2 | physics substeps per control period |
+    | ``dt`` | 0.1 | control period (s), at most 10 and a whole fraction of the sensor period |
+    | ``substeps`` | 2 | physics substeps per control period, 1 to 1000 |
     | ``max_time`` | None | if set, the env truncates at this sim time itself (``gym.make`` adds ``TimeLimit``) |
     | ``shape`` | Table {table} | formation shape overrides, by variable name |
     | ``speed`` | {speed} | max translational speed ``S`` (m/s) an action of 1 commands |
@@ -32,7 +32,7 @@ _COMMON_ARGS = """
     | ``action_mode`` | ``"cluster"`` | ``"cluster"``, ``"cluster_full"`` or ``"robot"`` (Action Space) |
     | ``obs_mode`` | ``"flat"`` | ``"flat"`` (Box) or ``"dict"`` (Dict of the parts below) |
     | ``controller``, ``vehicle`` | paper | ``ControllerConfig``, ``VehicleParams`` (or a dict of its fields) of the core |
-    | ``reading_scale`` | field peak | readings are divided by this in observations |
+    | ``reading_scale`` | field peak | readings are divided by this (> 0) in observations |
     | ``field_sampler`` | None | a callable ``rng -> field`` drawn at every reset, from the env's generator (domain randomisation; single env only) |
     | ``backend`` | ``"numpy"`` | ``"numba"`` runs the control period and the field values compiled (the ``fast`` extra); same definitions, tested equal |
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
