@@ -25,7 +25,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import as_array, positive, real
+from ._validation import as_array, check_finite, positive, real
 from ._vec import columns, norm
 
 
@@ -237,12 +237,13 @@ class D1Plume(Field):
 
     def axis(self, z, t=0.0) -> np.ndarray:
         """The plume axis's horizontal position ``(..., 2)`` at altitude ``z`` and time ``t``."""
-        z = self._clip_z(z)
-        return np.stack(np.broadcast_arrays(*self._axis_xy(z, t), z, t)[:2], axis=-1)
+        z = self._clip_z(as_array("z", z))
+        return np.stack(np.broadcast_arrays(*self._axis_xy(z, as_array("t", t)), z, t)[:2],
+                        axis=-1)  # fmt: skip
 
     def axis_tangent(self, z) -> np.ndarray:
         """Unit tangent ``(..., 3)`` of the axis at altitude ``z``, pointing up (outward)."""
-        z = self._clip_z(z)
+        z = self._clip_z(as_array("z", z))
         tangent = np.stack(np.broadcast_arrays(*self._axis_slopes(z), 1.0, z)[:3], axis=-1)
         return tangent / norm(tangent)[..., None]
 
@@ -252,6 +253,11 @@ class D1Plume(Field):
         The distance is perpendicular to the axis to first order: the horizontal offset at the
         point's altitude, projected off the tangent. Shapes ``(B,)`` and ``(B, 3)``.
         """
+        if not isinstance(point, np.ndarray) or point.ndim != 2 or point.shape[1] != 3:
+            point = as_array("point", point)
+            if point.ndim != 2 or point.shape[1] != 3:
+                raise ValueError(f"point must have shape (B, 3), got {point.shape}")
+        check_finite("point", point)
         if point.shape[0] == 1 and np.size(t) == 1:
             # One cluster (the single env's judge, every step): the same arithmetic on NumPy
             # scalars, the same bits, about a third of the cost of (1,) arrays.

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import inspect
 
+from an_envs.envs.engine import TaskEngine
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.envs.tasks import (
     IsosurfaceMapping,
@@ -40,12 +41,21 @@ def for_env(env, search: bool = False, policy_kwargs: dict | None = None,
     in Sec. VII's lawnmower search (``LawnmowerSearch``, configured by ``search_kwargs``) for
     fields too flat for the primitive to react to.
     """
+    if policy_kwargs is not None and not isinstance(policy_kwargs, dict):
+        raise ValueError(f"policy_kwargs must be a dict of policy options, got {policy_kwargs!r}")
     policy = _primitive_for(env, dict(policy_kwargs or {}))
     return LawnmowerSearch(policy, **search_kwargs) if search else policy
 
 
 def _primitive_for(env, extra: dict) -> ScriptedPolicy:
-    engine = getattr(env, "engine", None) or env.unwrapped.engine
+    engine = getattr(env, "engine", None) or getattr(
+        getattr(env, "unwrapped", None), "engine", None
+    )
+    if not isinstance(engine, TaskEngine):
+        raise ValueError(
+            "for_env needs an an_envs env (gymnasium.make('an_envs/...') or its native vector "
+            f"env), got {env!r}"
+        )
     if engine.action_mode != "cluster":
         raise ValueError(
             f"scripted policies need action_mode='cluster', got {engine.action_mode!r}"

@@ -361,7 +361,11 @@ def test_predict_rejects_bad_observations_and_keeps_its_memory():
 
 
 def test_for_env_rejects_an_unknown_policy_option():
+    with pytest.raises(ValueError, match="for_env needs an an_envs env"):
+        baselines.for_env(gym.make("CartPole-v1"))  # was an AttributeError on .engine
     env = gym.make("an_envs/PlumeFollowing-v0")
+    with pytest.raises(ValueError, match="policy_kwargs must be a dict"):
+        baselines.for_env(env, policy_kwargs=["normalised"])
     with pytest.raises(ValueError, match="rotation_lw"):
         baselines.for_env(env, policy_kwargs={"rotation_lw": "normalised"})
     with pytest.raises(ValueError, match="sideways"):

@@ -109,6 +109,11 @@ def test_bad_field_inputs():
         D1Plume(1.0, p2="east")
     with pytest.raises(ValueError, match="Profile.offset must be a real number"):
         Profile(offset="1")
+    plume = paper_field("plume_1")
+    with pytest.raises(ValueError, match="z has a non-finite entry"):
+        plume.axis(np.nan)  # was a silent NaN
+    with pytest.raises(ValueError, match=r"point must have shape \(B, 3\)"):
+        plume.axis_offset(np.zeros(3))  # was an IndexError
 
 
 def test_line_plume_is_straight_peaks_at_its_source_and_ends():

@@ -79,6 +79,15 @@ def test_tetrahedron_nominal_geometry():
     np.testing.assert_allclose(np.degrees(np.arccos(p[3, 2] / 24.5)), 20.0)  # xi from Z_C
 
 
+def test_nominal_rejects_a_short_attitude_by_name():
+    # A 2-vector attitude once shifted every later variable by one and blamed xi.
+    kin = Tetrahedron()
+    with pytest.raises(ValueError, match=r"attitude must have shape \(\.\.\., 3\)"):
+        kin.nominal(attitude=(0.0, 0.0))
+    with pytest.raises(ValueError, match="relative_yaws must have shape"):
+        kin.nominal(relative_yaws=[0.0, 0.0])
+
+
 def test_prism_nominal_geometry_matches_eq23_sides():
     kin = Prism()
     p = kin.inverse(kin.nominal()).reshape(9, 4)[:, :3]

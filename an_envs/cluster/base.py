@@ -166,9 +166,13 @@ class ClusterKinematics(abc.ABC):
                     f"unknown {type(self).__name__} shape variable {key!r}; known: {list(values)}"
                 )
             values[key] = real(f"shape[{key!r}]", val)
-        yaws = np.zeros(self.n_robots) if relative_yaws is None else relative_yaws
+        yaws = (np.zeros(self.n_robots) if relative_yaws is None
+                else as_array("relative_yaws", relative_yaws, (self.n_robots,)))  # fmt: skip
+        for name, value in (("position", position), ("attitude", attitude), ("yaws", yaws)):
+            if np.ndim(value) != 1:
+                raise ValueError(f"{name} must be a flat vector, got {value!r}")
         C = np.concatenate([
-            np.asarray(position, float), np.asarray(attitude, float),
+            as_array("position", position, (3,)), as_array("attitude", attitude, (3,)),
             [values[name] for name in self.names[6 : self.dim - self.n_robots]],
             np.asarray(yaws, float),
         ])  # fmt: skip
