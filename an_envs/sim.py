@@ -122,12 +122,11 @@ class ClusterSim:
             raise ValueError(f"dt must be at most {MAX_DT} s, got {dt!r}")
         self.substeps = count("substeps", substeps, at_most=MAX_SUBSTEPS)
         self.field = as_field(field)
-        self.vehicle_params = optional("vehicle", vehicle, VehicleParams, None) or VehicleParams()
-        self.wind_config = optional("wind", wind, WindConfig, None) or WindConfig()
-        self.sensor_config = optional("sensors", sensors, SensorConfig, None) or SensorConfig()
-        self.controller_config = (
-            optional("controller", controller, ControllerConfig, None) or ControllerConfig()
-        )
+        self.vehicle_params = optional("vehicle", vehicle, VehicleParams, VehicleParams())
+        self.wind_config = optional("wind", wind, WindConfig, WindConfig())
+        self.sensor_config = optional("sensors", sensors, SensorConfig, SensorConfig())
+        self.controller_config = optional("controller", controller, ControllerConfig,
+                                          ControllerConfig())  # fmt: skip
         self.sample_steps = self.sensor_config.period_steps(self.dt)
         h = self.dt / self.substeps
         self.vehicle = VehicleModel(self.vehicle_params, h, backend=self.kin.backend)
