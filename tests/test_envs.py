@@ -35,6 +35,13 @@ def test_registration_has_vector_entry_points_and_time_limits():
         spec = gym.spec(env_id)
         assert spec.vector_entry_point is not None
         assert spec.max_episode_steps == MAX_EPISODE_STEPS[env_id.split("/")[1][:-3]]
+        # The spec, with the env's kwargs, round-trips through JSON (a callable entry point
+        # made to_json raise), and the rebuilt spec makes the same env.
+        env = gym.make(env_id, wind="off")
+        again = gym.make(gym.envs.registration.EnvSpec.from_json(env.spec.to_json()))
+        assert again.unwrapped.engine.sim.wind_config.model == "off"
+        venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+        assert venv.unwrapped.engine.task.name == env_id.split("/")[1][:-3]
 
 
 def rollout(env, steps, seed):

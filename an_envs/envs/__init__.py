@@ -7,8 +7,6 @@ clusters in one batched core call.
 
 from __future__ import annotations
 
-import functools
-
 import gymnasium
 
 from .cluster_env import (
@@ -43,7 +41,7 @@ def register_envs() -> None:
         gymnasium.register(
             id=env_id,
             entry_point=f"an_envs.envs.cluster_env:{name}Env",
-            vector_entry_point=functools.partial(ClusterVectorEnv, task=name),
+            vector_entry_point=f"an_envs.envs.vector_env:{name}VectorEnv",
             max_episode_steps=steps,
         )
 

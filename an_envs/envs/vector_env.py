@@ -55,7 +55,9 @@ class ClusterVectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = count("num_envs", num_envs)
         self.engine = TaskEngine(task, self.num_envs, **kwargs)
-        self.max_episode_steps = max_episode_steps
+        self.max_episode_steps = (
+            None if max_episode_steps is None else count("max_episode_steps", max_episode_steps)
+        )
         self.single_observation_space = observation_space(self.engine)
         self.single_action_space = action_space(self.engine)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -121,3 +123,26 @@ def _with_masks(info: dict) -> dict:
     for k in info:
         out[f"_{k}"] = np.ones(len(np.atleast_1d(info[k])), bool)
     return out
+
+
+def _task_vector_class(name: str) -> type[ClusterVectorEnv]:
+    """``ClusterVectorEnv`` with ``task=name``, as a class of its own name.
+
+    The registered ``vector_entry_point`` is then a ``"module:attr"`` string: an ``EnvSpec``
+    holding a callable there cannot be written as JSON (``EnvSpec.to_json``).
+    """
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        ClusterVectorEnv.__init__(self, num_envs, task=kwargs.pop("task", name), **kwargs)
+
+    return type(f"{name}VectorEnv", (ClusterVectorEnv,), {
+        "__init__": __init__, "__module__": __name__,
+        "__doc__": f"The native vector env of ``an_envs/{name}-v0``: :class:`ClusterVectorEnv`.",
+    })  # fmt: skip
+
+
+SourceSeekingVectorEnv = _task_vector_class("SourceSeeking")
+MovingSourceSeekingVectorEnv = _task_vector_class("MovingSourceSeeking")
+IsosurfaceNavigationVectorEnv = _task_vector_class("IsosurfaceNavigation")
+IsosurfaceMappingVectorEnv = _task_vector_class("IsosurfaceMapping")
+PlumeFollowingVectorEnv = _task_vector_class("PlumeFollowing")
