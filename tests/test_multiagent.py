@@ -89,6 +89,22 @@ def test_bad_actions_name_the_agent():
         env.step(list(actions.values()))
 
 
+def test_aec_env_rejects_a_bad_action_at_its_own_step_and_carries_on():
+    # parallel_to_aec buffers actions: a NaN was reported on the cycle's last agent, naming
+    # another, and stayed buffered, so every later step raised until a reset.
+    env = source_seeking_v0.env()
+    env.reset(seed=0)
+    good = np.zeros(4, np.float32)
+    env.step(good)  # uav_0
+    assert env.agent_selection == "uav_1"
+    with pytest.raises(ValueError, match="action for uav_1 has a non-finite entry"):
+        env.step(np.full(4, np.nan, np.float32))
+    assert env.agent_selection == "uav_1"  # still its turn
+    for _ in range(7):  # uav_1 .. uav_3, then a whole cycle more
+        env.step(good)
+    assert env.agent_selection == "uav_0"
+
+
 def test_formation_term_is_per_agent():
     env = source_seeking_v0.parallel_env(formation_weight=1.0)
     env.reset(seed=0)

@@ -8,6 +8,25 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from .parallel import ClusterParallelEnv
 
 
+class CheckedActions(wrappers.BaseWrapper):
+    """Checks each agent's action at its own AEC step.
+
+    ``parallel_to_aec`` buffers actions until the cycle's last agent acts, so a bad one was
+    reported one step late, on another agent's call, and stayed in the buffer: every later step
+    raised again until a reset. Here it is rejected when given and never buffered.
+    """
+
+    def __init__(self, env, parallel: ClusterParallelEnv) -> None:
+        super().__init__(env)
+        self._parallel = parallel
+
+    def step(self, action) -> None:
+        agent = self.agent_selection
+        if not (self.terminations.get(agent) or self.truncations.get(agent)):
+            self._parallel.check_action(agent, action)
+        super().step(action)
+
+
 def make_api(task: str):
     """Constructors for one task: the raw parallel env, the parallel env, the wrapped AEC env."""
 
@@ -21,8 +40,7 @@ def make_api(task: str):
 
     def env(**kwargs):
         """The AEC env, through ``parallel_to_aec`` and the order-enforcing wrapper."""
-        return wrappers.OrderEnforcingWrapper(
-            parallel_to_aec(ClusterParallelEnv(task=task, **kwargs))
-        )
+        parallel = ClusterParallelEnv(task=task, **kwargs)
+        return wrappers.OrderEnforcingWrapper(CheckedActions(parallel_to_aec(parallel), parallel))
 
     return raw_env, parallel_env, env

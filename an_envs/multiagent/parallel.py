@@ -106,6 +106,18 @@ class ClusterParallelEnv(ParallelEnv):
         info = {k: np.asarray(v)[0] for k, v in self.engine.reset_info().items()}
         return self._observations(), {a: dict(info) for a in self.agents}
 
+    def check_action(self, agent: str, action) -> np.ndarray:
+        """``agent``'s action as a finite ``(4,)`` float array; else ``ValueError`` naming it."""
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action for {agent} must be 4 numbers, got {action!r}") from exc
+        if a.shape != (4,):
+            raise ValueError(f"action for {agent} must have shape (4,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action for {agent} has a non-finite entry: {a.tolist()}")
+        return a
+
     def step(self, actions: dict[str, np.ndarray]):
         if not self.agents:
             raise RuntimeError("step() called before reset() or after the episode ended")
@@ -117,20 +129,7 @@ class ClusterParallelEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"missing actions for agent(s) {missing}")
-        stacked = []
-        for agent in self.agents:
-            try:
-                a = np.asarray(actions[agent], dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(
-                    f"action for {agent} must be 4 numbers, got {actions[agent]!r}"
-                ) from exc
-            if a.shape != (4,):
-                raise ValueError(f"action for {agent} must have shape (4,), got {a.shape}")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"action for {agent} has a non-finite entry: {a.tolist()}")
-            stacked.append(a)
-        stacked = np.stack(stacked)
+        stacked = np.stack([self.check_action(agent, actions[agent]) for agent in self.agents])
         _, reward, terminated, truncated, info = self.engine.step_robots(
             stacked[None], residual=self.control == "residual"
         )
