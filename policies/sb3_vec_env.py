@@ -72,9 +72,14 @@ class ClusterSB3VecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=np.float32).reshape(
-            (self.num_envs,) + self.action_space.shape
-        )
+        want = (self.num_envs,) + self.action_space.shape
+        try:
+            a = np.asarray(actions, dtype=np.float32)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"actions must be numbers, got {actions!r}") from exc
+        if a.size != int(np.prod(want)):
+            raise ValueError(f"actions must have shape {want}, got {a.shape}")
+        self._actions = a.reshape(want)
 
     def step_wait(self):
         if self._actions is None:

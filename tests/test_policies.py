@@ -81,6 +81,15 @@ def test_native_vector_env_same_step_mode():
                      vectorization_mode="vector_entry_point")  # fmt: skip
 
 
+def test_adapter_names_a_bad_action_batch():
+    venv = ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=10)
+    venv.reset()
+    with pytest.raises(ValueError, match=r"actions must have shape \(2, 3\), got \(3, 3\)"):
+        venv.step(np.zeros((3, 3)))  # was NumPy's reshape error
+    with pytest.raises(ValueError, match="actions must be numbers"):
+        venv.step("hover")
+
+
 def test_ppo_runs_on_the_adapter_with_vecnormalize():
     venv = VecNormalize(VecMonitor(ClusterSB3VecEnv("SourceSeeking", 4, max_episode_steps=20)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
