@@ -1,6 +1,7 @@
 """Gymnasium fronts: registration, API conformance, determinism, vectorisation, strict inputs."""
 
 import copy
+import inspect
 import pickle
 import warnings
 
@@ -250,6 +251,24 @@ def test_bad_constructor_arguments_raise_value_error_naming_them(task, kwargs, m
     # a hang), was silently accepted, or gave NaN observations.
     with pytest.raises(ValueError, match=match):
         gym.make(f"an_envs/{task}-v0", **kwargs)
+
+
+def _numeric_arguments():
+    from an_envs.envs.tasks import TASKS
+
+    engine = {"dt": 0.1, "substeps": 2, "max_time": 60.0, "reading_scale": 100.0}
+    for name, cls in TASKS.items():
+        params = inspect.signature(cls.__init__).parameters.values()
+        numeric = [p.name for p in params if type(p.default) in (int, float)]
+        for arg in [*numeric, *engine]:
+            yield name, arg
+
+
+@pytest.mark.parametrize("task, arg", list(_numeric_arguments()))
+def test_every_numeric_argument_rejects_nan_strings_lists_and_bools_by_name(task, arg):
+    for bad in (float("nan"), "3", [1.0, 2.0], True):
+        with pytest.raises(ValueError, match=rf"\b{arg}\b"):
+            gym.make(f"an_envs/{task}-v0", **{arg: bad})
 
 
 @pytest.mark.parametrize("num_envs", [0, 2.5, "2", True, None])
