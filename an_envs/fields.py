@@ -25,7 +25,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import as_array, check_finite, positive, real
+from ._validation import as_array, positive, real
 from ._vec import columns, norm
 
 
@@ -150,11 +150,24 @@ class Field:
         pos = as_array("pos", pos, (3,))
         return self._gradient(pos, np.asarray(t, float))
 
+    def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
+        """A plume's distance from its axis at ``point`` ``(B, 3)``, and the axis's outward tangent.
+
+        Shapes ``(B,)`` and ``(B, 3)``. Only fields with an axis (one plume) have it.
+        """
+        p = as_array("point", point)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ValueError(f"point must have shape (B, 3), got {p.shape}")
+        return self._axis_offset(p, as_array("t", t))
+
     def _value(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
     def _gradient(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
         raise NotImplementedError
+
+    def _axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError(f"a {type(self).__name__} has no plume axis")
 
     def __add__(self, other: object) -> Field:
         if not isinstance(other, Field):
@@ -247,17 +260,9 @@ class D1Plume(Field):
         tangent = np.stack(np.broadcast_arrays(*self._axis_slopes(z), 1.0, z)[:3], axis=-1)
         return tangent / norm(tangent)[..., None]
 
-    def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Distance of ``point`` ``(B, 3)`` from the axis, and the axis's outward unit tangent.
-
-        The distance is perpendicular to the axis to first order: the horizontal offset at the
-        point's altitude, projected off the tangent. Shapes ``(B,)`` and ``(B, 3)``.
-        """
-        if not isinstance(point, np.ndarray) or point.ndim != 2 or point.shape[1] != 3:
-            point = as_array("point", point)
-            if point.ndim != 2 or point.shape[1] != 3:
-                raise ValueError(f"point must have shape (B, 3), got {point.shape}")
-        check_finite("point", point)
+    def _axis_offset(self, point, t):
+        # The distance is perpendicular to the axis to first order: the horizontal offset at the
+        # point's altitude, projected off the tangent.
         if point.shape[0] == 1 and np.size(t) == 1:
             # One cluster (the single env's judge, every step): the same arithmetic on NumPy
             # scalars, the same bits, about a third of the cost of (1,) arrays.
@@ -362,8 +367,8 @@ class LinePlume(Field):
         perp = rel - d[..., None] * u
         return d, perp
 
-    def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Distance of ``point`` ``(B, 3)`` from the axis line, and the outward unit tangent."""
+    def _axis_offset(self, point, t):
+        # The distance from the axis line, and the line's direction.
         _, perp = self._along_across(point)
         tangent = np.broadcast_to(np.asarray(self.direction), point.shape)
         return norm(perp), tangent

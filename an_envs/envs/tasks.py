@@ -351,8 +351,11 @@ class PlumeFollowing(Task):
         return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 90.0]])
 
     def axis_offset(self, point, t):
-        """Distance from the plume axis (perpendicular to it, to first order) and its tangent."""
-        return self.plume.axis_offset(point, t)
+        """Distance from the plume axis (perpendicular to it, to first order) and its tangent.
+
+        ``point`` is the truth's own finite ``(B, 3)`` array: the field's checks are skipped.
+        """
+        return self.plume._axis_offset(point, t)
 
     _last_offset: tuple[Truth, tuple[np.ndarray, np.ndarray]] | None = None
 
