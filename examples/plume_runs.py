@@ -3,12 +3,15 @@
     python examples/plume_runs.py [--scenarios plume-1-1 ...] [--seeds 0 1 2]
                                   [--transition-b read|printed] [--workers 2]
     python examples/plume_runs.py --scenarios plume-1-3 --seeds 4 --samples 120 160
+    python examples/plume_runs.py --scenarios plume-2-vertical-x2 --start 0 150 70 90
 
 The env's own judge (ground truth) is switched off (``min_follow`` beyond reach), so each run
 lasts until the scripted policy's Transition B or the scenario's time limit. For each run it
 prints Transition A1's and B's times, the number of transitions, and how far the cluster point
 moved along the true plume axis's outward tangent in each of States 1, 2 and 3 (negative:
-toward the source), then where it ended: its altitude and its distance from the axis.
+toward the source), then where it ended: its altitude and its distance from the axis, and the
+mean length RMS up to Transition B (``baselines.runner.formation_rms``, as the report's).
+``--start X Y Z YAW_DEG`` flies every listed scenario from that start instead of its own.
 ``--samples T0 T1`` instead prints every 1 Hz sample of each run between T0 and T1 seconds: the
 policy's state, eq 27's prominence measured and true, eq 29's differentials (along the prism,
 and the magnitude of the two across it), robot 1's distance from the true axis and its altitude.
@@ -29,18 +32,22 @@ from an_envs.scenarios import load_scenario
 from baselines import PlumeState, for_env
 from baselines.primitives import plume_differentials
 from baselines.reproduce import PLUME_JUDGE_OFF
-from baselines.runner import outward_by_state
+from baselines.runner import formation_rms, outward_by_state
 
 SCENARIOS = ("plume-1-1", "plume-1-2", "plume-1-3", "plume-1-4", "plume-2")
 
 
-def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) -> dict:
+def fly(name: str, seed: int, transition_b: str, window: tuple | None = None,
+        start: tuple | None = None) -> dict:  # fmt: skip
     """One run; the outward displacement per state, in m, and the policy's transition times.
 
     With ``window = (t0, t1)`` the result also lists the samples taken in it (``"samples"``).
     """
     scenario = load_scenario(name)
     kwargs = {**scenario.env_kwargs, **PLUME_JUDGE_OFF}
+    if start is not None:
+        x, y, z, yaw_deg = start
+        kwargs["start"] = (x, y, z, np.radians(yaw_deg))
     env = gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps, **kwargs)
     engine = env.unwrapped.engine
     obs, _ = env.reset(seed=seed)
@@ -48,6 +55,7 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) ->
     plume = engine.task.plume
     # The path as baselines.runner records it: the step to points[k] flown in states[k].
     points, states, times = [engine.truth.point[0].copy()], [0], [0.0]
+    lengths = [engine.truth.cluster[0, engine.kin.length_index]]
     samples = []
     done = False
     while not done:
@@ -58,6 +66,7 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) ->
         t = float(engine.truth.t[0])
         points.append(point[0].copy())
         times.append(t)
+        lengths.append(engine.truth.cluster[0, engine.kin.length_index])
         if window is not None and window[0] <= t <= window[1] and engine.sim.sampled[0]:
             readings = engine.sim.measurement.reading
             d = plume_differentials(readings)[0]
@@ -79,13 +88,15 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None) ->
     outward = outward_by_state(engine.task, path)
     prev = path["point"][-1:]
     offset, _ = plume.axis_offset(prev, 0.0)
+    setpoints = engine.targets[0, engine.kin.length_index]
+    rms = formation_rms("PlumeFollowing", np.array(lengths), setpoints, path["state"])
     log = policy.machine.log
     a1 = [r.t for r in log if r.cause.startswith("A1")]
     b = [r.t for r in log if r.cause.startswith("B")]
     return {
         "scenario": name, "seed": seed, "A1": a1[0] if a1 else None, "B": b[0] if b else None,
         "transitions": len(log), "outward": outward, "z": float(prev[0, 2]),
-        "offset": float(offset[0]), "samples": samples,
+        "offset": float(offset[0]), "rms": float(np.mean(rms)), "samples": samples,
     }  # fmt: skip
 
 
@@ -95,7 +106,7 @@ def _row(r: dict) -> str:
 
     moved = " / ".join(f"{r['outward'][s]:+.0f}" for s in PlumeState if s != PlumeState.DONE)
     return (f"| {r['scenario']} | {r['seed']} | {t(r['A1'])} | {t(r['B'])} | {r['transitions']} "
-            f"| {moved} | {r['z']:.0f} | {r['offset']:.0f} |")  # fmt: skip
+            f"| {moved} | {r['z']:.0f} | {r['offset']:.0f} | {r['rms']:.2f} |")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -105,9 +116,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--transition-b", default="read", choices=("read", "printed"))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--samples", type=float, nargs=2, metavar=("T0", "T1"), default=None)
+    parser.add_argument("--start", type=float, nargs=4, metavar=("X", "Y", "Z", "YAW_DEG"),
+                        help="fly from this start instead of the scenario's")  # fmt: skip
     args = parser.parse_args(argv)
     window = None if args.samples is None else tuple(args.samples)
-    jobs = [(n, s, args.transition_b, window) for n in args.scenarios for s in args.seeds]
+    start = None if args.start is None else tuple(args.start)
+    jobs = [(n, s, args.transition_b, window, start) for n in args.scenarios
+            for s in args.seeds]  # fmt: skip
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = list(pool.map(fly, *zip(*jobs)))
     print(f"transition_b = {args.transition_b!r}")
@@ -122,8 +137,8 @@ def main(argv: list[str] | None = None) -> None:
                       f"{along:.1f} / {across:.1f} | {off:.1f} | {z:.1f} |")  # fmt: skip
         return
     print("| scenario | seed | A1 (s) | B (s) | transitions | outward in States 1 / 2 / 3 (m) "
-          "| final z (m) | off the axis (m) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+          "| final z (m) | off the axis (m) | length RMS to B (m) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(_row(r))
 

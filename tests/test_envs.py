@@ -212,6 +212,7 @@ def test_unknown_kwargs_are_named():
 
 @pytest.mark.parametrize("task, kwargs, match", [
     ("SourceSeeking", {"speed": "fast"}, "speed must be positive"),
+    ("PlumeFollowing", {"rot_speed": 1e308}, "rot_speed must be at most 100"),  # overflowed
     ("SourceSeeking", {"dt": True}, "dt must be positive"),
     ("SourceSeeking", {"dt": 1e6}, "dt must be at most"),
     ("SourceSeeking", {"substeps": 1e12}, "substeps must be a positive integer at most"),

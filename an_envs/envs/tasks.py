@@ -23,6 +23,8 @@ OUT_OF_BOUNDS_PENALTY = -10.0
 SUCCESS_BONUS = 10.0
 #: How far outward along the plume axis ``PlumeFollowing`` needs a cluster to follow (m).
 MIN_FOLLOW = 50.0
+#: Largest ``speed`` (m/s) and ``rot_speed`` (rad/s) a task accepts.
+MAX_SPEED, MAX_ROT_SPEED = 1000.0, 100.0
 
 
 @dataclass
@@ -66,6 +68,12 @@ class Task:
     def __init__(self, speed: float, rot_speed: float, workspace) -> None:
         self.speed = positive("speed", speed)
         self.rot_speed = positive("rot_speed", rot_speed)
+        # Far beyond what the vehicle saturates to (eq 2), but finite through eq 8's J^-1: an
+        # absurd scale overflowed there into a non-finite state instead of failing here.
+        for name, value, most in (("speed", self.speed, MAX_SPEED),
+                                  ("rot_speed", self.rot_speed, MAX_ROT_SPEED)):  # fmt: skip
+            if value > most:
+                raise ValueError(f"{name} must be at most {most:g}, got {value!r}")
         try:
             ws = np.asarray(workspace, float)
         except (TypeError, ValueError):

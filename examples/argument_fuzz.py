@@ -1,0 +1,87 @@
+"""Every env constructor argument given a bad value: is it rejected by name, or accepted safely?
+
+    python examples/argument_fuzz.py [--task SourceSeeking ...]
+
+For each task and each argument (the engine's and the task's own), it builds the env through
+``gymnasium.make`` with NaN, inf, -1, 0, a string, None, True, a 2-list, a 1-element table and
+1e308 in turn, then resets it and takes one step. Each case prints as one of:
+
+- ``ACCEPT``: built and stepped with finite observations and reward (``NONFINITE`` if not);
+- ``UNNAMED``: a ``ValueError`` or ``TypeError`` whose message does not name the argument;
+- ``CRASH``: any other exception (an ``AttributeError`` or ``OverflowError`` from deep inside);
+- ``HANG``: no answer in 5 s.
+
+A ``ValueError`` naming the argument prints nothing: that is the wanted answer. The last line
+counts each kind. Many ACCEPTs are right (0 for a tolerance, a negative ``delta_n``, None for a
+default); the others are bugs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import inspect
+import signal
+import warnings
+
+import gymnasium as gym
+import numpy as np
+
+import an_envs  # noqa: F401  (registers the envs)
+from an_envs.envs.engine import ENGINE_KWARGS
+from an_envs.envs.tasks import TASKS
+
+BAD = {
+    "nan": np.nan, "inf": np.inf, "neg": -1.0, "zero": 0.0, "str": "abc", "none": None,
+    "bool": True, "list2": [1.0, 2.0], "table": {"a": 1}, "huge": 1e308,
+}  # fmt: skip
+TASK_ARGS = ("speed", "rot_speed", "workspace")
+
+
+class _Hang(Exception):
+    pass
+
+
+def _alarm(*_):
+    raise _Hang
+
+
+def outcome(task: str, arg: str, value) -> str | None:
+    """The case's kind (see the module docstring), or None for a ValueError naming ``arg``."""
+    signal.alarm(5)
+    try:
+        env = gym.make(f"an_envs/{task}-v0", **{arg: value})
+        env.reset(seed=0)
+        obs, reward, *_ = env.step(env.action_space.sample())
+        return "ACCEPT" if np.all(np.isfinite(obs)) and np.isfinite(reward) else "NONFINITE"
+    except (ValueError, TypeError) as exc:
+        return None if arg in str(exc) else f"UNNAMED: {type(exc).__name__}: {exc}"
+    except _Hang:
+        return "HANG"
+    except Exception as exc:  # noqa: BLE001 - the point is to catch what should not happen
+        return f"CRASH: {type(exc).__name__}: {exc}"
+    finally:
+        signal.alarm(0)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", nargs="+", default=list(TASKS), choices=list(TASKS))
+    args = parser.parse_args(argv)
+    warnings.simplefilter("ignore")
+    signal.signal(signal.SIGALRM, _alarm)
+    counts: collections.Counter = collections.Counter()
+    for task in args.task:
+        own = [p for p in inspect.signature(TASKS[task].__init__).parameters if p != "self"]
+        for arg in dict.fromkeys([*ENGINE_KWARGS, *TASK_ARGS, *own]):
+            for label, value in BAD.items():
+                kind = outcome(task, arg, value)
+                head, _, detail = (kind or "named").partition(": ")
+                counts[head] += 1
+                if kind is not None:
+                    print(f"{head} {task}.{arg}={label}" + (f": {detail[:140]}" if detail else ""))
+    print("; ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
+
+
+if __name__ == "__main__":
+    main()
