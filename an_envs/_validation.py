@@ -131,6 +131,22 @@ def sign(name: str, value: object) -> float:
     return float(value)
 
 
+def bool_mask(name: str, value: object, shapes: Sequence[tuple[int, ...]]) -> np.ndarray:
+    """``value`` as a boolean array of one of ``shapes``: booleans, or numbers that are 0 or 1.
+
+    A string, a weight (0.5) or an index list is not a selector, and would be read as one.
+    """
+    if isinstance(value, np.ndarray) and value.dtype == bool and value.shape in shapes:
+        return value
+    m = np.asarray(value)
+    if not (m.dtype == bool or (m.dtype.kind in "iuf" and np.isin(m, (0, 1)).all())):
+        raise ValueError(f"{name} must be booleans, got {value!r}")
+    if m.shape not in shapes:
+        want = " or ".join(str(s) for s in shapes)
+        raise ValueError(f"{name} must have shape {want}, got {m.shape}")
+    return m.astype(bool)
+
+
 def choice(name: str, value: str, allowed: Sequence[str]) -> str:
     """``value`` if it is one of ``allowed``."""
     if value not in allowed:

@@ -19,6 +19,7 @@ import numpy as np
 from ._validation import (
     all_finite,
     as_array,
+    bool_mask,
     check_finite,
     choice,
     count,
@@ -195,6 +196,8 @@ class ClusterSim:
         """
         if self.state is None:
             raise RuntimeError("ClusterSim.step() called before reset()")
+        if setpoint is not None and not isinstance(setpoint, ClusterSetpoint):
+            raise ValueError(f"setpoint must be a ClusterSetpoint or None, got {setpoint!r}")
         return self._atomic(self._step, setpoint, robot_velocity, checked)
 
     def _atomic(self, fn, *args):
@@ -208,10 +211,11 @@ class ClusterSim:
 
     def _reset(self, R0, mask) -> Measurement:
         B, n = self.batch_size, self.n
-        R0 = np.broadcast_to(as_array("R0", R0, (4 * n,)), (B, 4 * n)).copy()
-        mask = np.ones(B, bool) if mask is None else np.asarray(mask, bool)
-        if mask.shape != (B,):
-            raise ValueError(f"mask must have shape ({B},), got {mask.shape}")
+        R0 = as_array("R0", R0, (4 * n,))
+        if R0.shape not in ((4 * n,), (B, 4 * n)):
+            raise ValueError(f"R0 must have shape ({4 * n},) or ({B}, {4 * n}), got {R0.shape}")
+        R0 = np.broadcast_to(R0, (B, 4 * n)).copy()
+        mask = np.ones(B, bool) if mask is None else bool_mask("mask", mask, ((B,),))
         if self.state is None and not mask.all():
             raise ValueError("the first reset must reset every cluster (mask all True)")
         self.kin.forward(R0[mask])  # rejects degenerate formations
@@ -366,17 +370,8 @@ class ClusterSim:
         mask = setpoint.velocity_mask
         if mask is None:
             return c_des, c_dot_des, np.zeros((B, dim), bool)
-        if isinstance(mask, np.ndarray) and mask.dtype == bool and mask.shape in ((dim,), (B, dim)):
-            return c_des, c_dot_des, mask
-        m = np.asarray(mask)
-        # Booleans, or numbers that are 0 or 1: a string or a weight is not a selector (Q').
-        if not (m.dtype == bool or (m.dtype.kind in "iuf" and np.isin(m, (0, 1)).all())):
-            raise ValueError(f"setpoint.velocity_mask must be booleans, got {mask!r}")
-        if m.shape not in ((dim,), (B, dim)):
-            raise ValueError(
-                f"setpoint.velocity_mask must have shape ({dim},) or ({B}, {dim}), got {m.shape}"
-            )
-        return c_des, c_dot_des, np.broadcast_to(m.astype(bool), (B, dim))
+        m = bool_mask("setpoint.velocity_mask", mask, ((dim,), (B, dim)))
+        return c_des, c_dot_des, m if m.shape == (dim,) else np.broadcast_to(m, (B, dim))
 
     def _batched(self, name: str, value: np.ndarray, dim: int) -> np.ndarray:
         want = (self.batch_size, dim)

@@ -182,6 +182,15 @@ def test_construction_and_reset_errors():
     ]:
         with pytest.raises(ValueError, match=match):
             ClusterSim("tetrahedron", **kwargs)
+    sim = ClusterSim("tetrahedron", batch_size=3)
+    R0 = sim.kin.inverse(sim.kin.nominal())
+    with pytest.raises(ValueError, match=r"R0 must have shape \(16,\) or \(3, 16\)"):
+        sim.reset(np.stack([R0, R0]))  # was NumPy's broadcast error
+    sim.reset(R0)
+    with pytest.raises(ValueError, match="mask must be booleans"):
+        sim.reset(R0, mask=np.array([0.5, 1.0, 0.0]))  # 0.5 was read as True
+    with pytest.raises(ValueError, match="setpoint must be a ClusterSetpoint"):
+        sim.step((sim.kin.nominal(), None, None))  # was an AttributeError
     sim = ClusterSim("tetrahedron")
     with pytest.raises(RuntimeError, match="before reset"):
         sim.step()

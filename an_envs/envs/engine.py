@@ -12,7 +12,7 @@ from dataclasses import fields as dataclass_fields
 
 import numpy as np
 
-from .._validation import check_finite, choice, count, positive
+from .._validation import bool_mask, check_finite, choice, count, positive
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
 from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma
@@ -302,7 +302,7 @@ class TaskEngine:
     def reset(self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None):
         """Reset the clusters in ``mask`` (all if None); returns observations (B, ...)."""
         B = self.num_envs
-        mask = np.ones(B, bool) if mask is None else mask
+        mask = np.ones(B, bool) if mask is None else bool_mask("mask", mask, ((B,),))
         # Checked first: a rejected start must not have drawn a field or swapped the generator.
         chosen = self._start if start is None else self._parse_start(start)
         self.sim.rng = rng
