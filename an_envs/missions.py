@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import positive, real
-from ._vec import norm
+from ._vec import columns, norm
 
 LOCATE, MAP, DONE = 0, 1, 2
 PHASE_NAMES = ("locate_surface", "map_slices", "mapping_complete")
@@ -92,6 +92,9 @@ class MappingTracker:
         self.params = params
         self.n = params.unit_n
         self.e1, self.e2 = _plane_basis(self.n)
+        # The thresholds of eqs 20 and 22 as the comparisons use them, computed once.
+        self._full_turn = 2.0 * np.pi - params.rho_threshold
+        self._cos_gamma = np.cos(params.gamma_threshold)
         self.batch = batch
         self.phase = np.zeros(batch, int)
         self.n_des = np.zeros(batch)
@@ -127,18 +130,19 @@ class MappingTracker:
         on_plane = np.abs(self.n_des - proj) < p.n_threshold  # eq 18
         start = mapping & ~self.started & on_surface & on_plane
         self.started |= start
-        planar_pos = np.stack([p_b @ self.e1, p_b @ self.e2], axis=-1)
-        self.start_pos[start] = p_b[start]
-        self.turned[start] = 0.0
-        self.has_dir[start] = False
-        self.anchor[start] = planar_pos[start]
+        planar_pos = columns(proj.shape, p_b @ self.e1, p_b @ self.e2)
+        if start.any():  # a slice starts on few steps: the masked writes are skipped otherwise
+            self.start_pos[start] = p_b[start]
+            self.turned[start] = 0.0
+            self.has_dir[start] = False
+            self.anchor[start] = planar_pos[start]
 
         chord = planar_pos - self.anchor
         length = norm(chord)
         moving = self.started & (length >= p.min_chord)
         unit = chord / np.maximum(length, 1e-12)[:, None]
         cross = self.prev_dir[:, 0] * unit[:, 1] - self.prev_dir[:, 1] * unit[:, 0]
-        dot = np.sum(self.prev_dir * unit, axis=-1)
+        dot = np.add.reduce(self.prev_dir * unit, axis=-1)
         turn = np.where(moving & self.has_dir, np.arctan2(cross, dot), 0.0)
         self.turned = self.turned + turn
         self.prev_dir = np.where(moving[:, None], unit, self.prev_dir)
@@ -148,7 +152,7 @@ class MappingTracker:
         delta = norm(p_b - self.start_pos)
         # eq 20: the travel direction is back within rho of its start after a full revolution
         # (checked as "turned at least 2 pi - rho", so coarse chords cannot skip the window)
-        full_turn = np.abs(self.turned) >= 2.0 * np.pi - p.rho_threshold
+        full_turn = np.abs(self.turned) >= self._full_turn
         done_slice = self.started & full_turn & (delta < p.delta_threshold)  # eq 19
         self.slices = self.slices + done_slice
         self.n_des = np.where(done_slice, self.n_des + p.delta_n, self.n_des)  # eq 21
@@ -156,7 +160,7 @@ class MappingTracker:
 
         g_norm = norm(gradient)
         cos_gamma = (gradient @ self.n) / np.maximum(g_norm, 1e-300)
-        aligned = (g_norm > 0) & (cos_gamma > np.cos(p.gamma_threshold))  # eq 22
+        aligned = (g_norm > 0) & (cos_gamma > self._cos_gamma)  # eq 22
         complete = mapping & aligned
         self.phase = np.where(complete, DONE, self.phase)
         return {
