@@ -152,8 +152,9 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
         self.machine.reset(mask)
 
     def _act(self, sensed):
-        g, p_b = sensed["gradient"], sensed["position"]
-        s_cluster = sensed["readings"].mean(axis=-1)
+        g, p_b, readings = sensed["gradient"], sensed["position"], sensed["readings"]
+        # np.mean's sum and division, without its wrapper (the same bits).
+        s_cluster = np.add.reduce(readings, axis=-1) / readings.shape[-1]
         events = self.tracker.update(p_b, s_cluster, g)
         t = self.time
         self.machine.fire("A: surface reached (eq 17)", events["surface_reached"], t)
@@ -161,13 +162,20 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
             self.slice_log.append((int(env), float(t[env]), float(self.tracker.n_des[env])))
         self.machine.fire("C: mapping complete (eq 22)", events["mapping_complete"], t)
         n_hat = self.params.unit_n
-        locate = P.isosurface_direction(g, s_cluster, self.params.s_des, n_hat, self.d_orbit,
-                                        self.K_surf)  # fmt: skip
-        slices = P.mapping_direction(g, s_cluster, self.params.s_des, n_hat, self.tracker.n_des,
-                                     p_b, self.d_orbit, self.K_surf, self.K_n)  # fmt: skip
-        state = self.machine.state[:, None]
-        return np.where(state == MappingState.LOCATE_SURFACE, locate,
-                        np.where(state == MappingState.MAP_SLICES, slices, 0.0))  # fmt: skip
+        state = self.machine.state
+        # Each law only where some env needs it: one env is always in one state.
+        locating, mapping = state == MappingState.LOCATE_SURFACE, state == MappingState.MAP_SLICES
+        out = np.zeros((len(state), 3))
+        if locating.any():
+            locate = P.isosurface_direction(g, s_cluster, self.params.s_des, n_hat,
+                                            self.d_orbit, self.K_surf)  # fmt: skip
+            out = np.where(locating[:, None], locate, out)
+        if mapping.any():
+            slices = P.mapping_direction(g, s_cluster, self.params.s_des, n_hat,
+                                         self.tracker.n_des, p_b, self.d_orbit, self.K_surf,
+                                         self.K_n)  # fmt: skip
+            out = np.where(mapping[:, None], slices, out)
+        return out
 
 
 class PlumeState(IntEnum):

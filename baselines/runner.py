@@ -51,7 +51,6 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None, *
             if tracker is None:
                 tracker = getattr(agent, "tracker", None)
         obs, _, terminated, truncated, info = env.step(action)
-        sensed = engine.observation_parts()
         rec["t"].append(float(info["sim_time"]))
         rec["true_pos"].append(engine.sim.state.pos[0].copy())
         rec["meas_pos"].append(engine.sim.measurement.pos[0].copy())
@@ -61,7 +60,10 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None, *
         rec["lengths"].append(np.asarray(info["true_cluster"])[engine.kin.length_index])
         machine = getattr(agent, "machine", None)
         rec["state"].append(int(machine.state[0]) if machine is not None else 0)
-        rec["gradient"].append(sensed["gradient"][0] * engine.reading_scale / engine.length_scale)
+        # The eq 9 estimate the observation carries, in field units per metre (a cached array:
+        # building every observation part for it cost as much as a tenth of the step).
+        grad = engine.measured_gradient[0]
+        rec["gradient"].append(grad * engine.reading_scale / engine.length_scale)
         rec["velocity"].append(engine.true_point_velocity()[0])
         rec["point"].append(engine.truth.point[0].copy())
         if tracker is not None:

@@ -48,6 +48,8 @@ class StateMachine:
     def fire(self, cause: str, mask: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Apply ``cause`` where ``mask`` holds and the table allows; returns who moved."""
         moved = np.zeros(len(self.state), bool)
+        if not mask.any():  # most steps: nothing fires, and the table need not be walked
+            return moved
         for (source, c), target in self.table.items():
             if c != cause:
                 continue
