@@ -37,9 +37,8 @@ from .fields import Field, as_field, default_sensor_sigma
 from .sensors import Measurement, SensorConfig, Sensors, rate_estimates
 from .wind import WindConfig, WindField
 
-#: Longest control period accepted (s): the gust filters' discretisation (``wind.van_loan``)
-#: overflows for periods far beyond their time constants, and the sensors sample at most every
-#: period anyway.
+#: Longest control period accepted (s): far beyond it the gust filters' discretisation
+#: (``wind.van_loan``) overflows.
 MAX_DT = 10.0
 #: Most physics substeps per control period: a step costs that many substeps, so a mistyped
 #: huge count would hang the first step rather than fail.

@@ -77,6 +77,7 @@ duration = 20.0
         ("[wind]\nw20 = [5.0]\n", "wind.w20 must be a number"),
         ("[wind]\nw20 = 1e300\n", "w20 must be at most"),
         ("[vehicle]\nku = 12.6\n", "vehicle.ku must be a list of 4 numbers"),
+        ("[formation.shape]\nxi_deg = 20.0\nxi = 0.3\n", "gives 'xi' twice"),
     ],
 )
 def test_schema_errors_name_the_key_and_the_file(tmp_path, extra, match):

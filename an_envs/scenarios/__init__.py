@@ -100,10 +100,10 @@ def _degrees(table: dict, where: str, src: str) -> dict:
     """``*_deg`` keys converted to radians under their plain names (checked under their own)."""
     out = {}
     for k, v in table.items():
-        if k.endswith("_deg"):
-            out[k[:-4]] = math.radians(_number(v, f"{where}.{k}", src))
-        else:
-            out[k] = v
+        plain = k[:-4] if k.endswith("_deg") else k
+        if plain in out:
+            raise ScenarioError(f"{src}: [{where}] gives {plain!r} twice (as {plain} and {k})")
+        out[plain] = math.radians(_number(v, f"{where}.{k}", src)) if plain != k else v
     return out
 
 
