@@ -66,8 +66,12 @@ class Profile:
     def __post_init__(self) -> None:
         for name in ("offset", "rate", "amplitude", "phase", "exp_scale", "exp_rate"):
             object.__setattr__(self, name, real(f"Profile.{name}", getattr(self, name)))
-        period = self.period
-        if isinstance(period, bool | str) or not (period == math.inf or real("p", period) > 0.0):
+        period = self.period  # inf (no oscillation) is its default, so not real()'s
+        try:
+            ok = not isinstance(period, bool | str) and float(period) > 0.0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:  # NaN compares False too
             raise ValueError(f"Profile.period must be positive (or inf), got {period!r}")
         object.__setattr__(self, "period", float(period))
 

@@ -109,6 +109,8 @@ def test_bad_field_inputs():
         D1Plume(1.0, p2="east")
     with pytest.raises(ValueError, match="Profile.offset must be a real number"):
         Profile(offset="1")
+    with pytest.raises(ValueError, match="Profile.period must be positive"):
+        Profile(amplitude=1.0, period=float("nan"))
     plume = paper_field("plume_1")
     with pytest.raises(ValueError, match="z has a non-finite entry"):
         plume.axis(np.nan)  # was a silent NaN
