@@ -249,9 +249,12 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         self.machine.reset(mask)
 
     @staticmethod
-    def downstream_heading(differentials, attitude) -> np.ndarray:
-        """Eq 31: ``atan2(-D_y, -D_x)`` of eq 29's ``differentials`` rotated to the global frame."""
-        d = P.to_global(differentials, attitude)
+    def downstream_heading(differentials, attitude, axes=None) -> np.ndarray:
+        """Eq 31: ``atan2(-D_y, -D_x)`` of eq 29's ``differentials`` rotated to the global frame.
+
+        ``axes``: :func:`~baselines.primitives.cluster_axes` of ``attitude``, if at hand.
+        """
+        d = P.to_global(differentials, attitude, axes)
         return np.arctan2(-d[..., 1], -d[..., 0])
 
     def _act(self, sensed):
@@ -260,8 +263,9 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         prom = plume_prominence(s)
         differentials = P.plume_differentials(s)
         diff = norm(differentials)
+        axes = P.cluster_axes(att)  # both of this step's rotations to the global frame use it
         aligned = (
-            np.abs(wrap_angle(self.downstream_heading(differentials, att) - att[:, 2]))
+            np.abs(wrap_angle(self.downstream_heading(differentials, att, axes) - att[:, 2]))
             < self.psi_threshold
         )
         m = self.machine
@@ -280,7 +284,7 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         m.fire("C2: plume regained (eq 35)", (prom > 0) & ~lost, t)
         state = m.state
         ascend = (state == PlumeState.LOCATE_PLUME) | (state == PlumeState.REACQUIRE)
-        v = P.to_global(P.unit(P.plume_translation(s, ascend)), att)
+        v = P.to_global(P.unit(P.plume_translation(s, ascend)), att, axes)
         rates = P.plume_rotation(s, self.rotation_law)
         if self.pitch_limit is not None:  # keep clear of B20's gimbal lock at pitch +-90 deg
             pitch = att[:, 1]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from an_envs._vec import cross, norm
+from an_envs._vec import columns, cross, norm
 from an_envs.cluster.frames import frame_from_euler
 from an_envs.gradient import estimate_gradient  # noqa: F401  (eq 9, re-exported)
 
@@ -45,11 +45,8 @@ def mapping_direction(gradient, s_cluster, s_des, n_hat, n_des, p_b, d_orbit=1.0
 def plume_differentials(s: np.ndarray) -> np.ndarray:
     """Eq 29's differentials in the cluster frame: front-back, +Y minus -Y, +Z minus -Z."""
     s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
-    return np.stack([
-        (s3 + s5) / 2 - (s2 + s4) / 2,
-        (s2 + s3) / 2 - (s4 + s5) / 2,
-        (s8 + s9) / 2 - (s6 + s7) / 2,
-    ], axis=-1)  # fmt: skip
+    return columns(s2.shape, (s3 + s5) / 2 - (s2 + s4) / 2, (s2 + s3) / 2 - (s4 + s5) / 2,
+                   (s8 + s9) / 2 - (s6 + s7) / 2)  # fmt: skip
 
 
 def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
@@ -58,11 +55,8 @@ def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
     ``ascend`` marks States 1 and 3 (locate, reacquire), which climb along ``X_C``.
     """
     s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
-    d = np.stack([
-        np.sign((s2 - s3) + (s4 - s5)),
-        np.sign((s2 - s4) + (s3 - s5)),
-        np.sign((s8 - s6) + (s9 - s7)),
-    ], axis=-1)  # fmt: skip
+    d = columns(s2.shape, np.sign((s2 - s3) + (s4 - s5)), np.sign((s2 - s4) + (s3 - s5)),
+                np.sign((s8 - s6) + (s9 - s7)))  # fmt: skip
     d[..., 0] = np.where(ascend, -d[..., 0], d[..., 0])
     return d
 
@@ -93,12 +87,24 @@ def plume_rotation(s: np.ndarray, law: str = "paper") -> np.ndarray:
         yaw = _relative(s3, s5) - _relative(s2, s4)
     else:
         raise ValueError(f"rotation law must be one of {ROTATION_LAWS}, got {law!r}")
-    d = np.stack([np.zeros_like(s2), np.sign(pitch), np.sign(yaw)], axis=-1)
+    d = columns(s2.shape, 0.0, np.sign(pitch), np.sign(yaw))
     return unit(d)
 
 
-def to_global(v_cluster: np.ndarray, attitude: np.ndarray) -> np.ndarray:
-    """A cluster-frame vector (..., 3) in the global frame, for attitude (phi, theta, psi)."""
-    x, y, z = frame_from_euler(attitude[..., 0], attitude[..., 1], attitude[..., 2])
-    axes = np.stack([np.stack(a, axis=-1) for a in (x, y, z)], axis=-2)  # (..., 3 axes, 3)
+def cluster_axes(attitude: np.ndarray) -> np.ndarray:
+    """The cluster axes ``(X_C, Y_C, Z_C)`` in the global frame as rows, ``(..., 3, 3)`` (B20)."""
+    frame = frame_from_euler(attitude[..., 0], attitude[..., 1], attitude[..., 2])
+    axes = np.empty(attitude.shape[:-1] + (3, 3))
+    for i, axis in enumerate(frame):
+        for j, component in enumerate(axis):
+            axes[..., i, j] = component
+    return axes
+
+
+def to_global(v_cluster: np.ndarray, attitude: np.ndarray, axes: np.ndarray | None = None):
+    """A cluster-frame vector (..., 3) in the global frame, for attitude (phi, theta, psi).
+
+    ``axes`` (:func:`cluster_axes` of ``attitude``) may be given when several vectors share it.
+    """
+    axes = cluster_axes(attitude) if axes is None else axes
     return np.einsum("...i,...ij->...j", v_cluster, axes)
