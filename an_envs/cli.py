@@ -25,9 +25,11 @@ def _list(_args) -> int:
     for env_id in ENV_IDS:
         print(f"  {env_id}")
     print("scenarios:")
-    for name in SCENARIO_NAMES:
-        sc = load_scenario(name)
-        print(f"  {name:15s} {sc.task:22s} {sc.description}")
+    scenarios = [load_scenario(name) for name in SCENARIO_NAMES]
+    width = max(map(len, SCENARIO_NAMES))
+    task_width = max(len(sc.task) for sc in scenarios)
+    for name, sc in zip(SCENARIO_NAMES, scenarios):
+        print(f"  {name:{width}s}  {sc.task:{task_width}s}  {sc.description}")
     print("fields:")
     for name in PAPER_FIELD_NAMES:
         print(f"  {name}")
