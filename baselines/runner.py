@@ -10,6 +10,8 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the ids)
+from an_envs.envs.field_context import draw_field_context, set_box, view_box
+from an_envs.envs.tasks import SourceSeeking
 from an_envs.scenarios import Scenario
 
 from . import PlumeState, for_env
@@ -227,19 +229,7 @@ def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
         return path
 
     t, paths = traj["t"], []
-    fig = Figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    for i in range(traj["true_pos"].shape[1]):
-        p = traj["true_pos"][:, i]
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=0.6, alpha=0.6)
-    c = traj["point"]
-    ax.plot(c[:, 0], c[:, 1], c[:, 2], color="black", lw=1.5, label="cluster point")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
-    ax.set_title(f"{scenario.name}: flight path")
-    ax.legend()
-    paths.append(save(fig, "path3d.png"))
+    paths.append(save(path_figure(traj, scenario), "path3d.png"))
 
     def history(name, title, ylabel, series):
         fig = Figure(figsize=(7, 3.5))
@@ -278,3 +268,34 @@ def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
         history("back_plane.png", "back-plane readings (Figs. 26, 28)", "reading",
                 [(f"s{i + 1}", traj["readings"][:, i]) for i in (0, 1, 3, 5, 7)])  # fmt: skip
     return paths
+
+
+def path_figure(traj: dict, scenario: Scenario):
+    """The 3D flight path: every drone, the cluster point, and the field it steered by.
+
+    The field context (:mod:`an_envs.envs.field_context`) is cut to a cube around the flight
+    and, for source seeking, the source.
+    """
+    from matplotlib.figure import Figure
+
+    t = traj["t"]
+    fig = Figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    engine = make_env(scenario).unwrapped.engine  # the scenario's task and field, for context
+    c = traj["point"]
+    shown = [traj["true_pos"].reshape(-1, 3)]
+    if isinstance(engine.task, SourceSeeking):  # the source, where it starts and ends
+        shown.append(engine.task.source(np.array([0.0, t[-1]])))
+    lo, hi = view_box(np.vstack(shown), 2.0 * engine.length_scale)
+    draw_field_context(ax, engine.task, engine.field, lo, hi, 0.0, plane_z=float(c[0, 2]),
+                       t_end=float(t[-1]))  # fmt: skip
+    for i in range(traj["true_pos"].shape[1]):
+        p = traj["true_pos"][:, i]
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=0.6, alpha=0.5)
+    ax.plot(c[:, 0], c[:, 1], c[:, 2], color="black", lw=1.5, label="cluster point")
+    ax.scatter(*c[0], marker="o", s=30, color="black", label="start")
+    ax.scatter(*c[-1], marker="s", s=30, color="black", label="end")
+    set_box(ax, lo, hi)
+    ax.set_title(f"{scenario.name}: flight path")
+    ax.legend(fontsize="small")
+    return fig

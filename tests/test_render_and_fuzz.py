@@ -94,3 +94,88 @@ def test_missing_matplotlib_raises_dependency_not_installed(monkeypatch):
     with pytest.raises(gym.error.DependencyNotInstalled, match="plot"):
         gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array")
     gym.make("an_envs/SourceSeeking-v0").reset(seed=0)  # no render mode: no matplotlib needed
+
+
+def _lines_inside_their_limits(ax):
+    """Every finite point of every line on the 3D ``ax`` lies inside its axis limits."""
+    lo = np.array([ax.get_xlim()[0], ax.get_ylim()[0], ax.get_zlim()[0]])
+    hi = np.array([ax.get_xlim()[1], ax.get_ylim()[1], ax.get_zlim()[1]])
+    for line in ax.lines:
+        x, y, z = (np.asarray(v, float) for v in line.get_data_3d())
+        points = np.column_stack([x, y, z])
+        points = points[np.isfinite(points).all(axis=1)]
+        assert ((points >= lo - 1e-6) & (points <= hi + 1e-6)).all(), line.get_label()
+
+
+def _frame_axes(env):
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    env.unwrapped._renderer.viewer._draw(fig)
+    return fig.axes[0]
+
+
+@pytest.mark.parametrize("field", ["plume_1", "plume_2", "line"])
+def test_plume_frame_draws_the_axis_cut_to_the_view(field):
+    """D1's axes bend away exponentially (plume 1's is 1e6 m off at 400 m): the frame cuts them
+    to the view box instead of drawing kilometres outside it, and a LinePlume draws too."""
+    pytest.importorskip("matplotlib")
+    from an_envs.fields import LinePlume
+
+    if field == "line":
+        field = LinePlume(source=(0.0, 0.0, 50.0), direction=(1.0, 0.0, 0.2), length=300.0)
+    env = gym.make("an_envs/PlumeFollowing-v0", render_mode="rgb_array", field=field,
+                   start=(20.0, 10.0, 60.0, 0.0))  # fmt: skip
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    ax = _frame_axes(env)
+    axis = [line for line in ax.lines if line.get_label() == "plume axis"]
+    assert len(axis) == 1
+    assert np.isfinite(np.asarray(axis[0].get_data_3d(), float)).any()
+    _lines_inside_their_limits(ax)
+    assert env.render().shape == (480, 640, 3)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_frames_keep_every_line_inside_the_view_with_equal_aspect(env_id):
+    pytest.importorskip("matplotlib")
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=3)
+    for _ in range(20):
+        env.step(env.action_space.sample())
+    ax = _frame_axes(env)
+    _lines_inside_their_limits(ax)
+    spans = [np.ptp(lim) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
+    np.testing.assert_allclose(spans, spans[0])  # a cube: the formation keeps its shape
+
+
+def test_field_context_cuts_curves_to_the_box_and_marks_the_source():
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from an_envs.envs.field_context import clipped, draw_field_context, plume_axis_points
+    from an_envs.fields import LinePlume, paper_field
+
+    lo, hi = np.array([-50.0, -50.0, 0.0]), np.array([50.0, 50.0, 200.0])
+    cut = clipped([[0.0, 0.0, 50.0], [60.0, 0.0, 50.0], [0.0, 0.0, -1.0]], lo, hi)
+    assert np.isfinite(cut[0]).all() and np.isnan(cut[1:]).all()
+    # Points on plume 1's axis, where D1 peaks across it; the rest of the axis is off the box.
+    plume = paper_field("plume_1")
+    points = plume_axis_points(plume, lo, hi, 0.0)
+    inside = points[np.isfinite(points).all(axis=1)]
+    assert 0 < len(inside) < len(points)
+    np.testing.assert_allclose(plume.axis(inside[:, 2]), inside[:, :2], atol=1e-9)
+    line = plume_axis_points(LinePlume(source=(0, 0, 10), direction=(1, 0, 0), length=200.0),
+                             lo, hi, 0.0)  # fmt: skip
+    finite = line[np.isfinite(line).all(axis=1)]
+    assert finite[:, 0].max() <= 50.0 and np.allclose(finite[:, 1:], [0.0, 10.0])
+
+    env = gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=0)
+    ax = Figure().add_subplot(projection="3d")
+    engine = env.unwrapped.engine
+    draw_field_context(ax, engine.task, engine.field, [-100, -100, -10], [100, 100, 190], 0.0,
+                       plane_z=100.0)  # fmt: skip
+    (source,) = [c for c in ax.collections if c.get_label() == "source"]
+    np.testing.assert_allclose(np.asarray(source._offsets3d, float).ravel(), [0.0, 0.0, 0.0])

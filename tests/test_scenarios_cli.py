@@ -122,6 +122,10 @@ def test_cli_list(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "an_envs/PlumeFollowing-v0" in out and "seek-static-4" in out and "plume_2" in out
+    # The scenario table's columns line up, the departures' long names included.
+    rows = out.split("scenarios:\n")[1].split("fields:")[0].splitlines()
+    starts = {row.index(row.split()[1], len(row.split()[0]) + 2) for row in rows}
+    assert len(rows) > 4 and len(starts) == 1, rows
 
 
 def test_cli_run_writes_every_file(tmp_path, capsys):
@@ -345,3 +349,42 @@ def test_report_checks_documented_departures_apart_from_the_paper():
     text = _markdown(checks, 1, False)
     assert f"{sum(c.passed for c in paper)} of {len(paper)} checks pass." in text
     assert "## Documented departures" in text and "| seek-static-4-vertical-x2 |" in text
+
+
+@pytest.mark.parametrize(
+    "name, context",
+    [("plume-1-3", "plume axis"), ("seek-moving", "source path"), ("seek-static-4", "source"),
+     ("iso-map-A", "isosurface")],
+)  # fmt: skip
+def test_path_figure_draws_the_field_context_inside_its_view(name, context):
+    """``path3d.png`` shows what the mission steered by (the issue's "field context"), cut to
+    the view: a plume axis, a source and its path, the isosurface's slices."""
+    pytest.importorskip("matplotlib")
+    from an_envs.fields import as_field
+    from baselines.runner import path_figure
+
+    scenario = load_scenario(name)
+    n = 9 if scenario.task == "PlumeFollowing" else 4
+    k = 50
+    start = np.array(scenario.env_kwargs["start"][:3], float)
+    end = start + [20.0, 30.0, 40.0]
+    if scenario.task == "PlumeFollowing":  # onto the plume, as the mission flies
+        end = np.array([*as_field(scenario.env_kwargs["field"]).axis(80.0), 80.0])
+    point = start + np.linspace(0.0, 1.0, k)[:, None] * (end - start)
+    traj = {"t": np.arange(1, k + 1) * 10.0, "point": point,
+            "true_pos": point[:, None, :] + np.linspace(-20.0, 20.0, n)[None, :, None]}  # fmt: skip
+    ax = path_figure(traj, scenario).axes[0]
+    lo = np.array([ax.get_xlim()[0], ax.get_ylim()[0], ax.get_zlim()[0]])
+    hi = np.array([ax.get_xlim()[1], ax.get_ylim()[1], ax.get_zlim()[1]])
+    assert (traj["true_pos"] >= lo).all() and (traj["true_pos"] <= hi).all()
+    for line in ax.lines:
+        pts = np.column_stack([np.asarray(v, float) for v in line.get_data_3d()])
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        assert ((pts >= lo - 1e-6) & (pts <= hi + 1e-6)).all(), line.get_label()
+    labels = {a.get_label() for a in [*ax.lines, *ax.collections]}
+    if context == "isosurface":
+        from matplotlib.contour import ContourSet
+
+        assert any(isinstance(c, ContourSet) for c in ax.collections)
+    else:
+        assert context in labels, labels

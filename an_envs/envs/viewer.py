@@ -10,10 +10,9 @@ import numpy as np
 from gymnasium.error import DependencyNotInstalled
 
 from ..cluster.frames import frame_from_euler
-from .tasks import IsosurfaceMapping, IsosurfaceNavigation, PlumeFollowing
+from .field_context import draw_field_context, set_box, view_box
 
 WIDTH, HEIGHT, DPI = 640, 480, 80
-GRID = 40
 
 
 def _matplotlib():
@@ -52,44 +51,21 @@ class ClusterViewer:
         C = eng.truth.cluster[0]
         point = C[:3]
         ws = eng.task.workspace
-        self._field_context(ax, eng, point, ws)
         trail = np.array(self.trail) if self.trail else point[None]
+        # A cube around the trail and the drones, at least a quarter of the workspace's
+        # narrowest side (or four cluster lengths) across on either side of the cluster.
+        span = max(4 * eng.length_scale, 0.25 * float(np.min(ws[:, 1] - ws[:, 0])))
+        lo, hi = view_box(np.vstack([trail, pos, point - span, point + span]), 0.0)
+        t = float(eng.sim.t[0])
+        draw_field_context(ax, eng.task, eng.field, lo, hi, t, plane_z=float(point[2]))
         ax.plot(trail[:, 0], trail[:, 1], trail[:, 2], color="tab:blue", lw=1.2, label="path")
         ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], color="black", s=14, label="drones")
         axes = frame_from_euler(*C[3:6])
         for vec, colour in zip(axes, ("tab:red", "tab:green", "tab:blue")):
             v = np.array(vec) * eng.length_scale
             ax.quiver(*point, *v, color=colour, lw=1.5)
-        span = max(4 * eng.length_scale, 0.25 * float(np.max(ws[:, 1] - ws[:, 0])))
-        lo = np.minimum(trail.min(axis=0), point - span)
-        hi = np.maximum(trail.max(axis=0), point + span)
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_zlim(lo[2], hi[2])
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_zlabel("z (m)")
-        ax.set_title(f"{eng.task.name}  t = {eng.sim.t[0]:.1f} s")
-
-    def _field_context(self, ax, eng, point, ws) -> None:
-        task = eng.task
-        if isinstance(task, PlumeFollowing):
-            z = np.linspace(max(ws[2, 0], task.plume.z_min), min(ws[2, 1], 400.0), 200)
-            xy = task.plume.axis(z, eng.sim.t[0])
-            ax.plot(xy[:, 0], xy[:, 1], z, "--", color="tab:orange", label="plume axis")
-            return
-        half = 0.5 * float(np.max(ws[:2, 1] - ws[:2, 0]))
-        x = np.linspace(point[0] - half / 2, point[0] + half / 2, GRID)
-        y = np.linspace(point[1] - half / 2, point[1] + half / 2, GRID)
-        X, Y = np.meshgrid(x, y)
-        P = np.stack([X, Y, np.full_like(X, point[2])], axis=-1)
-        S = eng.field.value(P, eng.sim.t[0])
-        if isinstance(task, IsosurfaceNavigation | IsosurfaceMapping):
-            if S.min() < task.s_des < S.max():
-                ax.contour(X, Y, S, levels=[task.s_des], zdir="z", offset=point[2],
-                           colors="tab:orange")  # fmt: skip
-            return
-        ax.contour(X, Y, S, levels=8, zdir="z", offset=point[2], cmap="viridis", alpha=0.6)
+        set_box(ax, lo, hi)
+        ax.set_title(f"{eng.task.name}  t = {t:.1f} s")
 
     def render(self, mode: str):
         """An (H, W, 3) uint8 frame for ``"rgb_array"``; draws a window for ``"human"``."""
