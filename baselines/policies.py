@@ -127,7 +127,10 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
     """Fig. 15's mission: State 1 (eqs 12-13) then State 2 (eqs 14-16) with Transitions A-C.
 
     The transitions run ``an_envs.missions.MappingTracker`` on measured quantities: the measured
-    cluster point, the mean reading and the eq 9 gradient.
+    cluster point, the mean reading and the eq 9 gradient. After Transition C the cluster holds
+    the measured position it had then, by a proportional command (gain ``K_pos_hold`` in 1/s),
+    as the plume mission ends: the paper does not say, and a zero command would let the wind
+    carry it off (docs/paper-notes.md).
     """
 
     TABLE = {
@@ -136,9 +139,10 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
     }
 
     def __init__(self, layout, dt, params: MappingParams, speed: float, d_orbit=1.0,
-                 K_surf=30.0, K_n=0.05, **_) -> None:  # fmt: skip
+                 K_surf=30.0, K_n=0.05, K_pos_hold=0.2, **_) -> None:  # fmt: skip
         super().__init__(layout, dt, 3)
         self.params, self.speed = params, float(speed)
+        self.K_pos_hold = float(K_pos_hold)
         self.d_orbit, self.K_surf, self.K_n = float(d_orbit), float(K_surf), float(K_n)
         self.machine = StateMachine(MappingState, self.TABLE, MappingState.LOCATE_SURFACE, 0)
         self.slice_log: list[tuple[int, float, float]] = []
@@ -146,6 +150,7 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
     def _allocate(self, batch):
         self.tracker = MappingTracker(self.params, batch)
         self.machine.resize(batch)
+        self.hold_position = np.zeros((batch, 3))
 
     def _clear(self, mask):
         self.tracker.reset(mask)
@@ -160,12 +165,19 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
         self.machine.fire("A: surface reached (eq 17)", events["surface_reached"], t)
         for env in np.flatnonzero(events["slice_completed"]):
             self.slice_log.append((int(env), float(t[env]), float(self.tracker.n_des[env])))
-        self.machine.fire("C: mapping complete (eq 22)", events["mapping_complete"], t)
+        complete = events["mapping_complete"]
+        self.machine.fire("C: mapping complete (eq 22)", complete, t)
         n_hat = self.params.unit_n
         state = self.machine.state
         # Each law only where some env needs it: one env is always in one state.
         locating, mapping = state == MappingState.LOCATE_SURFACE, state == MappingState.MAP_SLICES
+        done = state == MappingState.DONE
         out = np.zeros((len(state), 3))
+        if done.any():
+            ended = complete & done
+            self.hold_position[ended] = p_b[ended]
+            stay = P.position_hold(self.hold_position, p_b, self.K_pos_hold, self.speed)
+            out = np.where(done[:, None], stay, out)
         if locating.any():
             locate = P.isosurface_direction(g, s_cluster, self.params.s_des, n_hat,
                                             self.d_orbit, self.K_surf)  # fmt: skip
@@ -297,7 +309,8 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         hold = self.K_rot_hold * wrap_angle(self.hold[:, 1:] - att[:, 1:]) / self.rot_speed
         holding = (state == PlumeState.REACQUIRE) | (state == PlumeState.DONE)
         rates = np.where(holding[:, None], hold, rates)  # eq 28
-        stay = self.K_pos_hold * (self.hold_position - sensed["position"]) / self.speed
+        stay = P.position_hold(self.hold_position, sensed["position"], self.K_pos_hold,
+                               self.speed)  # fmt: skip
         v = np.where((state == PlumeState.DONE)[:, None], stay, v)
         return np.concatenate([v, rates], axis=-1)
 

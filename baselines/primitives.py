@@ -42,6 +42,16 @@ def mapping_direction(gradient, s_cluster, s_des, n_hat, n_des, p_b, d_orbit=1.0
     return unit(v)
 
 
+def position_hold(hold: np.ndarray, position: np.ndarray, gain: float, speed: float) -> np.ndarray:
+    """``gain (hold - position) / S``: the velocity, in units of ``S``, that holds ``hold``.
+
+    The end of a mission (Sec. VI.D's "hold its position", and our reading of the end of Fig.
+    15's): eq 8 velocity-controls the cluster point, so a zero command alone lets the wind carry
+    the cluster off. ``gain`` is in 1/s.
+    """
+    return gain * (hold - position) / speed
+
+
 def plume_differentials(s: np.ndarray) -> np.ndarray:
     """Eq 29's differentials in the cluster frame: front-back, +Y minus -Y, +Z minus -Z."""
     s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))

@@ -14,7 +14,7 @@ from an_envs.envs.field_context import draw_field_context, set_box, view_box
 from an_envs.envs.tasks import SourceSeeking
 from an_envs.scenarios import Scenario
 
-from . import PlumeState, for_env
+from . import MappingState, PlumeState, for_env
 
 
 def make_env(scenario: Scenario, render_mode=None, **overrides):
@@ -117,7 +117,9 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         out["surface_error_rms"] = float(np.sqrt(np.mean(error[on[0] :] ** 2))) if on.size else None
     elif scenario.task == "IsosurfaceMapping":
         error = np.abs(traj["true_readings"].mean(axis=1) - task.s_des)
-        slices = slice_segments(t, traj["phase"], traj["n_des"], traj["slices"], error)
+        m = in_mission(scenario.task, traj["state"])  # up to Transition C, where the last ends
+        slices = slice_segments(t[m], traj["phase"][m], traj["n_des"][m], traj["slices"][m],
+                                error[m])  # fmt: skip
         out["slices"] = slices
         log = getattr(getattr(agent, "machine", None), "log", [])
         by_c = [r.t for r in log if r.cause.startswith("C:")]
@@ -148,16 +150,25 @@ def _rms(errors: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(errors**2, axis=0))
 
 
+#: The state each mission ends in: what follows it is a hold, not navigation.
+MISSION_END = {"PlumeFollowing": PlumeState.DONE, "IsosurfaceMapping": MappingState.DONE}
+
+
+def in_mission(task: str, state: np.ndarray) -> np.ndarray:
+    """The steps (a boolean mask) before the mission's end state: all, if it never ends.
+
+    A plume mission ends at Transition B (Fig. 23) and a mapping one at Transition C (Fig. 15);
+    the policy then holds its position, which is not part of the navigation the paper reports.
+    """
+    state = np.asarray(state)
+    steps = state != MISSION_END[task] if task in MISSION_END else np.ones(len(state), bool)
+    return steps if steps.any() else np.ones(len(state), bool)
+
+
 def formation_rms(task: str, lengths: np.ndarray, setpoints: np.ndarray,
                   state: np.ndarray) -> np.ndarray:  # fmt: skip
-    """RMS of each formation length's error over the mission, ``(n_lengths,)``.
-
-    A plume mission ends at Transition B (Fig. 23); the hold after it, in ``PlumeState.DONE``,
-    is not part of the navigation whose formation error the paper reports.
-    """
-    if task == "PlumeFollowing":
-        lengths = lengths[state != PlumeState.DONE] if (state != PlumeState.DONE).any() else lengths
-    return _rms(lengths - setpoints)
+    """RMS of each formation length's error over the mission (:func:`in_mission`), ``(n,)``."""
+    return _rms(lengths[in_mission(task, state)] - setpoints)
 
 
 def outward_by_state(task, traj: dict[str, np.ndarray]) -> dict[PlumeState, float]:

@@ -8,6 +8,11 @@ when an episode ends), 8 native vector envs (150 steps), 300 native vector envs 
 steps, then 40 steps). It prints one hash per part, of every observation, reward, termination
 and info, or of the simulator's state, measurement and commands. Run it before and after a
 change (the old tree on ``PYTHONPATH``): equal hashes mean the same trajectories, bit for bit.
+
+Compare on one machine: the hashes themselves can differ between CPUs, since NumPy picks its
+transcendental kernels by the SIMD the CPU has. On a machine without AVX-512 (NumPy's
+``X86_V4`` not found) both backends printed the same hashes; earlier machines printed other
+hashes, and different ones for the two backends.
 """
 
 from __future__ import annotations

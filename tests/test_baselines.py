@@ -393,3 +393,27 @@ def test_plume_policy_stops_pitching_at_its_pitch_limit():
     o = obs.copy()
     o[lay.slices["attitude"]] = np.array([0.0, np.deg2rad(-65.0), 0.0]) / np.pi
     assert unlimited.predict(o)[0][3] < 0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_mapping_holds_its_position_after_transition_c(seed):
+    """Mapping complete: the cluster stays where it was, in the paper's wind (a zero command
+    lets the wind carry it 9-34 m off in 300 s on these seeds)."""
+    env = gym.make("an_envs/IsosurfaceMapping-v0", max_episode_steps=10_000)
+    obs, _ = env.reset(seed=seed)
+    pol = baselines.for_env(env)
+    lay = pol.layout
+    crafted = obs.copy()  # the real position; readings and gradient that fire A, then C
+    crafted[lay.slices["readings"]] = 8.0 / lay.reading_scale
+    per_metre = lay.length_scale / lay.reading_scale
+    crafted[lay.slices["gradient"]] = np.array([1.0, 0.0, 0.0]) * per_metre
+    pol.predict(crafted)
+    crafted[lay.slices["gradient"]] = np.array([0.0, 0.0, 1.0]) * per_metre
+    pol.predict(crafted)
+    assert pol.machine.state[0] == MappingState.DONE
+    engine = env.unwrapped.engine
+    start = engine.truth.point[0].copy()
+    for _ in range(3000):
+        obs, *_ = env.step(pol.predict(obs)[0])
+        assert np.linalg.norm(engine.truth.point[0] - start) < 6.0
+    assert pol.machine.state[0] == MappingState.DONE

@@ -219,7 +219,7 @@ def test_plume_checks_need_the_cluster_to_follow_outward():
 
 
 def test_plume_formation_rms_ends_at_transition_b():
-    from baselines import PlumeState
+    from baselines import MappingState, PlumeState
     from baselines.runner import formation_rms
 
     lengths = np.array([[36.0], [34.0], [35.0], [80.0]])  # the hold after B drifts off
@@ -228,6 +228,32 @@ def test_plume_formation_rms_ends_at_transition_b():
     expected = np.sqrt(2.0 / 3.0)
     assert formation_rms("PlumeFollowing", lengths, setpoint, state) == pytest.approx(expected)
     assert formation_rms("SourceSeeking", lengths, setpoint, np.zeros(4, int))[0] > 20.0
+    mapping = np.array([1, 2, 2, int(MappingState.DONE)])  # and a mapping one at Transition C
+    assert formation_rms("IsosurfaceMapping", lengths, setpoint, mapping) == pytest.approx(expected)
+
+
+def test_mapping_metrics_end_at_transition_c():
+    """The last slice and the formation error stop at C: the hold after it is not mapping."""
+    from baselines.runner import _metrics
+
+    scenario = load_scenario("iso-map-A")
+    env = gym.make(scenario.env_id, **scenario.env_kwargs)
+    env.reset(seed=0)
+    engine = env.unwrapped.engine
+    k, s_des = 8, engine.task.s_des
+    setpoints = engine.targets[0, engine.kin.length_index]
+    state = np.array([1, 2, 2, 2, 2, 3, 3, 3])  # Transition C at step 5
+    traj = {
+        "t": np.arange(1.0, k + 1), "state": state, "phase": np.array([0, 1, 1, 1, 1, 1, 1, 1]),
+        "n_des": np.full(k, 600.0), "slices": np.array([0, 0, 0, 1, 1, 1, 1, 1], float),
+        "true_readings": np.full((k, 4), s_des) + np.where(state == 3, 5.0, 0.0)[:, None],
+        "lengths": setpoints + np.where(state == 3, 30.0, 1.0)[:, None],
+    }  # fmt: skip
+    info = {"is_success": False, "sim_time": float(k), "out_of_bounds": False}
+    out = _metrics(scenario, engine, 0, info, traj, 1.0, False, None)
+    assert [s["duration_s"] for s in out["slices"]] == [1.0, 1.0]  # steps 2-3, then 4-5
+    assert [s["surface_error_rms"] for s in out["slices"]] == [0.0, 0.0]
+    assert list(out["formation_rms_m"].values()) == pytest.approx([1.0] * 3)
 
 
 def test_reproduce_flies_plume_missions_to_their_own_transition_b(monkeypatch, tmp_path):
