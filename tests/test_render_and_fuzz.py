@@ -13,15 +13,19 @@ from an_envs.envs import ENV_IDS
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_rgb_array_frame(env_id):
+def test_rgb_array_frame_keeps_every_line_inside_a_cubic_view(env_id):
     pytest.importorskip("matplotlib")
     env = gym.make(env_id, render_mode="rgb_array")
-    env.reset(seed=0)
-    for _ in range(3):
+    env.reset(seed=3)
+    for _ in range(20):
         env.step(env.action_space.sample())
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.std() > 0  # something was drawn
+    ax = _frame_axes(env)
+    _lines_inside_their_limits(ax)
+    spans = [np.ptp(lim) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
+    np.testing.assert_allclose(spans, spans[0])  # a cube: the formation keeps its shape
     env.close()
 
 
@@ -135,19 +139,6 @@ def test_plume_frame_draws_the_axis_cut_to_the_view(field):
     assert np.isfinite(np.asarray(axis[0].get_data_3d(), float)).any()
     _lines_inside_their_limits(ax)
     assert env.render().shape == (480, 640, 3)
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_frames_keep_every_line_inside_the_view_with_equal_aspect(env_id):
-    pytest.importorskip("matplotlib")
-    env = gym.make(env_id, render_mode="rgb_array")
-    env.reset(seed=3)
-    for _ in range(20):
-        env.step(env.action_space.sample())
-    ax = _frame_axes(env)
-    _lines_inside_their_limits(ax)
-    spans = [np.ptp(lim) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
-    np.testing.assert_allclose(spans, spans[0])  # a cube: the formation keeps its shape
 
 
 def test_field_context_cuts_curves_to_the_box_and_marks_the_source():
