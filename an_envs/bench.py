@@ -9,8 +9,6 @@ figures of the same run.
 from __future__ import annotations
 
 import json
-import os
-import platform
 import statistics
 import sys
 import time
@@ -18,6 +16,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from ._machine import describe, machine
 
 #: Task ids measured as "4 drones" and "9 drones".
 TASK_BY_CLUSTER = {"tetrahedron": "SourceSeeking", "prism": "PlumeFollowing"}
@@ -240,24 +240,6 @@ def memory_growth(cluster_steps: int, batch: int, backend: str) -> dict:
 # --- the run -------------------------------------------------------------------------------------
 
 
-def machine() -> dict:
-    """What the figures were measured on."""
-    info = {
-        "python": platform.python_version(), "numpy": np.__version__,
-        "platform": platform.platform(), "processor": platform.machine(),
-        "cpus": os.cpu_count(),
-    }  # fmt: skip
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    info["cpu"] = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return info
-
-
 def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict:
     """Measure everything ``config`` asks for; returns the report (see ``docs/performance.md``)."""
     say = progress or (lambda _msg: None)
@@ -388,10 +370,8 @@ def _table(header: tuple[str, ...], rows: list[tuple]) -> list[str]:
 
 def format_report(report: dict) -> str:
     """The report as Markdown tables."""
-    mach = report["machine"]
     lines = [
-        f"backend: {report['settings']['backend']}; machine: {mach.get('cpu', '?')}, "
-        f"{mach['cpus']} CPUs, Python {mach['python']}, NumPy {mach['numpy']}",
+        f"backend: {report['settings']['backend']}; machine: {describe(report['machine'])}",
         "", "Core step (ClusterSim.step):", "",
     ]  # fmt: skip
     lines += _table(("drones", "B", "cluster-steps/s", "drone-steps/s"), [

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from an_envs._machine import describe, machine
 from an_envs.envs.tasks import MIN_FOLLOW
 from an_envs.scenarios import SCENARIO_NAMES, load_scenario
 
@@ -217,11 +218,11 @@ def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = T
     for name, k, _ in jobs:
         results.setdefault(name, []).append(done[name, k])
     checks = build_checks(results)
-    report = {"seeds": seeds, "quick": quick, "checks": [asdict(c) for c in checks],
-              "runs": results}  # fmt: skip
+    report = {"seeds": seeds, "quick": quick, "machine": machine(),
+              "checks": [asdict(c) for c in checks], "runs": results}  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps(report, indent=2))
-    (out / "report.md").write_text(_markdown(checks, seeds, quick))
+    (out / "report.md").write_text(_markdown(checks, seeds, quick, report["machine"]))
     return report
 
 
@@ -235,7 +236,7 @@ def _table(checks: list[Check], first: str) -> list[str]:
     return lines
 
 
-def _markdown(checks: list[Check], seeds: int, quick: bool) -> str:
+def _markdown(checks: list[Check], seeds: int, quick: bool, machine_info: dict) -> str:
     paper = [c for c in checks if not c.departure]
     departures = [c for c in checks if c.departure]
     lines = [
@@ -243,6 +244,10 @@ def _markdown(checks: list[Check], seeds: int, quick: bool) -> str:
         "",
         f"Seeds per scenario: {seeds}{' (quick mode)' if quick else ''}. "
         f"{sum(c.passed for c in paper)} of {len(paper)} checks pass.",
+        "",
+        f"Flown on: {describe(machine_info)}. The missions are chaotic and NumPy's kernels "
+        "differ in the last bit between CPUs of other SIMD, so another machine can fly a seed "
+        'to another outcome (`docs/paper-notes.md`, "Same seed, another machine").',
         "",
         *_table(paper, "section"),
     ]

@@ -167,6 +167,7 @@ def test_reproduce_quick_mode_checks_real_outcomes(tmp_path, capsys):
     assert {c["section"] for c in report["checks"]} == {"IV.D.1", "V.B"}
     assert all(c["passed"] for c in report["checks"]), report["checks"]
     assert report["runs"]["seek-static-1"][0]["success"]
+    assert report["machine"]["numpy"] == np.__version__ and "numpy_simd" in report["machine"]
     text = (tmp_path / "report.md").read_text()
     assert "| paper |" in text and "tolerance" in text
     assert (tmp_path / "iso-nav-B" / "seed-0" / "heading_error.png").is_file()
@@ -372,8 +373,11 @@ def test_report_checks_documented_departures_apart_from_the_paper():
     heading = "trial IV heading error RMS (rad)"
     assert not next(c for c in paper if c.quantity == heading).passed
     assert next(c for c in apart if c.quantity == heading).passed
-    text = _markdown(checks, 1, False)
+    from an_envs._machine import machine
+
+    text = _markdown(checks, 1, False, machine())
     assert f"{sum(c.passed for c in paper)} of {len(paper)} checks pass." in text
+    assert "Flown on: " in text and "NumPy" in text  # the outcome can depend on the CPU
     assert "## Documented departures" in text and "| seek-static-4-vertical-x2 |" in text
 
 
