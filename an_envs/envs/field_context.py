@@ -119,8 +119,10 @@ def draw_field_context(ax, task, field, lo, hi, t: float, *, plane_z: float,
                            colors=COLOUR, linewidths=1.5)  # fmt: skip
         return
     if isinstance(task, SourceSeeking):
-        ax.contour(X, Y, slice_at(plane_z), levels=8, zdir="z", offset=plane_z,
-                   cmap="viridis", alpha=0.5)  # fmt: skip
+        S = slice_at(plane_z)
+        if np.ptp(S) > 0.0:  # a flat slice has no contours to draw
+            ax.contour(X, Y, S, levels=8, zdir="z", offset=plane_z, cmap="viridis",
+                       alpha=0.5)  # fmt: skip
         moving = isinstance(task, MovingSourceSeeking) and t_end is not None and t_end > t
         times = np.linspace(t, t_end, CURVE_POINTS) if moving else np.array([t])
         path = clipped(task.source(times), lo, hi)
