@@ -27,6 +27,9 @@ QUICK = ("seek-static-1", "iso-nav-B")
 #: The paper's plume missions end by their own Transition B. The env's judge, on ground truth,
 #: would often end the episode first, so here its outward distance is put beyond reach.
 PLUME_JUDGE_OFF = {"min_follow": 1e9}
+#: Seconds a run goes on once its mission has ended (Transition B or C): enough to show the
+#: hold in the figures; the rest of the scenario's duration would only hold it longer.
+HOLD_AFTER_END = 60.0
 #: Shipped scenarios that fly a documented departure (docs/paper-notes.md), and the paper
 #: scenario whose figures they are checked against.
 DEPARTURES = {
@@ -175,7 +178,8 @@ def _fly_and_write(job: tuple[str, int, str]) -> tuple[str, int, dict]:
     name, k, out = job
     scenario = load_scenario(name)
     overrides = PLUME_JUDGE_OFF if scenario.task == "PlumeFollowing" else {}
-    metrics, traj = fly(scenario, seed=scenario.seed + k, **overrides)
+    metrics, traj = fly(scenario, seed=scenario.seed + k, hold_after_end=HOLD_AFTER_END,
+                        **overrides)  # fmt: skip
     write_outputs(Path(out) / name / f"seed-{scenario.seed + k}", metrics, traj, scenario)
     return name, k, metrics
 

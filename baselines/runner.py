@@ -23,9 +23,18 @@ def make_env(scenario: Scenario, render_mode=None, **overrides):
                     render_mode=render_mode, **{**scenario.env_kwargs, **overrides})  # fmt: skip
 
 
-def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None, **overrides):
-    """Run one episode; returns ``(metrics, trajectory)``. ``overrides`` replace env kwargs."""
+def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
+        hold_after_end: float | None = None, **overrides):  # fmt: skip
+    """Run one episode; returns ``(metrics, trajectory)``. ``overrides`` replace env kwargs.
+
+    The episode runs until the env ends it or the scenario's duration is up. With
+    ``hold_after_end`` (seconds) it also ends once the scripted mission has been in its end
+    state (:data:`MISSION_END`: Transition B of Fig. 23, C of Fig. 15) for that long: after
+    the end the policy only holds its position.
+    """
     seed = scenario.seed if seed is None else int(seed)
+    if hold_after_end is not None and not hold_after_end >= 0.0:
+        raise ValueError(f"hold_after_end must be a non-negative time (s), got {hold_after_end!r}")
     env = make_env(scenario, **overrides)
     engine = env.unwrapped.engine
     obs, info = env.reset(seed=seed)
@@ -43,6 +52,8 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None, *
     # (on measured data) when it has one, else the env's judge (on ground truth). A policy
     # allocates its tracker on its first predict, so it is looked up after that.
     tracker = None
+    end_state = MISSION_END.get(scenario.task)
+    ended_at = None  # the sim time the mission reached its end state
     tic = time.perf_counter()
     terminated = truncated = False
     while not (terminated or truncated):
@@ -62,6 +73,11 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None, *
         rec["lengths"].append(np.asarray(info["true_cluster"])[engine.kin.length_index])
         machine = getattr(agent, "machine", None)
         rec["state"].append(int(machine.state[0]) if machine is not None else 0)
+        if hold_after_end is not None and machine is not None and end_state is not None:
+            if ended_at is None and machine.state[0] == end_state:
+                ended_at = rec["t"][-1]
+            held = None if ended_at is None else rec["t"][-1] - ended_at
+            truncated = truncated or (held is not None and held >= hold_after_end - 1e-9)
         # The eq 9 estimate the observation carries, in field units per metre (a cached array:
         # building every observation part for it cost as much as a tenth of the step).
         grad = engine.measured_gradient[0]

@@ -418,3 +418,30 @@ def test_path_figure_draws_the_field_context_inside_its_view(name, context):
         assert any(isinstance(c, ContourSet) for c in ax.collections)
     else:
         assert context in labels, labels
+
+
+def test_fly_ends_a_run_its_hold_after_the_missions_end(monkeypatch):
+    """``reproduce`` flies a mission until its own end (Transition B or C) and then holds for
+    ``hold_after_end`` seconds, not the rest of the scenario's duration."""
+    import baselines.runner as runner
+    from baselines import PlumeState
+
+    class EndsAtStep30:
+        def __init__(self, env):
+            machine = {"state": np.array([PlumeState.LOCATE_PLUME]), "log": []}
+            self.machine = type("Machine", (), machine)()
+            self.steps, self.size = 0, env.action_space.shape
+
+        def predict(self, obs):
+            self.steps += 1
+            if self.steps == 30:
+                self.machine.state = np.array([PlumeState.DONE])
+            return np.zeros(self.size, np.float32), None
+
+    monkeypatch.setattr(runner, "for_env", EndsAtStep30)
+    scenario = load_scenario("plume-1-3")
+    _, traj = runner.fly(scenario, hold_after_end=5.0, min_follow=1e9)
+    assert len(traj["t"]) == 30 + 50  # the end at step 30, then 5 s at dt = 0.1 s
+    assert traj["t"][-1] == pytest.approx(8.0)
+    with pytest.raises(ValueError, match="hold_after_end"):
+        runner.fly(scenario, hold_after_end=-1.0)
