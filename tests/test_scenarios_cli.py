@@ -263,15 +263,16 @@ def test_reproduce_flies_plume_missions_to_their_own_transition_b(monkeypatch, t
 
     seen = {}
 
-    def fake_fly(scenario, seed=None, **overrides):
-        seen[scenario.name] = overrides
+    def fake_fly(scenario, seed=None, hold_after_end=None, **overrides):
+        seen[scenario.name] = overrides, hold_after_end
         raise RuntimeError("stop")
 
     monkeypatch.setattr(rep, "fly", fake_fly)
     for name in ("plume-2", "seek-static-1"):
         with pytest.raises(RuntimeError, match="stop"):
             rep._fly_and_write((name, 0, str(tmp_path)))
-    assert seen["plume-2"] == rep.PLUME_JUDGE_OFF and seen["seek-static-1"] == {}
+    assert seen["plume-2"] == (rep.PLUME_JUDGE_OFF, rep.HOLD_AFTER_END)
+    assert seen["seek-static-1"] == ({}, rep.HOLD_AFTER_END)
     assert rep.PLUME_JUDGE_OFF["min_follow"] > 5.0 * 600.0  # 5 m/s for 600 s: beyond reach
 
 
