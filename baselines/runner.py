@@ -74,10 +74,10 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         machine = getattr(agent, "machine", None)
         rec["state"].append(int(machine.state[0]) if machine is not None else 0)
         if hold_after_end is not None and machine is not None and end_state is not None:
+            now = rec["t"][-1]
             if ended_at is None and machine.state[0] == end_state:
-                ended_at = rec["t"][-1]
-            held = None if ended_at is None else rec["t"][-1] - ended_at
-            truncated = truncated or (held is not None and held >= hold_after_end - 1e-9)
+                ended_at = now
+            truncated |= ended_at is not None and now - ended_at >= hold_after_end - 1e-9
         # The eq 9 estimate the observation carries, in field units per metre (a cached array:
         # building every observation part for it cost as much as a tenth of the step).
         grad = engine.measured_gradient[0]

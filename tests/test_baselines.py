@@ -397,10 +397,12 @@ def test_plume_policy_stops_pitching_at_its_pitch_limit():
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_mapping_holds_its_position_after_transition_c(seed):
-    """Mapping complete: the cluster stays where it was, in the paper's wind (a zero command
-    lets the wind carry it 9-34 m off in 300 s on these seeds)."""
+    """Mapping complete: the cluster stays where it was, in the paper's wind, while a twin
+    flown with a zero command beside it drifts off (``pytest -s -k holds_its`` prints both)."""
     env = gym.make("an_envs/IsosurfaceMapping-v0", max_episode_steps=10_000)
+    twin = gym.make("an_envs/IsosurfaceMapping-v0", max_episode_steps=10_000)
     obs, _ = env.reset(seed=seed)
+    twin.reset(seed=seed)
     pol = baselines.for_env(env)
     lay = pol.layout
     crafted = obs.copy()  # the real position; readings and gradient that fire A, then C
@@ -411,9 +413,14 @@ def test_mapping_holds_its_position_after_transition_c(seed):
     crafted[lay.slices["gradient"]] = np.array([0.0, 0.0, 1.0]) * per_metre
     pol.predict(crafted)
     assert pol.machine.state[0] == MappingState.DONE
-    engine = env.unwrapped.engine
+    engine, twin_engine = env.unwrapped.engine, twin.unwrapped.engine
     start = engine.truth.point[0].copy()
+    held = drifted = 0.0
     for _ in range(3000):
         obs, *_ = env.step(pol.predict(obs)[0])
-        assert np.linalg.norm(engine.truth.point[0] - start) < 6.0
+        twin.step(np.zeros(3, np.float32))
+        held = max(held, np.linalg.norm(engine.truth.point[0] - start))
+        drifted = max(drifted, np.linalg.norm(twin_engine.truth.point[0] - start))
+    print(f"seed {seed}: held within {held:.1f} m, zero command drifted {drifted:.1f} m")
+    assert held < 6.0 < drifted
     assert pol.machine.state[0] == MappingState.DONE
