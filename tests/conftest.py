@@ -22,3 +22,18 @@ def random_cluster(kin, rng, batch=16):
         rng.uniform(-0.2, 0.2, (batch, kin.dim)) * np.abs(C0).clip(min=1.0),
     )
     return C0 + noise
+
+
+def axes_box(ax) -> tuple[np.ndarray, np.ndarray]:
+    """The 3D matplotlib ``ax``'s limits as ``(lo, hi)`` corners."""
+    lims = (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())
+    return np.array([lim[0] for lim in lims]), np.array([lim[1] for lim in lims])
+
+
+def assert_lines_inside_limits(ax) -> None:
+    """Every finite point of every line on the 3D ``ax`` lies inside its axis limits."""
+    lo, hi = axes_box(ax)
+    for line in ax.lines:
+        points = np.column_stack([np.asarray(v, float) for v in line.get_data_3d()])
+        points = points[np.isfinite(points).all(axis=1)]
+        assert ((points >= lo - 1e-6) & (points <= hi + 1e-6)).all(), line.get_label()

@@ -5,6 +5,7 @@ import copy
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_lines_inside_limits
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -23,7 +24,7 @@ def test_rgb_array_frame_keeps_every_line_inside_a_cubic_view(env_id):
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.std() > 0  # something was drawn
     ax = _frame_axes(env)
-    _lines_inside_their_limits(ax)
+    assert_lines_inside_limits(ax)
     spans = [np.ptp(lim) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
     np.testing.assert_allclose(spans, spans[0])  # a cube: the formation keeps its shape
     env.close()
@@ -100,17 +101,6 @@ def test_missing_matplotlib_raises_dependency_not_installed(monkeypatch):
     gym.make("an_envs/SourceSeeking-v0").reset(seed=0)  # no render mode: no matplotlib needed
 
 
-def _lines_inside_their_limits(ax):
-    """Every finite point of every line on the 3D ``ax`` lies inside its axis limits."""
-    lo = np.array([ax.get_xlim()[0], ax.get_ylim()[0], ax.get_zlim()[0]])
-    hi = np.array([ax.get_xlim()[1], ax.get_ylim()[1], ax.get_zlim()[1]])
-    for line in ax.lines:
-        x, y, z = (np.asarray(v, float) for v in line.get_data_3d())
-        points = np.column_stack([x, y, z])
-        points = points[np.isfinite(points).all(axis=1)]
-        assert ((points >= lo - 1e-6) & (points <= hi + 1e-6)).all(), line.get_label()
-
-
 def _frame_axes(env):
     from matplotlib.figure import Figure
 
@@ -137,7 +127,7 @@ def test_plume_frame_draws_the_axis_cut_to_the_view(field):
     axis = [line for line in ax.lines if line.get_label() == "plume axis"]
     assert len(axis) == 1
     assert np.isfinite(np.asarray(axis[0].get_data_3d(), float)).any()
-    _lines_inside_their_limits(ax)
+    assert_lines_inside_limits(ax)
     assert env.render().shape == (480, 640, 3)
 
 

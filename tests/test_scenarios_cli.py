@@ -5,6 +5,7 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_lines_inside_limits, axes_box
 
 from an_envs.cli import main
 from an_envs.scenarios import SCENARIO_NAMES, ScenarioError, load_scenario
@@ -405,13 +406,9 @@ def test_path_figure_draws_the_field_context_inside_its_view(name, context):
     traj = {"t": np.arange(1, k + 1) * 10.0, "point": point,
             "true_pos": point[:, None, :] + np.linspace(-20.0, 20.0, n)[None, :, None]}  # fmt: skip
     ax = path_figure(traj, scenario).axes[0]
-    lo = np.array([ax.get_xlim()[0], ax.get_ylim()[0], ax.get_zlim()[0]])
-    hi = np.array([ax.get_xlim()[1], ax.get_ylim()[1], ax.get_zlim()[1]])
+    lo, hi = axes_box(ax)
     assert (traj["true_pos"] >= lo).all() and (traj["true_pos"] <= hi).all()
-    for line in ax.lines:
-        pts = np.column_stack([np.asarray(v, float) for v in line.get_data_3d()])
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        assert ((pts >= lo - 1e-6) & (pts <= hi + 1e-6)).all(), line.get_label()
+    assert_lines_inside_limits(ax)
     labels = {a.get_label() for a in [*ax.lines, *ax.collections]}
     if context == "isosurface":
         from matplotlib.contour import ContourSet
