@@ -129,6 +129,19 @@ def compiled_period(kin: ClusterKinematics):
     return _numba.load_module(text, "flight").control_period
 
 
+def _plain(a, dtype=np.float64) -> np.ndarray:
+    """``a`` as a writable C-contiguous array of ``dtype``, copied only if it is not one already.
+
+    numba compiles a function anew for every new combination of its arguments' dtypes, layouts
+    and read-only flags, and a control period takes 20-60 s to compile: a broadcast command
+    (read-only, not contiguous) or a slice of a setpoint would each cost another compile, in
+    every process with a cold cache. Passing plain arrays keeps one compiled signature.
+    """
+    if a.dtype == dtype and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=dtype, order="C")
+
+
 class CompiledPeriod:
     """One control period of a :class:`~an_envs.sim.ClusterSim` in one numba call.
 
@@ -147,17 +160,20 @@ class CompiledPeriod:
     ) -> None:
         self.kin = kin
         self._fn = compiled_period(kin)
-        self._gains = (kin._angle_weight, ctrl.position_gains, ctrl.velocity_gains)
+        self._gains = tuple(
+            _plain(np.asarray(g, float))
+            for g in (kin._angle_weight, ctrl.position_gains, ctrl.velocity_gains)
+        )
         self._saturate = bool(vehicle.params.saturate)
         self._constants = vehicle.constants
         self._substeps = int(substeps)
         self._wind = gusts
-        if gusts.order:
-            c = np.ascontiguousarray  # numba's matrix product takes contiguous operands
-            self._wind_maps = (c(gusts.Ad.T), c(gusts._noise.T), gusts._to_gusts, gusts.mean)
+        if gusts.order:  # numba's matrix product takes contiguous operands, as _plain makes
+            maps = (gusts.Ad.T, gusts._noise.T, gusts._to_gusts, gusts.mean)
         else:
             none = np.zeros((1, 1))
-            self._wind_maps = (none, none, np.zeros((1, 3 * kin.n_robots)), gusts.mean)
+            maps = (none, none, np.zeros((1, 3 * kin.n_robots)), gusts.mean)
+        self._wind_maps = tuple(_plain(a) for a in maps)
 
     def __call__(self, meas, setpoint, extra, state: dynamics.DroneState, wind_state, z,
                  rate_noise):  # fmt: skip
@@ -182,12 +198,19 @@ class CompiledPeriod:
             setpoint = (np.zeros((1, dim)), np.zeros((1, dim)), np.zeros((1, dim), bool))
         else:
             c_des, c_dot_des, mask = setpoint
-            setpoint = (c_des, c_dot_des, mask.reshape(-1, dim))  # one mask row, or one each
+            setpoint = (
+                _plain(c_des),
+                _plain(c_dot_des),
+                _plain(mask, bool).reshape(-1, dim),
+            )  # one mask row, or one each
+        # The caller's arrays made plain; the simulator's own state, samples and draws are.
+        has_extra = extra is not None
+        extra = _plain(np.broadcast_to(extra, (B, n, 4))) if has_extra else u
         gusty = self._wind.order > 0
         new_wind = e(wind_state.shape) if gusty else wind_state
         bad = self._fn(
-            (meas.pos, meas.yaw, meas.vel, meas.yaw_rate), has_setpoint, setpoint,
-            u if extra is None else extra, extra is not None, self._gains, self._saturate,
+            (meas.pos, meas.yaw, meas.vel, meas.yaw_rate), has_setpoint, setpoint, extra,
+            has_extra, self._gains, self._saturate,
             (state.pos, state.yaw, state.vel, state.yaw_rate), self._substeps, self._constants,
             (gusty, wind_state if gusty else np.zeros((B, n + 1, 1)),
              z if gusty else np.zeros((1, 1)), *self._wind_maps),

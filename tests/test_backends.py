@@ -80,7 +80,8 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
     """numba's one-call period (eq 8, J^-1, the gusts, eq 2, the wrap, the rate sensors) against
     NumPy's stage-by-stage step, for every kind of command an env sends: cluster setpoints (one
     mask for all or one per cluster), per-drone commands alone, and both (the residual mode);
-    with the paper's wind and noise, and with neither (no gust filter, no draws)."""
+    with the paper's wind and noise, and with neither (no gust filter, no draws); all through
+    one compiled signature."""
     from an_envs.sensors import SensorConfig
     from an_envs.wind import WindConfig
 
@@ -101,6 +102,9 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
     for k in range(40):
         C_des = C0 + rng.normal(0, 0.05, (batch, dim))
         C_dot = rng.normal(0, 1.0, (batch, dim))
+        if k % 5 == 1:  # a user's arrays need not be plain: read-only, or a transposed view
+            C_des.setflags(write=False)
+            C_dot = np.asfortranarray(C_dot)
         mask = rng.random(dim) < 0.5 if k % 2 else rng.random((batch, dim)) < 0.5
         extra = rng.uniform(-1, 1, (batch, n, 4))
         kind = k % 4
@@ -130,6 +134,9 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
             fast.true_cluster(), fast.kin.forward_unchecked(fast.state.robot_space)
         )
         assert np.all((fast.state.yaw >= -np.pi) & (fast.state.yaw < np.pi))
+    # Every kind of command, and every test before this one, ran one compiled signature: a
+    # second costs another 20-60 s of compile time in each process with a cold cache.
+    assert len(sims[1]._period._fn.signatures) == 1
 
 
 def test_velocity_tracking_keeps_the_stage_by_stage_step():
