@@ -305,3 +305,44 @@ def test_dict_observations():
     assert set(obs) == set(env.observation_space.spaces)
     assert obs["readings"].shape == (9,)
     assert env.observation_space.contains(obs)
+
+
+def _doc_value(text: str):
+    """A default as the env docstrings print it: ``10 deg``, ``50 m``, ``(0, 0, 1)``, ``None``."""
+    text = text.strip()
+    if text == "None":
+        return None
+    if text.startswith("("):
+        return tuple(float(v) for v in text.strip("()").split(","))
+    if text.endswith(" deg"):
+        return np.deg2rad(float(text[: -len(" deg")]))
+    return float(text.removesuffix(" m"))
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_docstring_task_defaults_are_the_task_defaults(env_id):
+    """What ``help(env)`` tells a user the defaults are is what the task uses."""
+    import re
+
+    from an_envs.envs.tasks import TASKS
+
+    env = gym.make(env_id).unwrapped
+    params = inspect.signature(TASKS[env.task_name].__init__).parameters
+    shared = ("self", "speed", "rot_speed", "workspace")  # the common table, filled from the task
+    checked = 0
+    for names, values in re.findall(r"^\s*\| (``.+?``) \| (.+?) \|", type(env).__doc__, re.M):
+        names = re.findall(r"``(\w+)``", names)
+        if not all(name in params and name not in shared for name in names):
+            continue
+        # Top-level commas only: "(0, 0, 1)" is one value.
+        texts = re.findall(r"\s*(\([^)]*\)|[^,]+)", values)
+        assert len(texts) == len(names), (names, values)
+        for name, text in zip(names, texts):
+            default = params[name].default
+            documented = _doc_value(text)
+            if default is None or documented is None:
+                assert default is documented, (name, text, default)
+            else:
+                np.testing.assert_allclose(documented, default, err_msg=name)
+            checked += 1
+    assert checked == len(params) - len(shared)  # and every task argument is documented

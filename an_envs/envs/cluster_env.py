@@ -189,7 +189,9 @@ MovingSourceSeekingEnv = _task_class(
         The tetrahedron chases a source moving at about 74 % of its 3 m/s speed in a field that
         grows with time (``seek_moving``, Sec. IV.D.2).""",
     task_args="    | ``arrival_radius`` | 40.0 | radius (m) around the moving source |\n"
-    "    | ``hold_time`` | 10.0 | time (s) to stay within it for success |\n",
+    "    | ``hold_time`` | 10.0 | time (s) to stay within it for success |\n"
+    "    | ``source`` | None | a fixed (x, y, z) to seek instead, for fields that are not one D1 "
+    "plume |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        Progress toward the moving source, as in SourceSeeking; +10 on success.",
     start_doc="        B uniform in x in [100, 300], y in [-200, 200], z in [100, 300] m (the source "
@@ -202,7 +204,7 @@ IsosurfaceNavigationEnv = _task_class(
         The tetrahedron reaches the s_des = 7 isosurface of ``iso_symmetric`` and holds it
         while orbiting n_hat (Secs. V.A-V.B).""",
     task_args="    | ``s_des``, ``n_hat`` | 7.0, (0, 0, 1) | isosurface value, reference vector |\n"
-    "    | ``d_orbit``, ``K_surf`` | 1, 1.0 | eq 12 parameters (for scripted policies) |\n"
+    "    | ``d_orbit``, ``K_surf`` | 1, 30.0 | eq 12 parameters (for scripted policies) |\n"
     "    | ``s_threshold`` | 0.5 | on-surface tolerance on the mean true reading |\n"
     "    | ``hold_time`` | 60.0 | time (s) on the surface for success |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
@@ -221,7 +223,7 @@ IsosurfaceMappingEnv = _task_class(
     "    | ``s_threshold``, ``n_threshold`` | 0.25, 10 | eqs 17, 18 |\n"
     "    | ``delta_threshold``, ``rho_threshold`` | 50 m, 10 deg | eqs 19, 20 |\n"
     "    | ``gamma_threshold`` | 10 deg | eq 22 |\n"
-    "    | ``d_orbit``, ``K_surf``, ``K_n`` | 1, 1.0, 0.05 | eq 14 (for scripted policies) |\n",
+    "    | ``d_orbit``, ``K_surf``, ``K_n`` | 1, 30.0, 0.05 | eq 14 (for scripted policies) |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        +1 per completed slice (Transition B, judged on ground truth by "
     "``an_envs.missions.MappingTracker``), +0.2 on reaching the surface, -0.01 x surface error "
