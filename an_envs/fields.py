@@ -540,7 +540,7 @@ def paper_field(name: str) -> Field:
 def default_sensor_sigma(name: str) -> float:
     """Our default scalar-sensor noise sigma (field units) for a paper field.
 
-    The paper gives none; these are about 0.3 % of each field's peak (see docs/paper-notes.md).
+    The paper gives none; these are 0.03-0.7 % of each field's peak (docs/paper-notes.md).
     """
     paper_field(name)  # validates the name
     return _PAPER[name][1]
