@@ -38,6 +38,9 @@ DEPARTURES = {
     "plume-1-3-vertical-x2": "plume-1-3",
     "plume-2-vertical-x2": "plume-2",
 }
+#: Shipped scenarios the paper promises but shows no figure for: their outcomes are reported,
+#: with nothing to check them against.
+WITHOUT_FIGURE = {"iso-map-C": "the third slicing orientation Sec. V.D promises, n_hat = Y"}
 
 
 @dataclass
@@ -226,7 +229,7 @@ def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = T
               "checks": [asdict(c) for c in checks], "runs": results}  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps(report, indent=2))
-    (out / "report.md").write_text(_markdown(checks, seeds, quick, report["machine"]))
+    (out / "report.md").write_text(_markdown(checks, seeds, quick, report["machine"], results))
     return report
 
 
@@ -240,7 +243,36 @@ def _table(checks: list[Check], first: str) -> list[str]:
     return lines
 
 
-def _markdown(checks: list[Check], seeds: int, quick: bool, machine_info: dict) -> str:
+def _without_figure(results: dict[str, list[dict]]) -> list[str]:
+    """Markdown lines on the :data:`WITHOUT_FIGURE` mapping runs: outcomes, no verdict."""
+    lines = []
+    for name, what in WITHOUT_FIGURE.items():
+        runs = results.get(name)
+        if not runs:
+            continue
+        done = [sum(s["completed"] for s in r["slices"]) for r in runs]
+        spacing = sorted({round(float(g), 1) for r in runs
+                          for g in np.diff([s["n_des"] for s in r["slices"]])})  # fmt: skip
+        lines.append(
+            f"- `{name}` ({what}): slices completed {done}, "
+            f"{' / '.join(f'{g:+.0f}' for g in spacing) or 'no'} m apart; ended by "
+            f"{', '.join(r['terminated_by'] for r in runs)}; Transition C at "
+            f"{_fmt([r['time_mapping_complete_s'] for r in runs], ' s')}."
+        )
+    if lines:
+        lines = [
+            "",
+            "## Scenarios without a paper figure",
+            "",
+            "Reported for what they show; nothing to check them against.",
+            "",
+            *lines,
+        ]
+    return lines
+
+
+def _markdown(checks: list[Check], seeds: int, quick: bool, machine_info: dict,
+              results: dict[str, list[dict]] | None = None) -> str:  # fmt: skip
     paper = [c for c in checks if not c.departure]
     departures = [c for c in checks if c.departure]
     lines = [
@@ -266,4 +298,5 @@ def _markdown(checks: list[Check], seeds: int, quick: bool, machine_info: dict) 
             "",
             *_table(departures, "scenario"),
         ]
+    lines += _without_figure(results or {})
     return "\n".join(lines) + "\n"

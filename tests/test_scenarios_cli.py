@@ -383,6 +383,28 @@ def test_report_checks_documented_departures_apart_from_the_paper():
     assert "## Documented departures" in text and "| seek-static-4-vertical-x2 |" in text
 
 
+def test_report_gives_the_outcome_of_a_scenario_without_a_paper_figure():
+    """iso-map-C has no figure to check against; the report still says how its mission went."""
+    from an_envs._machine import machine
+    from baselines.reproduce import WITHOUT_FIGURE, _markdown, build_checks
+
+    assert set(WITHOUT_FIGURE) <= set(SCENARIO_NAMES)
+
+    def run(ends, t_c, n_slices):
+        slices = [{"n_des": 290.0 - 100.0 * k, "completed": k < n_slices} for k in range(6)]
+        return {"terminated_by": ends, "time_mapping_complete_s": t_c, "slices": slices}
+
+    results = {"iso-map-C": [run("C", 1718.0, 5), run("time", None, 3)]}
+    checks = build_checks(results)
+    assert checks == []  # nothing counted: no figure
+    text = _markdown(checks, 2, False, machine(), results)
+    line = next(x for x in text.splitlines() if x.startswith("- `iso-map-C`"))
+    assert "slices completed [5, 3], -100 m apart" in line
+    assert "ended by C, time" in line
+    assert "1718.00 +- 0.00 s (1 of 2 runs: none)" in line
+    assert "## Scenarios without a paper figure" in text
+
+
 @pytest.mark.parametrize(
     "name, context",
     [("plume-1-3", "plume axis"), ("seek-moving", "source path"), ("seek-static-4", "source"),
