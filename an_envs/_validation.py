@@ -64,26 +64,25 @@ def real(name: str, value: object) -> float:
     return v
 
 
-def positive(name: str, value: float) -> float:
-    """``value`` as a float, which must be finite and > 0."""
+def _real_that(name: str, value, holds, what: str) -> float:
+    # One message for every way ``value`` fails, so a user reads what is wanted, not which test.
     try:
         v = real(name, value)
     except ValueError as exc:
-        raise ValueError(f"{name} must be positive and finite, got {value!r}") from exc
-    if v <= 0.0:
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+        raise ValueError(f"{name} must be {what}, got {value!r}") from exc
+    if not holds(v):
+        raise ValueError(f"{name} must be {what}, got {value!r}")
     return v
+
+
+def positive(name: str, value: float) -> float:
+    """``value`` as a float, which must be finite and > 0."""
+    return _real_that(name, value, lambda v: v > 0.0, "positive and finite")
 
 
 def non_negative(name: str, value: float) -> float:
     """``value`` as a float, which must be finite and >= 0."""
-    try:
-        v = real(name, value)
-    except ValueError as exc:
-        raise ValueError(f"{name} must be non-negative and finite, got {value!r}") from exc
-    if v < 0.0:
-        raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
-    return v
+    return _real_that(name, value, lambda v: v >= 0.0, "non-negative and finite")
 
 
 def count(name: str, value: object, at_most: int | None = None) -> int:

@@ -89,8 +89,35 @@ class VehicleParams:
         return np.asarray(self.ku) / np.asarray(self.kv)
 
 
+class RobotVectors:
+    """Eq 5's ``R`` and ``R_dot`` of per-drone ``pos``, ``yaw``, ``vel`` and ``yaw_rate``.
+
+    Shared by the true state (:class:`DroneState`) and the measured one
+    (:class:`~an_envs.sensors.Measurement`).
+    """
+
+    pos: np.ndarray
+    yaw: np.ndarray
+    vel: np.ndarray
+    yaw_rate: np.ndarray
+
+    @property
+    def robot_space(self) -> np.ndarray:
+        """``R`` of eq 5, ``(B, 4 n)``: (x, y, z, psi) per robot."""
+        return np.concatenate([self.pos, self.yaw[..., None]], axis=-1).reshape(
+            self.pos.shape[0], -1
+        )
+
+    @property
+    def robot_rates(self) -> np.ndarray:
+        """``R_dot``, ``(B, 4 n)``: (vx, vy, vz, psi_dot) per robot."""
+        return np.concatenate([self.vel, self.yaw_rate[..., None]], axis=-1).reshape(
+            self.vel.shape[0], -1
+        )
+
+
 @dataclass
-class DroneState:
+class DroneState(RobotVectors):
     """True state of B clusters of n drones (eq 1)."""
 
     pos: np.ndarray  # (B, n, 3) m, global frame
@@ -107,19 +134,6 @@ class DroneState:
         """A deep copy."""
         return DroneState(self.pos.copy(), self.yaw.copy(), self.vel.copy(), self.yaw_rate.copy())
 
-    @property
-    def robot_space(self) -> np.ndarray:
-        """``R`` of eq 5, ``(B, 4 n)``: (x, y, z, psi) per robot."""
-        return np.concatenate([self.pos, self.yaw[..., None]], axis=-1).reshape(
-            self.pos.shape[0], -1
-        )
-
-    @property
-    def robot_rates(self) -> np.ndarray:
-        """``R_dot``, ``(B, 4 n)``: (vx, vy, vz, psi_dot) per robot."""
-        return np.concatenate([self.vel, self.yaw_rate[..., None]], axis=-1).reshape(
-            self.vel.shape[0], -1
-        )
 
 
 def sincos(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

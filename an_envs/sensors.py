@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ._validation import non_negative, positive
+from .dynamics import RobotVectors
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class SensorConfig:
 
 
 @dataclass
-class Measurement:
+class Measurement(RobotVectors):
     """What the cluster senses, ``(B, n, ...)``. Policies see only this, never the truth."""
 
     pos: np.ndarray  # (B, n, 3) GPS positions, m
@@ -87,20 +88,6 @@ class Measurement:
     def copy(self) -> Measurement:
         """A deep copy."""
         return Measurement(*(np.array(getattr(self, f)) for f in self.__dataclass_fields__))
-
-    @property
-    def robot_space(self) -> np.ndarray:
-        """Measured ``R`` of eq 5, ``(B, 4 n)``."""
-        return np.concatenate([self.pos, self.yaw[..., None]], axis=-1).reshape(
-            self.pos.shape[0], -1
-        )
-
-    @property
-    def robot_rates(self) -> np.ndarray:
-        """Measured ``R_dot``, ``(B, 4 n)``."""
-        return np.concatenate([self.vel, self.yaw_rate[..., None]], axis=-1).reshape(
-            self.vel.shape[0], -1
-        )
 
 
 def rate_estimates(vel, yaw_rate, noise):
