@@ -135,7 +135,6 @@ class DroneState(RobotVectors):
         return DroneState(self.pos.copy(), self.yaw.copy(), self.vel.copy(), self.yaw_rate.copy())
 
 
-
 def sincos(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(cos a, sin a)`` from one ``tan(a / 2)``.
 
