@@ -205,7 +205,10 @@ class CompiledPeriod:
             )  # one mask row, or one each
         # The caller's arrays made plain; the simulator's own state, samples and draws are.
         has_extra = extra is not None
-        extra = _plain(np.broadcast_to(extra, (B, n, 4))) if has_extra else u
+        if has_extra:  # broadcast only if it must be: a broadcast view is read-only, a copy
+            extra = _plain(extra if extra.shape == (B, n, 4) else np.broadcast_to(extra, (B, n, 4)))
+        else:
+            extra = u
         gusty = self._wind.order > 0
         new_wind = e(wind_state.shape) if gusty else wind_state
         bad = self._fn(
