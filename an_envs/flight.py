@@ -203,7 +203,8 @@ class CompiledPeriod:
                 _plain(c_dot_des),
                 _plain(mask, bool).reshape(-1, dim),
             )  # one mask row, or one each
-        # The caller's arrays made plain; the simulator's own state, samples and draws are.
+        # Only the caller's arrays need _plain: the simulator's own state, samples and draws
+        # are writable C-contiguous float64 already.
         has_extra = extra is not None
         if has_extra:  # broadcast only if it must be: a broadcast view is read-only, a copy
             extra = _plain(extra if extra.shape == (B, n, 4) else np.broadcast_to(extra, (B, n, 4)))

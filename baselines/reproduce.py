@@ -84,6 +84,13 @@ def _band_checks(section, runs, paper_rms) -> list[Check]:
     return checks
 
 
+def _slice_outcomes(runs: list[dict]) -> tuple[list[int], list[np.ndarray]]:
+    """Per mapping run: how many slices it completed, and the steps between its ``n_des``."""
+    done = [sum(s["completed"] for s in r["slices"]) for r in runs]
+    gaps = [np.diff([s["n_des"] for s in r["slices"]]) for r in runs]
+    return done, gaps
+
+
 def build_checks(results: dict[str, list[dict]]) -> list[Check]:
     """The report's checks from each scenario's runs (missing scenarios are skipped)."""
     checks: list[Check] = []
@@ -131,8 +138,7 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
         name = f"iso-map-{tag}"
         if name in results:
             runs = results[name]
-            done = [sum(s["completed"] for s in r["slices"]) for r in runs]
-            gaps = [np.diff([s["n_des"] for s in r["slices"]]) for r in runs]
+            done, gaps = _slice_outcomes(runs)
             spaced = all(len(g) > 0 and np.allclose(g, spacing) for g in gaps)
             ok = spaced and min(done) >= 2
             checks.append(Check("V.D", f"scenario {tag}: slices completed {spacing:+.0f} m apart",
@@ -250,9 +256,8 @@ def _without_figure(results: dict[str, list[dict]]) -> list[str]:
         runs = results.get(name)
         if not runs:
             continue
-        done = [sum(s["completed"] for s in r["slices"]) for r in runs]
-        spacing = sorted({round(float(g), 1) for r in runs
-                          for g in np.diff([s["n_des"] for s in r["slices"]])})  # fmt: skip
+        done, gaps = _slice_outcomes(runs)
+        spacing = sorted({round(float(g), 1) for run_gaps in gaps for g in run_gaps})
         lines.append(
             f"- `{name}` ({what}): slices completed {done}, "
             f"{' / '.join(f'{g:+.0f}' for g in spacing) or 'no'} m apart; ended by "
