@@ -161,6 +161,8 @@ class ClusterSim:
         self._since_sample = np.zeros(self.batch_size, int)
         #: (B,) which clusters took a fresh GPS/compass/scalar sample in the last step or reset.
         self.sampled = np.zeros(self.batch_size, bool)
+        #: How many of them did (``sampled``'s count, kept because most steps test it).
+        self.sampled_count = 0
 
     # --- public -----------------------------------------------------------------------------
 
@@ -233,7 +235,7 @@ class ClusterSim:
         meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
         self._since_sample = np.where(mask, 0, self._since_sample)
-        self.sampled = mask
+        self.sampled, self.sampled_count = mask, int(np.count_nonzero(mask))
         self._pose_stale |= mask
         self.last_input = np.zeros((B, n, 4))
         self.last_wind = self.wind.velocity(wind_state)
@@ -259,9 +261,7 @@ class ClusterSim:
         since = self._since_sample + 1
         due = since >= self.sample_steps
         if self._period is not None:
-            # The same draws in the same order as below: the gust filters', then the rates'.
-            z = self.wind.draws(self.rng, B)
-            rate_noise = self.sensors.rate_noise(self.rng, (B, n))
+            z, rate_noise = self._period_normals(B, n)
             state, u, wind, wind_state, true_cluster, rates = self._period(
                 meas, arrays, command, self.state, self.wind_state, z, rate_noise
             )
@@ -279,7 +279,7 @@ class ClusterSim:
                     raise FloatingPointError(f"simulation produced a non-finite drone {name}")
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         self._since_sample = np.where(due, 0, since)
-        self.sampled = due
+        self.sampled, self.sampled_count = due, int(np.count_nonzero(due))
         self._pose_stale |= due
         self.last_input, self.last_wind = u, wind
         self._true_cluster = true_cluster
@@ -337,6 +337,24 @@ class ClusterSim:
         )  # fmt: skip
         return self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
 
+    def _period_normals(self, B: int, n: int) -> tuple[np.ndarray | None, np.ndarray]:
+        """The gust filters' normals and the rate sensors' noise of one period, in one draw.
+
+        The same numbers in the same order as :meth:`WindField.draws` followed by
+        :meth:`Sensors.rate_noise` (a generator's normals do not depend on how they are split
+        into calls), for one call's overhead instead of two.
+        """
+        z_shape = self.wind.draw_shape(B)
+        n_z = 0 if z_shape is None else z_shape[0] * z_shape[1]
+        n_rate = B * n * 4 if self.sensors.rate_noisy else 0
+        normals = self.rng.standard_normal(n_z + n_rate) if n_z + n_rate else None
+        z = None if z_shape is None else normals[:n_z].reshape(z_shape)
+        rate_noise = (
+            self.sensors.rate_noise_of(normals[n_z:].reshape(B, n, 4)) if n_rate
+            else np.zeros((B, n, 4))
+        )  # fmt: skip
+        return z, rate_noise
+
     def _held_pose(self, meas: Measurement) -> HeldPose:
         """The measured pose's share of eq 8's kinematics (``ClusterKinematics.hold_pose``).
 
@@ -347,11 +365,12 @@ class ClusterSim:
         depends on the rates.
         """
         stale = self._pose_stale
-        if self._held is not None and not stale.any():  # most steps: no sample since
+        n_stale = np.count_nonzero(stale)
+        if self._held is not None and not n_stale:  # most steps: no sample since
             return self._held
-        if self._held is None or stale.all():
+        if self._held is None or n_stale == stale.size:
             self._held = self.kin.hold_pose(meas.pos, meas.yaw)
-        elif stale.any():  # clusters out of phase (reset at other times): only those that sampled
+        else:  # clusters out of phase (reset at other times): only those that sampled
             rows = np.flatnonzero(stale)
             part = self.kin.hold_pose(meas.pos[rows], meas.yaw[rows], as_batch=True)
             self._held.update_rows(rows, part)
@@ -420,13 +439,14 @@ class ClusterSim:
                 np.zeros((B, n, 3)), np.zeros((B, n)), np.zeros(B),
             )  # fmt: skip
         pos, yaw, reading, sample_time = prev.pos, prev.yaw, prev.reading, prev.sample_time
-        if sample.any():
+        n_sample = np.count_nonzero(sample)
+        if n_sample:
             noise = self.sensors.sample_noise(self.rng, (B, n))
             s = sample[:, None]
             pos = np.where(s[..., None], state.pos + noise[..., :3], pos)
             yaw = np.where(s, wrap_angle(state.yaw + noise[..., 3]), yaw)
             true_values = self._field_values(state.pos, t)
-            if sample.all():
+            if n_sample == B:
                 self._sampled_values = (state, t, true_values)
             values = true_values + noise[..., 4]
             reading = np.where(s, values, reading)

@@ -44,3 +44,22 @@ def test_shape_errors():
         estimate_gradient(np.eye(3), np.zeros(3))
     with pytest.raises(ValueError, match="non-finite"):
         estimate_gradient(np.full((4, 3), np.nan), np.zeros(4))
+
+
+@pytest.mark.parametrize("kin", [Tetrahedron(), Prism()], ids=["4", "9"])
+def test_one_cluster_gets_the_bits_of_its_row_in_a_batch(kin):
+    # A single env estimates its gradient on Python floats where the batch uses ufuncs (the
+    # cross products of the closed-form solve); both must give the same bits, as np.cross does.
+    from an_envs._vec import cross
+
+    rng = np.random.default_rng(3)
+    pos = positions(kin, 6, rng)
+    readings = rng.normal(size=pos.shape[:-1]) * 10.0
+    batch = estimate_gradient(pos, readings)
+    for b in range(6):
+        np.testing.assert_array_equal(estimate_gradient(pos[b : b + 1], readings[b : b + 1]),
+                                      batch[b : b + 1])  # fmt: skip
+        np.testing.assert_array_equal(estimate_gradient(pos[b], readings[b]), batch[b])
+    a, c = rng.normal(size=(2, 5, 3)) * 1e3
+    for x, y in ((a[0], c[0]), (a[:1], c[:1]), (a, c), (a[:1], c)):
+        np.testing.assert_array_equal(cross(x, y), np.cross(x, y))

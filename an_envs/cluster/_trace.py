@@ -528,6 +528,14 @@ class CompiledMap:
         registers = self._registers_for("tangent_moving", batch)
         return self._stack(moving_batch(*held, *v_cols, registers), batch)
 
+    def tangent_held_row(self, held: tuple, v: list[float]) -> np.ndarray:
+        """:meth:`tangent_held` for one row held, with ``v`` as ``n`` Python floats: ``(1, m)``.
+
+        A single cluster's rates are floats already; building the columns array would cost as
+        much as the arithmetic.
+        """
+        return _one_row(self._held_fns[1], [*held, *v], (1,))
+
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""
         return self._run("value", (x,))

@@ -279,14 +279,18 @@ class ClusterKinematics(abc.ABC):
 
     def held_jacobian_product(self, held: HeldPose, vel, yaw_rate) -> np.ndarray:
         """``J(R) R_dot`` (eq 7) at the held pose, for ``R_dot = (vel, yaw_rate)`` per drone."""
-        return self._compiled("forward").tangent_held(held.forward,
-                                                       robot_columns((vel, yaw_rate)))  # fmt: skip
+        forward = self._compiled("forward")
+        if vel.shape[0] == 1 and held.cluster.shape[0] == 1:  # one cluster: R_dot as floats
+            rates = [x for v, r in zip(vel[0].tolist(), yaw_rate[0].tolist()) for x in (*v, r)]
+            return forward.tangent_held_row(held.forward, rates)
+        return forward.tangent_held(held.forward, robot_columns((vel, yaw_rate)))
 
     def held_inverse_jacobian_product(self, held: HeldPose, C_dot: np.ndarray) -> np.ndarray:
         """``J^-1 C_dot`` (eq 8) at the held pose's ``C = KIN(R)``; ``C_dot`` is ``(B, 4 n)``."""
-        return self._compiled("inverse").tangent_held(
-            held.inverse, np.ascontiguousarray(np.moveaxis(C_dot, -1, 0))
-        )
+        inverse = self._compiled("inverse")
+        if C_dot.shape[0] == 1 and held.cluster.shape[0] == 1:
+            return inverse.tangent_held_row(held.inverse, C_dot.reshape(-1).tolist())
+        return inverse.tangent_held(held.inverse, np.ascontiguousarray(C_dot.T))
 
     def point_velocity(self, R: np.ndarray, R_dot: np.ndarray) -> np.ndarray:
         """Velocity of the cluster point: ``C[:3]``'s rate, the first rows of eq 7's ``J R_dot``."""

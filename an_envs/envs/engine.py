@@ -205,8 +205,8 @@ class TaskEngine:
         self._shape_scale = np.where(
             self.kin.angle_mask[self._shape_slice], np.pi, self.nominal[self._shape_slice]
         )
-        self._setup_actions()
         self.targets = np.broadcast_to(self.nominal, (num_envs, dim)).copy()
+        self._setup_actions()
         self.steps = np.zeros(num_envs, int)
         self.prev_action = np.zeros((num_envs, self.action_dim))
         self.truth: Truth | None = None
@@ -240,6 +240,14 @@ class TaskEngine:
             self.velocity_mask = np.zeros(kin.dim, bool)
             self.velocity_mask[self.action_vars] = True
             self.action_dim = len(self.action_vars)
+            # The variables the actions command, as a slice where they are consecutive: a
+            # slice assignment costs a third of an index-array one at a batch of one.
+            first, last = int(self.action_vars[0]), int(self.action_vars[-1])
+            consecutive = np.array_equal(self.action_vars, np.arange(first, last + 1))
+            self._action_columns = slice(first, last + 1) if consecutive else self.action_vars
+            # Zero but where the actions write: velocity-controlled variables only.
+            self._velocity = np.zeros((self.num_envs, kin.dim))
+            self._setpoint = ClusterSetpoint(self.targets, self._velocity, self.velocity_mask)
         else:
             self.action_scale = np.tile([task.speed] * 3 + [task.rot_speed], kin.n_robots)
             self.action_dim = 4 * kin.n_robots
@@ -257,13 +265,16 @@ class TaskEngine:
         return clip_unit(a)
 
     def setpoint(self, action: np.ndarray):
-        """``(ClusterSetpoint or None, robot_velocity or None)`` for clipped actions (B, A)."""
+        """``(ClusterSetpoint or None, robot_velocity or None)`` for clipped actions (B, A).
+
+        The setpoint is the engine's own, rewritten every step: the simulator reads it within
+        the step and keeps none of it.
+        """
         scaled = action * self.action_scale
         if self.action_vars is None:
             return None, scaled.reshape(self.num_envs, self.kin.n_robots, 4)
-        velocity = np.zeros((self.num_envs, self.kin.dim))
-        velocity[:, self.action_vars] = scaled
-        return ClusterSetpoint(self.targets, velocity, self.velocity_mask), None
+        self._velocity[:, self._action_columns] = scaled
+        return self._setpoint, None
 
     def step_clipped(self, action: np.ndarray):
         """:meth:`step` for actions already checked finite, shaped ``(B, A)`` and clipped."""
@@ -376,7 +387,8 @@ class TaskEngine:
         C = sim.true_cluster()
         point = C[:, :3]
         ws = self.task.workspace
-        inside = ((point >= ws[:, 0]) & (point <= ws[:, 1])).all(axis=-1)
+        # The ufunc's reduce: ndarray.all's wrapper costs more than the test on one cluster.
+        inside = np.logical_and.reduce((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
         return Truth(
             t=sim.t.copy(), cluster=C, point=point,
             readings=sim.true_readings(),
@@ -398,11 +410,12 @@ class TaskEngine:
         Everything the observation derives from GPS, compass and scalar readings changes only when
         a sample arrives (1 Hz by default), so it is cached between samples.
         """
-        if not self.sim.sampled.any():
+        sampled = self.sim.sampled_count
+        if not sampled:
             return
         self._sample_epoch += 1
         meas = self.sim.measurement
-        every = self.sim.sampled.all()  # a single env, or a batch sampling in step
+        every = sampled == self.num_envs  # a single env, or a batch sampling in step
         rows = slice(None) if every else np.flatnonzero(self.sim.sampled)
         pos, reading = meas.pos[rows], meas.reading[rows]
         C = self.kin.forward_of_drones(pos, meas.yaw[rows])
