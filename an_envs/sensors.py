@@ -120,13 +120,4 @@ class Sensors:
         """Noise for the onboard rate estimates: ``(B, n, 4)`` (vx, vy, vz, yaw rate)."""
         if not self._rate_noisy:
             return np.zeros(shape + (4,))
-        return self.rate_noise_of(rng.standard_normal(shape + (4,)))
-
-    @property
-    def rate_noisy(self) -> bool:
-        """Whether :meth:`rate_noise` draws (False: the rate sensors are perfect)."""
-        return self._rate_noisy
-
-    def rate_noise_of(self, normals: np.ndarray) -> np.ndarray:
-        """:meth:`rate_noise` from standard normals ``(B, n, 4)`` already drawn."""
-        return normals * self._rate_sigma
+        return rng.standard_normal(shape + (4,)) * self._rate_sigma

@@ -261,7 +261,9 @@ class ClusterSim:
         since = self._since_sample + 1
         due = since >= self.sample_steps
         if self._period is not None:
-            z, rate_noise = self._period_normals(B, n)
+            # The same draws in the same order as below: the gust filters', then the rates'.
+            z = self.wind.draws(self.rng, B)
+            rate_noise = self.sensors.rate_noise(self.rng, (B, n))
             state, u, wind, wind_state, true_cluster, rates = self._period(
                 meas, arrays, command, self.state, self.wind_state, z, rate_noise
             )
@@ -336,24 +338,6 @@ class ClusterSim:
             else np.concatenate([meas.vel, meas.yaw_rate[..., None]], axis=-1)
         )  # fmt: skip
         return self.vehicle.saturate(self.controller.vehicle_input(command, meas.yaw, rates_meas))
-
-    def _period_normals(self, B: int, n: int) -> tuple[np.ndarray | None, np.ndarray]:
-        """The gust filters' normals and the rate sensors' noise of one period, in one draw.
-
-        The same numbers in the same order as :meth:`WindField.draws` followed by
-        :meth:`Sensors.rate_noise` (a generator's normals do not depend on how they are split
-        into calls), for one call's overhead instead of two.
-        """
-        z_shape = self.wind.draw_shape(B)
-        n_z = 0 if z_shape is None else z_shape[0] * z_shape[1]
-        n_rate = B * n * 4 if self.sensors.rate_noisy else 0
-        normals = self.rng.standard_normal(n_z + n_rate) if n_z + n_rate else None
-        z = None if z_shape is None else normals[:n_z].reshape(z_shape)
-        rate_noise = (
-            self.sensors.rate_noise_of(normals[n_z:].reshape(B, n, 4)) if n_rate
-            else np.zeros((B, n, 4))
-        )  # fmt: skip
-        return z, rate_noise
 
     def _held_pose(self, meas: Measurement) -> HeldPose:
         """The measured pose's share of eq 8's kinematics (``ClusterKinematics.hold_pose``).

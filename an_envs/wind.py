@@ -206,14 +206,11 @@ class WindField:
         z = rng.standard_normal((batch, self.n + 1, self.order))
         return z @ self._stationary.T
 
-    def draw_shape(self, batch: int) -> tuple[int, int] | None:
-        """The shape of :meth:`draws` for ``batch`` clusters (None if the wind draws none)."""
-        return (batch * (self.n + 1), self.order) if self.order else None
-
     def draws(self, rng: np.random.Generator, batch: int) -> np.ndarray | None:
         """The normals one :meth:`step` of ``batch`` clusters takes from ``rng`` (None if none)."""
-        shape = self.draw_shape(batch)
-        return None if shape is None else rng.standard_normal(shape)
+        if not self.order:
+            return None
+        return rng.standard_normal((batch * (self.n + 1), self.order))
 
     def step(self, state: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The filter state one period ``h`` later."""

@@ -71,30 +71,6 @@ def test_every_draw_uses_the_given_generator():
     assert gen.bit_generator.state != before
 
 
-@pytest.mark.parametrize("gusts", [True, False])
-@pytest.mark.parametrize("noisy", [True, False])
-def test_one_draw_per_period_gives_the_numbers_of_the_two_draws(gusts, noisy):
-    # The numba period takes the gust normals and the rate noise in one draw; the NumPy path
-    # takes them in two. The same seed must give the same numbers either way, with or without
-    # wind and noise (neither draws then).
-    sim = ClusterSim("prism", "plume_1", batch_size=3,
-                     wind=None if gusts else WindConfig.off(),
-                     sensors=None if noisy else SensorConfig.noiseless())  # fmt: skip
-    B, n = 3, sim.n
-    sim.rng = np.random.default_rng(5)
-    z, rate_noise = sim._period_normals(B, n)
-    after_one = sim.rng.bit_generator.state
-    twin = np.random.default_rng(5)
-    z_twin = sim.wind.draws(twin, B)
-    noise_twin = sim.sensors.rate_noise(twin, (B, n))
-    assert (z is None) == (not gusts) and (z_twin is None) == (not gusts)
-    if gusts:
-        np.testing.assert_array_equal(z, z_twin)
-    np.testing.assert_array_equal(rate_noise, noise_twin)
-    assert rate_noise.shape == (B, n, 4) and rate_noise.any() == noisy
-    assert twin.bit_generator.state == after_one
-
-
 def test_partial_reset_leaves_other_clusters_alone():
     sim = ClusterSim("tetrahedron", "seek_static", batch_size=3, rng=0)
     R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 50.0)))
