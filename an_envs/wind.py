@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import linalg
 
 from ._validation import choice, non_negative, positive, real
 
@@ -123,6 +123,25 @@ def shaping_filter(model: str, axis: int, scale_time: float) -> tuple[list[float
     return [math.sqrt(3.0) * T, 1.0], [T**2, 2.0 * T, 1.0]
 
 
+def controller_canonical(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, B, C)`` of ``num(s) / den(s)`` (descending powers, strictly proper) in controller form.
+
+    What ``scipy.signal.tf2ss`` returns for these filters, in the same arithmetic (so the same
+    bits): importing ``scipy.signal`` for it took two thirds of ``import an_envs``.
+    """
+    den = np.asarray(den, float)
+    num = np.asarray(num, float) / den[0]
+    den = den / den[0]
+    k = len(den) - 1  # the order
+    if not 0 < len(num) <= k:
+        raise ValueError(f"a shaping filter must be strictly proper, got num {num} and den {den}")
+    num = np.concatenate([np.zeros(k + 1 - len(num)), num])
+    A = np.vstack([-den[1:][None], np.eye(k - 1, k)])
+    B = np.eye(k, 1)
+    C = (num[1:] - num[0] * den[1:])[None]
+    return A, B, C
+
+
 def van_loan(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact discretisation of ``dx = A x dt + B dW`` over ``h``: ``(Ad, Qd)``."""
     m = A.shape[0]
@@ -163,7 +182,7 @@ class WindField:
         blocks_A, blocks_B, blocks_C = [], [], []
         for axis in range(3):
             num, den = shaping_filter(config.model, axis, self.scale_length[axis] / config.speed)
-            A, B, C, _ = signal.tf2ss(num, den)
+            A, B, C = controller_canonical(num, den)
             P = linalg.solve_continuous_lyapunov(A, -B @ B.T)
             var = float((C @ P @ C.T).item())
             blocks_A.append(A)

@@ -1,9 +1,21 @@
 """Von Karman and Dryden gusts per MIL-F-8785C (Sec. II, eq 3, Fig. 1)."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
+from scipy import signal
 
-from an_envs.wind import FT, WindConfig, WindField, turbulence_parameters, van_loan
+from an_envs.wind import (
+    FT,
+    WindConfig,
+    WindField,
+    controller_canonical,
+    shaping_filter,
+    turbulence_parameters,
+    van_loan,
+)
 
 
 def test_mil_f_8785c_low_altitude_parameters():
@@ -87,3 +99,23 @@ def test_world_velocity_is_the_rotated_gusts_plus_the_mean():
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     expected = wind.axis_gusts(state) @ rot.T + np.array([1.0, -2.0, 0.5])
     np.testing.assert_allclose(wind.velocity(state), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["von_karman", "dryden"])
+def test_shaping_filters_realised_as_scipy_tf2ss_does(model):
+    # The filters' state-space form is built here, not by scipy.signal.tf2ss (whose import took
+    # two thirds of `import an_envs`); it must be the same matrices, to the bit.
+    for axis in range(3):
+        for scale_time in (0.03, 1.7, 26.0, 300.0):
+            num, den = shaping_filter(model, axis, scale_time)
+            for got, want in zip(controller_canonical(num, den), signal.tf2ss(num, den)):
+                assert got.shape == want.shape
+                np.testing.assert_array_equal(got, want)
+    with pytest.raises(ValueError, match="strictly proper"):
+        controller_canonical([1.0, 2.0], [1.0, 3.0])
+
+
+def test_importing_the_package_leaves_scipy_signal_alone():
+    code = "import sys, an_envs; print('scipy.signal' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
