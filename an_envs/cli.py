@@ -2,7 +2,7 @@
 
 an-envs list
 an-envs run SCENARIO_OR_FILE [--policy scripted|random] [--seed N] [--out DIR]
-an-envs reproduce [--out DIR] [--seeds K] [--quick]
+an-envs reproduce [--out DIR] [--seeds K] [--quick] [--workers N]
 an-envs bench [--json] [--quick] [--compare vmas] [--backend numpy|numba] [--out FILE]
 an-envs train TASK [--algo ppo|sac|td3] [--timesteps N] [--n-envs K] [--seed S] [--out DIR]
                    [--per-drone]
@@ -12,6 +12,7 @@ an-envs evaluate TASK [--policy scripted|random|PATH] [--episodes N] [--heldout]
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -50,11 +51,22 @@ def _run(args) -> int:
     return 0
 
 
+def available_cpus() -> int:
+    """The CPUs this process may run on (its affinity where the OS reports one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
+
+
 def _reproduce(args) -> int:
     from baselines.reproduce import reproduce
 
     out = Path(args.out)
-    report = reproduce(out, seeds=args.seeds, quick=args.quick, workers=args.workers)
+    # One process per CPU unless told: the runs are seeded one by one, so the report is the
+    # same for any count, and on this project's 2-core machine two flew the main job in 215 s
+    # where one took 453 s.
+    workers = available_cpus() if args.workers is None else args.workers
+    report = reproduce(out, seeds=args.seeds, quick=args.quick, workers=workers)
     paper = [c for c in report["checks"] if not c["departure"]]
     departures = [c for c in report["checks"] if c["departure"]]
     extra = (f" (documented departures: {sum(c['passed'] for c in departures)} of "
@@ -188,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--out", default="runs/reproduce", help="output folder")
     rep.add_argument("--seeds", type=int, default=1, help="seeds per scenario")
     rep.add_argument("--quick", action="store_true", help="two short scenarios (for tests)")
-    rep.add_argument("--workers", type=int, default=1, help="processes flying the runs")
+    rep.add_argument("--workers", type=int, default=None,
+                     help="processes flying the runs (default: one per available CPU)")  # fmt: skip
     rep.set_defaults(fn=_reproduce)
     ben = sub.add_parser("bench", help="throughput and memory, side by side (and against VMAS)")
     ben.add_argument("--json", action="store_true", help="print the report as JSON")

@@ -192,6 +192,24 @@ def test_reproduce_in_worker_processes_gives_the_same_report(tmp_path):
         reproduce(tmp_path / "c", quick=True, workers=0)
 
 
+def test_reproduce_flies_one_process_per_cpu_unless_told(monkeypatch, tmp_path, capsys):
+    # The main job uses the machine it is given; --workers still picks the count.
+    import baselines.reproduce
+    from an_envs import cli
+
+    asked = []
+
+    def fake(out, seeds, quick, workers):
+        asked.append(workers)
+        return {"checks": [], "runs": {}}
+
+    monkeypatch.setattr(baselines.reproduce, "reproduce", fake)
+    assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
+    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
+    assert asked == [cli.available_cpus(), 1] and asked[0] >= 1
+    assert "0 of 0 checks pass" in capsys.readouterr().out
+
+
 def test_report_checks_fail_honestly():
     from baselines.reproduce import build_checks
 
