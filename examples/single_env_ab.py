@@ -1,14 +1,15 @@
 """Two source trees' single-env step, measured side by side in paired, alternating blocks.
 
     python examples/single_env_ab.py OLD_TREE [NEW_TREE] [--backend numpy|numba]
-                                     [--rounds 30] [--steps 200]
+                                     [--api gym|pettingzoo] [--rounds 30] [--steps 200]
 
 Each tree runs in its own worker process (``PYTHONPATH=TREE``), with one SourceSeeking
-(tetrahedron) and one PlumeFollowing (prism) env through ``gym.make``, the bench's own
-single-env step (:func:`an_envs.bench._gym_make_step`). The driver asks the two workers for a
-block of ``--steps`` steps in turn, alternating which goes first, ``--rounds`` times per cluster,
-so that both trees see the same machine at nearly the same moment. It prints each tree's best
-block (microseconds per step) and the median over the rounds of the ratio of the two blocks of
+(tetrahedron) and one PlumeFollowing (prism) env through ``gym.make``, the bench's own single-env
+step (:func:`an_envs.bench._gym_make_step`), or with ``--api pettingzoo`` their PettingZoo parallel
+envs, one agent per drone (:func:`an_envs.bench._pettingzoo_step`). The driver asks the two workers
+for a block of ``--steps`` steps in turn, alternating which goes first, ``--rounds`` times per
+cluster, so that both trees see the same machine at nearly the same moment. It prints each tree's
+best block (microseconds per step) and the median over the rounds of the ratio of the two blocks of
 a round, old over new: on a shared machine whose speed drifts by 2x within a minute, that paired
 ratio is what holds (two copies of the same tree give 0.97x-1.03x). ``NEW_TREE`` defaults to this
 checkout.
@@ -29,7 +30,8 @@ CLUSTERS = ("tetrahedron", "prism")
 _WORKER = r"""
 import json, sys, time
 from an_envs import bench
-steps = {c: bench._gym_make_step(c, sys.argv[1]) for c in sys.argv[2].split(",")}
+make = bench._gym_make_step if sys.argv[3] == "gym" else bench._pettingzoo_step
+steps = {c: make(c, sys.argv[1]) for c in sys.argv[2].split(",")}
 for step in steps.values():  # warm up: first samples, caches, compiled code
     for _ in range(300):
         step()
@@ -43,11 +45,11 @@ for line in sys.stdin:
 """
 
 
-def _worker(tree: Path, backend: str) -> subprocess.Popen:
+def _worker(tree: Path, backend: str, api: str) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(tree))
     # Started outside both trees, so that each imports an_envs from its own PYTHONPATH only.
     return subprocess.Popen(
-        [sys.executable, "-c", _WORKER, backend, ",".join(CLUSTERS)], cwd=tree.anchor, env=env,
+        [sys.executable, "-c", _WORKER, backend, ",".join(CLUSTERS), api], cwd=tree.anchor, env=env,
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
 
@@ -61,9 +63,9 @@ def _block(proc: subprocess.Popen, cluster: str, steps: int) -> float:
     return json.loads(line)
 
 
-def compare(old: Path, new: Path, backend: str, rounds: int, steps: int) -> dict:
+def compare(old: Path, new: Path, backend: str, rounds: int, steps: int, api: str = "gym") -> dict:
     """``{cluster: {"old": [us...], "new": [us...]}}``, one figure per block."""
-    procs = {"old": _worker(old, backend), "new": _worker(new, backend)}
+    procs = {"old": _worker(old, backend, api), "new": _worker(new, backend, api)}
     times = {c: {"old": [], "new": []} for c in CLUSTERS}
     try:
         for r in range(rounds):
@@ -82,6 +84,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("old", type=Path)
     parser.add_argument("new", type=Path, nargs="?", default=Path(__file__).resolve().parents[1])
     parser.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
+    parser.add_argument("--api", default="gym", choices=("gym", "pettingzoo"))
     parser.add_argument("--rounds", type=int, default=30)
     parser.add_argument("--steps", type=int, default=200)
     args = parser.parse_args(argv)
@@ -90,10 +93,11 @@ def main(argv: list[str] | None = None) -> None:
             parser.error(f"{tree} is not a source tree of an_envs (no an_envs/__init__.py)")
     if args.rounds < 1 or args.steps < 1:
         parser.error(f"--rounds and --steps must be positive, got {args.rounds}, {args.steps}")
-    times = compare(args.old.resolve(), args.new.resolve(), args.backend, args.rounds, args.steps)
+    times = compare(args.old.resolve(), args.new.resolve(), args.backend, args.rounds, args.steps,
+                    args.api)  # fmt: skip
     for cluster, t in times.items():
         ratio = statistics.median(a / b for a, b in zip(t["old"], t["new"]))
-        print(f"{args.backend} {cluster}: best block old {min(t['old']):.1f} us, "
+        print(f"{args.api} {args.backend} {cluster}: best block old {min(t['old']):.1f} us, "
               f"new {min(t['new']):.1f} us; median paired ratio old/new {ratio:.2f}x")  # fmt: skip
 
 

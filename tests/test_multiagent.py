@@ -162,3 +162,31 @@ def test_consensus_term_penalises_only_the_drones_that_act_differently():
     assert r_odd["uav_0"] < r_odd["uav_1"] == r_odd["uav_2"] == r_odd["uav_3"]
     with pytest.raises(ValueError, match="consensus_weight"):
         source_seeking_v0.parallel_env(consensus_weight=-1.0)
+
+
+@pytest.mark.parametrize("shared_gradient", [True, False])
+def test_each_drone_observes_itself_then_the_others_in_order(shared_gradient):
+    # The layout the module docstring gives, drone by drone: own position in the workspace and
+    # reading, the others' positions relative to it and their readings (others in index order),
+    # the mission, its own previous action, then the shared eq 9 gradient. All agents' rows are
+    # built at once; each must be what this drone's own formula gives, to the bit.
+    env = plume_following_v0.parallel_env(shared_gradient=shared_gradient)
+    rng = np.random.default_rng(8)
+    obs, _ = env.reset(seed=5)
+    for _ in range(13):  # past a 1 Hz sample, with non-zero previous actions
+        obs, *_ = env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
+    eng = env.engine
+    meas, task = eng.sim.measurement, eng.task
+    pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
+    prev = eng.prev_action[0].reshape(env.n, 4)
+    for i, agent in enumerate(env.possible_agents):
+        others = [j for j in range(env.n) if j != i]
+        want = np.concatenate([
+            (pos[i] - task.centre) / task.half_size, [readings[i]],
+            ((pos[others] - pos[i]) / eng.length_scale).ravel(), readings[others],
+            [task.s_des / eng.reading_scale, *task.n_hat], prev[i],
+            eng.measured_gradient[0] if shared_gradient else [],
+        ])  # fmt: skip
+        want = np.clip(want, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        np.testing.assert_array_equal(obs[agent], want)
+        assert env.observation_space(agent).contains(obs[agent])

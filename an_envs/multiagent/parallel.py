@@ -86,7 +86,9 @@ class ClusterParallelEnv(ParallelEnv):
         self._act_space = {a: spaces.Box(-1.0, 1.0, (4,), np.float32) for a in self.possible_agents}
         self.state_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (5 * n + 1,), np.float32)
         self._np_random = None
-        self._members = LENGTH_MEMBERS[n]
+        # Index arrays, built once: each length's members, and each drone's others in order.
+        self._members = tuple(np.array(m) for m in LENGTH_MEMBERS[n])
+        self._others = np.array([[j for j in range(n) if j != i] for i in range(n)])
         self._renderer = Renderer(self.engine, render_mode)
 
     def observation_space(self, agent: str) -> spaces.Box:
@@ -157,8 +159,8 @@ class ClusterParallelEnv(ParallelEnv):
         err = np.abs(eng.truth.cluster[0, idx] - eng.targets[0, idx]) / eng.nominal[idx]
         total, count = np.zeros(self.n), np.zeros(self.n)
         for e, members in zip(err, self._members):
-            total[list(members)] += e
-            count[list(members)] += 1
+            total[members] += e
+            count[members] += 1
         return -self.formation_weight * total / np.maximum(count, 1)
 
     def _consensus_terms(self, actions: np.ndarray) -> np.ndarray:
@@ -175,18 +177,19 @@ class ClusterParallelEnv(ParallelEnv):
         centre, half = eng.task.centre, eng.task.half_size
         pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
         mission = np.array([eng.task.s_des / eng.reading_scale, *eng.task.n_hat])
-        prev = eng.prev_action[0].reshape(self.n, 4)
+        n, others = self.n, self._others
+        prev = eng.prev_action[0].reshape(n, 4)
         shared = eng.measured_gradient[0] if self.shared_gradient else np.zeros(0)
-        out = {}
-        for i, agent in enumerate(self.possible_agents):
-            others = [j for j in range(self.n) if j != i]
-            vec = np.concatenate([
-                (pos[i] - centre) / half, readings[i : i + 1],
-                ((pos[others] - pos[i]) / eng.length_scale).ravel(), readings[others],
-                mission, prev[i], shared,
-            ])  # fmt: skip
-            out[agent] = np.clip(vec, -OBS_BOUND, OBS_BOUND).astype(np.float32)
-        return out
+        # Every agent's row at once (row i is drone i's view; the same arithmetic, element by
+        # element, as one agent at a time, in a tenth of the NumPy calls).
+        rows = np.concatenate([
+            (pos - centre) / half, readings[:, None],
+            ((pos[others] - pos[:, None]) / eng.length_scale).reshape(n, -1), readings[others],
+            np.broadcast_to(mission, (n, mission.size)), prev,
+            np.broadcast_to(shared, (n, shared.size)),
+        ], axis=1)  # fmt: skip
+        rows = np.clip(rows, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        return {agent: rows[i] for i, agent in enumerate(self.possible_agents)}
 
     def state(self) -> np.ndarray:
         """Global state: true positions (normalised), headings over pi, true readings, time."""
