@@ -85,6 +85,11 @@ def test_bad_actions_name_the_agent():
     actions = {a: np.zeros(4, np.float32) for a in env.agents}
     with pytest.raises(ValueError, match="action for uav_3 must be 4 numbers"):
         env.step({**actions, "uav_3": "hover"})
+    # All agents' actions are checked at once; a ragged or mis-shaped one is still named.
+    with pytest.raises(ValueError, match=r"action for uav_1 must have shape \(4,\)"):
+        env.step({**actions, "uav_1": np.zeros(3)})
+    with pytest.raises(ValueError, match=r"action for uav_0 must have shape \(4,\)"):
+        env.step({**actions, "uav_0": np.zeros((4, 1))})
     with pytest.raises(ValueError, match="actions must be a dict"):
         env.step(list(actions.values()))
 

@@ -131,7 +131,7 @@ class ClusterParallelEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"missing actions for agent(s) {missing}")
-        stacked = np.stack([self.check_action(agent, actions[agent]) for agent in self.agents])
+        stacked = self._checked_actions(actions)
         _, reward, terminated, truncated, info = self.engine.step_robots(
             stacked[None], residual=self.control == "residual"
         )
@@ -150,6 +150,20 @@ class ClusterParallelEnv(ParallelEnv):
         if done or timeout:
             self.agents = []
         return obs, rewards, terms, truncs, infos
+
+    def _checked_actions(self, actions: dict) -> np.ndarray:
+        """The agents' actions as a finite ``(n, 4)`` array, in agent order.
+
+        Checked all at once; only if that fails are they checked one by one, so that the error
+        names the agent (``check_action``).
+        """
+        try:
+            stacked = np.array([actions[agent] for agent in self.agents], dtype=float)
+        except (TypeError, ValueError):
+            stacked = None
+        if stacked is None or stacked.shape != (self.n, 4) or not np.isfinite(stacked).all():
+            return np.stack([self.check_action(agent, actions[agent]) for agent in self.agents])
+        return stacked
 
     def _formation_terms(self) -> np.ndarray:
         if not self.formation_weight:
