@@ -161,8 +161,6 @@ class ClusterSim:
         self._since_sample = np.zeros(self.batch_size, int)
         #: (B,) which clusters took a fresh GPS/compass/scalar sample in the last step or reset.
         self.sampled = np.zeros(self.batch_size, bool)
-        #: How many of them did (``sampled``'s count, kept because most steps test it).
-        self.sampled_count = 0
 
     # --- public -----------------------------------------------------------------------------
 
@@ -235,7 +233,7 @@ class ClusterSim:
         meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
         self._since_sample = np.where(mask, 0, self._since_sample)
-        self.sampled, self.sampled_count = mask, int(np.count_nonzero(mask))
+        self.sampled = mask
         self._pose_stale |= mask
         self.last_input = np.zeros((B, n, 4))
         self.last_wind = self.wind.velocity(wind_state)
@@ -281,7 +279,7 @@ class ClusterSim:
                     raise FloatingPointError(f"simulation produced a non-finite drone {name}")
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         self._since_sample = np.where(due, 0, since)
-        self.sampled, self.sampled_count = due, int(np.count_nonzero(due))
+        self.sampled = due
         self._pose_stale |= due
         self.last_input, self.last_wind = u, wind
         self._true_cluster = true_cluster

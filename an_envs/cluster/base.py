@@ -287,10 +287,8 @@ class ClusterKinematics(abc.ABC):
 
     def held_inverse_jacobian_product(self, held: HeldPose, C_dot: np.ndarray) -> np.ndarray:
         """``J^-1 C_dot`` (eq 8) at the held pose's ``C = KIN(R)``; ``C_dot`` is ``(B, 4 n)``."""
-        inverse = self._compiled("inverse")
-        if C_dot.shape[0] == 1 and held.cluster.shape[0] == 1:
-            return inverse.tangent_held_row(held.inverse, C_dot.reshape(-1).tolist())
-        return inverse.tangent_held(held.inverse, np.ascontiguousarray(C_dot.T))
+        # C_dot's transpose is already the columns tangent_held reads (one row: a free view).
+        return self._compiled("inverse").tangent_held(held.inverse, np.ascontiguousarray(C_dot.T))
 
     def point_velocity(self, R: np.ndarray, R_dot: np.ndarray) -> np.ndarray:
         """Velocity of the cluster point: ``C[:3]``'s rate, the first rows of eq 7's ``J R_dot``."""

@@ -410,7 +410,9 @@ class TaskEngine:
         Everything the observation derives from GPS, compass and scalar readings changes only when
         a sample arrives (1 Hz by default), so it is cached between samples.
         """
-        sampled = self.sim.sampled_count
+        # A count, not ndarray.any() and .all(): one cheap call where their wrappers cost more
+        # than the test on one cluster.
+        sampled = np.count_nonzero(self.sim.sampled)
         if not sampled:
             return
         self._sample_epoch += 1
