@@ -1,8 +1,10 @@
-"""Norms, cross products and stacking of 3-vectors on the last axis, for the per-step hot paths.
+"""Norms, cross products, means and stacking on the last axis, for the per-step hot paths.
 
-``np.linalg.norm`` and ``np.cross`` are general (any axis, any dimension, complex input), and on the
-small batches of a step their argument handling costs more than their arithmetic (about 5 and 15
-us). These do the same operations in the same order, so their results are bit for bit the same.
+``np.linalg.norm``, ``np.cross`` and ``np.mean`` are general (any axis, any dimension, complex
+input), and on the small batches of a step their argument handling costs more than their
+arithmetic (about 5 and 15 us for the first two; ``np.mean``'s wrapper doubles the cost of its sum
+and division on one cluster). These do the same operations in the same order, so their results
+are bit for bit the same.
 """
 
 from __future__ import annotations
@@ -14,6 +16,11 @@ def norm(v: np.ndarray) -> np.ndarray:
     """Euclidean norm over the last axis (``np.linalg.norm(v, axis=-1)`` for real ``v``)."""
     v = np.asarray(v)
     return np.sqrt(np.add.reduce(v * v, axis=-1))
+
+
+def mean(v: np.ndarray) -> np.ndarray:
+    """Mean over the last axis: ``np.mean(v, axis=-1)``'s sum and division, without its wrapper."""
+    return np.add.reduce(v, axis=-1) / v.shape[-1]
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -288,29 +288,41 @@ class D1Plume(Field):
         px, py, pz = hx - along * tx, hy - along * ty, -along * tz
         return np.sqrt(px * px + py * py + pz * pz), tx, ty, tz
 
-    def _parts(self, pos, t):
-        z = self._clip_z(pos[..., 2])
+    def _parts(self, x, y, z_raw, t):
+        # Eq D1's pieces at (x, y, z_raw), on numbers or arrays alike.
+        z = self._clip_z(z_raw)
         amp = _at(self._c[0], t)
         ax, ay = self._axis_xy(z, t)
-        return (z, amp, *d1_terms(pos[..., 0], pos[..., 1], z, ax, ay, self.p4))
+        return (z, amp, *d1_terms(x, y, z, ax, ay, self.p4))
 
     def _value(self, pos, t):
-        _, amp, decay, _, _, _, q = self._parts(pos, t)
+        _, amp, decay, _, _, _, q = self._parts(pos[..., 0], pos[..., 1], pos[..., 2], t)
         return d1_value(amp, decay, q)
 
     def _gradient(self, pos, t):
-        z, amp, decay, width, dx, dy, q = self._parts(pos, t)
+        if pos.shape == (1, 3) and np.size(t) == 1:
+            # One point (the mapping judge's true gradient at the cluster, every step): the same
+            # arithmetic on NumPy scalars, the same bits, for a fraction of the cost of (1,)
+            # arrays, where each of its forty-odd operations costs a ufunc call.
+            x, y, z = pos[0]
+            return np.array([self._gradient_terms(x, y, z, np.reshape(t, -1)[0])])
+        gx, gy, gz = self._gradient_terms(pos[..., 0], pos[..., 1], pos[..., 2], t)
+        return columns(np.broadcast_shapes(np.shape(gx), np.shape(gy), np.shape(gz)), gx, gy, gz)
+
+    def _gradient_terms(self, x, y, z_raw, t):
+        # The analytic gradient's components at (x, y, z_raw), on numbers or arrays alike.
+        z, amp, decay, width, dx, dy, q = self._parts(x, y, z_raw, t)
         sx, sy = self._axis_slopes(z)
-        s_over = amp * decay / (q + 1.0) ** 2  # -dS/dq
+        q1 = q + 1.0
+        s_over = amp * decay / (q1 * q1)  # -dS/dq
         w2 = width * width
         gx = -s_over * 2.0 * dx / w2
         gy = -s_over * 2.0 * dy / w2
         dq_dz = (-2.0 * dx * sx - 2.0 * dy * sy) / w2 - 2.0 * q * (0.1 * self.p4) / width
         d_decay = np.where(z > 0.0, -0.002 * decay, 0.0)
-        gz = amp * d_decay / (q + 1.0) - s_over * dq_dz
-        inside = (pos[..., 2] > self.z_min) & (pos[..., 2] < self.z_max)
-        gz = np.where(inside, gz, 0.0)
-        return columns(np.broadcast_shapes(np.shape(gx), np.shape(gy), np.shape(gz)), gx, gy, gz)
+        gz = amp * d_decay / q1 - s_over * dq_dz
+        inside = (z_raw > self.z_min) & (z_raw < self.z_max)
+        return gx, gy, np.where(inside, gz, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -412,10 +424,10 @@ class SumField(Field):
     terms: tuple
 
     def _value(self, pos, t):
-        return sum(_raw_value(f, pos, t) for f in self.terms)
+        return sum(raw_value(f, pos, t) for f in self.terms)
 
     def _gradient(self, pos, t):
-        return sum(_raw_gradient(f, pos, t) for f in self.terms)
+        return sum(raw_gradient(f, pos, t) for f in self.terms)
 
 
 @dataclass(frozen=True, eq=False)
@@ -426,10 +438,10 @@ class ScaledField(Field):
     k: float
 
     def _value(self, pos, t):
-        return self.k * _raw_value(self.base, pos, t)
+        return self.k * raw_value(self.base, pos, t)
 
     def _gradient(self, pos, t):
-        return self.k * _raw_gradient(self.base, pos, t)
+        return self.k * raw_gradient(self.base, pos, t)
 
 
 @dataclass(frozen=True, eq=False)
@@ -462,11 +474,16 @@ class CallableField(Field):
         return np.stack(grads, axis=-1)
 
 
-def _raw_value(f, pos, t):
+def raw_value(f: ScalarField, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``f``'s value at ``pos`` (..., 3) and ``t``, both already float arrays, finite.
+
+    A :class:`Field` skips the checks of :meth:`Field.value`, which the hot paths have made once.
+    """
     return f._value(pos, t) if isinstance(f, Field) else np.asarray(f.value(pos, t), float)
 
 
-def _raw_gradient(f, pos, t):
+def raw_gradient(f: ScalarField, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``f``'s gradient at ``pos`` (..., 3) and ``t``, as :func:`raw_value`."""
     return f._gradient(pos, t) if isinstance(f, Field) else np.asarray(f.gradient(pos, t), float)
 
 

@@ -125,21 +125,56 @@ class MappingTracker:
         reached = (self.phase == LOCATE) & on_surface
         self.n_des = np.where(reached, proj, self.n_des)
         self.phase = np.where(reached, MAP, self.phase)
-
+        # Each block below runs only if some cluster can take part in it: a cluster is in one
+        # state at a time, and a slice starts, a chord completes and a revolution closes on few
+        # steps. A skipped block would have left every value as it was.
         mapping = self.phase == MAP
-        on_plane = np.abs(self.n_des - proj) < p.n_threshold  # eq 18
-        start = mapping & ~self.started & on_surface & on_plane
-        self.started |= start
-        planar_pos = columns(proj.shape, p_b @ self.e1, p_b @ self.e2)
-        if start.any():  # a slice starts on few steps: the masked writes are skipped otherwise
-            self.start_pos[start] = p_b[start]
-            self.turned[start] = 0.0
-            self.has_dir[start] = False
-            self.anchor[start] = planar_pos[start]
+        any_mapping = np.count_nonzero(mapping)
+        start = np.zeros(self.batch, bool)
+        if any_mapping:
+            on_plane = np.abs(self.n_des - proj) < p.n_threshold  # eq 18
+            start = mapping & ~self.started & on_surface & on_plane
+            self.started |= start
+        done_slice = np.zeros(self.batch, bool)
+        if np.count_nonzero(self.started):
+            planar_pos = columns(proj.shape, p_b @ self.e1, p_b @ self.e2)
+            if np.count_nonzero(start):
+                self.start_pos[start] = p_b[start]
+                self.turned[start] = 0.0
+                self.has_dir[start] = False
+                self.anchor[start] = planar_pos[start]
+            self._follow_chords(planar_pos)
+            # eq 20: the travel direction is back within rho of its start after a full
+            # revolution (checked as "turned at least 2 pi - rho", so coarse chords cannot skip
+            # the window)
+            closing = self.started & (np.abs(self.turned) >= self._full_turn)
+            if np.count_nonzero(closing):
+                delta = norm(p_b - self.start_pos)
+                done_slice = closing & (delta < p.delta_threshold)  # eq 19
+                self.slices = self.slices + done_slice
+                self.n_des = np.where(done_slice, self.n_des + p.delta_n, self.n_des)  # eq 21
+                self.started &= ~done_slice
+        complete = np.zeros(self.batch, bool)
+        if any_mapping:
+            g_norm = norm(gradient)
+            cos_gamma = (gradient @ self.n) / np.maximum(g_norm, 1e-300)
+            aligned = (g_norm > 0) & (cos_gamma > self._cos_gamma)  # eq 22
+            complete = mapping & aligned
+            self.phase = np.where(complete, DONE, self.phase)
+        return {
+            "surface_reached": reached,
+            "slice_started": start,
+            "slice_completed": done_slice,
+            "mapping_complete": complete,
+        }
 
+    def _follow_chords(self, planar_pos: np.ndarray) -> None:
+        """Add the turn of the travel direction where a started slice's chord reached min_chord."""
         chord = planar_pos - self.anchor
         length = norm(chord)
-        moving = self.started & (length >= p.min_chord)
+        moving = self.started & (length >= self.params.min_chord)
+        if not np.count_nonzero(moving):
+            return
         unit = chord / np.maximum(length, 1e-12)[:, None]
         cross = self.prev_dir[:, 0] * unit[:, 1] - self.prev_dir[:, 1] * unit[:, 0]
         dot = np.add.reduce(self.prev_dir * unit, axis=-1)
@@ -148,27 +183,6 @@ class MappingTracker:
         self.prev_dir = np.where(moving[:, None], unit, self.prev_dir)
         self.anchor = np.where(moving[:, None], planar_pos, self.anchor)
         self.has_dir |= moving
-
-        delta = norm(p_b - self.start_pos)
-        # eq 20: the travel direction is back within rho of its start after a full revolution
-        # (checked as "turned at least 2 pi - rho", so coarse chords cannot skip the window)
-        full_turn = np.abs(self.turned) >= self._full_turn
-        done_slice = self.started & full_turn & (delta < p.delta_threshold)  # eq 19
-        self.slices = self.slices + done_slice
-        self.n_des = np.where(done_slice, self.n_des + p.delta_n, self.n_des)  # eq 21
-        self.started &= ~done_slice
-
-        g_norm = norm(gradient)
-        cos_gamma = (gradient @ self.n) / np.maximum(g_norm, 1e-300)
-        aligned = (g_norm > 0) & (cos_gamma > self._cos_gamma)  # eq 22
-        complete = mapping & aligned
-        self.phase = np.where(complete, DONE, self.phase)
-        return {
-            "surface_reached": reached,
-            "slice_started": start,
-            "slice_completed": done_slice,
-            "mapping_complete": complete,
-        }
 
 
 def plume_prominence(readings: np.ndarray) -> np.ndarray:

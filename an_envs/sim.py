@@ -33,7 +33,7 @@ from .cluster._trace import BACKENDS
 from .cluster.base import HeldPose
 from .controller import ClusterController, ControllerConfig
 from .dynamics import DroneState, VehicleModel, VehicleParams
-from .fields import Field, as_field, default_sensor_sigma
+from .fields import as_field, default_sensor_sigma, raw_value
 from .sensors import Measurement, SensorConfig, Sensors, rate_estimates
 from .wind import WindConfig, WindField
 
@@ -393,8 +393,7 @@ class ClusterSim:
                 if not all_finite(values):
                     raise ValueError("field returned non-finite values at drone positions")
                 return values
-        raw = f._value(pos, t[:, None]) if isinstance(f, Field) else f.value(pos, t[:, None])
-        values = np.asarray(raw, float)
+        values = raw_value(f, pos, t[:, None])
         if values.shape != pos.shape[:-1] or not all_finite(values):
             raise ValueError(
                 f"field returned shape {values.shape} or non-finite values at drone positions"

@@ -13,7 +13,8 @@ from enum import IntEnum
 import numpy as np
 
 from an_envs._validation import sign, wrap_angle
-from an_envs._vec import norm
+from an_envs._vec import mean, norm
+from an_envs.dynamics import clip_unit
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.missions import MappingParams, MappingTracker, plume_prominence
 
@@ -78,7 +79,7 @@ class ScriptedPolicy:
         if starts is not None:
             self.reset(starts.reshape(self.batch))
         sensed = self.layout.decode(obs)
-        actions = np.clip(self._act(sensed), -1.0, 1.0).astype(np.float32)
+        actions = clip_unit(self._act(sensed)).astype(np.float32)
         self.steps += 1
         return (actions[0] if single else actions), state
 
@@ -110,7 +111,7 @@ class IsosurfaceNavigationPolicy(ScriptedPolicy):
         self.d_orbit, self.K_surf = float(d_orbit), float(K_surf)
 
     def _act(self, sensed):
-        s_cluster = sensed["readings"].mean(axis=-1)
+        s_cluster = mean(sensed["readings"])
         return P.isosurface_direction(sensed["gradient"], s_cluster, sensed["s_des"],
                                       sensed["n_hat"], self.d_orbit, self.K_surf)  # fmt: skip
 
@@ -142,6 +143,7 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
                  K_surf=30.0, K_n=0.05, K_pos_hold=0.2, **_) -> None:  # fmt: skip
         super().__init__(layout, dt, 3)
         self.params, self.speed = params, float(speed)
+        self._n_hat = params.unit_n  # normalised once: the params are frozen
         self.K_pos_hold = float(K_pos_hold)
         self.d_orbit, self.K_surf, self.K_n = float(d_orbit), float(K_surf), float(K_n)
         self.machine = StateMachine(MappingState, self.TABLE, MappingState.LOCATE_SURFACE, 0)
@@ -158,31 +160,31 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
 
     def _act(self, sensed):
         g, p_b, readings = sensed["gradient"], sensed["position"], sensed["readings"]
-        # np.mean's sum and division, without its wrapper (the same bits).
-        s_cluster = np.add.reduce(readings, axis=-1) / readings.shape[-1]
+        s_cluster = mean(readings)
         events = self.tracker.update(p_b, s_cluster, g)
         t = self.time
         self.machine.fire("A: surface reached (eq 17)", events["surface_reached"], t)
-        for env in np.flatnonzero(events["slice_completed"]):
-            self.slice_log.append((int(env), float(t[env]), float(self.tracker.n_des[env])))
+        if np.count_nonzero(events["slice_completed"]):
+            for env in np.flatnonzero(events["slice_completed"]):
+                self.slice_log.append((int(env), float(t[env]), float(self.tracker.n_des[env])))
         complete = events["mapping_complete"]
-        self.machine.fire("C: mapping complete (eq 22)", complete, t)
-        n_hat = self.params.unit_n
-        state = self.machine.state
+        m = self.machine
+        m.fire("C: mapping complete (eq 22)", complete, t)
+        n_hat = self._n_hat
         # Each law only where some env needs it: one env is always in one state.
-        locating, mapping = state == MappingState.LOCATE_SURFACE, state == MappingState.MAP_SLICES
-        done = state == MappingState.DONE
-        out = np.zeros((len(state), 3))
-        if done.any():
+        locating, mapping = m.is_in(MappingState.LOCATE_SURFACE), m.is_in(MappingState.MAP_SLICES)
+        done = m.is_in(MappingState.DONE)
+        out = np.zeros((len(m.state), 3))
+        if np.count_nonzero(done):
             ended = complete & done
             self.hold_position[ended] = p_b[ended]
             stay = P.position_hold(self.hold_position, p_b, self.K_pos_hold, self.speed)
             out = np.where(done[:, None], stay, out)
-        if locating.any():
+        if np.count_nonzero(locating):
             locate = P.isosurface_direction(g, s_cluster, self.params.s_des, n_hat,
                                             self.d_orbit, self.K_surf)  # fmt: skip
             out = np.where(locating[:, None], locate, out)
-        if mapping.any():
+        if np.count_nonzero(mapping):
             slices = P.mapping_direction(g, s_cluster, self.params.s_des, n_hat,
                                          self.tracker.n_des, p_b, self.d_orbit, self.K_surf,
                                          self.K_n)  # fmt: skip
@@ -294,8 +296,8 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         self.hold[lost | ended] = att[lost | ended]
         self.hold_position[ended] = sensed["position"][ended]
         m.fire("C2: plume regained (eq 35)", (prom > 0) & ~lost, t)
-        state = m.state
-        ascend = (state == PlumeState.LOCATE_PLUME) | (state == PlumeState.REACQUIRE)
+        # The masks against each state's int: an IntEnum member costs NumPy a conversion.
+        ascend = m.is_in(PlumeState.LOCATE_PLUME) | m.is_in(PlumeState.REACQUIRE)
         v = P.to_global(P.unit(P.plume_translation(s, ascend)), att, axes)
         rates = P.plume_rotation(s, self.rotation_law)
         if self.pitch_limit is not None:  # keep clear of B20's gimbal lock at pitch +-90 deg
@@ -307,11 +309,12 @@ class PlumeFollowingPolicy(ScriptedPolicy):
             rates = P.unit(rates)
         rates = rates[:, 1:]
         hold = self.K_rot_hold * wrap_angle(self.hold[:, 1:] - att[:, 1:]) / self.rot_speed
-        holding = (state == PlumeState.REACQUIRE) | (state == PlumeState.DONE)
+        done = m.is_in(PlumeState.DONE)
+        holding = m.is_in(PlumeState.REACQUIRE) | done
         rates = np.where(holding[:, None], hold, rates)  # eq 28
         stay = P.position_hold(self.hold_position, sensed["position"], self.K_pos_hold,
                                self.speed)  # fmt: skip
-        v = np.where((state == PlumeState.DONE)[:, None], stay, v)
+        v = np.where(done[:, None], stay, v)
         return np.concatenate([v, rates], axis=-1)
 
 
@@ -385,5 +388,5 @@ class LawnmowerSearch(ScriptedPolicy):
         heading /= np.maximum(norm(heading), 1e-9)[:, None]
         sweep = np.zeros((self.batch, self.action_dim))
         sweep[:, :2] = heading
-        searching = (self.machine.state == SearchState.SEARCH)[:, None]
+        searching = self.machine.is_in(SearchState.SEARCH)[:, None]
         return np.where(searching, sweep, self._inner_action)

@@ -48,12 +48,16 @@ class StateMachine:
     def fire(self, cause: str, mask: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Apply ``cause`` where ``mask`` holds and the table allows; returns who moved."""
         moved = np.zeros(len(self.state), bool)
-        if not mask.any():  # most steps: nothing fires, and the table need not be walked
+        # Most steps nothing fires, and the table need not be walked (a count: ndarray.any's
+        # wrapper costs more than the test on one env).
+        if not np.count_nonzero(mask):
             return moved
         for (source, c), target in self.table.items():
             if c != cause:
                 continue
             hit = mask & (self.state == int(source))
+            if not np.count_nonzero(hit):  # the cause holds, but no env is in its source state
+                continue
             for env in np.flatnonzero(hit):
                 self.log.append(
                     TransitionRecord(int(env), float(t[env]), source.name, target.name, cause)

@@ -1,12 +1,16 @@
 """Two source trees' single-env step, measured side by side in paired, alternating blocks.
 
     python examples/single_env_ab.py OLD_TREE [NEW_TREE] [--backend numpy|numba]
-                                     [--api gym|pettingzoo] [--rounds 30] [--steps 200]
+                                     [--api gym|pettingzoo|mission] [--rounds 30] [--steps 200]
 
 Each tree runs in its own worker process (``PYTHONPATH=TREE``), with one SourceSeeking
 (tetrahedron) and one PlumeFollowing (prism) env through ``gym.make``, the bench's own single-env
 step (:func:`an_envs.bench._gym_make_step`), or with ``--api pettingzoo`` their PettingZoo parallel
-envs, one agent per drone (:func:`an_envs.bench._pettingzoo_step`). The driver asks the two workers
+envs, one agent per drone (:func:`an_envs.bench._pettingzoo_step`). With ``--api mission`` a step
+is the scripted baseline's ``predict`` and the env's ``step``, on the shipped scenarios
+``seek-static-1``, ``iso-map-B`` and ``plume-2`` as ``an-envs run`` flies them (a finished episode
+starts the next seed), which is what ``an-envs reproduce`` spends its time on. The driver asks the
+two workers
 for a block of ``--steps`` steps in turn, alternating which goes first, ``--rounds`` times per
 cluster, so that both trees see the same machine at nearly the same moment. It prints each tree's
 best block (microseconds per step) and the median over the rounds of the ratio of the two blocks of
@@ -25,12 +29,45 @@ import subprocess
 import sys
 from pathlib import Path
 
-CLUSTERS = ("tetrahedron", "prism")
+#: What each ``--api`` steps: clusters, or shipped scenarios for ``mission``.
+CASES = {
+    "gym": ("tetrahedron", "prism"),
+    "pettingzoo": ("tetrahedron", "prism"),
+    "mission": ("seek-static-1", "iso-map-B", "plume-2"),
+}
 
 _WORKER = r"""
 import json, sys, time
-from an_envs import bench
-make = bench._gym_make_step if sys.argv[3] == "gym" else bench._pettingzoo_step
+
+
+def mission_step(name, backend):
+    # Only what every tree compared has had: the scenario's env and its scripted policy.
+    from baselines import for_env
+    from baselines.runner import make_env
+    from an_envs.scenarios import load_scenario
+
+    scenario = load_scenario(name)
+    env = make_env(scenario, backend=backend)
+    seed = [scenario.seed]
+    obs = [env.reset(seed=seed[0])[0]]
+    agent = for_env(env)
+
+    def step():
+        action, _ = agent.predict(obs[0])
+        obs[0], _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            seed[0] += 1
+            obs[0] = env.reset(seed=seed[0])[0]
+            agent.reset()
+
+    return step
+
+
+if sys.argv[3] == "mission":
+    make = mission_step
+else:
+    from an_envs import bench
+    make = bench._gym_make_step if sys.argv[3] == "gym" else bench._pettingzoo_step
 steps = {c: make(c, sys.argv[1]) for c in sys.argv[2].split(",")}
 for step in steps.values():  # warm up: first samples, caches, compiled code
     for _ in range(300):
@@ -49,8 +86,8 @@ def _worker(tree: Path, backend: str, api: str) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(tree))
     # Started outside both trees, so that each imports an_envs from its own PYTHONPATH only.
     return subprocess.Popen(
-        [sys.executable, "-c", _WORKER, backend, ",".join(CLUSTERS), api], cwd=tree.anchor, env=env,
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        [sys.executable, "-c", _WORKER, backend, ",".join(CASES[api]), api], cwd=tree.anchor,
+        env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
 
 
@@ -64,12 +101,12 @@ def _block(proc: subprocess.Popen, cluster: str, steps: int) -> float:
 
 
 def compare(old: Path, new: Path, backend: str, rounds: int, steps: int, api: str = "gym") -> dict:
-    """``{cluster: {"old": [us...], "new": [us...]}}``, one figure per block."""
+    """``{case: {"old": [us...], "new": [us...]}}``, one figure per block."""
     procs = {"old": _worker(old, backend, api), "new": _worker(new, backend, api)}
-    times = {c: {"old": [], "new": []} for c in CLUSTERS}
+    times = {c: {"old": [], "new": []} for c in CASES[api]}
     try:
         for r in range(rounds):
-            for cluster in CLUSTERS:
+            for cluster in CASES[api]:
                 for name in ("old", "new") if r % 2 == 0 else ("new", "old"):
                     times[cluster][name].append(_block(procs[name], cluster, steps))
     finally:
@@ -84,7 +121,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("old", type=Path)
     parser.add_argument("new", type=Path, nargs="?", default=Path(__file__).resolve().parents[1])
     parser.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
-    parser.add_argument("--api", default="gym", choices=("gym", "pettingzoo"))
+    parser.add_argument("--api", default="gym", choices=tuple(CASES))
     parser.add_argument("--rounds", type=int, default=30)
     parser.add_argument("--steps", type=int, default=200)
     args = parser.parse_args(argv)

@@ -159,6 +159,24 @@ def test_d1_axis_offset_measures_from_the_axis_and_one_row_has_the_batch_bits(na
             assert t1.tobytes() == tangent[i : i + 1].tobytes()
 
 
+@pytest.mark.parametrize("name", fields.PAPER_FIELD_NAMES)
+def test_gradient_at_one_point_has_the_bits_of_its_row_in_a_batch(name):
+    # One point (the mapping judge's true gradient, every step) takes a scalar path. Points
+    # below the plume's z_min, above the ground's decay kink and beyond z_max exercise each
+    # branch; the moving and bent plumes, the time and altitude profiles.
+    field = paper_field(name)
+    rng = np.random.default_rng(3)
+    pos = rng.uniform([-500.0, -500.0, -30.0], [500.0, 500.0, 1500.0], (60, 3))
+    pos[:3, 2] = (-12.0, 0.0, 6000.0)
+    t = rng.uniform(0.0, 600.0, 60)
+    batch = field.gradient(pos, t)
+    for i in range(len(pos)):
+        for ti in (t[i : i + 1], float(t[i])):
+            one = field.gradient(pos[i : i + 1], ti)
+            assert one.shape == (1, 3) and one.dtype == np.float64
+            assert one.tobytes() == batch[i : i + 1].tobytes(), (i, one, batch[i])
+
+
 def test_line_plume_gradient_matches_central_differences():
     plume = fields.LinePlume(source=(0.0, 0.0, 60.0), direction=(1.0, 0.5, 0.2), length=400.0,
                              taper=150.0)  # fmt: skip

@@ -15,7 +15,7 @@ import numpy as np
 from .._validation import bool_mask, check_finite, choice, count, positive
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
-from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma
+from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma, raw_gradient
 from ..gradient import gradient_unchecked
 from ..sensors import SensorConfig
 from ..sim import ClusterSetpoint, ClusterSim, make_cluster
@@ -392,7 +392,7 @@ class TaskEngine:
         return Truth(
             t=sim.t.copy(), cluster=C, point=point,
             readings=sim.true_readings(),
-            gradient=(self.field.gradient(point, sim.t) if self.task.uses_true_gradient
+            gradient=(raw_gradient(self.field, point, sim.t) if self.task.uses_true_gradient
                       else self._no_gradient),
             inside=inside,
         )  # fmt: skip

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import non_negative, positive, sign
-from .._vec import norm
+from .._vec import mean, norm
 from ..fields import D1Plume, LinePlume, SumField
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
 
@@ -232,7 +232,7 @@ class IsosurfaceNavigation(Task):
         return np.array([[-450.0, -350.0], [-100.0, 100.0], [100.0, 300.0]])
 
     def surface_error(self, truth):
-        return np.abs(self.s_des - truth.readings.mean(axis=-1))
+        return np.abs(self.s_des - mean(truth.readings))
 
     def bind(self, field, batch):
         super().bind(field, batch)
@@ -300,7 +300,7 @@ class IsosurfaceMapping(Task):
         self.tracker.reset(mask)
 
     def evaluate(self, truth, prev, dt):
-        s_cluster = truth.readings.mean(axis=-1)
+        s_cluster = mean(truth.readings)
         events = self.tracker.update(truth.point, s_cluster, truth.gradient)
         err = np.abs(self.s_des - s_cluster)
         success = events["mapping_complete"]
