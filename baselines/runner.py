@@ -52,6 +52,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     # (on measured data) when it has one, else the env's judge (on ground truth). A policy
     # allocates its tracker on its first predict, so it is looked up after that.
     tracker = None
+    robot_space, robot_rates = [], []
     end_state = MISSION_END.get(scenario.task)
     ended_at = None  # the sim time the mission reached its end state
     tic = time.perf_counter()
@@ -82,7 +83,10 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         # building every observation part for it cost as much as a tenth of the step).
         grad = engine.measured_gradient[0]
         rec["gradient"].append(grad * engine.reading_scale / engine.length_scale)
-        rec["velocity"].append(engine.true_point_velocity()[0])
+        # The true R and R_dot; the cluster point's velocity is computed from them in one
+        # batched call after the flight, with the same bits as a call per step.
+        robot_space.append(engine.sim.state.robot_space[0])
+        robot_rates.append(engine.sim.state.robot_rates[0])
         rec["point"].append(engine.truth.point[0].copy())
         if tracker is not None:
             rec["n_des"].append(float(tracker.n_des[0]))
@@ -92,6 +96,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
             rec["n_des"].append(float(info.get("n_des", np.nan)))
             rec["slices"].append(float(info.get("slices_completed", 0.0)))
             rec["phase"].append(int(info["phase"]))
+    rec["velocity"] = engine.kin.point_velocity(np.array(robot_space), np.array(robot_rates))
     wall = time.perf_counter() - tic
     traj = {k: np.asarray(v) for k, v in rec.items()}
     metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)

@@ -397,11 +397,6 @@ class TaskEngine:
             inside=inside,
         )  # fmt: skip
 
-    def true_point_velocity(self) -> np.ndarray:
-        """True velocity of the cluster point (B, 3), for metrics (the heading error of Fig. 7)."""
-        state = self.sim.state
-        return self.kin.point_velocity(state.robot_space, state.robot_rates)
-
     # --- observation and info ------------------------------------------------------------------
 
     def _refresh_measured(self) -> None:
