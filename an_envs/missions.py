@@ -122,18 +122,20 @@ class MappingTracker:
         p = self.params
         on_surface = np.abs(p.s_des - s_cluster) < p.s_threshold  # eq 17
         proj = p_b @ self.n  # eq 15
-        reached = (self.phase == LOCATE) & on_surface
-        self.n_des = np.where(reached, proj, self.n_des)
-        self.phase = np.where(reached, MAP, self.phase)
         # Each block below runs only if some cluster can take part in it: a cluster is in one
-        # state at a time, and a slice starts, a chord completes and a revolution closes on few
-        # steps. A skipped block would have left every value as it was.
+        # state at a time, and the surface is reached, a slice starts, a chord completes and a
+        # revolution closes on few steps. A skipped block would have left every value as it was.
+        reached = (self.phase == LOCATE) & on_surface
+        if np.count_nonzero(reached):
+            self.n_des = np.where(reached, proj, self.n_des)
+            self.phase = np.where(reached, MAP, self.phase)
         mapping = self.phase == MAP
         any_mapping = np.count_nonzero(mapping)
         start = np.zeros(self.batch, bool)
-        if any_mapping:
+        waiting = mapping & ~self.started
+        if np.count_nonzero(waiting):
             on_plane = np.abs(self.n_des - proj) < p.n_threshold  # eq 18
-            start = mapping & ~self.started & on_surface & on_plane
+            start = waiting & on_surface & on_plane
             self.started |= start
         done_slice = np.zeros(self.batch, bool)
         if np.count_nonzero(self.started):
@@ -160,7 +162,8 @@ class MappingTracker:
             cos_gamma = (gradient @ self.n) / np.maximum(g_norm, 1e-300)
             aligned = (g_norm > 0) & (cos_gamma > self._cos_gamma)  # eq 22
             complete = mapping & aligned
-            self.phase = np.where(complete, DONE, self.phase)
+            if np.count_nonzero(complete):
+                self.phase = np.where(complete, DONE, self.phase)
         return {
             "surface_reached": reached,
             "slice_started": start,
