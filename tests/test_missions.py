@@ -71,6 +71,41 @@ def test_noisy_positions_do_not_fake_or_spoil_revolutions():
     assert done == 1  # the second revolution happens off the next plane (n_des = 540)
 
 
+def test_a_batch_tracks_each_cluster_as_a_tracker_of_its_own_would():
+    # Clusters in different states on the same step: one still locating, one reaching the
+    # surface late, one circling slices, one aligned for Transition C, one resetting halfway.
+    # update() skips blocks no cluster takes part in; each cluster's events and state must be
+    # those of a tracker of its own, to the bit.
+    B, steps = 5, 900
+    batch = MappingTracker(PARAMS, B)
+    alone = [MappingTracker(PARAMS, 1) for _ in range(B)]
+    rng = np.random.default_rng(4)
+    radius = np.array([80.0, 60.0, 90.0, 70.0, 50.0])
+    for k in range(steps):
+        a = 2 * np.pi * k / 300 + np.arange(B)
+        z = np.array([650.0, 650.0, 650.0 - 110.0 * (k > 320), 650.0, 650.0])
+        p = np.stack([radius * np.cos(a), radius * np.sin(a), z], axis=-1)
+        p += rng.normal(0.0, 1.0, p.shape)
+        s = np.array([7.0, 7.0 if k < 200 else 8.0, 8.0, 8.0, 8.0]) + rng.normal(0, 0.05, B)
+        g = np.tile([1.0, 0.0, 0.0], (B, 1))
+        if k > 600:
+            g[3] = (0.05, 0.0, 1.0)  # within gamma_threshold of n_hat: Transition C
+        if k == 450:
+            batch.reset(np.arange(B) == 4)
+            alone[4].reset(np.array([True]))
+        events = batch.update(p, s, g)
+        for i, one in enumerate(alone):
+            mine = one.update(p[i : i + 1], s[i : i + 1], g[i : i + 1])
+            for name, value in mine.items():
+                assert events[name][i] == value[0], (k, i, name)
+    for name in ("phase", "n_des", "started", "start_pos", "turned", "prev_dir", "has_dir",
+                 "anchor", "slices"):  # fmt: skip
+        joined = np.concatenate([getattr(one, name) for one in alone])
+        assert getattr(batch, name).tobytes() == joined.tobytes(), name
+    assert list(batch.phase) == [LOCATE, MAP, MAP, DONE, MAP]
+    assert batch.slices[2] >= 2 and batch.slices[1] >= 1
+
+
 def test_bad_mapping_params():
     with pytest.raises(ValueError, match="n_hat"):
         MappingParams(n_hat=(0, 0, 0))

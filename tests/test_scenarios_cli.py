@@ -145,6 +145,13 @@ def test_cli_run_writes_every_file(tmp_path, capsys):
     assert metrics["seed"] == 3 and set(metrics["formation_rms_m"]) == {"L12", "L13", "LB4"}
     traj = np.load(out / "trajectory.npz")
     assert traj["true_pos"].shape[1:] == (4, 3) and len(traj["t"]) == len(traj["readings"])
+    # The recorded velocity is the true cluster point's: its central differences agree, but for
+    # the gusts' and the 1 Hz commands' kinks within a step.
+    v, point, t = traj["velocity"], traj["point"], traj["t"]
+    assert v.shape == point.shape == (len(t), 3)
+    slope = (point[2:] - point[:-2]) / (t[2:] - t[:-2])[:, None]
+    miss = np.linalg.norm(slope - v[1:-1], axis=-1)
+    assert np.median(miss) < 0.1 * np.median(np.linalg.norm(v, axis=-1))
 
 
 def test_cli_reports_schema_errors_without_a_traceback(tmp_path, capsys):
