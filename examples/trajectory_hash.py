@@ -1,12 +1,15 @@
 """A hash of env trajectories, to check that a change to the hot path keeps every bit.
 
-    python examples/trajectory_hash.py [--backend numpy|numba]
+    python examples/trajectory_hash.py [--backend numpy|numba] [--missions NAME,NAME,...]
 
 Flies every task with seeded random actions: one env through ``gym.make`` (400 steps, resetting
 when an episode ends), 8 native vector envs (150 steps), 300 native vector envs (120 steps), and
 1024 clusters of the simulator sampling out of phase (a tenth of them reset on each of ten
 steps, then 40 steps). It prints one hash per part, of every observation, reward, termination
-and info, or of the simulator's state, measurement and commands. Run it before and after a
+and info, or of the simulator's state, measurement and commands. ``--missions`` instead flies the
+named shipped scenarios with their scripted policies as ``an-envs reproduce`` does
+(:func:`baselines.runner.fly`, ending 60 s after the mission's own end), and prints one hash per
+scenario of its whole trajectory and its metrics but the wall time. Run it before and after a
 change (the old tree on ``PYTHONPATH``): equal hashes mean the same trajectories, bit for bit.
 
 Compare on one machine: the hashes themselves can differ between CPUs, since NumPy picks its
@@ -84,10 +87,33 @@ def out_of_phase_hash(backend: str, batch: int = 1024) -> str:
     return h.hexdigest()[:16]
 
 
+def mission_hash(name: str, backend: str) -> tuple[int, str]:
+    """``(steps, hash)`` of a shipped scenario flown by its scripted policy, metrics included."""
+    import json
+
+    from an_envs.scenarios import load_scenario
+    from baselines.runner import fly
+
+    metrics, traj = fly(load_scenario(name), hold_after_end=60.0, backend=backend)
+    metrics.pop("wall_time_s")
+    h = hashlib.sha256()
+    for key in sorted(traj):
+        h.update(key.encode())
+        h.update(np.ascontiguousarray(traj[key]).tobytes())
+    h.update(json.dumps(metrics, sort_keys=True, default=str).encode())
+    return len(traj["t"]), h.hexdigest()[:16]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
+    parser.add_argument("--missions", help="comma-separated shipped scenario names")
     args = parser.parse_args()
+    if args.missions:
+        for name in args.missions.split(","):
+            steps, digest = mission_hash(name, args.backend)
+            print(f"{name:24s} {steps:6d} steps {digest}", flush=True)
+        return
     for label, digest in env_hashes(args.backend).items():
         print(f"{label:24s} {digest}")
     print(f"{'1024 clusters out of phase':24s} {out_of_phase_hash(args.backend)}")
