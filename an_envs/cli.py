@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 from .envs import ENV_IDS
@@ -66,12 +67,15 @@ def _reproduce(args) -> int:
     # same for any count, and on this project's 2-core machine two flew the main job in 215 s
     # where one took 453 s.
     workers = available_cpus() if args.workers is None else args.workers
+    tic = time.perf_counter()
     report = reproduce(out, seeds=args.seeds, quick=args.quick, workers=workers)
+    wall = time.perf_counter() - tic
     paper = [c for c in report["checks"] if not c["departure"]]
     departures = [c for c in report["checks"] if c["departure"]]
     extra = (f" (documented departures: {sum(c['passed'] for c in departures)} of "
              f"{len(departures)})" if departures else "")  # fmt: skip
     print(f"{sum(c['passed'] for c in paper)} of {len(paper)} checks pass{extra}; "
+          f"{wall:.0f} s with {workers} worker process{'es' if workers > 1 else ''}; "
           f"report: {out / 'report.md'}")  # fmt: skip
     return 0
 

@@ -214,7 +214,10 @@ def test_reproduce_flies_one_process_per_cpu_unless_told(monkeypatch, tmp_path, 
     assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
     assert main(["reproduce", "--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
     assert asked == [cli.available_cpus(), 1] and asked[0] >= 1
-    assert "0 of 0 checks pass" in capsys.readouterr().out
+    out = capsys.readouterr().out.splitlines()
+    assert all(line.startswith("0 of 0 checks pass; ") for line in out)
+    # It says how long the job took, and with how many processes.
+    assert " s with 1 worker process; report: " in out[1]
 
 
 def test_report_checks_fail_honestly():
