@@ -9,12 +9,19 @@ are bit for bit the same.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 def norm(v: np.ndarray) -> np.ndarray:
     """Euclidean norm over the last axis (``np.linalg.norm(v, axis=-1)`` for real ``v``)."""
     v = np.asarray(v)
+    if v.shape == (1, 3) and v.dtype == np.float64:
+        # One 3-vector (a single cluster's): in Python floats, the same squares summed in the
+        # same order, and IEEE's correctly rounded square root, without three ufunc calls.
+        x, y, z = v[0].tolist()
+        return np.array([math.sqrt(x * x + y * y + z * z)])
     return np.sqrt(np.add.reduce(v * v, axis=-1))
 
 

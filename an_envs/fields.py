@@ -302,10 +302,11 @@ class D1Plume(Field):
     def _gradient(self, pos, t):
         if pos.shape == (1, 3) and np.size(t) == 1:
             # One point (the mapping judge's true gradient at the cluster, every step): the same
-            # arithmetic on NumPy scalars, the same bits, for a fraction of the cost of (1,)
+            # arithmetic on Python floats, the same bits, for a fraction of the cost of (1,)
             # arrays, where each of its forty-odd operations costs a ufunc call.
-            x, y, z = pos[0]
-            return np.array([self._gradient_terms(x, y, z, np.reshape(t, -1)[0])])
+            x, y, z = pos[0].tolist()
+            gx, gy, gz = self._gradient_terms(x, y, z, np.asarray(t).item())
+            return np.array([[gx, gy, float(gz)]])
         gx, gy, gz = self._gradient_terms(pos[..., 0], pos[..., 1], pos[..., 2], t)
         return columns(np.broadcast_shapes(np.shape(gx), np.shape(gy), np.shape(gz)), gx, gy, gz)
 

@@ -50,7 +50,7 @@ def test_shape_errors():
 def test_one_cluster_gets_the_bits_of_its_row_in_a_batch(kin):
     # A single env estimates its gradient on Python floats where the batch uses ufuncs (the
     # cross products of the closed-form solve); both must give the same bits, as np.cross does.
-    from an_envs._vec import cross
+    from an_envs._vec import cross, norm
 
     rng = np.random.default_rng(3)
     pos = positions(kin, 6, rng)
@@ -63,3 +63,8 @@ def test_one_cluster_gets_the_bits_of_its_row_in_a_batch(kin):
     a, c = rng.normal(size=(2, 5, 3)) * 1e3
     for x, y in ((a[0], c[0]), (a[:1], c[:1]), (a, c), (a[:1], c)):
         np.testing.assert_array_equal(cross(x, y), np.cross(x, y))
+    # So does the norm of one 3-vector, from tiny to huge, against its row in a batch.
+    v = rng.normal(size=(400, 3)) * 10.0 ** rng.uniform(-150, 150, (400, 1))
+    rows = norm(v)
+    for i in range(len(v)):
+        assert norm(v[i : i + 1]).tobytes() == rows[i : i + 1].tobytes(), v[i]
