@@ -17,7 +17,7 @@ import numpy as np
 
 from an_envs._machine import describe, machine
 from an_envs.envs.tasks import MIN_FOLLOW
-from an_envs.scenarios import SCENARIO_NAMES, load_scenario
+from an_envs.scenarios import SCENARIO_NAMES, Scenario, load_scenario
 
 from .runner import fly, write_outputs
 
@@ -183,12 +183,21 @@ def _progress(done: int, total: int, label: str) -> None:
     sys.stderr.flush()
 
 
+def fly_for_report(scenario: Scenario, k: int = 0, **overrides) -> tuple[dict, dict]:
+    """``(metrics, trajectory)`` of ``scenario`` flown as the report flies it, seed ``seed + k``.
+
+    A plume mission flies to the policy's own Transition B, the env's judge out of reach; every
+    run ends :data:`HOLD_AFTER_END` after its mission's end. ``overrides`` replace env kwargs.
+    """
+    judge = PLUME_JUDGE_OFF if scenario.task == "PlumeFollowing" else {}
+    return fly(scenario, seed=scenario.seed + k, hold_after_end=HOLD_AFTER_END,
+               **{**judge, **overrides})  # fmt: skip
+
+
 def _fly_and_write(job: tuple[str, int, str]) -> tuple[str, int, dict]:
     name, k, out = job
     scenario = load_scenario(name)
-    overrides = PLUME_JUDGE_OFF if scenario.task == "PlumeFollowing" else {}
-    metrics, traj = fly(scenario, seed=scenario.seed + k, hold_after_end=HOLD_AFTER_END,
-                        **overrides)  # fmt: skip
+    metrics, traj = fly_for_report(scenario, k)
     write_outputs(Path(out) / name / f"seed-{scenario.seed + k}", metrics, traj, scenario)
     return name, k, metrics
 

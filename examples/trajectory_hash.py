@@ -8,7 +8,8 @@ when an episode ends), 8 native vector envs (150 steps), 300 native vector envs 
 steps, then 40 steps). It prints one hash per part, of every observation, reward, termination
 and info, or of the simulator's state, measurement and commands. ``--missions`` instead flies the
 named shipped scenarios with their scripted policies as ``an-envs reproduce`` does
-(:func:`baselines.runner.fly`, ending 60 s after the mission's own end), and prints one hash per
+(:func:`baselines.reproduce.fly_for_report`, seed 0: plume missions to the policy's own
+Transition B, every run ending 60 s after its mission's end), and prints one hash per
 scenario of its whole trajectory and its metrics but the wall time. Run it before and after a
 change (the old tree on ``PYTHONPATH``): equal hashes mean the same trajectories, bit for bit.
 
@@ -92,9 +93,9 @@ def mission_hash(name: str, backend: str) -> tuple[int, str]:
     import json
 
     from an_envs.scenarios import load_scenario
-    from baselines.runner import fly
+    from baselines.reproduce import fly_for_report
 
-    metrics, traj = fly(load_scenario(name), hold_after_end=60.0, backend=backend)
+    metrics, traj = fly_for_report(load_scenario(name), backend=backend)
     metrics.pop("wall_time_s")
     h = hashlib.sha256()
     for key in sorted(traj):
