@@ -9,10 +9,10 @@ step (:func:`an_envs.bench._gym_make_step`), or with ``--api pettingzoo`` their 
 envs, one agent per drone (:func:`an_envs.bench._pettingzoo_step`). With ``--api mission`` a step
 is the scripted baseline's ``predict`` and the env's ``step``, on the shipped scenarios
 ``seek-static-1``, ``iso-map-B`` and ``plume-2`` as ``an-envs run`` flies them (a finished episode
-starts the next seed), which is what ``an-envs reproduce`` spends its time on. The driver asks the
-two workers
-for a block of ``--steps`` steps in turn, alternating which goes first, ``--rounds`` times per
-cluster, so that both trees see the same machine at nearly the same moment. It prints each tree's
+starts the next seed), which is what ``an-envs reproduce`` spends its time on; its worker uses
+only what older trees have too, so that any tree can be the old one. The driver asks the two
+workers for a block of ``--steps`` steps in turn, alternating which goes first, ``--rounds`` times
+per case, so that both trees see the same machine at nearly the same moment. It prints each tree's
 best block (microseconds per step) and the median over the rounds of the ratio of the two blocks of
 a round, old over new: on a shared machine whose speed drifts by 2x within a minute, that paired
 ratio is what holds (two copies of the same tree give 0.97x-1.03x). ``NEW_TREE`` defaults to this
