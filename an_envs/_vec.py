@@ -33,11 +33,13 @@ def mean(v: np.ndarray) -> np.ndarray:
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.cross(a, b)`` for 3-vectors on the last axis, with broadcasting."""
     a, b = np.asarray(a), np.asarray(b)
-    if a.shape == b.shape and a.size == 3 and a.dtype == b.dtype == np.float64:
-        # One pair (a single cluster's): in Python floats, a tenth of the ufuncs' call overhead,
-        # and the same IEEE products and differences.
+    if a.size == 3 and b.size == 3 and a.dtype == b.dtype == np.float64 and a.shape[-1] == 3:
+        # One pair (a single cluster's, or one against a fixed axis such as n_hat): in Python
+        # floats, a tenth of the ufuncs' call overhead, and the same IEEE products and
+        # differences. Two shapes of size 3 broadcast to the one with more axes.
         (a0, a1, a2), (b0, b1, b2) = a.reshape(3).tolist(), b.reshape(3).tolist()
-        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0]).reshape(a.shape)
+        shape = a.shape if a.ndim >= b.ndim else b.shape
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0]).reshape(shape)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0

@@ -67,7 +67,8 @@ class ScriptedPolicy:
                 f"observation must be one (O,) or a batch (N, O), got shape {obs.shape}"
             )
         single = obs.ndim == 1
-        obs = np.atleast_2d(obs)
+        if single:
+            obs = obs[None]
         starts = None if episode_start is None else np.asarray(episode_start, bool)
         if starts is not None and starts.size != obs.shape[0]:
             raise ValueError(

@@ -6,6 +6,8 @@ Each returns a *unit* direction (or normalised rates); the env scales actions by
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from an_envs._vec import columns, cross, norm
@@ -15,6 +17,13 @@ from an_envs.gradient import estimate_gradient  # noqa: F401  (eq 9, re-exported
 
 def unit(v: np.ndarray) -> np.ndarray:
     """``v / |v|`` along the last axis, 0 where ``v`` is 0."""
+    v = np.asarray(v)
+    if v.shape == (1, 3) and v.dtype == np.float64:
+        # One cluster's direction: the same norm and divisions in Python floats, without the
+        # five ufunc calls that cost more than their arithmetic on one 3-vector.
+        x, y, z = v[0].tolist()
+        n = math.sqrt(x * x + y * y + z * z)
+        return np.array([[x / n, y / n, z / n]]) if n > 0 else np.zeros((1, 3))
     n = norm(v)[..., None]
     return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
 

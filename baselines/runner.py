@@ -54,6 +54,8 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     tracker = None
     robot_space, robot_rates = [], []
     end_state = MISSION_END.get(scenario.task)
+    # As an int: NumPy compares its integers with an IntEnum member 50 times slower.
+    end_state = None if end_state is None else int(end_state)
     ended_at = None  # the sim time the mission reached its end state
     tic = time.perf_counter()
     terminated = truncated = False
@@ -73,10 +75,11 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         rec["action"].append(np.asarray(action, float).copy())
         rec["lengths"].append(np.asarray(info["true_cluster"])[engine.kin.length_index])
         machine = getattr(agent, "machine", None)
-        rec["state"].append(int(machine.state[0]) if machine is not None else 0)
+        state_now = int(machine.state[0]) if machine is not None else 0
+        rec["state"].append(state_now)
         if hold_after_end is not None and machine is not None and end_state is not None:
             now = rec["t"][-1]
-            if ended_at is None and machine.state[0] == end_state:
+            if ended_at is None and state_now == end_state:
                 ended_at = now
             truncated |= ended_at is not None and now - ended_at >= hold_after_end - 1e-9
         # The eq 9 estimate the observation carries, in field units per metre (a cached array:

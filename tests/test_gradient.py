@@ -61,8 +61,13 @@ def test_one_cluster_gets_the_bits_of_its_row_in_a_batch(kin):
                                       batch[b : b + 1])  # fmt: skip
         np.testing.assert_array_equal(estimate_gradient(pos[b], readings[b]), batch[b])
     a, c = rng.normal(size=(2, 5, 3)) * 1e3
-    for x, y in ((a[0], c[0]), (a[:1], c[:1]), (a, c), (a[:1], c)):
-        np.testing.assert_array_equal(cross(x, y), np.cross(x, y))
+    # One pair whatever the shapes (a cluster's vector against a fixed (3,) axis, as eqs 12-16
+    # take it), pairs, and a pair broadcast against a batch.
+    for x, y in ((a[0], c[0]), (a[:1], c[:1]), (a, c), (a[:1], c), (a[:1], c[0]), (a[0], c[:1]),
+                 (a[:1, None], c[0])):  # fmt: skip
+        expected = np.cross(x, y)
+        got = cross(x, y)
+        assert got.shape == expected.shape and got.tobytes() == expected.tobytes(), (x, y)
     # So does the norm of one 3-vector, from tiny to huge, against its row in a batch.
     v = rng.normal(size=(400, 3)) * 10.0 ** rng.uniform(-150, 150, (400, 1))
     rows = norm(v)
