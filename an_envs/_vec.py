@@ -1,4 +1,4 @@
-"""Norms, cross products, means and stacking on the last axis, for the per-step hot paths.
+"""Norms, dot and cross products, means and stacking on the last axis, for the per-step hot paths.
 
 ``np.linalg.norm``, ``np.cross`` and ``np.mean`` are general (any axis, any dimension, complex
 input), and on the small batches of a step their argument handling costs more than their
@@ -28,6 +28,22 @@ def norm(v: np.ndarray) -> np.ndarray:
 def mean(v: np.ndarray) -> np.ndarray:
     """Mean over the last axis: ``np.mean(v, axis=-1)``'s sum and division, without its wrapper."""
     return np.add.reduce(v, axis=-1) / v.shape[-1]
+
+
+def dot(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """``v @ axis``: the projections of 3-vectors ``v`` (..., 3) on one ``axis`` (3,).
+
+    The three products summed left to right for every row, as ``v @ axis`` does for one row. A
+    matmul of several rows goes through BLAS, whose kernels give some rows other bits than the
+    same row alone: with ``@``, a cluster in a batch of four could be judged on another slice
+    coordinate (eq 15) than alone.
+    """
+    v = np.asarray(v)
+    if v.shape == (1, 3) and v.dtype == np.float64:
+        x, y, z = v[0].tolist()
+        a, b, c = axis.tolist()
+        return np.array([x * a + y * b + z * c])
+    return np.add.reduce(v * axis, axis=-1)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import positive, real
-from ._vec import columns, norm
+from ._vec import columns, dot, norm
 
 LOCATE, MAP, DONE = 0, 1, 2
 PHASE_NAMES = ("locate_surface", "map_slices", "mapping_complete")
@@ -121,7 +121,7 @@ class MappingTracker:
         """
         p = self.params
         on_surface = np.abs(p.s_des - s_cluster) < p.s_threshold  # eq 17
-        proj = p_b @ self.n  # eq 15
+        proj = dot(p_b, self.n)  # eq 15
         # Each block below runs only if some cluster can take part in it: a cluster is in one
         # state at a time, and the surface is reached, a slice starts, a chord completes and a
         # revolution closes on few steps. A skipped block would have left every value as it was.
@@ -139,7 +139,7 @@ class MappingTracker:
             self.started |= start
         done_slice = np.zeros(self.batch, bool)
         if np.count_nonzero(self.started):
-            planar_pos = columns(proj.shape, p_b @ self.e1, p_b @ self.e2)
+            planar_pos = columns(proj.shape, dot(p_b, self.e1), dot(p_b, self.e2))
             if np.count_nonzero(start):
                 self.start_pos[start] = p_b[start]
                 self.turned[start] = 0.0
@@ -159,7 +159,7 @@ class MappingTracker:
         complete = np.zeros(self.batch, bool)
         if any_mapping:
             g_norm = norm(gradient)
-            cos_gamma = (gradient @ self.n) / np.maximum(g_norm, 1e-300)
+            cos_gamma = dot(gradient, self.n) / np.maximum(g_norm, 1e-300)
             aligned = (g_norm > 0) & (cos_gamma > self._cos_gamma)  # eq 22
             complete = mapping & aligned
             if np.count_nonzero(complete):

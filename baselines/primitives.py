@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from an_envs._vec import columns, cross, norm
+from an_envs._vec import columns, cross, dot, norm
 from an_envs.cluster.frames import frame_from_euler
 from an_envs.gradient import estimate_gradient  # noqa: F401  (eq 9, re-exported)
 
@@ -45,7 +45,7 @@ def mapping_direction(gradient, s_cluster, s_des, n_hat, n_des, p_b, d_orbit=1.0
     """Eqs 14-16: isosurface navigation plus ``K_n (n_des - P_B_proj) n_hat`` (eq 15)."""
     n = np.asarray(n_hat, float)
     tangent = unit(cross(gradient, n))
-    proj = p_b @ n
+    proj = dot(p_b, n)
     v = (d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
          + K_n * (n_des - proj)[..., None] * n)  # fmt: skip
     return unit(v)

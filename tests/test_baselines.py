@@ -35,19 +35,22 @@ def test_mapping_direction_pulls_toward_the_slice_plane():
 
 
 def test_one_clusters_directions_have_the_bits_of_its_row_in_a_batch():
-    # A single env's primitives run on Python floats where a batch runs ufuncs (unit, and the
-    # cross product with n_hat); a scripted flight must not depend on which one it took.
+    # A single env's primitives run on Python floats where a batch runs ufuncs (unit, the cross
+    # product with n_hat, eq 15's projection); a scripted flight must not depend on which.
     rng = np.random.default_rng(5)
     v = rng.normal(size=(300, 3)) * 10.0 ** rng.uniform(-150, 150, (300, 1))
     v[0], v[1], v[2] = 0.0, (0.0, 0.0, -0.0), (1e-300, 0.0, 0.0)
     g, s = rng.normal(size=(300, 3)), rng.normal(size=300) + 7.0
-    n_hat = np.array([0.0, 0.6, 0.8])
+    n_hat, n_des, p_b = np.array([0.0, 0.6, 0.8]), rng.normal(size=300), rng.normal(size=(300, 3))
     units, directions = P.unit(v), P.isosurface_direction(g, s, 7.0, n_hat)
+    slicing = P.mapping_direction(g, s, 7.0, n_hat, n_des, p_b)
     for i in range(len(v)):
         row = slice(i, i + 1)
         assert P.unit(v[row]).tobytes() == units[row].tobytes(), v[i]
         one = P.isosurface_direction(g[row], s[row], 7.0, n_hat)
         assert one.tobytes() == directions[row].tobytes(), g[i]
+        one = P.mapping_direction(g[row], s[row], 7.0, n_hat, n_des[row], p_b[row])
+        assert one.tobytes() == slicing[row].tobytes(), p_b[i]
     assert np.array_equal(P.unit(np.zeros((1, 3))), np.zeros((1, 3)))
 
 

@@ -1,5 +1,7 @@
 """Mission judges: isosurface-mapping transitions (eqs 17-22) and plume success (eqs 27, 36)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -104,6 +106,28 @@ def test_a_batch_tracks_each_cluster_as_a_tracker_of_its_own_would():
         assert getattr(batch, name).tobytes() == joined.tobytes(), name
     assert list(batch.phase) == [LOCATE, MAP, MAP, DONE, MAP]
     assert batch.slices[2] >= 2 and batch.slices[1] >= 1
+
+
+def test_a_tilted_slice_plane_gives_a_cluster_in_a_batch_its_own_coordinates():
+    # Eq 15's P_B_proj on a tilted n_hat, for 64 clusters: a matmul of many rows goes through
+    # BLAS, which gave some rows other bits than one row alone, and so another n_des.
+    params = dataclasses.replace(PARAMS, n_hat=(0.3, -0.5, 0.8))
+    B = 64
+    batch = MappingTracker(params, B)
+    alone = [MappingTracker(params, 1) for _ in range(B)]
+    rng = np.random.default_rng(9)
+    base = rng.normal(0.0, 300.0, (B, 3))
+    for _ in range(40):
+        p = base + rng.normal(0.0, 2.0, (B, 3))  # near the slice plane of its arrival
+        s = params.s_des + rng.normal(0.0, 0.01, B)
+        g = rng.normal(size=(B, 3))
+        batch.update(p, s, g)
+        for i, one in enumerate(alone):
+            one.update(p[i : i + 1], s[i : i + 1], g[i : i + 1])
+    for name in ("phase", "n_des", "started", "anchor"):
+        joined = np.concatenate([getattr(one, name) for one in alone])
+        assert getattr(batch, name).tobytes() == joined.tobytes(), name
+    assert np.all(batch.phase != LOCATE) and np.count_nonzero(batch.started)
 
 
 def test_bad_mapping_params():
