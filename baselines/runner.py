@@ -52,7 +52,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     # (on measured data) when it has one, else the env's judge (on ground truth). A policy
     # allocates its tracker on its first predict, so it is looked up after that.
     tracker = None
-    robot_space, robot_rates = [], []
+    yaw, vel, yaw_rate = [], [], []  # with true_pos: the true R and R_dot of every step
     end_state = MISSION_END.get(scenario.task)
     # As an int: NumPy compares its integers with an IntEnum member 50 times slower.
     end_state = None if end_state is None else int(end_state)
@@ -67,10 +67,11 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
             if tracker is None:
                 tracker = getattr(agent, "tracker", None)
         obs, _, terminated, truncated, info = env.step(action)
+        state, meas = engine.sim.state, engine.sim.measurement
         rec["t"].append(float(info["sim_time"]))
-        rec["true_pos"].append(engine.sim.state.pos[0].copy())
-        rec["meas_pos"].append(engine.sim.measurement.pos[0].copy())
-        rec["readings"].append(engine.sim.measurement.reading[0].copy())
+        rec["true_pos"].append(state.pos[0].copy())
+        rec["meas_pos"].append(meas.pos[0].copy())
+        rec["readings"].append(meas.reading[0].copy())
         rec["true_readings"].append(np.asarray(info["true_readings"]).copy())
         rec["action"].append(np.asarray(action, float).copy())
         rec["lengths"].append(np.asarray(info["true_cluster"])[engine.kin.length_index])
@@ -86,10 +87,11 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         # building every observation part for it cost as much as a tenth of the step).
         grad = engine.measured_gradient[0]
         rec["gradient"].append(grad * engine.reading_scale / engine.length_scale)
-        # The true R and R_dot; the cluster point's velocity is computed from them in one
-        # batched call after the flight, with the same bits as a call per step.
-        robot_space.append(engine.sim.state.robot_space[0])
-        robot_rates.append(engine.sim.state.robot_rates[0])
+        # The true R and R_dot, per drone; the cluster point's velocity is computed from them in
+        # one batched call after the flight, with the same bits as a call per step.
+        yaw.append(state.yaw[0].copy())
+        vel.append(state.vel[0].copy())
+        yaw_rate.append(state.yaw_rate[0].copy())
         rec["point"].append(engine.truth.point[0].copy())
         if tracker is not None:
             rec["n_des"].append(float(tracker.n_des[0]))
@@ -99,7 +101,10 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
             rec["n_des"].append(float(info.get("n_des", np.nan)))
             rec["slices"].append(float(info.get("slices_completed", 0.0)))
             rec["phase"].append(int(info["phase"]))
-    rec["velocity"] = engine.kin.point_velocity(np.array(robot_space), np.array(robot_rates))
+    steps = len(rec["t"])
+    R = np.concatenate([np.array(rec["true_pos"]), np.array(yaw)[..., None]], axis=-1)
+    R_dot = np.concatenate([np.array(vel), np.array(yaw_rate)[..., None]], axis=-1)
+    rec["velocity"] = engine.kin.point_velocity(R.reshape(steps, -1), R_dot.reshape(steps, -1))
     wall = time.perf_counter() - tic
     traj = {k: np.asarray(v) for k, v in rec.items()}
     metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)
