@@ -28,6 +28,9 @@ DEG60 = np.deg2rad(60.0)
 class ScriptedPolicy:
     """Base: batching, memory and the SB3 ``predict`` API. Subclasses define ``_act``."""
 
+    #: The observation parts ``_act`` reads (``ObservationLayout.DECODED``); None: all of them.
+    SENSES: tuple[str, ...] | None = None
+
     def __init__(self, layout: ObservationLayout, dt: float, action_dim: int) -> None:
         self.layout = layout
         self.dt = float(dt)
@@ -79,7 +82,7 @@ class ScriptedPolicy:
             self._resize(obs.shape[0])
         if starts is not None:
             self.reset(starts.reshape(self.batch))
-        sensed = self.layout.decode(obs)
+        sensed = self.layout.decode(obs, self.SENSES)
         actions = clip_unit(self._act(sensed)).astype(np.float32)
         self.steps += 1
         return (actions[0] if single else actions), state
@@ -96,6 +99,8 @@ class ScriptedPolicy:
 class ExtremaSeekingPolicy(ScriptedPolicy):
     """Eq 11 on the eq 9 gradient estimate: static and moving sources (Sec. IV)."""
 
+    SENSES = ("gradient",)
+
     def __init__(self, layout, dt, d_extrema: float = 1.0, **_) -> None:
         super().__init__(layout, dt, 3)
         self.d_extrema = sign("d_extrema", d_extrema)
@@ -106,6 +111,8 @@ class ExtremaSeekingPolicy(ScriptedPolicy):
 
 class IsosurfaceNavigationPolicy(ScriptedPolicy):
     """Eqs 12-13: reach the ``s_des`` isosurface, then orbit ``n_hat`` within it (Sec. V.A)."""
+
+    SENSES = ("readings", "gradient", "s_des", "n_hat")
 
     def __init__(self, layout, dt, d_orbit: float = 1.0, K_surf: float = 30.0, **_) -> None:
         super().__init__(layout, dt, 3)
@@ -135,6 +142,7 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
     carry it off (docs/paper-notes.md).
     """
 
+    SENSES = ("gradient", "position", "readings")
     TABLE = {
         (MappingState.LOCATE_SURFACE, "A: surface reached (eq 17)"): MappingState.MAP_SLICES,
         (MappingState.MAP_SLICES, "C: mapping complete (eq 22)"): MappingState.DONE,
@@ -225,6 +233,7 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     fire at all (C1 takes any prominence <= 0); the default ``"read"`` is the reading above.
     """
 
+    SENSES = ("readings", "attitude", "position")
     TABLE = {
         (PlumeState.LOCATE_PLUME, "A1: plume acquired (eqs 27, 29-31)"): PlumeState.FOLLOW_OUTWARD,
         (PlumeState.FOLLOW_OUTWARD, "C1: plume lost (eq 34)"): PlumeState.REACQUIRE,
@@ -335,6 +344,7 @@ class LawnmowerSearch(ScriptedPolicy):
     primitive then flies for the rest of the episode.
     """
 
+    SENSES = ("position", "gradient")
     TABLE = {(SearchState.SEARCH, "signal significant"): SearchState.PRIMITIVE}
 
     def __init__(self, inner: ScriptedPolicy, lane_length=500.0, lane_spacing=150.0,

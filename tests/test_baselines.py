@@ -54,6 +54,29 @@ def test_one_clusters_directions_have_the_bits_of_its_row_in_a_batch():
     assert np.array_equal(P.unit(np.zeros((1, 3))), np.zeros((1, 3)))
 
 
+@pytest.mark.parametrize("env_id", ["an_envs/SourceSeeking-v0", "an_envs/PlumeFollowing-v0"])
+def test_decode_gives_the_physical_quantities_of_the_named_parts(env_id):
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=1)
+    for _ in range(12):  # past the first 1 Hz sample after the reset
+        obs, *_ = env.step(env.action_space.sample() * 0.0)
+    engine = env.unwrapped.engine
+    layout = ObservationLayout(engine)
+    everything = layout.decode(obs)
+    assert tuple(everything) == ObservationLayout.DECODED
+    # float32 observations: the quantities to their precision
+    np.testing.assert_allclose(everything["position"], engine._measured_cluster[0, :3], rtol=1e-5)
+    np.testing.assert_allclose(everything["readings"], engine.sim.measurement.reading[0],
+                               rtol=1e-5, atol=1e-4)  # fmt: skip
+    assert everything["relative_positions"].shape == (engine.kin.n_robots, 3)
+    some = layout.decode(obs[None], ("readings", "n_hat"))
+    assert list(some) == ["readings", "n_hat"]
+    for name, value in some.items():
+        assert value.tobytes() == layout.decode(obs[None])[name].tobytes(), name
+    with pytest.raises(ValueError, match="'heading'"):
+        layout.decode(obs, ("readings", "heading"))
+
+
 def test_plume_differential_signs_follow_eq_23():
     s = np.zeros((1, 9))
     s[0, [1, 3]] = 5.0  # back robots 2, 4 read higher than front 3, 5: descend along +X_C

@@ -60,8 +60,8 @@ def observation_table(engine: TaskEngine) -> str:
 class ObservationLayout:
     """Where each part sits in the flat observation, and how to undo its normalisation.
 
-    ``decode(obs)`` turns flat observations ``(..., O)`` back into physical quantities, which is
-    all a scripted policy needs (it never touches the simulator):
+    ``decode(obs, parts=None)`` turns flat observations ``(..., O)`` back into physical
+    quantities, which is all a scripted policy needs (it never touches the simulator):
 
     ``position`` (m), ``attitude`` (rad), ``relative_positions`` (..., n, 3) m, ``readings``
     (field units), ``gradient`` (units/m), ``shape_error`` (normalised), ``s_des``, ``n_hat``,
@@ -80,23 +80,47 @@ class ObservationLayout:
         self.reading_scale = engine.reading_scale
         self.n_robots = engine.kin.n_robots
 
-    def decode(self, obs) -> dict[str, np.ndarray]:
-        """Physical quantities from flat observations ``(..., O)``."""
+    #: The names :meth:`decode` gives, in the order it gives them.
+    DECODED = ("position", "attitude", "relative_positions", "readings", "gradient",
+               "shape_error", "s_des", "n_hat", "previous_action")  # fmt: skip
+
+    def decode(self, obs, parts: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+        """Physical quantities from flat observations ``(..., O)``.
+
+        ``parts`` names the quantities wanted (all of :attr:`DECODED` if None): a policy that
+        reads three of them need not pay for the other six on every step.
+        """
         o = np.asarray(obs, dtype=float)
         if o.shape[-1] != self.size:
             raise ValueError(f"observation must end in size {self.size}, got shape {o.shape}")
-        part = {k: o[..., s] for k, s in self.slices.items()}
+        if parts is None:
+            parts = self.DECODED
+        else:
+            unknown = [name for name in parts if name not in self.DECODED]
+            if unknown:
+                raise ValueError(f"unknown observation part(s) {unknown}; known: "
+                                 f"{list(self.DECODED)}")  # fmt: skip
+        return {name: self._decode_part(o, name) for name in parts}
+
+    def _decode_part(self, o: np.ndarray, name: str) -> np.ndarray:
         L, S = self.length_scale, self.reading_scale
-        return {
-            "position": part["position"] * self.half + self.centre,
-            "attitude": part["attitude"] * np.pi,
-            "relative_positions": (part["relative_positions"] * L).reshape(
+        if name == "position":
+            return o[..., self.slices["position"]] * self.half + self.centre
+        if name == "attitude":
+            return o[..., self.slices["attitude"]] * np.pi
+        if name == "relative_positions":
+            return (o[..., self.slices["relative_positions"]] * L).reshape(
                 o.shape[:-1] + (self.n_robots, 3)
-            ),
-            "readings": part["readings"] * S,
-            "gradient": part["gradient"] * S / L,
-            "shape_error": part["shape_error"],
-            "s_des": part["mission"][..., 0] * S,
-            "n_hat": part["mission"][..., 1:4],
-            "previous_action": part["previous_action"],
-        }
+            )
+        if name == "readings":
+            return o[..., self.slices["readings"]] * S
+        if name == "gradient":
+            return o[..., self.slices["gradient"]] * S / L
+        if name == "shape_error":
+            return o[..., self.slices["shape_error"]]
+        if name == "s_des":
+            return o[..., self.slices["mission"].start] * S
+        if name == "n_hat":
+            mission = self.slices["mission"]
+            return o[..., mission.start + 1 : mission.start + 4]
+        return o[..., self.slices["previous_action"]]
