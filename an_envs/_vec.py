@@ -38,8 +38,8 @@ def dot(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
     same row alone: with ``@``, a cluster in a batch of four could be judged on another slice
     coordinate (eq 15) than alone.
     """
-    v = np.asarray(v)
-    if v.shape == (1, 3) and v.dtype == np.float64:
+    v, axis = np.asarray(v), np.asarray(axis)
+    if v.shape == (1, 3) and v.dtype == axis.dtype == np.float64:
         x, y, z = v[0].tolist()
         a, b, c = axis.tolist()
         return np.array([x * a + y * b + z * c])
@@ -49,7 +49,8 @@ def dot(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.cross(a, b)`` for 3-vectors on the last axis, with broadcasting."""
     a, b = np.asarray(a), np.asarray(b)
-    if a.size == 3 and b.size == 3 and a.dtype == b.dtype == np.float64 and a.shape[-1] == 3:
+    if (a.size == 3 and b.size == 3 and a.dtype == b.dtype == np.float64
+            and a.shape[-1] == b.shape[-1] == 3):  # fmt: skip
         # One pair (a single cluster's, or one against a fixed axis such as n_hat): in Python
         # floats, a tenth of the ufuncs' call overhead, and the same IEEE products and
         # differences. Two shapes of size 3 broadcast to the one with more axes.
