@@ -207,6 +207,46 @@ def test_batched_predict_keeps_per_env_memory_and_episode_start_clears_it():
     assert pol.machine.state[0] == MappingState.LOCATE_SURFACE
 
 
+@pytest.mark.parametrize("env_id, kwargs", [
+    ("an_envs/SourceSeeking-v0", {}),
+    ("an_envs/IsosurfaceNavigation-v0", {"n_hat": (0.6, 0.0, 0.8)}),
+    ("an_envs/IsosurfaceMapping-v0", {"n_hat": (0.3, -0.5, 0.8)}),
+    ("an_envs/PlumeFollowing-v0", {}),
+])  # fmt: skip
+def test_a_batch_of_envs_gets_the_actions_each_env_gets_alone(env_id, kwargs):
+    # evaluate_policy on a VecEnv of N envs must fly each as N single runs would: the same
+    # actions and memory, to the bit, from the same observations. The mapping tracker's n_des on
+    # a tilted n_hat caught eq 15's projection through BLAS, which gave rows of a batch other
+    # bits (the float32 actions hid them for a while).
+    env = gym.make(env_id, **kwargs)
+    mission = env.reset(seed=0)[0][None]  # s_des and n_hat, normalised as the env gives them
+    layout = ObservationLayout(env.unwrapped.engine)
+    joint = baselines.for_env(env)
+    alone = [baselines.for_env(env) for _ in range(6)]
+    rng = np.random.default_rng(11)
+    s_des = env.unwrapped.engine.task.s_des
+    for _ in range(120):
+        obs = rng.uniform(-0.5, 0.5, (6, layout.size)).astype(np.float32)
+        obs[:, layout.slices["mission"]] = mission[:, layout.slices["mission"]]
+        # Readings that make the missions change state: about the surface, or a plume
+        # straddled (robot 1 above the ring) with small differentials.
+        if s_des:
+            readings = s_des + rng.normal(0.0, 0.2, (6, 1))
+        else:
+            readings = 10.0 + rng.normal(0.0, 0.5, (6, layout.n_robots))
+            readings[:, 0] += rng.choice([0.0, 30.0], 6)
+        obs[:, layout.slices["readings"]] = readings / layout.reading_scale
+        actions, _ = joint.predict(obs)
+        for i, policy in enumerate(alone):
+            action, _ = policy.predict(obs[i])
+            assert action.tobytes() == actions[i].tobytes(), i
+            if hasattr(policy, "tracker"):  # float64 memory: bits the float32 actions can hide
+                assert policy.tracker.n_des.tobytes() == joint.tracker.n_des[i : i + 1].tobytes()
+    machine = getattr(joint, "machine", None)
+    if machine is not None:  # the missions changed state on the way
+        assert np.count_nonzero(machine.state != int(machine.initial))
+
+
 def test_policies_act_only_on_observations():
     env = gym.make("an_envs/SourceSeeking-v0")
     pol = baselines.for_env(env)
