@@ -75,6 +75,8 @@ def test_decode_gives_the_physical_quantities_of_the_named_parts(env_id):
         assert value.tobytes() == layout.decode(obs[None])[name].tobytes(), name
     with pytest.raises(ValueError, match="'heading'"):
         layout.decode(obs, ("readings", "heading"))
+    with pytest.raises(KeyError, match="'gradient' was not decoded.*SENSES"):
+        some["gradient"]  # a policy subclass reading a part its SENSES leaves out
 
 
 def test_plume_differential_signs_follow_eq_23():

@@ -57,6 +57,18 @@ def observation_table(engine: TaskEngine) -> str:
     return "\n".join(rows)
 
 
+class DecodedParts(dict):
+    """:meth:`ObservationLayout.decode`'s result: a dict whose missing part names its cause."""
+
+    def __missing__(self, name):
+        if name in ObservationLayout.DECODED:
+            raise KeyError(f"observation part {name!r} was not decoded (decoded: {list(self)}); "
+                           "a scripted policy decodes only the parts in its SENSES")  # fmt: skip
+        raise KeyError(
+            f"unknown observation part {name!r}; known: {list(ObservationLayout.DECODED)}"
+        )
+
+
 class ObservationLayout:
     """Where each part sits in the flat observation, and how to undo its normalisation.
 
@@ -84,7 +96,7 @@ class ObservationLayout:
     DECODED = ("position", "attitude", "relative_positions", "readings", "gradient",
                "shape_error", "s_des", "n_hat", "previous_action")  # fmt: skip
 
-    def decode(self, obs, parts: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    def decode(self, obs, parts: tuple[str, ...] | None = None) -> DecodedParts:
         """Physical quantities from flat observations ``(..., O)``.
 
         ``parts`` names the quantities wanted (all of :attr:`DECODED` if None): a policy that
@@ -100,7 +112,7 @@ class ObservationLayout:
             if unknown:
                 raise ValueError(f"unknown observation part(s) {unknown}; known: "
                                  f"{list(self.DECODED)}")  # fmt: skip
-        return {name: self._decode_part(o, name) for name in parts}
+        return DecodedParts((name, self._decode_part(o, name)) for name in parts)
 
     def _decode_part(self, o: np.ndarray, name: str) -> np.ndarray:
         L, S = self.length_scale, self.reading_scale
