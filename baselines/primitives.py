@@ -61,11 +61,30 @@ def position_hold(hold: np.ndarray, position: np.ndarray, gain: float, speed: fl
     return gain * (hold - position) / speed
 
 
+def _ring(s: np.ndarray) -> tuple[list, bool]:
+    """Robots 2-9's readings: Python floats for one cluster ``(1, 9)``, else column views.
+
+    The plume primitives below are each one expression, which runs on either: at one cluster the
+    floats give the arrays' bits without a ufunc call per operation.
+    """
+    if s.shape[0] == 1 and s.ndim == 2 and s.dtype == np.float64:
+        return s[0, 1:9].tolist(), True
+    return [s[..., i] for i in range(1, 9)], False
+
+
+def _sign(x):
+    """``np.sign``, a float for a float (0.0 at either zero, NaN at NaN, as ``np.sign``)."""
+    if isinstance(x, float):
+        return x if x != x else float((x > 0.0) - (x < 0.0))
+    return np.sign(x)
+
+
 def plume_differentials(s: np.ndarray) -> np.ndarray:
     """Eq 29's differentials in the cluster frame: front-back, +Y minus -Y, +Z minus -Z."""
-    s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
-    return columns(s2.shape, (s3 + s5) / 2 - (s2 + s4) / 2, (s2 + s3) / 2 - (s4 + s5) / 2,
-                   (s8 + s9) / 2 - (s6 + s7) / 2)  # fmt: skip
+    (s2, s3, s4, s5, s6, s7, s8, s9), one = _ring(s)
+    parts = ((s3 + s5) / 2 - (s2 + s4) / 2, (s2 + s3) / 2 - (s4 + s5) / 2,
+             (s8 + s9) / 2 - (s6 + s7) / 2)  # fmt: skip
+    return np.array([parts]) if one else columns(s2.shape, *parts)
 
 
 def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
@@ -73,9 +92,14 @@ def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
 
     ``ascend`` marks States 1 and 3 (locate, reacquire), which climb along ``X_C``.
     """
-    s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
-    d = columns(s2.shape, np.sign((s2 - s3) + (s4 - s5)), np.sign((s2 - s4) + (s3 - s5)),
-                np.sign((s8 - s6) + (s9 - s7)))  # fmt: skip
+    (s2, s3, s4, s5, s6, s7, s8, s9), one = _ring(s)
+    parts = [_sign((s2 - s3) + (s4 - s5)), _sign((s2 - s4) + (s3 - s5)),
+             _sign((s8 - s6) + (s9 - s7))]  # fmt: skip
+    if one:
+        if ascend[0]:
+            parts[0] = -parts[0]
+        return np.array([parts])
+    d = columns(s2.shape, *parts)
     d[..., 0] = np.where(ascend, -d[..., 0], d[..., 0])
     return d
 
@@ -83,9 +107,11 @@ def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
 ROTATION_LAWS = ("paper", "normalised")
 
 
-def _relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(a - b) / (a + b)``, 0 where both read nothing."""
+def _relative(a, b):
+    """``(a - b) / (a + b)``, 0 where both read nothing; on numbers or arrays."""
     total = a + b
+    if isinstance(total, float):
+        return (a - b) / total if total > 0 else 0.0
     return np.where(total > 0, (a - b) / np.where(total > 0, total, 1.0), 0.0)
 
 
@@ -98,7 +124,7 @@ def plume_rotation(s: np.ndarray, law: str = "paper") -> np.ndarray:
     ``law="normalised"`` compares each difference relative to its pair's sum, which cancels the
     fall in strength along the plume.
     """
-    s2, s3, s4, s5, s6, s7, s8, s9 = (s[..., i] for i in range(1, 9))
+    (s2, s3, s4, s5, s6, s7, s8, s9), one = _ring(s)
     if law == "paper":
         pitch, yaw = (s7 - s9) - (s6 - s8), (s3 - s5) - (s2 - s4)
     elif law == "normalised":
@@ -106,12 +132,16 @@ def plume_rotation(s: np.ndarray, law: str = "paper") -> np.ndarray:
         yaw = _relative(s3, s5) - _relative(s2, s4)
     else:
         raise ValueError(f"rotation law must be one of {ROTATION_LAWS}, got {law!r}")
-    d = columns(s2.shape, 0.0, np.sign(pitch), np.sign(yaw))
-    return unit(d)
+    parts = (0.0, _sign(pitch), _sign(yaw))
+    return unit(np.array([parts]) if one else columns(s2.shape, *parts))
 
 
 def cluster_axes(attitude: np.ndarray) -> np.ndarray:
     """The cluster axes ``(X_C, Y_C, Z_C)`` in the global frame as rows, ``(..., 3, 3)`` (B20)."""
+    if attitude.shape == (1, 3) and attitude.dtype == np.float64:
+        # One cluster: B20 on NumPy scalars, the same sines, cosines and IEEE products as the
+        # arrays, without twenty array operations and nine element writes.
+        return np.array(frame_from_euler(*attitude[0].tolist()))[None]
     frame = frame_from_euler(attitude[..., 0], attitude[..., 1], attitude[..., 2])
     axes = np.empty(attitude.shape[:-1] + (3, 3))
     for i, axis in enumerate(frame):
@@ -126,4 +156,9 @@ def to_global(v_cluster: np.ndarray, attitude: np.ndarray, axes: np.ndarray | No
     ``axes`` (:func:`cluster_axes` of ``attitude``) may be given when several vectors share it.
     """
     axes = cluster_axes(attitude) if axes is None else axes
+    if v_cluster.shape == (1, 3) and axes.shape == (1, 3, 3) and v_cluster.dtype == np.float64:
+        # One cluster: einsum's own sum, 0 + v0 a0j + v1 a1j + v2 a2j, in Python floats (the
+        # leading 0 is einsum's accumulator: it turns a sum of -0.0 into 0.0).
+        (v0, v1, v2), (a0, a1, a2) = v_cluster[0].tolist(), axes[0].tolist()
+        return np.array([[0.0 + v0 * a0[j] + v1 * a1[j] + v2 * a2[j] for j in range(3)]])
     return np.einsum("...i,...ij->...j", v_cluster, axes)

@@ -79,6 +79,43 @@ def test_decode_gives_the_physical_quantities_of_the_named_parts(env_id):
         some["gradient"]  # a policy subclass reading a part its SENSES leaves out
 
 
+def test_one_clusters_plume_primitives_have_the_bits_of_its_row_in_a_batch():
+    # At one cluster the plume primitives (eqs 23-31) and the B20 rotation run on Python floats
+    # or NumPy scalars; whole readings make ties, so the signs of eqs 23 and 24 meet zero too.
+    rng = np.random.default_rng(8)
+    B = 400
+    s = rng.integers(0, 4, (B, 9)).astype(float) * rng.choice([1.0, 0.37], (B, 1))
+    s[0] = 0.0  # nothing read: eq 24's normalised differences meet 0 / 0
+    s[1, 3] = np.nan  # a bad reading propagates as it does in a batch
+    s[4, 1:5] = -0.0, 0.0, -0.0, 0.0  # eq 23's first sum is -0.0, whose sign is 0.0
+    att = rng.uniform(-3.2, 3.2, (B, 3))
+    att[2] = (0.0, -0.0, 0.0)
+    ascend = rng.random(B) < 0.5
+    v = rng.normal(size=(B, 3))
+    att[3], v[3] = 0.0, -0.0  # einsum's sum of -0.0 products is 0.0
+    axes = P.cluster_axes(att)
+    batch = {
+        "differentials": P.plume_differentials(s),
+        "translation": P.plume_translation(s, ascend),
+        "rotation paper": P.plume_rotation(s, "paper"),
+        "rotation normalised": P.plume_rotation(s, "normalised"),
+        "axes": axes,
+        "to_global": P.to_global(v, att, axes),
+    }
+    for i in range(B):
+        r = slice(i, i + 1)
+        one = {
+            "differentials": P.plume_differentials(s[r]),
+            "translation": P.plume_translation(s[r], ascend[r]),
+            "rotation paper": P.plume_rotation(s[r], "paper"),
+            "rotation normalised": P.plume_rotation(s[r], "normalised"),
+            "axes": P.cluster_axes(att[r]),
+            "to_global": P.to_global(v[r], att[r]),
+        }
+        for name, value in one.items():
+            assert value.tobytes() == batch[name][r].tobytes(), (name, i)
+
+
 def test_plume_differential_signs_follow_eq_23():
     s = np.zeros((1, 9))
     s[0, [1, 3]] = 5.0  # back robots 2, 4 read higher than front 3, 5: descend along +X_C
