@@ -96,7 +96,7 @@ def plume_translation(s: np.ndarray, ascend: np.ndarray) -> np.ndarray:
     parts = [_sign((s2 - s3) + (s4 - s5)), _sign((s2 - s4) + (s3 - s5)),
              _sign((s8 - s6) + (s9 - s7))]  # fmt: skip
     if one:
-        if ascend[0]:
+        if np.reshape(ascend, -1)[0]:  # (1,) from a policy, or one bool
             parts[0] = -parts[0]
         return np.array([parts])
     d = columns(s2.shape, *parts)

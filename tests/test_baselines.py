@@ -121,6 +121,7 @@ def test_plume_differential_signs_follow_eq_23():
     s[0, [1, 3]] = 5.0  # back robots 2, 4 read higher than front 3, 5: descend along +X_C
     np.testing.assert_array_equal(P.plume_translation(s, np.array([False]))[0, 0], 1.0)
     np.testing.assert_array_equal(P.plume_translation(s, np.array([True]))[0, 0], -1.0)
+    np.testing.assert_array_equal(P.plume_translation(s, True)[0, 0], -1.0)  # one bool, as np.where
     s = np.zeros((1, 9))
     s[0, [1, 2]] = 5.0  # +Y_C robots 2, 3 higher
     assert P.plume_translation(s, np.array([False]))[0, 1] == 1.0
