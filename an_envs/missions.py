@@ -178,12 +178,13 @@ class MappingTracker:
         moving = self.started & (length >= self.params.min_chord)
         if not np.count_nonzero(moving):
             return
-        unit = chord / np.maximum(length, 1e-12)[:, None]
-        cross = self.prev_dir[:, 0] * unit[:, 1] - self.prev_dir[:, 1] * unit[:, 0]
-        dot = np.add.reduce(self.prev_dir * unit, axis=-1)
-        turn = np.where(moving & self.has_dir, np.arctan2(cross, dot), 0.0)
+        direction = chord / np.maximum(length, 1e-12)[:, None]
+        # sine and cosine of the turn from the previous chord's direction to this one's
+        sin_turn = self.prev_dir[:, 0] * direction[:, 1] - self.prev_dir[:, 1] * direction[:, 0]
+        cos_turn = np.add.reduce(self.prev_dir * direction, axis=-1)
+        turn = np.where(moving & self.has_dir, np.arctan2(sin_turn, cos_turn), 0.0)
         self.turned = self.turned + turn
-        self.prev_dir = np.where(moving[:, None], unit, self.prev_dir)
+        self.prev_dir = np.where(moving[:, None], direction, self.prev_dir)
         self.anchor = np.where(moving[:, None], planar_pos, self.anchor)
         self.has_dir |= moving
 
