@@ -8,6 +8,7 @@ clears it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from enum import IntEnum
 
 import numpy as np
@@ -60,18 +61,12 @@ class ScriptedPolicy:
     # SB3 API ----------------------------------------------------------------------------------
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """Actions for one observation (O,) or a batch (N, O); returns ``(actions, state)``."""
-        try:
-            obs = np.asarray(observation, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"observation must be numbers, got {observation!r}") from exc
-        if obs.ndim not in (1, 2):
-            raise ValueError(
-                f"observation must be one (O,) or a batch (N, O), got shape {obs.shape}"
-            )
-        single = obs.ndim == 1
-        if single:
-            obs = obs[None]
+        """Actions for one observation (O,) or a batch (N, O); returns ``(actions, state)``.
+
+        An ``obs_mode="dict"`` observation (a mapping of the parts, each ``(k,)`` or ``(N, k)``)
+        gets the actions of the flat one with the same numbers.
+        """
+        obs, single = self._as_batch(observation)
         starts = None if episode_start is None else np.asarray(episode_start, bool)
         if starts is not None and starts.size != obs.shape[0]:
             raise ValueError(
@@ -86,6 +81,21 @@ class ScriptedPolicy:
         actions = clip_unit(self._act(sensed)).astype(np.float32)
         self.steps += 1
         return (actions[0] if single else actions), state
+
+    def _as_batch(self, observation) -> tuple[np.ndarray, bool]:
+        """``(observations (N, O) as float64, whether one observation was given)``."""
+        if isinstance(observation, Mapping):
+            obs = self.layout.flatten(observation)
+        else:
+            try:
+                obs = np.asarray(observation, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"observation must be numbers, got {observation!r}") from exc
+        if obs.ndim not in (1, 2):
+            raise ValueError(
+                f"observation must be one (O,) or a batch (N, O), got shape {obs.shape}"
+            )
+        return (obs[None], True) if obs.ndim == 1 else (obs, False)
 
     @property
     def time(self) -> np.ndarray:
@@ -378,12 +388,12 @@ class LawnmowerSearch(ScriptedPolicy):
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """As :meth:`ScriptedPolicy.predict`; the wrapped primitive runs every step too."""
-        obs = np.atleast_2d(np.asarray(observation, dtype=float))
+        obs, single = self._as_batch(observation)
         if obs.shape[0] != self.inner.batch:
             self.inner._resize(obs.shape[0])
-        inner_action, _ = self.inner.predict(obs, episode_start=episode_start)
-        self._inner_action = np.atleast_2d(inner_action)
-        return super().predict(observation, state, episode_start, deterministic)
+        self._inner_action, _ = self.inner.predict(obs, episode_start=episode_start)
+        actions, state = super().predict(obs, state, episode_start, deterministic)
+        return (actions[0] if single else actions), state
 
     def _act(self, sensed):
         pos = sensed["position"][:, :2]

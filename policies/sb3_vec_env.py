@@ -88,8 +88,11 @@ class ClusterSB3VecEnv(VecEnv):
         self._actions = None
         dones = terminated | truncated
         infos = self._split(info.get("final_info", info) if dones.any() else info)
+        final = info.get("final_obs")
         for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = info["final_obs"][i]
+            infos[i]["terminal_observation"] = (
+                {k: v[i] for k, v in final.items()} if isinstance(final, dict) else final[i]
+            )  # an obs_mode="dict" env's last observation is a dict of (N, k) parts
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return obs, reward.astype(np.float32), dones, infos
 

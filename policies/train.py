@@ -189,6 +189,13 @@ def train(
         )
     if max_episode_steps is not None:
         count("max_episode_steps", max_episode_steps)
+    if (env_kwargs or {}).get("obs_mode", "flat") != "flat":
+        # The learned policies' normalisation, checkpoints and evaluation are the flat vector's;
+        # the dict mode's parts are the same numbers (ObservationLayout.flatten).
+        raise ValueError(
+            f"train learns on the flat observation; got env_kwargs obs_mode="
+            f"{env_kwargs['obs_mode']!r} (drop it, or pass 'flat')"
+        )
     _check_hyper(algo, hyper)
     cls = _algo_class(algo)
     parent = _parent_config(init_from, task, algo, per_drone) if init_from is not None else None

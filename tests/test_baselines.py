@@ -483,6 +483,59 @@ def test_predict_rejects_bad_observations_and_keeps_its_memory():
     np.testing.assert_array_equal(pol.machine.state, before[2])
 
 
+@pytest.mark.parametrize("env_id, search", [
+    ("an_envs/SourceSeeking-v0", True),
+    ("an_envs/IsosurfaceNavigation-v0", False),
+    ("an_envs/IsosurfaceMapping-v0", False),
+    ("an_envs/PlumeFollowing-v0", False),
+])  # fmt: skip
+def test_a_dict_observation_env_is_flown_as_the_flat_one(env_id, search):
+    # obs_mode="dict" gives the flat vector's numbers part by part: a scripted baseline must
+    # fly that env as it flies the flat one, to the bit, alone and in a vector env.
+    flat, parts = gym.make(env_id), gym.make(env_id, obs_mode="dict")
+    pilots = [baselines.for_env(flat, search=search), baselines.for_env(parts, search=search)]
+    obs = [flat.reset(seed=4)[0], parts.reset(seed=4)[0]]
+    layout = pilots[1].layout
+    for _ in range(250):
+        assert layout.flatten(obs[1]).tobytes() == obs[0].astype(float).tobytes()
+        a, b = (pilot.predict(o)[0] for pilot, o in zip(pilots, obs))
+        assert a.tobytes() == b.tobytes()
+        obs = [flat.step(a)[0], parts.step(b)[0]]
+    np.testing.assert_array_equal(flat.unwrapped.engine.truth.cluster,
+                                  parts.unwrapped.engine.truth.cluster)  # fmt: skip
+    vectors = [gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point", **kw)
+               for kw in ({}, {"obs_mode": "dict"})]  # fmt: skip
+    obs = [v.reset(seed=2)[0] for v in vectors]
+    pilots = [baselines.for_env(v, search=search) for v in vectors]
+    for _ in range(50):
+        a, b = (pilot.predict(o)[0] for pilot, o in zip(pilots, obs))
+        assert a.shape == (3, flat.action_space.shape[0]) and a.tobytes() == b.tobytes()
+        obs = [v.step(act)[0] for v, act in zip(vectors, (a, b))]
+
+
+def test_a_dict_observation_with_a_bad_part_is_rejected_by_name():
+    env = gym.make("an_envs/SourceSeeking-v0", obs_mode="dict")
+    obs, _ = env.reset(seed=0)
+    pol = baselines.for_env(env)
+    pol.predict(obs)
+    steps = pol.steps.copy()
+    missing = {k: v for k, v in obs.items() if k != "gradient"}
+    for bad, match in [
+        (missing, r"missing \['gradient'\], unknown \[\]"),
+        ({**obs, "wind": np.zeros(3)}, r"missing \[\], unknown \['wind'\]"),
+        ({**obs, "readings": obs["readings"][:3]}, "part 'readings' must end in size 4"),
+        ({**obs, "mission": np.zeros((2, 4))}, "part 'mission' has shape \\(2, 4\\)"),
+        ({**obs, "position": "up"}, "part 'position' must be numbers"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            pol.predict(bad)
+    np.testing.assert_array_equal(pol.steps, steps)
+    layout = ObservationLayout(env.unwrapped.engine)
+    np.testing.assert_array_equal(layout.decode(obs)["gradient"],
+                                  obs["gradient"].astype(float) * layout.reading_scale
+                                  / layout.length_scale)  # fmt: skip
+
+
 def test_for_env_rejects_an_unknown_policy_option():
     with pytest.raises(ValueError, match="for_env needs an an_envs env"):
         baselines.for_env(gym.make("CartPole-v1"))  # was an AttributeError on .engine

@@ -195,3 +195,10 @@ def test_each_drone_observes_itself_then_the_others_in_order(shared_gradient):
         want = np.clip(want, -OBS_BOUND, OBS_BOUND).astype(np.float32)
         np.testing.assert_array_equal(obs[agent], want)
         assert env.observation_space(agent).contains(obs[agent])
+
+
+@pytest.mark.parametrize("option, value", [("action_mode", "cluster"), ("obs_mode", "dict")])
+def test_the_cluster_envs_observation_and_action_modes_are_refused_by_name(option, value):
+    # Each drone acts and observes on its own here: a cluster-level mode would be ignored.
+    with pytest.raises(TypeError, match=f"{option} does not apply"):
+        source_seeking_v0.parallel_env(**{option: value})

@@ -14,6 +14,7 @@ from stable_baselines3.common.logger import Logger  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
 from an_envs.cli import main  # noqa: E402
+from an_envs.envs.spaces import ObservationLayout  # noqa: E402
 from policies import ClusterSB3VecEnv  # noqa: E402
 from policies.evaluate import evaluate  # noqa: E402
 from policies.heldout import HELDOUT_SEED, heldout_episodes  # noqa: E402
@@ -54,6 +55,30 @@ def test_adapter_terminal_observation_and_time_limit():
         assert infos[i]["TimeLimit.truncated"] is True
     assert not np.array_equal(obs, ref_obs)  # already reset: a first observation
     assert venv.venv.unwrapped.engine.steps.tolist() == [0, 0]
+
+
+def test_adapter_gives_a_dict_envs_terminal_observation_as_its_parts():
+    # With obs_mode="dict" the final observations are a dict of (N, k) parts: each env's
+    # terminal observation is its own row of every part, the flat env's numbers part by part.
+    flat, parts = (ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=4, **kw)
+                   for kw in ({}, {"obs_mode": "dict"}))  # fmt: skip
+    for venv in (flat, parts):
+        venv.seed(5)
+        venv.reset()
+    action = np.full((2,) + flat.action_space.shape, 0.5, np.float32)
+    for _ in range(4):
+        _, _, flat_dones, flat_infos = flat.step(action)
+        obs, _, dones, infos = parts.step(action)
+    assert dones.all() and flat_dones.all()
+    layout = ObservationLayout(parts.venv.unwrapped.engine)
+    for i in range(2):
+        last = infos[i]["terminal_observation"]
+        assert parts.observation_space.contains(last)
+        np.testing.assert_array_equal(layout.flatten(last),
+                                      flat_infos[i]["terminal_observation"])  # fmt: skip
+        assert infos[i]["TimeLimit.truncated"] is True
+    last = {k: np.stack([infos[i]["terminal_observation"][k] for i in range(2)]) for k in obs}
+    assert not np.array_equal(layout.flatten(obs), layout.flatten(last))  # already reset
 
 
 def test_adapter_termination_is_not_a_time_limit():
@@ -206,6 +231,9 @@ def test_training_rejects_bad_arguments(tmp_path):
         train("SourceSeeking", algo="sac", per_drone=True, out=tmp_path)
     with pytest.raises(ValueError, match="held-out"):
         train("SourceSeeking", seed=HELDOUT_SEED, out=tmp_path)
+    with pytest.raises(ValueError, match="obs_mode='dict'"):
+        train("SourceSeeking", env_kwargs={"obs_mode": "dict"}, out=tmp_path / "dict")
+    assert not (tmp_path / "dict").exists()
 
 
 def test_heldout_set_is_fixed_and_disjoint_from_training():

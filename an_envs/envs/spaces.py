@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 from gymnasium import spaces
 
@@ -72,8 +74,9 @@ class DecodedParts(dict):
 class ObservationLayout:
     """Where each part sits in the flat observation, and how to undo its normalisation.
 
-    ``decode(obs, parts=None)`` turns flat observations ``(..., O)`` back into physical
-    quantities, which is all a scripted policy needs (it never touches the simulator):
+    ``decode(obs, parts=None)`` turns observations back into physical quantities, which is all
+    a scripted policy needs (it never touches the simulator). It takes flat observations
+    ``(..., O)`` or ``obs_mode="dict"`` ones (a mapping of the parts, each ``(..., k)``):
 
     ``position`` (m), ``attitude`` (rad), ``relative_positions`` (..., n, 3) m, ``readings``
     (field units), ``gradient`` (units/m), ``shape_error`` (normalised), ``s_des``, ``n_hat``,
@@ -96,13 +99,46 @@ class ObservationLayout:
     DECODED = ("position", "attitude", "relative_positions", "readings", "gradient",
                "shape_error", "s_des", "n_hat", "previous_action")  # fmt: skip
 
+    def flatten(self, obs: Mapping) -> np.ndarray:
+        """The flat observations ``(..., O)`` of ``obs_mode="dict"`` ones, as float64.
+
+        The parts are joined in the flat layout's order, so a dict observation gives the
+        numbers of the flat one. ``ValueError`` names a missing, unknown or misshapen part.
+        """
+        names = list(self.slices)
+        missing = [name for name in names if name not in obs]
+        unknown = [name for name in obs if name not in self.slices]
+        if missing or unknown:
+            raise ValueError(f"a dict observation has the parts {names}; missing {missing}, "
+                             f"unknown {unknown}")  # fmt: skip
+        parts = []
+        for name in names:
+            try:
+                part = np.asarray(obs[name], dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(
+                    f"observation part {name!r} must be numbers, got {obs[name]!r}"
+                ) from exc
+            size = self.slices[name].stop - self.slices[name].start
+            if part.ndim == 0 or part.shape[-1] != size:
+                raise ValueError(
+                    f"observation part {name!r} must end in size {size}, got shape {part.shape}"
+                )
+            if parts and part.shape[:-1] != parts[0].shape[:-1]:
+                raise ValueError(
+                    f"observation part {name!r} has shape {part.shape}, but {names[0]!r} has "
+                    f"{parts[0].shape}: the parts must share their leading (batch) shape"
+                )
+            parts.append(part)
+        return np.concatenate(parts, axis=-1)
+
     def decode(self, obs, parts: tuple[str, ...] | None = None) -> DecodedParts:
-        """Physical quantities from flat observations ``(..., O)``.
+        """Physical quantities from flat observations ``(..., O)`` or dict ones.
 
         ``parts`` names the quantities wanted (all of :attr:`DECODED` if None): a policy that
         reads three of them need not pay for the other six on every step.
         """
-        o = np.asarray(obs, dtype=float)
+        o = self.flatten(obs) if isinstance(obs, Mapping) else np.asarray(obs, dtype=float)
         if o.shape[-1] != self.size:
             raise ValueError(f"observation must end in size {self.size}, got shape {o.shape}")
         if parts is None:

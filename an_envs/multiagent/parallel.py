@@ -74,6 +74,11 @@ class ClusterParallelEnv(ParallelEnv):
             raise TypeError(
                 "the PettingZoo envs take per-drone actions; action_mode does not apply"
             )
+        if "obs_mode" in kwargs:
+            raise TypeError(
+                "the PettingZoo envs give each drone its own flat observation; obs_mode does "
+                "not apply"
+            )
         self.engine = TaskEngine(task, 1, action_mode="robot", **kwargs)
         self.max_cycles = MAX_EPISODE_STEPS[task] if max_cycles is None else int(max_cycles)
         n = self.engine.kin.n_robots
