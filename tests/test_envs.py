@@ -346,3 +346,40 @@ def test_docstring_task_defaults_are_the_task_defaults(env_id):
                 np.testing.assert_allclose(documented, default, err_msg=name)
             checked += 1
     assert checked == len(params) - len(shared)  # and every task argument is documented
+
+
+def test_the_native_vector_env_starts_each_cluster_where_told():
+    # One start row per cluster: each cluster flies as a single env started there would, and
+    # every autoreset brings it back to its own start.
+    starts = np.array([[0.0, 0.0, 300.0, 0.0], [-150.0, 80.0, 250.0, 1.0],
+                       [90.0, -60.0, 400.0, -2.5]])  # fmt: skip
+    vec = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3, max_episode_steps=30,
+                       vectorization_mode="vector_entry_point", **QUIET)  # fmt: skip
+    vec.reset(seed=0, options={"start": starts})
+    engine = vec.unwrapped.engine
+    np.testing.assert_allclose(engine.truth.cluster[:, [0, 1, 2, 5]], starts, atol=1e-9)
+    alone = [gym.make("an_envs/SourceSeeking-v0", start=row, **QUIET) for row in starts]
+    for env in alone:
+        env.reset(seed=0)
+    actions = np.random.default_rng(3).uniform(-1, 1, (29, 3, 3)).astype(np.float32)
+    for a in actions:
+        vec.step(a)
+        for i, env in enumerate(alone):
+            env.step(a[i])
+    for i, env in enumerate(alone):
+        own = env.unwrapped.engine.truth.cluster[0]
+        assert engine.truth.cluster[i].tobytes() == own.tobytes(), i
+    fixed = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3, max_episode_steps=2,
+                         start=starts[:, :3], vectorization_mode="vector_entry_point",
+                         **QUIET)  # fmt: skip
+    fixed.reset(seed=1)
+    for _ in range(3):  # the third step resets every cluster (next-step autoreset)
+        fixed.step(np.full((3, 3), 0.8, np.float32))
+    np.testing.assert_allclose(fixed.unwrapped.engine.truth.cluster[:, :3], starts[:, :3],
+                               atol=1e-9)  # fmt: skip
+    with pytest.raises(ValueError, match=r"one such row per cluster \(3, k\), got shape \(2, 3\)"):
+        vec.reset(options={"start": starts[:2, :3]})
+    degenerate = np.tile(engine.nominal, (3, 1))
+    degenerate[1, 6:] = 0.0
+    with pytest.raises(ValueError, match=r"start\[1\]: .*must be positive"):
+        vec.reset(options={"start": degenerate})

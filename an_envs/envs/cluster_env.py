@@ -19,7 +19,7 @@ _COMMON_ARGS = """
     | argument | default | meaning |
     |---|---|---|
     | ``field`` | {field!r} | a paper field name (``an_envs.fields.PAPER_FIELD_NAMES``), a field object or a callable ``f(pos, t)`` |
-    | ``start`` | None | cluster start: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full cluster pose; None samples from the generator below. ``reset(options={{"start": ...}})`` overrides it for one episode |
+    | ``start`` | None | cluster start: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full cluster pose; None samples from the generator below. ``reset(options={{"start": ...}})`` overrides it for one episode. The native vector env also takes one row per cluster, ``(N, 3)``, ``(N, 4)`` or ``(N, 4 n)`` |
     | ``wind`` | ``"von_karman"`` | a ``WindConfig``, a dict of its fields, ``"von_karman"``, ``"dryden"``, ``"off"`` |
     | ``noise`` | ``"paper"`` | a ``SensorConfig``, a dict of its fields, ``"paper"`` (1.8 m GPS, field's scalar sigma) or ``"off"`` |
     | ``dt`` | 0.1 | control period (s), at most 10 and a whole fraction of the sensor period |

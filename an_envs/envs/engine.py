@@ -286,27 +286,37 @@ class TaskEngine:
     # --- episode -------------------------------------------------------------------------------
 
     def _parse_start(self, start) -> np.ndarray:
-        """The cluster pose ``start`` names: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full pose."""
-        dim = self.kin.dim
+        """The cluster pose(s) ``start`` names, ``(4 n,)`` or one per cluster ``(B, 4 n)``.
+
+        ``start`` is ``(x, y, z)``, ``(x, y, z, yaw)`` or a full cluster pose for every cluster,
+        or one of those per cluster, ``(B, 3)``, ``(B, 4)`` or ``(B, 4 n)``.
+        """
+        dim, B = self.kin.dim, self.num_envs
         try:
             a = np.asarray(start, float)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"start must be numbers, got {start!r}") from exc
-        if a.shape not in ((3,), (4,), (dim,)):
+        row = a.shape[1:] if a.ndim == 2 and a.shape[0] == B else a.shape
+        if row not in ((3,), (4,), (dim,)):
             raise ValueError(
                 f"start must be (x, y, z), (x, y, z, yaw) or a full cluster pose of {dim} "
-                f"values, got shape {a.shape}"
+                f"values, or one such row per cluster ({B}, k), got shape {a.shape}"
             )
         check_finite("start", a)
-        if a.shape == (dim,):
+        if row == (dim,):
             C = a.copy()
         else:
-            C = self.nominal.copy()
-            C[:3] = a[:3]
-            C[5] = a[3] if a.shape == (4,) else 0.0
+            C = np.broadcast_to(self.nominal, a.shape[:-1] + (dim,)).copy()
+            C[..., :3] = a[..., :3]
+            C[..., 5] = a[..., 3] if row == (4,) else 0.0
         try:
             self.kin.inverse(C)  # a full pose may name a degenerate formation
         except ValueError as exc:
+            for i in range(len(C)) if C.ndim == 2 else ():  # name the cluster whose pose it is
+                try:
+                    self.kin.inverse(C[i])
+                except ValueError as row_exc:
+                    raise ValueError(f"start[{i}]: {row_exc}") from exc
             raise ValueError(f"start: {exc}") from exc
         return C
 

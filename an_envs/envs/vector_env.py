@@ -19,7 +19,8 @@ class ClusterVectorEnv(VectorEnv):
 
     Per-env observations, rewards, ``terminated`` and ``truncated`` mean exactly what they mean in
     the single env. ``max_episode_steps`` truncates by step count, as ``TimeLimit`` does for the
-    single env. Every other keyword is the single env's.
+    single env. Every other keyword is the single env's; ``start`` (the keyword, or
+    ``reset(options={"start": ...})``) may also give each cluster its own, one row per cluster.
 
     ``autoreset_mode`` (Gymnasium's ``AutoresetMode`` or its value):
 
