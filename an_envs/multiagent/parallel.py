@@ -105,6 +105,8 @@ class ClusterParallelEnv(ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
+        # Other options are ignored, not refused: PettingZoo's parallel_api_test resets with
+        # options={"options": 1} to check that any options dict is taken.
         start = (options or {}).get("start")
         self.engine.reset(self._np_random, start=start)
         self.agents = list(self.possible_agents)
