@@ -1,4 +1,4 @@
-"""The ``an-envs`` command line: list what ships, and fly a scenario.
+"""The ``an-envs`` command line: list, run, reproduce, bench, train and evaluate.
 
 an-envs list
 an-envs run SCENARIO_OR_FILE [--policy scripted|random] [--seed N] [--out DIR]
@@ -6,7 +6,8 @@ an-envs reproduce [--out DIR] [--seeds K] [--quick] [--workers N]
 an-envs bench [--json] [--quick] [--compare vmas] [--backend numpy|numba] [--out FILE]
 an-envs train TASK [--algo ppo|sac|td3] [--timesteps N] [--n-envs K] [--seed S] [--out DIR]
                    [--per-drone]
-an-envs evaluate TASK [--policy scripted|random|PATH] [--episodes N] [--heldout] [--json]
+an-envs evaluate TASK [--policy scripted|random|PATH] [--episodes N] [--heldout] [--seed S]
+                      [--workers N] [--json]
 """
 
 from __future__ import annotations
@@ -165,8 +166,12 @@ def _evaluate(args) -> int:
     if args.heldout and args.seed is not None:
         raise ValueError("--seed does not apply with --heldout: the held-out set fixes its seeds")
     seed = EVAL_SEED if args.seed is None else args.seed
+    # One process per CPU unless told, as for reproduce: the episodes are seeded one by one, so
+    # the report is the same for any count; 12 episodes of the shipped SourceSeeking PPO took
+    # 41-49 s with two on this project's 2-core machine, 58-68 s with one.
+    workers = available_cpus() if args.workers is None else args.workers
     report = evaluate(task, args.policy, episodes=args.episodes, heldout=args.heldout, seed=seed,
-                      workers=args.workers)  # fmt: skip
+                      workers=workers)  # fmt: skip
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
@@ -251,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--heldout", action="store_true", help="the fixed held-out fields and starts")
     ev.add_argument("--seed", type=_seed, default=None,
                     help="first reset seed (not with --heldout)")  # fmt: skip
-    ev.add_argument("--workers", type=int, default=1, help="processes sharing the episodes")
+    ev.add_argument("--workers", type=int, default=None,
+                    help="processes sharing the episodes (default: one per CPU)")  # fmt: skip
     ev.add_argument("--json", action="store_true", help="print the report as JSON")
     ev.set_defaults(fn=_evaluate)
     args = parser.parse_args(argv)
