@@ -67,12 +67,7 @@ class ScriptedPolicy:
         gets the actions of the flat one with the same numbers.
         """
         obs, single = self._as_batch(observation)
-        starts = None if episode_start is None else np.asarray(episode_start, bool)
-        if starts is not None and starts.size != obs.shape[0]:
-            raise ValueError(
-                f"episode_start must have one entry per observation ({obs.shape[0]}), "
-                f"got shape {starts.shape}"
-            )
+        starts = self._episode_starts(episode_start, obs.shape[0])
         if obs.shape[0] != self.batch:
             self._resize(obs.shape[0])
         if starts is not None:
@@ -95,7 +90,22 @@ class ScriptedPolicy:
             raise ValueError(
                 f"observation must be one (O,) or a batch (N, O), got shape {obs.shape}"
             )
+        if obs.shape[-1] != self.layout.size:  # before any memory is resized for the batch
+            raise ValueError(
+                f"observation must end in size {self.layout.size}, got shape {obs.shape}"
+            )
         return (obs[None], True) if obs.ndim == 1 else (obs, False)
+
+    @staticmethod
+    def _episode_starts(episode_start, batch: int) -> np.ndarray | None:
+        """``episode_start`` as ``(batch,)`` bools (None stays None); ``ValueError`` otherwise."""
+        starts = None if episode_start is None else np.asarray(episode_start, bool)
+        if starts is not None and starts.size != batch:
+            raise ValueError(
+                f"episode_start must have one entry per observation ({batch}), "
+                f"got shape {starts.shape}"
+            )
+        return starts
 
     @property
     def time(self) -> np.ndarray:
@@ -389,6 +399,7 @@ class LawnmowerSearch(ScriptedPolicy):
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """As :meth:`ScriptedPolicy.predict`; the wrapped primitive runs every step too."""
         obs, single = self._as_batch(observation)
+        self._episode_starts(episode_start, obs.shape[0])  # rejected before any memory changes
         if obs.shape[0] != self.inner.batch:
             self.inner._resize(obs.shape[0])
         self._inner_action, _ = self.inner.predict(obs, episode_start=episode_start)

@@ -481,6 +481,16 @@ def test_predict_rejects_bad_observations_and_keeps_its_memory():
     assert pol.batch == before[0]  # the rejected 3-env call did not resize the memory
     np.testing.assert_array_equal(pol.steps, before[1])
     np.testing.assert_array_equal(pol.machine.state, before[2])
+    search = baselines.for_env(env, search=True)  # the search and the primitive it wraps
+    search.predict(batch)
+    search.predict(batch)
+    for bad in ({"observation": np.stack([obs] * 3), "episode_start": [True, False]},
+                {"observation": np.stack([obs] * 3)[:, :5]}):  # fmt: skip
+        with pytest.raises(ValueError):
+            search.predict(**bad)
+        assert search.batch == search.inner.batch == 2
+        np.testing.assert_array_equal(search.inner.steps, [2, 2])
+        np.testing.assert_array_equal(search.steps, [2, 2])
 
 
 @pytest.mark.parametrize("env_id, search", [
