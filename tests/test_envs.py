@@ -349,8 +349,9 @@ def test_docstring_task_defaults_are_the_task_defaults(env_id):
 
 
 def test_the_native_vector_env_starts_each_cluster_where_told():
-    # One start row per cluster: each cluster flies as a single env started there would, and
-    # every autoreset brings it back to its own start.
+    # One start row per cluster: each cluster flies as a single env started there would (to
+    # rounding: one cluster's kinematics run on Python floats, whose sin may differ from NumPy's
+    # in the last bit on some CPUs), and every autoreset brings it back to its own start.
     starts = np.array([[0.0, 0.0, 300.0, 0.0], [-150.0, 80.0, 250.0, 1.0],
                        [90.0, -60.0, 400.0, -2.5]])  # fmt: skip
     vec = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3, max_episode_steps=30,
@@ -368,7 +369,7 @@ def test_the_native_vector_env_starts_each_cluster_where_told():
             env.step(a[i])
     for i, env in enumerate(alone):
         own = env.unwrapped.engine.truth.cluster[0]
-        assert engine.truth.cluster[i].tobytes() == own.tobytes(), i
+        np.testing.assert_allclose(engine.truth.cluster[i], own, rtol=0, atol=1e-9)
     fixed = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3, max_episode_steps=2,
                          start=starts[:, :3], vectorization_mode="vector_entry_point",
                          **QUIET)  # fmt: skip
