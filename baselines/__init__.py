@@ -36,6 +36,12 @@ def for_env(env, search: bool = False, policy_kwargs: dict | None = None,
             **search_kwargs) -> ScriptedPolicy:  # fmt: skip
     """The scripted policy for ``env``'s task, configured from the env (cluster actions).
 
+    ``env`` is a Gymnasium env (``gymnasium.make``), a vector env of them (the native one,
+    ``SyncVectorEnv``, ``AsyncVectorEnv``), or an SB3 ``VecEnv`` of them (``DummyVecEnv``,
+    ``SubprocVecEnv``, ``policies.ClusterSB3VecEnv``, under ``VecMonitor`` and the like), which
+    ``evaluate_policy`` then flies batched. A ``VecNormalize`` is refused: the baselines act on
+    raw observations.
+
     ``policy_kwargs`` override the policy's own options (for example
     ``{"rotation_law": "normalised"}`` for plume following). With ``search=True`` it is wrapped
     in Sec. VII's lawnmower search (``LawnmowerSearch``, configured by ``search_kwargs``) for
@@ -47,15 +53,49 @@ def for_env(env, search: bool = False, policy_kwargs: dict | None = None,
     return LawnmowerSearch(policy, **search_kwargs) if search else policy
 
 
-def _primitive_for(env, extra: dict) -> ScriptedPolicy:
-    engine = getattr(env, "engine", None) or getattr(
-        getattr(env, "unwrapped", None), "engine", None
-    )
-    if not isinstance(engine, TaskEngine):
-        raise ValueError(
-            "for_env needs an an_envs env (gymnasium.make('an_envs/...') or its native vector "
-            f"env), got {env!r}"
+def _engine_of(env) -> TaskEngine:
+    """The task engine behind ``env``: a Gymnasium env or vector env, or an SB3 ``VecEnv``.
+
+    SB3's wrappers (``VecMonitor``, ...) hold theirs in ``venv``; ``DummyVecEnv`` and
+    Gymnasium's ``SyncVectorEnv`` their envs in ``envs`` (the first is read); ``SubprocVecEnv``
+    and ``AsyncVectorEnv`` hand a copy of the first over by ``get_attr``.
+    """
+    given = env
+    for _ in range(64):  # wrappers nest; the bound only stops a cycle
+        engine = getattr(env, "engine", None) or getattr(
+            getattr(env, "unwrapped", None), "engine", None
         )
+        if isinstance(engine, TaskEngine):
+            return engine
+        if getattr(env, "norm_obs", False):  # SB3's VecNormalize
+            raise ValueError(
+                "the scripted baselines act on raw observations, and this VecNormalize "
+                "normalises them; build and evaluate the policy on the env it wraps (its venv)"
+            )
+        if getattr(env, "venv", None) is not None:
+            env = env.venv
+        elif getattr(env, "envs", None):
+            env = env.envs[0]
+        elif hasattr(env, "get_attr"):
+            # Every Gymnasium env has "unwrapped", so its worker survives the question even if
+            # the env is not ours (asked for an attribute it lacks, SB3's worker process dies).
+            try:
+                try:
+                    env = env.get_attr("unwrapped", indices=[0])[0]
+                except TypeError:  # Gymnasium's AsyncVectorEnv: get_attr takes no indices
+                    env = env.get_attr("unwrapped")[0]
+            except Exception:  # not a vector env of Gymnasium envs: named below
+                break
+        else:
+            break
+    raise ValueError(
+        "for_env needs an an_envs env (gymnasium.make('an_envs/...'), its native vector env, "
+        f"or an SB3 VecEnv of them), got {given!r}"
+    )
+
+
+def _primitive_for(env, extra: dict) -> ScriptedPolicy:
+    engine = _engine_of(env)
     if engine.action_mode != "cluster":
         raise ValueError(
             f"scripted policies need action_mode='cluster', got {engine.action_mode!r}"

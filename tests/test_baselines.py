@@ -1,5 +1,7 @@
 """Scripted baselines: primitives, state machines, the SB3 predict API."""
 
+from functools import partial
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -314,6 +316,39 @@ def test_baseline_succeeds_on_its_task(env_id):
 def test_for_env_needs_cluster_actions_and_a_known_task():
     with pytest.raises(ValueError, match="action_mode"):
         baselines.for_env(gym.make("an_envs/SourceSeeking-v0", action_mode="robot"))
+
+
+def test_for_env_finds_the_task_behind_vector_envs_and_sb3_wrappers():
+    # evaluate_policy takes SB3 VecEnvs: the policy must be buildable from the one evaluated,
+    # configured as for a single env of the task, and refuse what would feed it other numbers.
+    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
+    from policies import ClusterSB3VecEnv
+
+    make = partial(gym.make, "an_envs:an_envs/PlumeFollowing-v0", s_prom=25.0)
+    alone = baselines.for_env(make())
+    envs = [
+        vec_env.DummyVecEnv([make] * 2),
+        vec_env.VecMonitor(vec_env.DummyVecEnv([make])),
+        vec_env.VecMonitor(ClusterSB3VecEnv("PlumeFollowing", 2, s_prom=25.0)),
+        gym.vector.SyncVectorEnv([make] * 2),
+        vec_env.SubprocVecEnv([make]),  # the engine comes over from the worker process
+    ]
+    for env in envs:
+        policy = baselines.for_env(env)
+        assert type(policy) is type(alone) and policy.s_prom == alone.s_prom == 25.0, env
+        assert policy.layout.size == alone.layout.size
+        env.close()
+    evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
+    short = vec_env.DummyVecEnv([partial(make, max_episode_steps=30)] * 2)
+    policy = baselines.for_env(short)
+    rewards, lengths = evaluation.evaluate_policy(
+        policy, short, n_eval_episodes=2, return_episode_rewards=True
+    )
+    assert lengths == [30, 30] and all(np.isfinite(rewards))
+    with pytest.raises(ValueError, match="act on raw observations"):
+        baselines.for_env(vec_env.VecNormalize(vec_env.VecMonitor(short)))
+    with pytest.raises(ValueError, match="for_env needs an an_envs env"):
+        baselines.for_env(vec_env.DummyVecEnv([lambda: gym.make("CartPole-v1")]))
 
 
 def test_mapping_params_come_from_the_env():
