@@ -98,7 +98,9 @@ def _primitive_for(env, extra: dict) -> ScriptedPolicy:
     engine = _engine_of(env)
     if engine.action_mode != "cluster":
         raise ValueError(
-            f"scripted policies need action_mode='cluster', got {engine.action_mode!r}"
+            f"scripted policies steer the whole cluster and need action_mode='cluster' (the "
+            f"Gymnasium envs' default), got {engine.action_mode!r}; the PettingZoo envs take "
+            f"per-drone actions, so fly gymnasium.make('an_envs/{engine.task.name}-v0') instead"
         )
     task, layout, dt = engine.task, ObservationLayout(engine), engine.dt
     if isinstance(task, IsosurfaceMapping):

@@ -316,6 +316,10 @@ def test_baseline_succeeds_on_its_task(env_id):
 def test_for_env_needs_cluster_actions_and_a_known_task():
     with pytest.raises(ValueError, match="action_mode"):
         baselines.for_env(gym.make("an_envs/SourceSeeking-v0", action_mode="robot"))
+    from an_envs.multiagent import plume_following_v0
+
+    with pytest.raises(ValueError, match=r"fly gymnasium.make\('an_envs/PlumeFollowing-v0'\)"):
+        baselines.for_env(plume_following_v0.parallel_env())
 
 
 def test_for_env_finds_the_task_behind_vector_envs_and_sb3_wrappers():
