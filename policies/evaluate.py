@@ -48,10 +48,28 @@ class LearnedPolicy:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic actions for raw observations ``(..., obs_dim)``."""
-        o = np.clip((obs - self._norm.obs_rms.mean) / np.sqrt(self._norm.obs_rms.var + 1e-8),
+        return self.predict(obs)[0]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3's ``predict`` on raw observations, one ``(O,)`` or a batch ``(N, O)``.
+
+        The training normalisation is applied first, so ``evaluate_policy(policy, env)`` takes
+        the env as it is, as it does a scripted baseline (a bare SB3 model would need the
+        ``VecNormalize`` it was trained under). Per drone, the rows are the drones' observations.
+        """
+        mean = self._norm.obs_rms.mean
+        try:
+            obs = np.asarray(observation)
+            shaped = obs.ndim in (1, 2) and obs.shape[-1] == mean.shape[-1]
+        except (TypeError, ValueError):  # a ragged or non-numeric observation
+            shaped = False
+        if not shaped or not np.issubdtype(obs.dtype, np.number):
+            raise ValueError(f"observation must be one ({mean.shape[-1]},) or a batch (N, "
+                             f"{mean.shape[-1]}) of numbers, got {observation!r}")  # fmt: skip
+        o = np.clip((obs - mean) / np.sqrt(self._norm.obs_rms.var + 1e-8),
                     -self._norm.clip_obs, self._norm.clip_obs)  # fmt: skip
-        action, _ = self.model.predict(o.astype(np.float32), deterministic=True)
-        return action
+        return self.model.predict(o.astype(np.float32), state=state, episode_start=episode_start,
+                                  deterministic=deterministic)  # fmt: skip
 
 
 def _summary(values: list[float]) -> dict:

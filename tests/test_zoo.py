@@ -35,3 +35,24 @@ def test_checkpoint_loads_and_runs_three_episodes(entry):
     assert report["episodes"] == 3
     if seeker:
         assert report["success_rate"] == 1.0, report["per_episode"]
+
+
+def test_a_shipped_policy_takes_sb3s_evaluate_policy_on_the_raw_env():
+    # LearnedPolicy.predict applies the training normalisation itself: evaluate_policy takes the
+    # env as it is, as it does a scripted baseline.
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from policies import LearnedPolicy
+
+    policy = LearnedPolicy(ZOO / "SourceSeeking-ppo")
+    env = gym.make("an_envs/SourceSeeking-v0")
+    rewards, lengths = evaluate_policy(policy, env, n_eval_episodes=2, return_episode_rewards=True)
+    assert all(r > 100.0 for r in rewards)  # reached the source: progress plus the bonus
+    obs, _ = env.reset(seed=1)
+    batch, _ = policy.predict(np.stack([obs, obs]))
+    np.testing.assert_allclose(batch, np.stack([policy.act(obs)] * 2), atol=1e-6)
+    for bad in (obs[:5], "obs", np.stack([obs] * 2)[None]):
+        with pytest.raises(ValueError, match=r"observation must be one \(38,\) or a batch"):
+            policy.predict(bad)
