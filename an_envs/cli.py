@@ -1,7 +1,7 @@
 """The ``an-envs`` command line: list, run, reproduce, bench, train and evaluate.
 
 an-envs list
-an-envs run SCENARIO_OR_FILE [--policy scripted|random] [--seed N] [--out DIR]
+an-envs run SCENARIO_OR_FILE [--policy scripted|random|PATH] [--seed N] [--out DIR]
 an-envs reproduce [--out DIR] [--seeds K] [--quick] [--workers N]
 an-envs bench [--json] [--quick] [--compare vmas] [--backend numpy|numba] [--out FILE]
 an-envs train TASK [--algo ppo|sac|td3] [--timesteps N] [--n-envs K] [--seed S] [--out DIR]
@@ -201,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("list", help="tasks, shipped scenarios and field names").set_defaults(fn=_list)
     run = sub.add_parser("run", help="fly a scenario and write metrics, trajectory and figures")
     run.add_argument("scenario", help="a shipped scenario name or a TOML file")
-    run.add_argument("--policy", default="scripted", choices=["scripted", "random"])
+    run.add_argument("--policy", default="scripted",
+                     help="scripted, random, or a run folder of an-envs train")  # fmt: skip
     run.add_argument("--seed", type=_seed, default=None, help="defaults to the scenario's seed")
     run.add_argument("--out", default=None, help="output folder (default runs/<scenario>)")
     run.set_defaults(fn=_run)

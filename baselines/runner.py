@@ -27,6 +27,11 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         hold_after_end: float | None = None, **overrides):  # fmt: skip
     """Run one episode; returns ``(metrics, trajectory)``. ``overrides`` replace env kwargs.
 
+    ``policy`` is ``"scripted"`` (the paper's state machine, :func:`baselines.for_env`),
+    ``"random"`` (the env's seeded action space) or the run folder of a cluster-level
+    ``an-envs train`` run on the scenario's task (the ``rl`` extra; its training env kwargs
+    apply under the scenario's).
+
     The episode runs until the env ends it or the scenario's duration is up. With
     ``hold_after_end`` (seconds) it also ends once the scripted mission has been in its end
     state (:data:`MISSION_END`: Transition B of Fig. 23, C of Fig. 15) for that long: after
@@ -35,6 +40,11 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     seed = scenario.seed if seed is None else int(seed)
     if hold_after_end is not None and not hold_after_end >= 0.0:
         raise ValueError(f"hold_after_end must be a non-negative time (s), got {hold_after_end!r}")
+    learned = None if policy in ("scripted", "random") else _learned_policy(policy, scenario)
+    if learned is not None:  # the scenario's kwargs over the training ones, the caller's over both
+        trained = learned.config.get("env_kwargs", {})
+        overrides = {**{k: v for k, v in trained.items() if k not in scenario.env_kwargs},
+                     **overrides}  # fmt: skip
     env = make_env(scenario, **overrides)
     engine = env.unwrapped.engine
     obs, info = env.reset(seed=seed)
@@ -44,7 +54,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         agent = None
         env.action_space.seed(seed)
     else:
-        raise ValueError(f"policy must be 'scripted' or 'random', got {policy!r}")
+        agent = learned
     rec = {k: [] for k in ("t", "true_pos", "meas_pos", "readings", "true_readings", "action",
                            "lengths", "state", "gradient", "velocity", "point", "n_des",
                            "slices", "phase")}  # fmt: skip
@@ -108,7 +118,29 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     wall = time.perf_counter() - tic
     traj = {k: np.asarray(v) for k, v in rec.items()}
     metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)
+    metrics["policy"] = str(policy)  # "scripted", "random" or the learned run's folder
     return metrics, traj
+
+
+def _learned_policy(path, scenario: Scenario):
+    """The cluster-level learned policy in run folder ``path``, trained on the scenario's task."""
+    import importlib.util
+
+    if importlib.util.find_spec("stable_baselines3") is None:
+        raise ValueError(
+            f"policy must be 'scripted', 'random' or a run folder of an-envs train (the rl "
+            f"extra: pip install 'an-envs[rl]'), got {path!r}"
+        )
+    from policies.evaluate import LearnedPolicy
+
+    learned = LearnedPolicy(path)
+    if learned.per_drone:
+        raise ValueError(f"{path} is a per-drone policy, which flies the PettingZoo env: "
+                         f"evaluate it with an-envs evaluate")  # fmt: skip
+    if learned.task != scenario.task:
+        raise ValueError(f"{path} was trained on {learned.task}, but scenario "
+                         f"{scenario.name!r} is a {scenario.task} mission")  # fmt: skip
+    return learned
 
 
 def _angle(a, b):
@@ -156,7 +188,7 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
                                 "out_of_bounds" if info["out_of_bounds"] else "time")  # fmt: skip
         out["time_mapping_complete_s"] = by_c[0] if by_c else success_t
     elif scenario.task == "PlumeFollowing":
-        log = agent.machine.log if agent is not None else []
+        log = getattr(getattr(agent, "machine", None), "log", [])  # none but the scripted's
         out["transitions"] = [{"t": r.t, "from": r.source, "to": r.target} for r in log]
         acquired = [r.t for r in log if r.target == "FOLLOW_OUTWARD" and r.source == "LOCATE_PLUME"]
         ended = [r.t for r in log if r.target == "DONE"]
@@ -166,7 +198,9 @@ def _metrics(scenario, engine, seed, info, traj, wall, terminated, agent) -> dic
         # The env's own judge, on ground truth: eq 36 as read, after min_follow outward.
         out["time_success_s"] = success_t
         out["outward_progress_m"] = float(info["outward_progress"])
-        out["outward_following_m"] = following_progress(task, traj)
+        # Fig. 23's State 2 is the scripted machine's: a policy without one has no such state.
+        scripted = getattr(agent, "machine", None) is not None
+        out["outward_following_m"] = following_progress(task, traj) if scripted else None
         err, state = traj["lengths"] - setpoints, traj["state"]
         out["formation_rms_by_state_m"] = {  # the mean over the lengths, per Fig. 23 state
             PlumeState(k).name: float(_rms(err[state == k]).mean())

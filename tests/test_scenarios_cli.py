@@ -1,6 +1,7 @@
 """TOML scenarios (schema and errors) and the an-envs command line."""
 
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -493,3 +494,23 @@ def test_fly_ends_a_run_its_hold_after_the_missions_end(monkeypatch):
     assert traj["t"][-1] == pytest.approx(8.0)
     with pytest.raises(ValueError, match="hold_after_end"):
         runner.fly(scenario, hold_after_end=-1.0)
+
+
+def test_cli_run_flies_a_learned_run_folder_on_its_own_task_only(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("matplotlib")
+    zoo = Path(__file__).resolve().parents[1] / "policies" / "zoo"
+    mission = write(tmp_path, BASE + "[start]\nposition = [0.0, 0.0, 60.0]\n")
+    out = tmp_path / "out"
+    seeker = str(zoo / "SourceSeeking-ppo")
+    assert main(["run", str(mission), "--policy", seeker, "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["policy"] == seeker and metrics["task"] == "SourceSeeking"
+    traj = np.load(out / "trajectory.npz")
+    assert len(traj["action"]) == 200 and np.abs(traj["action"]).max() > 0.1  # it steered
+    capsys.readouterr()
+    for policy, match in [(str(zoo / "PlumeFollowing-ppo"), "trained on PlumeFollowing"),
+                          (str(zoo / "SourceSeeking-per-drone-ppo"), "per-drone policy"),
+                          (str(tmp_path), "not a run folder")]:  # fmt: skip
+        assert main(["run", str(mission), "--policy", policy, "--out", str(tmp_path / "x")]) == 2
+        assert match in capsys.readouterr().err
