@@ -246,7 +246,7 @@ class ClusterSim:
         if robot_velocity is not None:
             command = (
                 robot_velocity if checked
-                else np.broadcast_to(as_array("robot_velocity", robot_velocity, (n, 4)), (B, n, 4))
+                else _per_cluster("robot_velocity", robot_velocity, (B, n, 4))
             )  # fmt: skip
         meas = self.measurement
         arrays = None
@@ -378,7 +378,7 @@ class ClusterSim:
         if isinstance(value, np.ndarray) and value.shape == want and value.dtype == np.float64:
             check_finite(name, value)  # already (B, dim) float64: no conversion needed
             return value
-        return np.broadcast_to(as_array(name, value, (dim,)), want)
+        return _per_cluster(name, value, want)
 
     def _field_values(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
         f = self.field
@@ -438,3 +438,15 @@ class ClusterSim:
             yaw_rate = np.where(r, yaw_rate, prev.yaw_rate)
         return Measurement(pos=pos, yaw=yaw, reading=reading, vel=vel, yaw_rate=yaw_rate,
                            sample_time=sample_time)  # fmt: skip
+
+
+def _per_cluster(name: str, value, want: tuple[int, ...]) -> np.ndarray:
+    """``value`` checked and broadcast to ``want`` ``(B, ...)``: one for every cluster, or one each.
+
+    A batch of another size is a ``ValueError`` naming it, not NumPy's broadcast error.
+    """
+    arr = as_array(name, value, want[1:])
+    if arr.ndim > len(want) or (arr.ndim == len(want) and arr.shape[0] not in (1, want[0])):
+        raise ValueError(f"{name} must have shape {want[1:]} for every cluster or {want} (one "
+                         f"per cluster), got shape {arr.shape}")  # fmt: skip
+    return np.broadcast_to(arr, want)

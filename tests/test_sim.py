@@ -137,6 +137,14 @@ def assert_same(a, b):
         (dict(setpoint=ClusterSetpoint(np.zeros(16), np.full(16, np.inf))), "setpoint.velocity"),
         (dict(robot_velocity=np.full((4, 4), np.nan)), "robot_velocity has a non-finite"),
         (dict(robot_velocity=np.zeros((3, 4))), "robot_velocity must have shape"),
+        (
+            dict(setpoint=ClusterSetpoint(np.zeros((3, 16)))),  # a batch of another size
+            r"setpoint.position must have shape \(16,\) for every cluster or \(2, 16\)",
+        ),
+        (
+            dict(robot_velocity=np.zeros((1, 2, 4, 4))),
+            r"robot_velocity must have shape \(4, 4\) for every cluster or \(2, 4, 4\)",
+        ),
         (dict(setpoint=ClusterSetpoint(np.zeros(16), velocity_mask="xyz")), "must be booleans"),
         (
             dict(setpoint=ClusterSetpoint(np.zeros(16), velocity_mask=np.full(16, 0.5))),
