@@ -145,14 +145,14 @@ class Field:
     """Base of the fields shipped here: composition by ``+`` and scaling by ``*``."""
 
     def value(self, pos, t=0.0) -> np.ndarray:
-        """Field value at ``pos`` ``(..., 3)``."""
+        """Field value at ``pos`` ``(..., 3)`` and time ``t`` (broadcast with ``pos[..., 0]``)."""
         pos = as_array("pos", pos, (3,))
-        return self._value(pos, np.asarray(t, float))
+        return self._value(pos, _times(t, pos))
 
     def gradient(self, pos, t=0.0) -> np.ndarray:
-        """Analytic gradient at ``pos``, shape ``(..., 3)``."""
+        """Analytic gradient at ``pos``, shape ``(..., 3)``, at time ``t`` as :meth:`value`."""
         pos = as_array("pos", pos, (3,))
-        return self._gradient(pos, np.asarray(t, float))
+        return self._gradient(pos, _times(t, pos))
 
     def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
         """A plume's distance from its axis at ``point`` ``(B, 3)``, and the axis's outward tangent.
@@ -184,6 +184,17 @@ class Field:
         return ScaledField(self, float(k))
 
     __rmul__ = __mul__
+
+
+def _times(t, pos: np.ndarray) -> np.ndarray:
+    """``t`` checked: finite numbers whose shape broadcasts with the positions' ``pos[..., 0]``."""
+    t = as_array("t", t)
+    try:
+        np.broadcast_shapes(t.shape, pos.shape[:-1])
+    except ValueError:
+        raise ValueError(f"t must broadcast with the positions' shape {pos.shape[:-1]}, got "
+                         f"shape {t.shape}") from None  # fmt: skip
+    return t
 
 
 def _at(profile, u):

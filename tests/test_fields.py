@@ -118,6 +118,23 @@ def test_bad_field_inputs():
         plume.axis_offset(np.zeros(3))  # was an IndexError
 
 
+def test_a_bad_time_is_named_never_a_silent_nan():
+    # The moving source's field depends on t: a NaN time once gave NaN values and gradients.
+    field = paper_field("seek_moving")
+    pos = np.zeros((2, 3)) + 10.0
+    bad = [
+        (np.nan, "t has a non-finite entry nan"),
+        (np.inf, "t has a non-finite"),
+        ("now", "t must be numeric"),
+        (np.zeros(3), r"t must broadcast with the positions'"),
+    ]
+    for t, match in bad:
+        for method in (field.value, field.gradient):
+            with pytest.raises(ValueError, match=match):
+                method(pos, t)
+    assert field.value(pos, np.array([[0.0], [60.0]])).shape == (2, 2)  # every point, each t
+
+
 def test_line_plume_is_straight_peaks_at_its_source_and_ends():
     plume = fields.LinePlume(source=(10.0, 0.0, 50.0), direction=(3.0, 4.0, 0.0), length=500.0,
                              p1=200.0, width=20.0)  # fmt: skip
