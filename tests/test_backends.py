@@ -204,3 +204,11 @@ def test_numba_env_reads_each_sampled_field():
             infos = [env.step(np.zeros(3))[4] for env in envs]
         np.testing.assert_allclose(infos[1]["true_readings"], infos[0]["true_readings"],
                                    rtol=1e-9)  # fmt: skip
+
+
+def test_an_unwritable_cache_folder_is_named(tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("AN_ENVS_CACHE", str(blocker / "cache"))
+    with pytest.raises(OSError, match=r"cannot be written .*set AN_ENVS_CACHE to a writable"):
+        gym.make("an_envs/SourceSeeking-v0", backend="numba")

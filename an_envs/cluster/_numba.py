@@ -30,8 +30,18 @@ def available() -> bool:
 def _cache_dir() -> Path:
     root = os.environ.get("AN_ENVS_CACHE") or Path.home() / ".cache" / "an_envs"
     path = Path(root) / "numba"
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _unwritable(path, exc) from exc
     return path
+
+
+def _unwritable(path: Path, exc: OSError) -> OSError:
+    return OSError(
+        exc.errno, f"backend='numba' caches its compiled code in {path}, which cannot be "
+        f"written ({exc.strerror}); set AN_ENVS_CACHE to a writable folder",
+    )  # fmt: skip
 
 
 def load_module(text: str, stem: str):
@@ -46,8 +56,11 @@ def load_module(text: str, stem: str):
     path = _cache_dir() / f"an_envs_{stem}_{digest}.py"
     if not path.exists():
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)  # atomic, so concurrent processes never import half a file
+        try:
+            tmp.write_text(text)
+            os.replace(tmp, path)  # atomic, so concurrent processes never import half a file
+        except OSError as exc:
+            raise _unwritable(path.parent, exc) from exc
     module = sys.modules.get(path.stem)
     if module is None:
         spec = importlib.util.spec_from_file_location(path.stem, path)
