@@ -65,6 +65,9 @@ duration = 20.0
         ("[wind]\nw20 = -5.0\n", "w20"),
         ("seed = -1\n", "seed must be >= 0"),
         ("[field]\nplumes = [{ p1 = 10.0, p9 = 1.0 }]\n", r"unknown key\(s\) \['p9'\]"),
+        # TOML reads 1e400 as inf, which reached D1Plume without the file's name.
+        ("[field]\nplumes = [{ p1 = 1e400 }]\n", r"field.plumes\[0\].p1 must be a number, got inf"),
+        ('[field]\nplumes = [{ p1 = "big" }]\n', "p1 must be a number or a profile table"),
         ("[vehicle]\nku = [12.63, 7.61, 6.63]\n", "vehicle.ku must be a list of 4 numbers"),
         ("[vehicle]\nkv = [1.43, 0.84, -7.56, 0.54]\n", "VehicleParams.kv entry"),
         ('[vehicle]\ndrag = "tailwind"\n', "VehicleParams.drag"),

@@ -109,8 +109,10 @@ def _degrees(table: dict, where: str, src: str) -> dict:
 
 def _profile(value, key, src) -> Profile | float:
     if isinstance(value, int | float) and not isinstance(value, bool):
-        return float(value)
-    table = _table(value, key, src)
+        return float(_number(value, key, src))  # finite: TOML reads 1e400 as inf
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{src}: {key} must be a number or a profile table, got {value!r}")
+    table = value
     _unknown(table, PROFILE_KEYS, key, src)
     try:
         return Profile(**{k: float(_number(v, f"{key}.{k}", src)) for k, v in table.items()})
