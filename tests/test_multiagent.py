@@ -92,6 +92,8 @@ def test_bad_actions_name_the_agent():
         env.step({**actions, "uav_0": np.zeros((4, 1))})
     with pytest.raises(ValueError, match="actions must be a dict"):
         env.step(list(actions.values()))
+    with pytest.raises(ValueError, match=r"actions for unknown agent\(s\) \['uav-3'\]"):
+        env.step({**actions, "uav-3": np.zeros(4, np.float32)})  # a misspelt agent
 
 
 def test_aec_env_rejects_a_bad_action_at_its_own_step_and_carries_on():

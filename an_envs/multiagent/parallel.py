@@ -138,6 +138,9 @@ class ClusterParallelEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"missing actions for agent(s) {missing}")
+        unknown = [a for a in actions if a not in self.agents]
+        if unknown:  # a misspelt agent's action would otherwise be dropped without a word
+            raise ValueError(f"actions for unknown agent(s) {unknown}; the agents: {self.agents}")
         stacked = self._checked_actions(actions)
         _, reward, terminated, truncated, info = self.engine.step_robots(
             stacked[None], residual=self.control == "residual"
