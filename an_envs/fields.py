@@ -145,14 +145,19 @@ class Field:
     """Base of the fields shipped here: composition by ``+`` and scaling by ``*``."""
 
     def value(self, pos, t=0.0) -> np.ndarray:
-        """Field value at ``pos`` ``(..., 3)`` and time ``t`` (broadcast with ``pos[..., 0]``)."""
+        """Field value at ``pos`` ``(..., 3)`` and time ``t``.
+
+        Shaped as ``pos[..., 0]`` and ``t`` broadcast together, for a field constant in time too.
+        """
         pos = as_array("pos", pos, (3,))
-        return self._value(pos, _times(t, pos))
+        t, shape = _times(t, pos)
+        return _shaped(self._value(pos, t), shape)
 
     def gradient(self, pos, t=0.0) -> np.ndarray:
-        """Analytic gradient at ``pos``, shape ``(..., 3)``, at time ``t`` as :meth:`value`."""
+        """Analytic gradient at ``pos`` and ``t`` as :meth:`value`, with a last axis of 3."""
         pos = as_array("pos", pos, (3,))
-        return self._gradient(pos, _times(t, pos))
+        t, shape = _times(t, pos)
+        return _shaped(self._gradient(pos, t), shape + (3,))
 
     def axis_offset(self, point, t=0.0) -> tuple[np.ndarray, np.ndarray]:
         """A plume's distance from its axis at ``point`` ``(B, 3)``, and the axis's outward tangent.
@@ -186,15 +191,22 @@ class Field:
     __rmul__ = __mul__
 
 
-def _times(t, pos: np.ndarray) -> np.ndarray:
-    """``t`` checked: finite numbers whose shape broadcasts with the positions' ``pos[..., 0]``."""
+def _times(t, pos: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+    """``t`` checked (finite numbers broadcasting with ``pos[..., 0]``), and the joint shape."""
     t = as_array("t", t)
     try:
-        np.broadcast_shapes(t.shape, pos.shape[:-1])
+        shape = np.broadcast_shapes(t.shape, pos.shape[:-1])
     except ValueError:
         raise ValueError(f"t must broadcast with the positions' shape {pos.shape[:-1]}, got "
                          f"shape {t.shape}") from None  # fmt: skip
-    return t
+    return t, shape
+
+
+def _shaped(out, shape: tuple[int, ...]) -> np.ndarray:
+    # A field constant in time gives pos's shape alone; one point at several times still wants
+    # a value per time.
+    out = np.asarray(out)
+    return out if out.shape == shape else np.broadcast_to(out, shape).copy()
 
 
 def _at(profile, u):

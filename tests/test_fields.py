@@ -133,6 +133,11 @@ def test_a_bad_time_is_named_never_a_silent_nan():
             with pytest.raises(ValueError, match=match):
                 method(pos, t)
     assert field.value(pos, np.array([[0.0], [60.0]])).shape == (2, 2)  # every point, each t
+    # One point at five times: five values, a field constant in time included.
+    static, times = paper_field("seek_static"), np.arange(5.0)
+    np.testing.assert_array_equal(static.value(pos[0], times), np.full(5, static.value(pos[0])))
+    assert static.gradient(pos[0], times).shape == (5, 3)
+    assert field.value(pos[0], times).shape == (5,)
 
 
 def test_line_plume_is_straight_peaks_at_its_source_and_ends():
