@@ -348,6 +348,15 @@ def targets(report: dict) -> list[dict]:
         "mission_wall_s": (report["mission"]["wall_s"] * 600.0 / report["mission"]["sim_seconds"]),
         "rss_growth_mb": (report["memory"]["growth_mb"] * 1e6 / report["memory"]["cluster_steps"]),
     }
+    # The mission and memory targets are for 600 s and 1e6 steps; a shorter run (--quick) is
+    # scaled to them, and says what it was scaled from.
+    mission, memory = report["mission"], report["memory"]
+    scaled = {
+        "mission_wall_s": None if mission["sim_seconds"] == 600.0
+        else f"{mission['sim_seconds']:.0f} s flown",
+        "rss_growth_mb": None if memory["cluster_steps"] == 1_000_000
+        else f"{memory['cluster_steps']:,} steps",
+    }  # fmt: skip
     out = []
     for key, description, threshold in TARGETS:
         value = values[key]
@@ -355,7 +364,7 @@ def targets(report: dict) -> list[dict]:
             value <= threshold if key in _AT_MOST else value >= threshold
         )  # fmt: skip
         out.append({"key": key, "measure": description, "target": threshold, "value": value,
-                    "met": met})  # fmt: skip
+                    "met": met, "scaled_from": scaled.get(key)})  # fmt: skip
     return out
 
 
@@ -407,6 +416,8 @@ def format_report(report: dict) -> str:
     for t in report["targets"]:
         sign = "<=" if t["key"] in _AT_MOST else ">="
         value = "not measured" if t["value"] is None else f"{t['value']:,.2f}"
+        if t["value"] is not None and t.get("scaled_from"):
+            value += f" (scaled from {t['scaled_from']})"
         met = "-" if t["met"] is None else ("yes" if t["met"] else "no")
         rows.append((t["measure"], f"{sign} {t['target']:,}", value, met))
     lines += _table(("target", "wanted", "measured", "met"), rows)

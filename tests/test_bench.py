@@ -60,12 +60,19 @@ def test_every_target_is_reported(report):
         assert (t["value"] is None) == (t["met"] is None)
     # The quick run measures no B = 1024, so those targets say so instead of inventing a value.
     assert next(t for t in report["targets"] if t["key"] == "native_4_b1024")["value"] is None
+    # Its mission and memory runs are shorter than the targets' 600 s and 1e6 steps: scaled,
+    # and the report says from what.
+    scaled = {t["key"]: t["scaled_from"] for t in report["targets"]}
+    assert scaled["mission_wall_s"] == f"{report['mission']['sim_seconds']:.0f} s flown"
+    assert scaled["rss_growth_mb"] == f"{report['memory']['cluster_steps']:,} steps"
+    assert scaled["gym_make_4"] is None
 
 
 def test_markdown_report_lists_the_targets(report):
     text = bench.format_report(report)
     assert "| target | wanted | measured | met |" in text
     assert "not measured" in text
+    assert "(scaled from 20 s flown)" in text
 
 
 @pytest.mark.skipif(importlib.util.find_spec("vmas") is not None, reason="vmas is installed")
