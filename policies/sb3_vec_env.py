@@ -64,12 +64,42 @@ class ClusterSB3VecEnv(VecEnv):
 
     def reset(self):
         seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else None
-        options = self._options[0] if self._options and self._options[0] else None
+        options = self._joint_options()
         obs, info = self.venv.reset(seed=seed, options=options)
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = self._split(info)
         return obs
+
+    def _joint_options(self) -> dict | None:
+        """The native env's reset options from SB3's per-env ones (``set_options``).
+
+        The clusters reset in one call, so every env must give the same options, except
+        ``start``, which may differ: the starts are then one row per cluster.
+        """
+        per_env = list(self._options or [])
+        if len(per_env) != self.num_envs:
+            raise ValueError(f"set_options needs one dict per env ({self.num_envs}), got "
+                             f"{len(per_env)}")  # fmt: skip
+        if not any(per_env):
+            return None
+        rest = [{k: v for k, v in o.items() if k != "start"} for o in per_env]
+        if any(r != rest[0] for r in rest):
+            raise ValueError(
+                "the clusters reset together: every env's options must be the same but for "
+                f"'start', got {per_env}"
+            )
+        starts = [o.get("start") for o in per_env]
+        if all(s is None for s in starts):
+            return rest[0] or None
+        if any(s is None for s in starts):
+            raise ValueError("set_options: give every env a 'start', or none")
+        try:
+            rows = np.array([np.asarray(s, float) for s in starts])
+        except (TypeError, ValueError) as exc:  # ragged or non-numeric: the native env names it
+            raise ValueError(f"set_options: the envs' starts must be rows of one length of "
+                             f"numbers, got {starts}") from exc  # fmt: skip
+        return {**rest[0], "start": rows}
 
     def step_async(self, actions: np.ndarray) -> None:
         want = (self.num_envs,) + self.action_space.shape

@@ -317,3 +317,22 @@ def test_randomized_per_drone_training_env_draws_a_field_per_cluster():
     pz_envs = [v.par_env for v in venv.venv.venv.venv.vec_envs]
     widths = {e.engine.field.p4 for e in pz_envs}
     assert len(widths) == 3
+
+
+def test_adapter_takes_sb3s_per_env_starts_as_one_row_per_cluster():
+    venv = ClusterSB3VecEnv("SourceSeeking", 3, max_episode_steps=5, **QUIET)
+    starts = [(0.0, 0.0, 300.0), (50.0, 0.0, 300.0), (100.0, -20.0, 250.0)]
+    venv.set_options([{"start": s} for s in starts])
+    venv.reset()
+    np.testing.assert_allclose(venv.venv.unwrapped.engine.truth.cluster[:, :3], starts, atol=1e-9)
+    venv.set_options({"start": starts[2]})  # one dict: the same start for every env
+    venv.reset()
+    np.testing.assert_allclose(venv.venv.unwrapped.engine.truth.cluster[:, :3],
+                               [starts[2]] * 3, atol=1e-9)  # fmt: skip
+    for bad, match in [([{"start": starts[0]}, {}, {}], "give every env a 'start', or none"),
+                       ([{"start": s, "x": i} for i, s in enumerate(starts)], "must be the same"),
+                       ([{"start": (0.0, 0.0)}] + [{"start": s} for s in starts[1:]],
+                        "rows of one length")]:  # fmt: skip
+        venv.set_options(bad)
+        with pytest.raises(ValueError, match=match):
+            venv.reset()
