@@ -12,7 +12,9 @@ same-step autoreset mode:
   not also terminated), so algorithms bootstrap from the terminal observation.
 
 Seeds: SB3 seeds each env ``seed + i`` (``VecEnv.seed``); the native env draws for all clusters
-from one generator, so it is seeded with the first of them.
+from one generator, so it is seeded with the first of them. Options (``VecEnv.set_options``): the
+clusters reset in one call, so the envs' options must agree, but for ``start``, which becomes one
+row per cluster.
 """
 
 from __future__ import annotations
