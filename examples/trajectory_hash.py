@@ -97,6 +97,8 @@ def mission_hash(name: str, backend: str) -> tuple[int, str]:
 
     metrics, traj = fly_for_report(load_scenario(name), backend=backend)
     metrics.pop("wall_time_s")
+    # Always "scripted" here; the key came after the quoted hashes, which stay comparable.
+    metrics.pop("policy", None)
     h = hashlib.sha256()
     for key in sorted(traj):
         h.update(key.encode())
