@@ -246,6 +246,9 @@ def test_unknown_kwargs_are_named():
     ("IsosurfaceMapping", {"delta_n": [1.0, 2.0]}, "delta_n must be a real number"),
     ("IsosurfaceMapping", {"s_des": float("inf")}, "s_des must be finite"),
     ("PlumeFollowing", {"s_prom": "high"}, "s_prom must be positive"),
+    # A field the task cannot judge: the hint names what the task would take instead.
+    ("SourceSeeking", {"field": lambda pos, t: pos[..., 2]}, r"or pass source=\(x, y, z\)"),
+    ("PlumeFollowing", {"field": "iso_overlapping"}, "or an_envs.fields.LinePlume"),
 ])  # fmt: skip
 def test_bad_constructor_arguments_raise_value_error_naming_them(task, kwargs, match):
     # Each of these once crashed deep inside (AttributeError, OverflowError, ZeroDivisionError,

@@ -39,14 +39,15 @@ class Truth:
     inside: np.ndarray  # (B,) cluster point inside the workspace
 
 
-def _single_plume(field) -> D1Plume:
+def _single_plume(field, other: str = "pass source=(x, y, z) to name the source") -> D1Plume:
+    """The one D1 plume ``field`` is; ``other`` says what else the task could take."""
     if isinstance(field, D1Plume):
         return field
     if isinstance(field, SumField) and len(field.terms) == 1:
-        return _single_plume(field.terms[0])
+        return _single_plume(field.terms[0], other)
     raise ValueError(
         "this task needs a single D1Plume field (its source or axis defines success); got "
-        f"{type(field).__name__}. Pass source=... or use a D1 plume."
+        f"{type(field).__name__}: use a D1 plume, or {other}"
     )
 
 
@@ -350,7 +351,8 @@ class PlumeFollowing(Task):
 
     def bind(self, field, batch):
         super().bind(field, batch)
-        self.plume = field if isinstance(field, LinePlume) else _single_plume(field)
+        line = "an_envs.fields.LinePlume (a straight plume with an end)"
+        self.plume = field if isinstance(field, LinePlume) else _single_plume(field, line)
         self.acquired = np.zeros(batch, bool)
         self.progress = np.zeros(batch)  # outward along the axis since acquisition, m
         self._last_offset = None
