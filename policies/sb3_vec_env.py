@@ -13,8 +13,7 @@ same-step autoreset mode:
 
 Seeds: SB3 seeds each env ``seed + i`` (``VecEnv.seed``); the native env draws for all clusters
 from one generator, so it is seeded with the first of them. Options (``VecEnv.set_options``): the
-clusters reset in one call, so the envs' options must agree, but for ``start``, which becomes one
-row per cluster.
+clusters reset in one call, so the envs' starts become one row per cluster.
 """
 
 from __future__ import annotations
@@ -76,32 +75,27 @@ class ClusterSB3VecEnv(VecEnv):
     def _joint_options(self) -> dict | None:
         """The native env's reset options from SB3's per-env ones (``set_options``).
 
-        The clusters reset in one call, so every env must give the same options, except
-        ``start``, which may differ: the starts are then one row per cluster.
+        The native env's one reset option is ``start``; the clusters reset in one call, so the
+        envs' starts become one row per cluster (each env gives one, or none does).
         """
         per_env = list(self._options or [])
+        if not any(per_env):
+            return None
         if len(per_env) != self.num_envs:
             raise ValueError(f"set_options needs one dict per env ({self.num_envs}), got "
                              f"{len(per_env)}")  # fmt: skip
-        if not any(per_env):
-            return None
-        rest = [{k: v for k, v in o.items() if k != "start"} for o in per_env]
-        if any(r != rest[0] for r in rest):
-            raise ValueError(
-                "the clusters reset together: every env's options must be the same but for "
-                f"'start', got {per_env}"
-            )
+        others = sorted({k for o in per_env for k in o if k != "start"})
+        if others:  # the native env's one reset option is the start
+            raise ValueError(f"unknown reset option(s) {others}; known: ['start']")
         starts = [o.get("start") for o in per_env]
-        if all(s is None for s in starts):
-            return rest[0] or None
         if any(s is None for s in starts):
             raise ValueError("set_options: give every env a 'start', or none")
         try:
             rows = np.array([np.asarray(s, float) for s in starts])
-        except (TypeError, ValueError) as exc:  # ragged or non-numeric: the native env names it
+        except (TypeError, ValueError) as exc:  # ragged, or not numbers
             raise ValueError(f"set_options: the envs' starts must be rows of one length of "
                              f"numbers, got {starts}") from exc  # fmt: skip
-        return {**rest[0], "start": rows}
+        return {"start": rows}
 
     def step_async(self, actions: np.ndarray) -> None:
         want = (self.num_envs,) + self.action_space.shape

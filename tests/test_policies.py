@@ -330,7 +330,8 @@ def test_adapter_takes_sb3s_per_env_starts_as_one_row_per_cluster():
     np.testing.assert_allclose(venv.venv.unwrapped.engine.truth.cluster[:, :3],
                                [starts[2]] * 3, atol=1e-9)  # fmt: skip
     for bad, match in [([{"start": starts[0]}, {}, {}], "give every env a 'start', or none"),
-                       ([{"start": s, "x": i} for i, s in enumerate(starts)], "must be the same"),
+                       ([{"start": s, "x": i} for i, s in enumerate(starts)],
+                        r"unknown reset option\(s\) \['x'\]"),
                        ([{"start": (0.0, 0.0)}] + [{"start": s} for s in starts[1:]],
                         "rows of one length")]:  # fmt: skip
         venv.set_options(bad)
