@@ -399,11 +399,17 @@ class LawnmowerSearch(ScriptedPolicy):
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """As :meth:`ScriptedPolicy.predict`; the wrapped primitive runs every step too."""
         obs, single = self._as_batch(observation)
-        self._episode_starts(episode_start, obs.shape[0])  # rejected before any memory changes
+        starts = self._episode_starts(episode_start, obs.shape[0])  # checked before any change
+        # Both memories sized, and the new episodes cleared once, before either acts: handing
+        # episode_start to both predicts cleared the primitive a second time after it acted.
+        if obs.shape[0] != self.batch:
+            self._resize(obs.shape[0])
         if obs.shape[0] != self.inner.batch:
             self.inner._resize(obs.shape[0])
-        self._inner_action, _ = self.inner.predict(obs, episode_start=episode_start)
-        actions, state = super().predict(obs, state, episode_start, deterministic)
+        if starts is not None:
+            self.reset(starts.reshape(self.batch))  # this search's memory and the primitive's
+        self._inner_action, _ = self.inner.predict(obs)
+        actions, state = super().predict(obs, state, None, deterministic)
         return (actions[0] if single else actions), state
 
     def _act(self, sensed):

@@ -530,6 +530,11 @@ def test_predict_rejects_bad_observations_and_keeps_its_memory():
         assert search.batch == search.inner.batch == 2
         np.testing.assert_array_equal(search.inner.steps, [2, 2])
         np.testing.assert_array_equal(search.steps, [2, 2])
+    # A new episode clears both memories once, before they act: the primitive counts the step
+    # it then takes, as the search does (it was cleared a second time after acting).
+    search.predict(batch, episode_start=[True, False])
+    np.testing.assert_array_equal(search.steps, [1, 3])
+    np.testing.assert_array_equal(search.inner.steps, [1, 3])
 
 
 @pytest.mark.parametrize("env_id, search", [
