@@ -2,12 +2,13 @@
 
 an-envs list
 an-envs run SCENARIO_OR_FILE [--policy scripted|random|PATH] [--seed N] [--out DIR]
+                             [--policy-kwargs JSON]
 an-envs reproduce [--out DIR] [--seeds K] [--quick] [--workers N]
 an-envs bench [--json] [--quick] [--compare vmas] [--backend numpy|numba] [--out FILE]
 an-envs train TASK [--algo ppo|sac|td3] [--timesteps N] [--n-envs K] [--seed S] [--out DIR]
                    [--per-drone]
 an-envs evaluate TASK [--policy scripted|random|PATH] [--episodes N] [--heldout] [--seed S]
-                      [--workers N] [--json]
+                      [--workers N] [--policy-kwargs JSON] [--json]
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ def _run(args) -> int:
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
-    metrics, traj = fly(scenario, policy=args.policy, seed=args.seed)
+    policy_kwargs = _json_object(args.policy_kwargs, "--policy-kwargs") or None
+    metrics, traj = fly(scenario, policy=args.policy, seed=args.seed, policy_kwargs=policy_kwargs)
     paths = write_outputs(out, metrics, traj, scenario)
     print(f"{scenario.name}: success={metrics['success']} sim_time={metrics['sim_time_s']:.1f} s "
           f"wall={metrics['wall_time_s']:.1f} s")  # fmt: skip
@@ -120,6 +122,10 @@ def _need_rl() -> None:
         raise ValueError("this command needs the rl extra: pip install 'an-envs[rl]'")
 
 
+POLICY_KWARGS_HELP = ("the scripted policy's options, e.g. '{\"descent\": \"trend\"}' "
+                      "for plume following")  # fmt: skip
+
+
 def _json_object(text: str | None, option: str) -> dict:
     import json
 
@@ -170,8 +176,9 @@ def _evaluate(args) -> int:
     # the report is the same for any count; 12 episodes of the shipped SourceSeeking PPO took
     # 41-49 s with two on this project's 2-core machine, 58-68 s with one.
     workers = available_cpus() if args.workers is None else args.workers
+    policy_kwargs = _json_object(args.policy_kwargs, "--policy-kwargs") or None
     report = evaluate(task, args.policy, episodes=args.episodes, heldout=args.heldout, seed=seed,
-                      workers=workers)  # fmt: skip
+                      workers=workers, policy_kwargs=policy_kwargs)  # fmt: skip
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
@@ -204,6 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--policy", default="scripted",
                      help="scripted, random, or a run folder of an-envs train")  # fmt: skip
     run.add_argument("--seed", type=_seed, default=None, help="defaults to the scenario's seed")
+    run.add_argument("--policy-kwargs", default=None, metavar="JSON", help=POLICY_KWARGS_HELP)
     run.add_argument("--out", default=None, help="output folder (default runs/<scenario>)")
     run.set_defaults(fn=_run)
     rep = sub.add_parser("reproduce", help="every paper scenario, and a report on each figure")
@@ -259,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="first reset seed (not with --heldout)")  # fmt: skip
     ev.add_argument("--workers", type=int, default=None,
                     help="processes sharing the episodes (default: one per CPU)")  # fmt: skip
+    ev.add_argument("--policy-kwargs", default=None, metavar="JSON", help=POLICY_KWARGS_HELP)
     ev.add_argument("--json", action="store_true", help="print the report as JSON")
     ev.set_defaults(fn=_evaluate)
     args = parser.parse_args(argv)

@@ -13,7 +13,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from an_envs._validation import sign, wrap_angle
+from an_envs._validation import non_negative, positive, sign, wrap_angle
 from an_envs._vec import mean, norm
 from an_envs.dynamics import clip_unit
 from an_envs.envs.spaces import ObservationLayout
@@ -232,6 +232,8 @@ class PlumeState(IntEnum):
 
 #: Readings of Transition B (eq 36), docs/paper-notes.md.
 TRANSITION_B_READINGS = ("read", "printed")
+#: What sets State 2's direction along ``X_C``: eq 23's ring (the paper) or robot 1's trend.
+DESCENTS = ("ring", "trend")
 
 
 class PlumeFollowingPolicy(ScriptedPolicy):
@@ -251,6 +253,12 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     and the prism's formation control falls apart there. ``transition_b="printed"`` fires B by
     eq 36 as printed, ``max(s2, s4, s6, s8) - s1 >= s_term``, checked before C1 so that it can
     fire at all (C1 takes any prominence <= 0); the default ``"read"`` is the reading above.
+    ``descent="trend"`` sets State 2's direction along ``X_C`` by robot 1's readings instead of
+    eq 23's ring robots: it starts along ``+X_C`` (downstream by eqs 30-31) and reverses each
+    time robot 1, on the axis, reads more than ``trend_margin`` (a fraction) above what it read
+    ``trend_window`` seconds before, as it does flying toward the source. Below the ring's peak
+    the ring robots read more outward, so eq 23 (the default ``"ring"``) leads back toward the
+    source there (docs/paper-notes.md).
     """
 
     SENSES = ("readings", "attitude", "position")
@@ -264,7 +272,8 @@ class PlumeFollowingPolicy(ScriptedPolicy):
     def __init__(self, layout, dt, rot_speed: float, s_prom=20.0, s_term=2.0,
                  delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5, speed=5.0,
                  K_pos_hold=0.2, rotation_law="paper", pitch_limit=DEG60,
-                 transition_b="read", **_) -> None:  # fmt: skip
+                 transition_b="read", descent="ring", trend_window=10.0, trend_margin=0.01,
+                 **_) -> None:  # fmt: skip
         super().__init__(layout, dt, 5)
         if rotation_law not in P.ROTATION_LAWS:
             raise ValueError(f"rotation_law must be one of {P.ROTATION_LAWS}, got {rotation_law!r}")
@@ -274,6 +283,11 @@ class PlumeFollowingPolicy(ScriptedPolicy):
                 f"transition_b must be one of {TRANSITION_B_READINGS}, got {transition_b!r}"
             )
         self.transition_b = transition_b
+        if descent not in DESCENTS:
+            raise ValueError(f"descent must be one of {DESCENTS}, got {descent!r}")
+        self.descent = descent
+        self.trend_window = positive("trend_window", trend_window)
+        self.trend_margin = non_negative("trend_margin", trend_margin)
         self.rot_speed, self.speed = float(rot_speed), float(speed)
         self.K_pos_hold = float(K_pos_hold)
         if pitch_limit is not None and not 0.0 < pitch_limit < np.pi / 2:
@@ -288,9 +302,29 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         self.machine.resize(batch)
         self.hold = np.zeros((batch, 3))
         self.hold_position = np.zeros((batch, 3))
+        self.along = np.ones(batch)  # descent="trend": State 2's sign along X_C
+        self.trend_since = np.zeros(batch)  # ... and when and what robot 1 read at its last check
+        self.trend_reading = np.zeros(batch)
 
     def _clear(self, mask):
         self.machine.reset(mask)
+        self.along[mask] = 1.0
+
+    def _trend(self, s1, t, acquired, regained) -> None:
+        """``descent="trend"``: reverse ``along`` where robot 1's reading rose over the window."""
+        entered = acquired | regained
+        self.along[acquired] = 1.0
+        self.trend_since[entered], self.trend_reading[entered] = t[entered], s1[entered]
+        due = (
+            self.machine.is_in(PlumeState.FOLLOW_OUTWARD)
+            & ~entered
+            & (t - self.trend_since >= self.trend_window - 0.5 * self.dt)
+        )
+        if not np.count_nonzero(due):
+            return
+        rose = due & (s1 > self.trend_reading * (1.0 + self.trend_margin))
+        self.along[rose] = -self.along[rose]
+        self.trend_since[due], self.trend_reading[due] = t[due], s1[due]
 
     @staticmethod
     def downstream_heading(differentials, attitude, axes=None) -> np.ndarray:
@@ -313,8 +347,11 @@ class PlumeFollowingPolicy(ScriptedPolicy):
             < self.psi_threshold
         )
         m = self.machine
-        m.fire("A1: plume acquired (eqs 27, 29-31)",
-               (diff < self.delta_threshold) & (prom > self.s_prom) & aligned, t)  # fmt: skip
+        acquired = m.fire(
+            "A1: plume acquired (eqs 27, 29-31)",
+            (diff < self.delta_threshold) & (prom > self.s_prom) & aligned,
+            t,
+        )
         if self.transition_b == "printed":  # before C1, which would take it to State 3 first
             ended = m.fire("B: plume ended (eq 36)", prom <= -self.s_term, t)
         else:
@@ -325,10 +362,15 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         lost = m.fire("C1: plume lost (eq 34)", (prom <= 0) & ~ended, t)
         self.hold[lost | ended] = att[lost | ended]
         self.hold_position[ended] = sensed["position"][ended]
-        m.fire("C2: plume regained (eq 35)", (prom > 0) & ~lost, t)
+        regained = m.fire("C2: plume regained (eq 35)", (prom > 0) & ~lost, t)
         # The masks against each state's int: an IntEnum member costs NumPy a conversion.
         ascend = m.is_in(PlumeState.LOCATE_PLUME) | m.is_in(PlumeState.REACQUIRE)
-        v = P.to_global(P.unit(P.plume_translation(s, ascend)), att, axes)
+        d_tran = P.plume_translation(s, ascend)
+        if self.descent == "trend":
+            self._trend(s[:, 0], t, acquired, regained)
+            following = m.is_in(PlumeState.FOLLOW_OUTWARD)
+            d_tran[:, 0] = np.where(following, self.along, d_tran[:, 0])
+        v = P.to_global(P.unit(d_tran), att, axes)
         rates = P.plume_rotation(s, self.rotation_law)
         if self.pitch_limit is not None:  # keep clear of B20's gimbal lock at pitch +-90 deg
             pitch = att[:, 1]

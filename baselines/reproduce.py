@@ -37,6 +37,8 @@ DEPARTURES = {
     "seek-moving-vertical-x2": "seek-moving",
     "plume-1-3-vertical-x2": "plume-1-3",
     "plume-2-vertical-x2": "plume-2",
+    "plume-1-3-trend": "plume-1-3",  # State 2's descent by robot 1's trend, not eq 23's ring
+    "plume-2-trend": "plume-2",
 }
 #: Shipped scenarios the paper promises but shows no figure for: their outcomes are reported,
 #: with nothing to check them against.

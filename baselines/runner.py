@@ -24,13 +24,16 @@ def make_env(scenario: Scenario, render_mode=None, **overrides):
 
 
 def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
-        hold_after_end: float | None = None, **overrides):  # fmt: skip
+        hold_after_end: float | None = None, policy_kwargs: dict | None = None,
+        **overrides):  # fmt: skip
     """Run one episode; returns ``(metrics, trajectory)``. ``overrides`` replace env kwargs.
 
     ``policy`` is ``"scripted"`` (the paper's state machine, :func:`baselines.for_env`),
     ``"random"`` (the env's seeded action space) or the run folder of a cluster-level
     ``an-envs train`` run on the scenario's task (the ``rl`` extra; its training env kwargs
-    apply under the scenario's).
+    apply under the scenario's). ``policy_kwargs`` are the scripted policy's own options
+    (:func:`baselines.for_env`, e.g. ``{"descent": "trend"}``), over the scenario's
+    ``[policy]`` table; ``metrics["policy_kwargs"]`` records what the scripted policy flew with.
 
     The episode runs until the env ends it or the scenario's duration is up. With
     ``hold_after_end`` (seconds) it also ends once the scripted mission has been in its end
@@ -40,6 +43,8 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     seed = scenario.seed if seed is None else int(seed)
     if hold_after_end is not None and not hold_after_end >= 0.0:
         raise ValueError(f"hold_after_end must be a non-negative time (s), got {hold_after_end!r}")
+    if policy_kwargs is not None and policy != "scripted":
+        raise ValueError(f"policy_kwargs are the scripted policy's options; {policy!r} takes none")
     learned = None if policy in ("scripted", "random") else _learned_policy(policy, scenario)
     if learned is not None:  # the scenario's kwargs over the training ones, the caller's over both
         trained = learned.config.get("env_kwargs", {})
@@ -48,8 +53,9 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     env = make_env(scenario, **overrides)
     engine = env.unwrapped.engine
     obs, info = env.reset(seed=seed)
+    options = {**scenario.policy, **(policy_kwargs or {})} if policy == "scripted" else {}
     if policy == "scripted":
-        agent = for_env(env)
+        agent = for_env(env, policy_kwargs=options)
     elif policy == "random":
         agent = None
         env.action_space.seed(seed)
@@ -119,6 +125,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     traj = {k: np.asarray(v) for k, v in rec.items()}
     metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)
     metrics["policy"] = str(policy)  # "scripted", "random" or the learned run's folder
+    metrics["policy_kwargs"] = options
     return metrics, traj
 
 

@@ -1,7 +1,8 @@
 """Fig. 23's plume mission on the paper's scenarios, judged by the policy's own state machine.
 
     python examples/plume_runs.py [--scenarios plume-1-1 ...] [--seeds 0 1 2]
-                                  [--transition-b read|printed] [--workers 2]
+                                  [--transition-b read|printed] [--descent ring|trend]
+                                  [--workers 2]
     python examples/plume_runs.py --scenarios plume-1-3 --seeds 4 --samples 120 160
     python examples/plume_runs.py --scenarios plume-2-vertical-x2 --start 0 150 70 90
 
@@ -38,7 +39,7 @@ SCENARIOS = ("plume-1-1", "plume-1-2", "plume-1-3", "plume-1-4", "plume-2")
 
 
 def fly(name: str, seed: int, transition_b: str, window: tuple | None = None,
-        start: tuple | None = None) -> dict:  # fmt: skip
+        start: tuple | None = None, descent: str = "ring") -> dict:  # fmt: skip
     """One run; the outward displacement per state, in m, and the policy's transition times.
 
     With ``window = (t0, t1)`` the result also lists the samples taken in it (``"samples"``).
@@ -51,7 +52,7 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None,
     env = gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps, **kwargs)
     engine = env.unwrapped.engine
     obs, _ = env.reset(seed=seed)
-    policy = for_env(env, policy_kwargs={"transition_b": transition_b})
+    policy = for_env(env, policy_kwargs={"transition_b": transition_b, "descent": descent})
     plume = engine.task.plume
     # The path as baselines.runner records it: the step to points[k] flown in states[k].
     points, states, times = [engine.truth.point[0].copy()], [0], [0.0]
@@ -114,6 +115,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--transition-b", default="read", choices=("read", "printed"))
+    parser.add_argument("--descent", default="ring", choices=("ring", "trend"))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--samples", type=float, nargs=2, metavar=("T0", "T1"), default=None)
     parser.add_argument("--start", type=float, nargs=4, metavar=("X", "Y", "Z", "YAW_DEG"),
@@ -121,11 +123,11 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     window = None if args.samples is None else tuple(args.samples)
     start = None if args.start is None else tuple(args.start)
-    jobs = [(n, s, args.transition_b, window, start) for n in args.scenarios
+    jobs = [(n, s, args.transition_b, window, start, args.descent) for n in args.scenarios
             for s in args.seeds]  # fmt: skip
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = list(pool.map(fly, *zip(*jobs)))
-    print(f"transition_b = {args.transition_b!r}")
+    print(f"transition_b = {args.transition_b!r}, descent = {args.descent!r}")
     if window is not None:
         for r in rows:
             print(f"{r['scenario']}, seed {r['seed']}")

@@ -99,6 +99,7 @@ def mission_hash(name: str, backend: str) -> tuple[int, str]:
     metrics.pop("wall_time_s")
     # Always "scripted" here; the key came after the quoted hashes, which stay comparable.
     metrics.pop("policy", None)
+    metrics.pop("policy_kwargs", None)
     h = hashlib.sha256()
     for key in sorted(traj):
         h.update(key.encode())

@@ -93,15 +93,19 @@ def _formation_rms(errors: list[np.ndarray]) -> float:
     return float(np.sqrt(np.mean(e**2)))
 
 
-def run_cluster_episode(task: str, policy: Any, reset_seed: int, env_kwargs: dict, start) -> dict:
-    """One single-env episode with a cluster-level policy (scripted, random or learned)."""
+def run_cluster_episode(task: str, policy: Any, reset_seed: int, env_kwargs: dict, start,
+                        policy_kwargs: dict | None = None) -> dict:  # fmt: skip
+    """One single-env episode with a cluster-level policy (scripted, random or learned).
+
+    ``policy_kwargs`` are the scripted policy's own options (:func:`baselines.for_env`).
+    """
     from baselines import for_env
 
     env = gym.make(f"an_envs/{task}-v0", **env_kwargs)
     engine = env.unwrapped.engine
     obs, info = env.reset(seed=reset_seed, options={"start": start} if start else None)
     if policy == "scripted":
-        agent = for_env(env)
+        agent = for_env(env, policy_kwargs=policy_kwargs)
 
         def act(o):
             return agent.predict(o)[0]
@@ -166,7 +170,19 @@ def _one_thread() -> None:
         pass
 
 
-def _run_one(task: str, policy: str, reset_seed: int, kwargs: dict, start) -> dict:
+def _check_policy_kwargs(task: str, policy_kwargs: dict) -> None:
+    """Build the scripted policy once here, so an unknown or bad option fails before any work."""
+    from baselines import for_env
+
+    env = gym.make(f"an_envs/{task}-v0")
+    try:
+        for_env(env, policy_kwargs=policy_kwargs)
+    finally:
+        env.close()
+
+
+def _run_one(task: str, policy: str, reset_seed: int, kwargs: dict, start,
+             policy_kwargs: dict | None = None) -> dict:  # fmt: skip
     """One episode, for any policy spec (a worker process loads a learned policy once)."""
     learned = None
     if policy not in ("scripted", "random"):
@@ -180,17 +196,20 @@ def _run_one(task: str, policy: str, reset_seed: int, kwargs: dict, start) -> di
         return run_per_drone_episode(task, learned, reset_seed, kwargs, start)
     if learned is not None:
         kwargs = {**learned.config.get("env_kwargs", {}), **kwargs}
-    return run_cluster_episode(task, learned or policy, reset_seed, kwargs, start)
+    return run_cluster_episode(task, learned or policy, reset_seed, kwargs, start, policy_kwargs)
 
 
 def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout: bool = False,
              seed: int = EVAL_SEED, env_kwargs: dict | None = None,
-             max_episode_steps: int | None = None, workers: int = 1) -> dict:  # fmt: skip
+             max_episode_steps: int | None = None, workers: int = 1,
+             policy_kwargs: dict | None = None) -> dict:  # fmt: skip
     """Fly ``episodes`` episodes of ``task`` with ``policy``; returns the report (module doc).
 
     ``max_episode_steps`` caps each episode (default: the registered length); ``env_kwargs`` are
     the env's keyword arguments (a learned policy's own training kwargs apply first). ``workers``
     processes share the episodes; each episode is seeded by itself, so the report is the same.
+    ``policy_kwargs`` are the scripted policy's own options (``baselines.for_env``), e.g.
+    ``{"descent": "trend"}`` for plume following; the report records them.
     """
     if int(episodes) != episodes or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
@@ -201,12 +220,17 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
         if learned.task != task:
             raise ValueError(f"{policy} was trained on {learned.task}, not {task}")
         _LOADED[policy] = learned
+    if policy_kwargs is not None:
+        if policy != "scripted":
+            raise ValueError(f"policy_kwargs are the scripted policy's options; {policy!r} "
+                             "takes none")  # fmt: skip
+        _check_policy_kwargs(task, policy_kwargs)
     jobs = []
     for reset_seed, extra, start in _episodes(task, int(episodes), heldout, int(seed)):
         kwargs = {**(env_kwargs or {}), **extra}
         if max_episode_steps is not None:
             kwargs["max_episode_steps"] = int(max_episode_steps)
-        jobs.append((task, str(policy), reset_seed, kwargs, start))
+        jobs.append((task, str(policy), reset_seed, kwargs, start, policy_kwargs))
     if workers == 1:
         rows = [_run_one(*job) for job in jobs]
     else:
@@ -219,7 +243,8 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
                                  initializer=_one_thread) as pool:  # fmt: skip
             rows = list(pool.map(_run_one, *zip(*jobs)))
     return {
-        "task": task, "policy": str(policy), "heldout": bool(heldout), "episodes": len(rows),
+        "task": task, "policy": str(policy), "policy_kwargs": policy_kwargs or {},
+        "heldout": bool(heldout), "episodes": len(rows),
         "success_rate": float(np.mean([r["success"] for r in rows])),
         "time_to_goal_s": _summary([r["time_to_goal_s"] for r in rows if r["success"]]),
         "return": _summary([r["return"] for r in rows]),

@@ -216,6 +216,46 @@ def test_plume_transition_b_as_printed_ends_on_a_deep_loss_and_reacquires_a_shal
         baselines.for_env(env, policy_kwargs={"transition_b": "backwards"})
 
 
+def test_trend_descent_follows_robot_1_down_the_plume_where_the_ring_reads_more_ahead():
+    env = gym.make("an_envs/PlumeFollowing-v0")
+    ring = baselines.for_env(env)
+    trend = baselines.for_env(env, policy_kwargs={"descent": "trend"})
+    layout = ring.layout
+    obs = np.zeros(layout.size, np.float32)
+
+    def along_x(pol, s1, front):
+        """The commanded velocity along X_C (global x: the attitude is zero)."""
+        s = np.full(9, 50.0)
+        s[0] = s1
+        s[[2, 4, 6, 8]] += front  # robots 3, 5, 7, 9: the front plane
+        o = obs.copy()
+        o[layout.slices["readings"]] = s / layout.reading_scale
+        a, _ = pol.predict(o)
+        assert PlumeState(pol.machine.state[0]) == PlumeState.FOLLOW_OUTWARD
+        return float(a[0])
+
+    for pol in (ring, trend):
+        along_x(pol, 80.0, -4.0)  # A1: the front reads lower, X_C points downstream
+    # Then the front reads more than the back, as below the ring's peak on a widening plume.
+    assert along_x(ring, 80.0, 4.0) < 0  # eq 23 heads for the lower readings, the back: -X_C
+    window = round(trend.trend_window / trend.dt)  # steps between robot 1's checks
+    for s1, sign in [(80.0, 1), (79.0, 1), (81.0, -1), (81.5, -1), (80.0, -1), (82.0, 1)]:
+        # Each block of one window: robot 1's reading against the last block's decides the next.
+        xs = [along_x(trend, s1, 4.0) for _ in range(window)]
+        assert np.all(np.sign(xs[:-1]) == np.sign(xs[0])), xs
+        assert np.sign(xs[-1]) == sign, (s1, xs[-1])
+    # 79 -> 81 rose more than trend_margin (1 %): reversed; 81 -> 81.5 is within it, and
+    # 81.5 -> 80 fell: kept; 80 -> 82 rose: reversed again. A new episode starts along +X_C.
+    trend.reset()
+    along_x(trend, 80.0, -4.0)
+    assert along_x(trend, 80.0, 4.0) > 0
+    for bad, match in [({"descent": "sideways"}, "descent"),
+                       ({"trend_window": 0.0}, "trend_window"),
+                       ({"trend_margin": -0.1}, "trend_margin")]:  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            baselines.for_env(env, policy_kwargs=bad)
+
+
 def test_mapping_state_machine_runs_transition_a_then_c():
     env = gym.make("an_envs/IsosurfaceMapping-v0")
     pol = baselines.for_env(env)

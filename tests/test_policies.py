@@ -253,13 +253,31 @@ def test_evaluate_json_schema(capsys):
     assert main(["evaluate", "SourceSeeking", "--policy", "random", "--episodes", "2",
                  "--heldout", "--json"]) == 0  # fmt: skip
     report = json.loads(capsys.readouterr().out)
-    assert set(report) == {"task", "policy", "heldout", "episodes", "success_rate", "return",
-                           "time_to_goal_s", "formation_rms_m", "per_episode"}  # fmt: skip
+    assert set(report) == {"task", "policy", "policy_kwargs", "heldout", "episodes",
+                           "success_rate", "return", "time_to_goal_s", "formation_rms_m",
+                           "per_episode"}  # fmt: skip
     assert report["heldout"] is True and report["episodes"] == 2
     assert set(report["time_to_goal_s"]) == {"mean", "sd", "n"}
     assert set(report["per_episode"][0]) == {"seed", "success", "time_to_goal_s", "return",
                                              "formation_rms_m", "steps"}  # fmt: skip
     assert report["per_episode"][0]["seed"] == HELDOUT_SEED
+
+
+def test_evaluate_flies_the_scripted_policy_with_its_options(capsys):
+    short = {"episodes": 2, "max_episode_steps": 20}
+    report = evaluate("PlumeFollowing", "scripted", policy_kwargs={"descent": "trend"}, **short)
+    assert report["policy_kwargs"] == {"descent": "trend"}
+    assert evaluate("PlumeFollowing", "scripted", **short)["policy_kwargs"] == {}
+    # A bad or unknown option is named before any episode is flown; a learned or random policy
+    # has no scripted options.
+    args = ["evaluate", "PlumeFollowing", "--episodes", "2", "--workers", "1", "--policy-kwargs"]
+    for bad, match in [('{"descent": "up"}', "descent must be one of"),
+                       ('{"decsent": "trend"}', "decsent"),
+                       ("[1]", "--policy-kwargs must be a JSON object")]:  # fmt: skip
+        assert main(args + [bad]) == 2
+        assert match in capsys.readouterr().err
+    with pytest.raises(ValueError, match="scripted policy's options"):
+        evaluate("PlumeFollowing", "random", episodes=1, policy_kwargs={"descent": "trend"})
 
 
 def test_evaluate_rejects_a_folder_that_is_not_a_run(tmp_path, capsys):

@@ -83,6 +83,12 @@ duration = 20.0
         ("[wind]\nw20 = 1e300\n", "w20 must be at most"),
         ("[vehicle]\nku = 12.6\n", "vehicle.ku must be a list of 4 numbers"),
         ("[formation.shape]\nxi_deg = 20.0\nxi = 0.3\n", "gives 'xi' twice"),
+        # [policy]: the scripted policy's own options, checked by building it.
+        ('[policy]\ndescent = "trend"\n', r"\[policy\]: ExtremaSeekingPolicy has no option"),
+        ("[policy]\nd_extrema = 0.5\n", r"\[policy\]: d_extrema"),
+        ("[policy]\nd_extrema = [1.0]\n", "policy.d_extrema must be a number"),
+        ("[policy]\nd_extrema = 1e400\n", "policy.d_extrema must be a number, got inf"),
+        ("policy = 3\n", r"\[policy\] must be a table"),
     ],
 )
 def test_schema_errors_name_the_key_and_the_file(tmp_path, extra, match):
@@ -517,3 +523,49 @@ def test_cli_run_flies_a_learned_run_folder_on_its_own_task_only(tmp_path, capsy
                           (str(tmp_path), "not a run folder")]:  # fmt: skip
         assert main(["run", str(mission), "--policy", policy, "--out", str(tmp_path / "x")]) == 2
         assert match in capsys.readouterr().err
+
+
+def test_trend_descent_follows_a_paper_plume_outward():
+    # plume-1-2, seed 0: on this project's machine eq 23's ring descent went 72 m back toward
+    # the source in State 2, robot 1's trend 172 m outward (python examples/plume_runs.py
+    # [--descent trend]). The report's way: to the policy's own B, the env's judge out of reach.
+    from baselines.reproduce import PLUME_JUDGE_OFF
+    from baselines.runner import fly
+
+    metrics, _ = fly(load_scenario("plume-1-2"), seed=0, hold_after_end=0.0,
+                     policy_kwargs={"descent": "trend"}, **PLUME_JUDGE_OFF)  # fmt: skip
+    assert metrics["policy_kwargs"] == {"descent": "trend"}
+    assert metrics["time_plume_end_s"] is not None  # Transition B
+    assert metrics["outward_following_m"] >= 50.0
+
+
+def test_run_takes_the_scripted_policys_options_and_names_a_bad_one(tmp_path, capsys):
+    from baselines.runner import fly
+
+    path = write(tmp_path, 'name = "short-plume"\ntask = "PlumeFollowing"\nduration = 2.0\n'
+                           '[policy]\npitch_limit_deg = 45.0\ndescent = "ring"\n')  # fmt: skip
+    assert load_scenario(path).policy == {"pitch_limit": np.radians(45.0), "descent": "ring"}
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--policy-kwargs",
+                 '{"descent": "trend", "trend_window": 5.0}']) == 0  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text())
+    # The command line's options over the file's.
+    assert metrics["policy_kwargs"] == {"pitch_limit": np.radians(45.0), "descent": "trend",
+                                        "trend_window": 5.0}  # fmt: skip
+    default = tmp_path / "default"
+    assert main(["run", str(path), "--out", str(default)]) == 0
+    assert json.loads((default / "metrics.json").read_text())["policy_kwargs"] == {
+        "pitch_limit": np.radians(45.0),
+        "descent": "ring",
+    }
+    random = tmp_path / "random"  # the file's options are the scripted policy's alone
+    assert main(["run", str(path), "--out", str(random), "--policy", "random"]) == 0
+    assert json.loads((random / "metrics.json").read_text())["policy_kwargs"] == {}
+    for bad, match in [('{"descent": "up"}', "descent must be one of"),
+                       ("[1]", "--policy-kwargs must be a JSON object"),
+                       ('{"rotaton_law": "paper"}', "rotaton_law")]:  # fmt: skip
+        assert main(["run", str(path), "--out", str(tmp_path / "bad"), "--policy-kwargs",
+                     bad]) == 2  # fmt: skip
+        assert match in capsys.readouterr().err
+    with pytest.raises(ValueError, match="scripted policy's options"):
+        fly(load_scenario(path), policy="random", policy_kwargs={"descent": "trend"})

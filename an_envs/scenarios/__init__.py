@@ -30,7 +30,8 @@ DATA = resources.files(__package__) / "data"
 SCENARIO_NAMES = tuple(sorted(p.name[:-5] for p in DATA.iterdir() if p.name.endswith(".toml")))
 
 TOP_KEYS = {"name", "task", "description", "duration", "dt", "seed", "field", "formation",
-            "start", "speeds", "mission", "wind", "noise", "vehicle", "paper"}  # fmt: skip
+            "start", "speeds", "mission", "wind", "noise", "vehicle", "policy",
+            "paper"}  # fmt: skip
 PROFILE_KEYS = {f.name for f in dataclass_fields(Profile)}
 PLUME_KEYS = {"p1", "p2", "p3", "p4", "x_p", "y_p"}
 
@@ -52,6 +53,8 @@ class Scenario:
     description: str = ""
     source: str = ""
     paper: dict = field(default_factory=dict)
+    #: The scripted policy's own options (``baselines.for_env``'s ``policy_kwargs``).
+    policy: dict = field(default_factory=dict)
 
     @property
     def env_id(self) -> str:
@@ -235,27 +238,50 @@ def parse_scenario(data: dict, src: str) -> Scenario:
     if not isinstance(description, str):
         raise ScenarioError(f"{src}: description must be a string")
     paper = _table(data.get("paper", {}), "paper", src)
-    _check_buildable(task, kwargs, origin, src)
-    return Scenario(name, task, duration, dt, seed, kwargs, description, src, paper)
+    policy = _policy(data.get("policy", {}), src)
+    _check_buildable(task, kwargs, origin, src, policy)
+    return Scenario(name, task, duration, dt, seed, kwargs, description, src, paper, policy)
 
 
-def _check_buildable(task: str, kwargs: dict, origin: dict[str, str], src: str) -> None:
+def _policy(value, src) -> dict:
+    """``[policy]``: the scripted policy's options, angles in degrees as ``<name>_deg``."""
+    table = _table(value, "policy", src)
+    for k, v in table.items():
+        if not isinstance(v, str | bool):
+            _number(v, f"policy.{k}", src)
+    return {k: (float(v) if isinstance(v, int | float) and not isinstance(v, bool) else v)
+            for k, v in _degrees(table, "policy", src).items()}  # fmt: skip
+
+
+def _check_buildable(task: str, kwargs: dict, origin: dict[str, str], src: str,
+                     policy: dict) -> None:  # fmt: skip
     """Build the scenario's task engine once, so out-of-range values fail here, naming the file.
 
     The task's and the simulator's own checks know each value's range (a positive threshold, a
     non-zero ``s_des``, a ``dt`` the sensors can sample); the error names the env argument, and
-    the scenario key it came from where the two differ (``psi_threshold`` from ``_deg``).
+    the scenario key it came from where the two differ (``psi_threshold`` from ``_deg``). The
+    scripted policy is built on it too when ``[policy]`` sets its options.
     """
     from ..envs.engine import TaskEngine
 
     try:
-        TaskEngine(task, 1, **kwargs)
+        engine = TaskEngine(task, 1, **kwargs)
     except (ValueError, TypeError) as exc:
         message = str(exc)
         keys = [key for arg, key in origin.items()
                 if re.search(rf"\b{arg}\b", message) and not key.endswith(f".{arg}")]  # fmt: skip
         where = f" (key {keys[0]})" if keys else ""
         raise ScenarioError(f"{src}: {message}{where}") from None
+    if policy:
+        # The baselines sit on top of the envs: imported only for a file that configures one.
+        from types import SimpleNamespace
+
+        from baselines import for_env
+
+        try:
+            for_env(SimpleNamespace(engine=engine), policy_kwargs=policy)
+        except (ValueError, TypeError) as exc:
+            raise ScenarioError(f"{src}: [policy]: {exc}") from None
 
 
 def load_scenario(spec: str | Path) -> Scenario:
