@@ -297,6 +297,7 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         self.delta_threshold, self.psi_threshold = float(delta_threshold), float(psi_threshold)
         self.K_rot_hold = float(K_rot_hold)
         self.machine = StateMachine(PlumeState, self.TABLE, PlumeState.LOCATE_PLUME, 0)
+        self._allocate(0)  # reset() may come before the first predict sizes the memory
 
     def _allocate(self, batch):
         self.machine.resize(batch)

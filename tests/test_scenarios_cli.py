@@ -485,7 +485,7 @@ def test_fly_ends_a_run_its_hold_after_the_missions_end(monkeypatch):
     from baselines import PlumeState
 
     class EndsAtStep30:
-        def __init__(self, env):
+        def __init__(self, env, policy_kwargs=None):
             machine = {"state": np.array([PlumeState.LOCATE_PLUME]), "log": []}
             self.machine = type("Machine", (), machine)()
             self.steps, self.size = 0, env.action_space.shape
