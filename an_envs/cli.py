@@ -184,7 +184,8 @@ def _evaluate(args) -> int:
         return 0
     t, ret, rms = report["time_to_goal_s"], report["return"], report["formation_rms_m"]
     time_text = "n/a" if t["mean"] is None else f"{t['mean']:.1f} s (sd {t['sd']:.1f}, n {t['n']})"
-    print(f"{task} / {args.policy} / {'held-out' if args.heldout else 'training distribution'}: "
+    who = args.policy + (f" {json.dumps(policy_kwargs)}" if policy_kwargs else "")
+    print(f"{task} / {who} / {'held-out' if args.heldout else 'training distribution'}: "
           f"success {report['success_rate']:.0%} of {report['episodes']}, time to goal "
           f"{time_text}, return {ret['mean']:.1f}, formation RMS {rms['mean']:.2f} m")  # fmt: skip
     return 0

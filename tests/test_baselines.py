@@ -220,6 +220,7 @@ def test_trend_descent_follows_robot_1_down_the_plume_where_the_ring_reads_more_
     env = gym.make("an_envs/PlumeFollowing-v0")
     ring = baselines.for_env(env)
     trend = baselines.for_env(env, policy_kwargs={"descent": "trend"})
+    batched = baselines.for_env(env, policy_kwargs={"descent": "trend"})  # a VecEnv of two
     layout = ring.layout
     obs = np.zeros(layout.size, np.float32)
 
@@ -232,6 +233,9 @@ def test_trend_descent_follows_robot_1_down_the_plume_where_the_ring_reads_more_
         o[layout.slices["readings"]] = s / layout.reading_scale
         a, _ = pol.predict(o)
         assert PlumeState(pol.machine.state[0]) == PlumeState.FOLLOW_OUTWARD
+        if pol is trend:  # each env of a batch keeps its own memory, as one env does
+            b, _ = batched.predict(np.stack([o, o]))
+            np.testing.assert_array_equal(b, [a, a])
         return float(a[0])
 
     for pol in (ring, trend):
@@ -247,6 +251,7 @@ def test_trend_descent_follows_robot_1_down_the_plume_where_the_ring_reads_more_
     # 79 -> 81 rose more than trend_margin (1 %): reversed; 81 -> 81.5 is within it, and
     # 81.5 -> 80 fell: kept; 80 -> 82 rose: reversed again. A new episode starts along +X_C.
     trend.reset()
+    batched.reset()
     along_x(trend, 80.0, -4.0)
     assert along_x(trend, 80.0, 4.0) > 0
     for bad, match in [({"descent": "sideways"}, "descent"),
