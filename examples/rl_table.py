@@ -3,7 +3,8 @@
     python examples/rl_table.py --episodes 100 --workers 2 --out runs/rl-table
 
 Each row's full report is written to ``OUT/<task>-<policy>.json`` (rows already there are reused,
-so an interrupted run resumes); the Markdown table is printed at the end.
+so an interrupted run resumes); the Markdown table is printed at the end. A row may fly the
+scripted policy with options of its own (:data:`OPTIONS`).
 """
 
 import argparse
@@ -20,9 +21,11 @@ ROWS = [
     ("MovingSourceSeeking", "random"),
     ("IsosurfaceNavigation", "scripted"), ("IsosurfaceNavigation", "IsosurfaceNavigation-ppo"),
     ("IsosurfaceNavigation", "random"),
-    ("PlumeFollowing", "scripted"), ("PlumeFollowing", "PlumeFollowing-ppo"),
-    ("PlumeFollowing", "random"),
+    ("PlumeFollowing", "scripted"), ("PlumeFollowing", "scripted-trend"),
+    ("PlumeFollowing", "PlumeFollowing-ppo"), ("PlumeFollowing", "random"),
 ]  # fmt: skip
+#: Rows of the scripted policy with options: the row's name, and its ``policy_kwargs``.
+OPTIONS = {"scripted-trend": {"descent": "trend"}}
 
 
 def _cell(summary, fmt="{:.1f}"):
@@ -49,15 +52,18 @@ def main() -> None:
         if path.is_file() and json.loads(path.read_text())["episodes"] == args.episodes:
             report = json.loads(path.read_text())
         else:
-            spec = policy if policy in ("scripted", "random") else str(ZOO / policy)
+            options = OPTIONS.get(policy)
+            spec = ("scripted" if options else policy if policy in ("scripted", "random")
+                    else str(ZOO / policy))  # fmt: skip
             report = evaluate(task, spec, episodes=args.episodes, heldout=True,
-                              workers=args.workers)  # fmt: skip
+                              workers=args.workers, policy_kwargs=options)  # fmt: skip
             report["policy"] = policy
             path.write_text(json.dumps(report, indent=2) + "\n")
         t = report["time_to_goal_s"]
         time_cell = "-" if t["mean"] is None else f"{_cell(t)}, n={t['n']}"
         rms = _cell(report["formation_rms_m"], "{:.2f}")
-        lines.append(f"| {task} | {policy} | {report['success_rate']:.0%} | {time_cell} | "
+        label = policy if policy not in OPTIONS else f"scripted, {json.dumps(OPTIONS[policy])}"
+        lines.append(f"| {task} | {label} | {report['success_rate']:.0%} | {time_cell} | "
                      f"{_cell(report['return'])} | {rms} |")  # fmt: skip
         print(lines[-1], flush=True)
     print("\n".join(lines))
