@@ -60,6 +60,8 @@ def _engine_of(env) -> TaskEngine:
     Gymnasium's ``SyncVectorEnv`` their envs in ``envs`` (the first is read); ``SubprocVecEnv``
     and ``AsyncVectorEnv`` hand a copy of the first over by ``get_attr``.
     """
+    if isinstance(env, TaskEngine):  # the engine itself (a scenario file's check builds one)
+        return env
     given = env
     for _ in range(64):  # wrappers nest; the bound only stops a cycle
         engine = getattr(env, "engine", None) or getattr(

@@ -309,18 +309,16 @@ class PlumeFollowingPolicy(ScriptedPolicy):
 
     def _clear(self, mask):
         self.machine.reset(mask)
-        self.along[mask] = 1.0
 
-    def _trend(self, s1, t, acquired, regained) -> None:
-        """``descent="trend"``: reverse ``along`` where robot 1's reading rose over the window."""
+    def _trend(self, s1, t, acquired, regained, following) -> None:
+        """``descent="trend"``: reverse ``along`` where robot 1's reading rose over the window.
+
+        An episode enters State 2 first by A1, which sets ``along`` to ``+X_C``.
+        """
         entered = acquired | regained
         self.along[acquired] = 1.0
         self.trend_since[entered], self.trend_reading[entered] = t[entered], s1[entered]
-        due = (
-            self.machine.is_in(PlumeState.FOLLOW_OUTWARD)
-            & ~entered
-            & (t - self.trend_since >= self.trend_window - 0.5 * self.dt)
-        )
+        due = following & ~entered & (t - self.trend_since >= self.trend_window - 0.5 * self.dt)
         if not np.count_nonzero(due):
             return
         rose = due & (s1 > self.trend_reading * (1.0 + self.trend_margin))
@@ -368,8 +366,8 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         ascend = m.is_in(PlumeState.LOCATE_PLUME) | m.is_in(PlumeState.REACQUIRE)
         d_tran = P.plume_translation(s, ascend)
         if self.descent == "trend":
-            self._trend(s[:, 0], t, acquired, regained)
             following = m.is_in(PlumeState.FOLLOW_OUTWARD)
+            self._trend(s[:, 0], t, acquired, regained, following)
             d_tran[:, 0] = np.where(following, self.along, d_tran[:, 0])
         v = P.to_global(P.unit(d_tran), att, axes)
         rates = P.plume_rotation(s, self.rotation_law)

@@ -23,6 +23,20 @@ def make_env(scenario: Scenario, render_mode=None, **overrides):
                     render_mode=render_mode, **{**scenario.env_kwargs, **overrides})  # fmt: skip
 
 
+def scripted_policy(scenario: Scenario, env, policy_kwargs: dict | None = None):
+    """The scripted policy for ``env`` with the scenario's ``[policy]`` options, then the caller's.
+
+    Everything that flies a scenario's scripted mission builds it here, so that a file's
+    options (``descent = "trend"`` in ``plume-1-3-trend``) are never silently dropped.
+    """
+    return for_env(env, policy_kwargs=policy_options(scenario, policy_kwargs))
+
+
+def policy_options(scenario: Scenario, policy_kwargs: dict | None = None) -> dict:
+    """The scripted policy's options for ``scenario``: its ``[policy]`` table, then the caller's."""
+    return {**scenario.policy, **(policy_kwargs or {})}
+
+
 def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         hold_after_end: float | None = None, policy_kwargs: dict | None = None,
         **overrides):  # fmt: skip
@@ -53,9 +67,9 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     env = make_env(scenario, **overrides)
     engine = env.unwrapped.engine
     obs, info = env.reset(seed=seed)
-    options = {**scenario.policy, **(policy_kwargs or {})} if policy == "scripted" else {}
+    options = policy_options(scenario, policy_kwargs) if policy == "scripted" else {}
     if policy == "scripted":
-        agent = for_env(env, policy_kwargs=options)
+        agent = scripted_policy(scenario, env, policy_kwargs)
     elif policy == "random":
         agent = None
         env.action_space.seed(seed)

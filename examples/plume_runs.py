@@ -30,19 +30,20 @@ import numpy as np
 import an_envs  # noqa: F401  (registers the envs)
 from an_envs.missions import plume_prominence
 from an_envs.scenarios import load_scenario
-from baselines import PlumeState, for_env
+from baselines import PlumeState
 from baselines.primitives import plume_differentials
 from baselines.reproduce import PLUME_JUDGE_OFF
-from baselines.runner import formation_rms, outward_by_state
+from baselines.runner import formation_rms, outward_by_state, scripted_policy
 
 SCENARIOS = ("plume-1-1", "plume-1-2", "plume-1-3", "plume-1-4", "plume-2")
 
 
-def fly(name: str, seed: int, transition_b: str, window: tuple | None = None,
-        start: tuple | None = None, descent: str = "ring") -> dict:  # fmt: skip
+def fly(name: str, seed: int, options: dict, window: tuple | None = None,
+        start: tuple | None = None) -> dict:  # fmt: skip
     """One run; the outward displacement per state, in m, and the policy's transition times.
 
-    With ``window = (t0, t1)`` the result also lists the samples taken in it (``"samples"``).
+    ``options`` go over the scenario's own ``[policy]`` ones. With ``window = (t0, t1)`` the
+    result also lists the samples taken in it (``"samples"``).
     """
     scenario = load_scenario(name)
     kwargs = {**scenario.env_kwargs, **PLUME_JUDGE_OFF}
@@ -52,7 +53,7 @@ def fly(name: str, seed: int, transition_b: str, window: tuple | None = None,
     env = gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps, **kwargs)
     engine = env.unwrapped.engine
     obs, _ = env.reset(seed=seed)
-    policy = for_env(env, policy_kwargs={"transition_b": transition_b, "descent": descent})
+    policy = scripted_policy(scenario, env, options)
     plume = engine.task.plume
     # The path as baselines.runner records it: the step to points[k] flown in states[k].
     points, states, times = [engine.truth.point[0].copy()], [0], [0.0]
@@ -114,8 +115,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--transition-b", default="read", choices=("read", "printed"))
-    parser.add_argument("--descent", default="ring", choices=("ring", "trend"))
+    # Unset, each keeps the scenario's own (plume-1-3-trend's descent) or the policy's default.
+    parser.add_argument("--transition-b", default=None, choices=("read", "printed"))
+    parser.add_argument("--descent", default=None, choices=("ring", "trend"))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--samples", type=float, nargs=2, metavar=("T0", "T1"), default=None)
     parser.add_argument("--start", type=float, nargs=4, metavar=("X", "Y", "Z", "YAW_DEG"),
@@ -123,11 +125,12 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     window = None if args.samples is None else tuple(args.samples)
     start = None if args.start is None else tuple(args.start)
-    jobs = [(n, s, args.transition_b, window, start, args.descent) for n in args.scenarios
-            for s in args.seeds]  # fmt: skip
+    given = {"transition_b": args.transition_b, "descent": args.descent}
+    options = {k: v for k, v in given.items() if v is not None}
+    jobs = [(n, s, options, window, start) for n in args.scenarios for s in args.seeds]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = list(pool.map(fly, *zip(*jobs)))
-    print(f"transition_b = {args.transition_b!r}, descent = {args.descent!r}")
+    print(f"policy options over each scenario's own: {options or 'none'}")
     if window is not None:
         for r in rows:
             print(f"{r['scenario']}, seed {r['seed']}")

@@ -20,8 +20,9 @@ import numpy as np
 
 import an_envs  # noqa: F401  (registers the envs)
 from an_envs.scenarios import load_scenario
-from baselines import PlumeState, for_env
+from baselines import PlumeState
 from baselines.reproduce import PLUME_JUDGE_OFF
+from baselines.runner import scripted_policy
 
 XS, YS, ZS = (-100, -50, 0, 50, 100), (-100, -50, 0, 50, 100, 150), (40, 70)
 YAWS_DEG = (0, 90, 180, -90)
@@ -34,7 +35,7 @@ def acquisition_time(name: str, start: tuple, seed: int, t_max: float) -> float 
     kwargs = {**scenario.env_kwargs, **PLUME_JUDGE_OFF, "start": (x, y, z, np.radians(yaw))}
     env = gym.make(scenario.env_id, max_episode_steps=round(t_max / scenario.dt), **kwargs)
     obs, _ = env.reset(seed=seed)
-    policy = for_env(env)
+    policy = scripted_policy(scenario, env)
     while True:
         action, _ = policy.predict(obs)
         obs, _, terminated, truncated, info = env.step(action)

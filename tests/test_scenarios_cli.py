@@ -569,3 +569,9 @@ def test_run_takes_the_scripted_policys_options_and_names_a_bad_one(tmp_path, ca
         assert match in capsys.readouterr().err
     with pytest.raises(ValueError, match="scripted policy's options"):
         fly(load_scenario(path), policy="random", policy_kwargs={"descent": "trend"})
+    # Whatever flies a scenario's scripted mission builds its policy with the file's options.
+    from baselines.runner import make_env, scripted_policy
+
+    trend = load_scenario("plume-1-3-trend")
+    assert scripted_policy(trend, make_env(trend)).descent == "trend"
+    assert scripted_policy(trend, make_env(trend), {"descent": "ring"}).descent == "ring"

@@ -274,12 +274,10 @@ def _check_buildable(task: str, kwargs: dict, origin: dict[str, str], src: str,
         raise ScenarioError(f"{src}: {message}{where}") from None
     if policy:
         # The baselines sit on top of the envs: imported only for a file that configures one.
-        from types import SimpleNamespace
-
         from baselines import for_env
 
         try:
-            for_env(SimpleNamespace(engine=engine), policy_kwargs=policy)
+            for_env(engine, policy_kwargs=policy)
         except (ValueError, TypeError) as exc:
             raise ScenarioError(f"{src}: [policy]: {exc}") from None
 
