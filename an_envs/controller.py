@@ -24,7 +24,7 @@ import numpy as np
 
 from ._validation import choice, non_negative
 from .cluster import ClusterKinematics
-from .dynamics import VehicleParams, body_frame
+from .dynamics import VehicleParams, body_frame, half_angle, yaw_to_body
 
 #: Default position gains by cluster-variable kind (a variable's name overrides its kind), tuned
 #: under the paper's noise and wind so that the formation length RMS errors of a 300 s hover fall
@@ -156,6 +156,21 @@ class ClusterController:
     def robot_rates(self, C_act: np.ndarray, C_dot_com: np.ndarray) -> np.ndarray:
         """``R_dot_com = J^-1 C_dot_com`` as a Jacobian-vector product of the inverse kinematics."""
         return self.kin.inverse_jacobian_product(C_act, C_dot_com)
+
+    def held_input_matrix(self, J_inv: np.ndarray, yaw_meas: np.ndarray) -> np.ndarray:
+        """``F(psi)^T J^-1``, ``(4 n, 4 n)``: eq 8's ``J^-1`` chained into eq 2's command.
+
+        For one cluster in ``mode="paper"``, at a measured pose held between GPS and compass
+        samples: ``J_inv`` is ``J^-1`` there and ``yaw_meas`` ``(n,)`` the held headings. The
+        vehicle command is then ``u = M C_dot_com`` (before saturation), one matrix-vector
+        product per step, and equals :meth:`vehicle_input` of ``J^-1 C_dot_com`` to rounding.
+        """
+        n = yaw_meas.shape[0]
+        c, s = half_angle(np.tan(0.5 * yaw_meas))  # the rotation of body_frame, per drone
+        rows = J_inv.reshape(n, 4, -1)
+        out = rows.copy()
+        out[:, 0], out[:, 1] = yaw_to_body(c[:, None], s[:, None], rows[:, 0], rows[:, 1])
+        return out.reshape(J_inv.shape)
 
     def vehicle_input(
         self, R_dot_com: np.ndarray, yaw_meas: np.ndarray, rates_meas: np.ndarray

@@ -154,6 +154,7 @@ class ClusterSim:
         self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample
         self._compiled_field: tuple | None = None  # (field, its numba evaluation or None)
         self._held: HeldPose | None = None  # of the measured pose (its own arrays)
+        self._held_input: tuple | None = None  # (held pose, its F(psi)^T J^-1), one cluster
         #: (B,) clusters whose measured pose changed since ``_held`` was computed.
         self._pose_stale = np.ones(self.batch_size, bool)
         self.measurement: Measurement | None = None
@@ -320,6 +321,9 @@ class ClusterSim:
                 c_dot_act = self.kin.held_jacobian_product(pose, meas.vel, meas.yaw_rate)
                 c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des,
                                                           mask)  # fmt: skip
+                if pose.is_matrix and command is None and self.controller.config.mode == "paper":
+                    u = self._held_input_matrix(pose, meas) @ c_dot_com[0]
+                    return self.vehicle.saturate(u.reshape(B, n, 4))
                 rates = self.kin.held_inverse_jacobian_product(pose, c_dot_com)
             else:  # the numba backend's compiled loops, in the velocity-tracking mode
                 c_act, c_dot_act = self.kin.forward_jvp_of_drones(meas.pos, meas.yaw, meas.vel,
@@ -358,6 +362,15 @@ class ClusterSim:
             self._held.update_rows(rows, part)
         stale[:] = False
         return self._held
+
+    def _held_input_matrix(self, pose: HeldPose, meas: Measurement) -> np.ndarray:
+        """One cluster's ``F(psi)^T J^-1`` at the held pose (``held_input_matrix``), per sample.
+
+        The compass headings are sampled with the GPS positions, so they are held with the pose.
+        """
+        if self._held_input is None or self._held_input[0] is not pose:
+            self._held_input = (pose, self.controller.held_input_matrix(pose.inverse, meas.yaw[0]))
+        return self._held_input[1]
 
     def _checked_setpoint(self, setpoint: ClusterSetpoint):
         """``(C_des, C_dot_des, mask)`` of a caller's setpoint: checked, ``(B, 4 n)`` each."""

@@ -1,6 +1,7 @@
 """Cluster-space kinematics (eqs 6-8, Apps. B and C)."""
 
 import pickle
+from functools import partial
 
 import numpy as np
 import pytest
@@ -228,22 +229,39 @@ def test_per_drone_entry_points_give_the_bits_of_joined_robot_space(kin, batch, 
 
 
 @pytest.mark.parametrize("batch", [1, 6])
-def test_held_pose_products_give_the_bits_of_the_direct_ones(kin, batch):
+def test_held_pose_products_equal_the_direct_ones(kin, batch):
     # Eq 8's kinematics split at the pose: what depends on R alone is computed once per GPS
-    # sample, the rest every step. Together they must be exactly J R_dot and J^-1 C_dot.
+    # sample, the rest every step. A batch's products must be exactly J R_dot and J^-1 C_dot;
+    # one cluster holds J and J^-1 as matrices, whose products sum in another order.
     rng = np.random.default_rng(11)
     R = kin.inverse(random_cluster(kin, rng, batch=batch)).reshape(batch, kin.n_robots, 4)
     pos, yaw = R[..., :3].copy(), R[..., 3].copy()
     held = kin.hold_pose(pos, yaw)
+    assert held.is_matrix == (batch == 1)
     C, _ = kin.forward_jvp_of_drones(pos, yaw, pos, yaw)
     np.testing.assert_array_equal(held.cluster, C)
+    same = np.testing.assert_array_equal if batch > 1 else partial(
+        np.testing.assert_allclose, rtol=1e-12, atol=1e-12
+    )  # fmt: skip
     for _ in range(3):  # several rates at the same held pose
         vel, yaw_rate = rng.normal(size=pos.shape), rng.normal(size=yaw.shape)
         want = kin.forward_jvp_of_drones(pos, yaw, vel, yaw_rate)[1]
-        np.testing.assert_array_equal(kin.held_jacobian_product(held, vel, yaw_rate), want)
+        same(kin.held_jacobian_product(held, vel, yaw_rate), want)
         C_dot = rng.normal(size=C.shape)
-        np.testing.assert_array_equal(kin.held_inverse_jacobian_product(held, C_dot),
-                                      kin.inverse_jacobian_product(C, C_dot))  # fmt: skip
+        same(kin.held_inverse_jacobian_product(held, C_dot), kin.inverse_jacobian_product(C, C_dot))
+
+
+def test_one_clusters_held_matrices_are_the_dual_number_jacobians(kin):
+    # The generated entries of J and J^-1 (every nonzero one, and zeros elsewhere) against the
+    # dual-number definitions, which share no code with them.
+    rng = np.random.default_rng(12)
+    for _ in range(4):
+        R = kin.inverse(random_cluster(kin, rng, batch=1)[0])
+        held = kin.hold_pose(R.reshape(1, kin.n_robots, 4)[..., :3],
+                             R.reshape(1, kin.n_robots, 4)[..., 3])  # fmt: skip
+        np.testing.assert_allclose(held.forward, kin.jacobian(R), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(held.inverse, kin.inverse_jacobian(R), rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(held.forward @ held.inverse, np.eye(kin.dim), atol=1e-9)
 
 
 def test_register_buffers_do_not_pile_up_over_batch_shapes(kin):

@@ -276,6 +276,59 @@ def _held_nodes(graph: Graph, outputs: Sequence[object], n_held: int) -> list[in
     return sorted(held)
 
 
+def _jacobian_entries(graph: Graph, tangents: Sequence[object], n: int):
+    """The nonzero entries of ``d tangents / d v``: the matrix that :func:`_tangents` applies to v.
+
+    The tangents are linear in the direction inputs ``x{n} .. x{2n - 1}``; re-reading their
+    nodes with those inputs as basis vectors gives each entry ``(i, k)`` as a node of ``x``
+    alone, built with the tangents' own operations (a column is the tangent at ``v = e_k``, up
+    to the rounding that multiplying by one and adding zero leave out). Returns the ``(i, k)``
+    pairs, row by row, and the entries.
+    """
+    g = graph.apply
+    linear: dict[int, dict[int, object]] = {}  # node -> {k: coefficient}, for nodes using v
+
+    def form(a):
+        return linear.get(a) if isinstance(a, int) else None
+
+    def combine(op, p, q):
+        out = dict(p)
+        for k, c in q.items():
+            out[k] = g(op, out[k], c) if k in out else (c if op == "add" else g("neg", c))
+        return out
+
+    for i, (op, args) in enumerate(graph.nodes[:]):  # the entries' own nodes come after
+        if op == "input":
+            if args[0] >= n:
+                linear[i] = {args[0] - n: 1.0}
+            continue
+        forms = [form(a) for a in args]
+        if all(f is None for f in forms):
+            continue
+        other = args[forms.index(None)] if None in forms and len(args) == 2 else None
+        node = Traced(graph, other) if isinstance(other, int) else other
+        if op in ("add", "sub") and all(
+            f is not None or a == 0.0 and isinstance(a, float) for f, a in zip(forms, args)
+        ):
+            linear[i] = combine(op, *(f or {} for f in forms))  # 0.0 - dy: a tangent's -dy
+        elif op == "neg":
+            linear[i] = {k: g("neg", c) for k, c in forms[0].items()}
+        elif op == "mul" and None in forms:
+            f = forms[0] if forms[0] is not None else forms[1]
+            linear[i] = {k: g("mul", c, node) for k, c in f.items()}
+        elif op == "div" and forms[1] is None:
+            linear[i] = {k: g("div", c, node) for k, c in forms[0].items()}
+        else:  # pragma: no cover - _tangents builds only linear forms of v
+            raise AssertionError(f"tangent node {i} ({op}) is not linear in the direction")
+    pairs, entries = [], []
+    for row, t in enumerate(tangents):
+        for k, c in sorted(((form(t.id) if isinstance(t, Traced) else None) or {}).items()):
+            if not (isinstance(c, float) and c == 0.0):
+                pairs.append((row, k))
+                entries.append(c)
+    return pairs, entries
+
+
 def _statements(steps) -> list[str]:
     return [f"{reg} = {_EMIT[op].format(*refs)}" for reg, op, refs in steps]
 
@@ -324,9 +377,8 @@ def _emit_split(graph: Graph, outputs: Sequence[object], n_held: int, n_args: in
     outputs (which depend on those inputs only); ``{name}_moving(h0 .., x{n_held} ..)`` computes
     ``outputs`` from the held nodes and the other inputs. The two run exactly the statements of
     :func:`_emit`, so the outputs have the same bits; while the held inputs do not change, the
-    held part need not run again. Sources are given for plain values (``"held"``,
-    ``"moving"``) and for batches writing into registers (``"held_into"``, ``"moving_into"``,
-    with their register counts).
+    held part need not run again. The sources are for batches writing into registers
+    (``"held"``, ``"moving"``), with their register counts (``"held_registers"``, ...).
     """
     held = [Traced(graph, i) for i in _held_nodes(graph, outputs, n_held)]
     given = {h.id: f"h{j}" for j, h in enumerate(held)}
@@ -339,8 +391,7 @@ def _emit_split(graph: Graph, outputs: Sequence[object], n_held: int, n_args: in
         ("held", f"{name}_held", held_args, held_steps, held_outs),
         ("moving", f"{name}_moving", moving_args, moving_steps, moving_outs),
     ):
-        out[key] = _plain_source(fn, args, steps, outs)
-        out[key + "_into"], out[key + "_registers"] = _into_source(fn, args, steps, outs)
+        out[key], out[key + "_registers"] = _into_source(fn, args, steps, outs)
     return out
 
 
@@ -427,12 +478,15 @@ class CompiledMap:
         split = _emit_split(graph, tangents, n, 2 * n, "tangent", extra=outputs)
         self.held_source = split["held"] + split["moving"]
         name = fn.__qualname__
-        exec(compile(self.held_source, f"<kinematics {name} (held)>", "exec"), scalar)
-        exec(compile(split["held_into"] + split["moving_into"],
-                     f"<kinematics {name} (held, batched)>", "exec"), namespace)  # fmt: skip
-        self._held_fns = (scalar["tangent_held"], scalar["tangent_moving"],
-                          namespace["tangent_held"], namespace["tangent_moving"])  # fmt: skip
+        exec(compile(self.held_source, f"<kinematics {name} (held, batched)>", "exec"), namespace)
+        self._held_fns = (namespace["tangent_held"], namespace["tangent_moving"])
         self._n_held = split["n_held"]
+        # One row holds the matrix itself: f(x) and the nonzero entries of df/dx, on floats.
+        pairs, entries = _jacobian_entries(graph, tangents, n)
+        self.jacobian_source = _emit(graph, outputs + entries, n, "value_and_jacobian")
+        exec(compile(self.jacobian_source, f"<kinematics {name} (Jacobian)>", "exec"), scalar)
+        self._value_and_jacobian = scalar["value_and_jacobian"]
+        self._jacobian_index = np.array([row * n + k for row, k in pairs], dtype=np.intp)
         self._n_registers["tangent_held"] = split["held_registers"]
         self._n_registers["tangent_moving"] = split["moving_registers"]
         self._registers: dict[tuple[str, tuple[int, ...]], list[np.ndarray]] = {}
@@ -498,23 +552,19 @@ class CompiledMap:
             self._registers[key] = regs
         return regs
 
-    def hold(self, cols: np.ndarray, as_batch: bool = False) -> tuple[tuple, np.ndarray]:
+    def hold(self, cols: np.ndarray) -> tuple[tuple, np.ndarray]:
         """What ``(df/dx) v`` needs of ``x`` alone, and ``f(x)``, at ``x`` given as columns.
 
         ``cols`` is ``(n, ...)``, as :meth:`run_columns` reads it. Returns ``(held, f(x))``:
         pass ``held`` to :meth:`tangent_held` for any ``v`` while ``x`` does not change. The
-        held values are the caller's own (a fresh set per call). One row runs on Python floats
-        unless ``as_batch`` (rows of a batch must have the batch's bits: ``math`` and NumPy's
-        ``sin`` can differ in the last bit).
+        held values are the caller's own (a fresh set per call). The batched code, for any batch
+        (rows of a batch must have the batch's bits: ``math`` and NumPy's ``sin`` can differ in
+        the last bit); one cluster holds :meth:`value_and_jacobian` instead.
         """
         batch = cols.shape[1:]
-        held_one, _, held_batch, _ = self._held_fns
-        if math.prod(batch) == 1 and not as_batch:
-            out = held_one(*cols.reshape(-1).tolist())
-        else:
-            out = held_batch(*cols, list(np.empty((self._n_registers["tangent_held"],) + batch)))
-        held = out[: self._n_held]
-        return held, self._stack(out[self._n_held :], batch)
+        held_batch, _ = self._held_fns
+        out = held_batch(*cols, list(np.empty((self._n_registers["tangent_held"],) + batch)))
+        return out[: self._n_held], self._stack(out[self._n_held :], batch)
 
     def tangent_held(self, held: tuple, v_cols: np.ndarray) -> np.ndarray:
         """``(df/dx) v`` from :meth:`hold`'s ``held`` and ``v`` as columns ``(n, ...)``.
@@ -522,19 +572,21 @@ class CompiledMap:
         The same bits as :meth:`tangent` at the ``x`` that was held.
         """
         batch = v_cols.shape[1:]
-        _, moving_one, _, moving_batch = self._held_fns
-        if math.prod(batch) == 1:
-            return _one_row(moving_one, [*held, *v_cols.reshape(-1).tolist()], batch)
         registers = self._registers_for("tangent_moving", batch)
-        return self._stack(moving_batch(*held, *v_cols, registers), batch)
+        return self._stack(self._held_fns[1](*held, *v_cols, registers), batch)
 
-    def tangent_held_row(self, held: tuple, v: list[float]) -> np.ndarray:
-        """:meth:`tangent_held` for one row held, with ``v`` as ``n`` Python floats: ``(1, m)``.
+    def value_and_jacobian(self, x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """``(f(x), df/dx)`` for one row ``x`` of ``n`` Python floats: ``(m,)`` and ``(m, n)``.
 
-        A single cluster's rates are floats already; building the columns array would cost as
-        much as the arithmetic.
+        The matrix's nonzero entries are generated code of ``x`` alone
+        (:func:`_jacobian_entries`); while ``x`` is held, each ``(df/dx) v`` is then one
+        matrix-vector product instead of the tangent's hundreds of operations. It equals
+        :meth:`tangent` to rounding (the sums run in another order).
         """
-        return _one_row(self._held_fns[1], [*held, *v], (1,))
+        out = self._value_and_jacobian(*x)
+        jac = np.zeros(self.m * self.n)
+        jac[self._jacobian_index] = out[self.m :]
+        return np.array(out[: self.m]), jac.reshape(self.m, self.n)
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""

@@ -55,14 +55,26 @@ def robot_columns(*pairs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class HeldPose:
-    """A cluster pose's share of eq 8's kinematics (:meth:`ClusterKinematics.hold_pose`)."""
+    """A cluster pose's share of eq 8's kinematics (:meth:`ClusterKinematics.hold_pose`).
+
+    For a batch, ``forward`` and ``inverse`` are the generated code's held nodes, one ``(B,)``
+    array each; for one cluster, the matrices ``J(R)`` and ``J^-1(C)`` themselves.
+    """
 
     cluster: np.ndarray  #: ``C = KIN(R)``, ``(B, 4 n)``
-    forward: tuple  #: what ``J(R) v`` needs of ``R`` alone
-    inverse: tuple  #: what ``J^-1(C) v`` needs of ``C`` alone
+    forward: tuple | np.ndarray  #: what ``J(R) v`` needs of ``R`` alone, or ``J`` (4 n, 4 n)
+    inverse: tuple | np.ndarray  #: what ``J^-1(C) v`` needs of ``C`` alone, or ``J^-1``
+
+    @property
+    def is_matrix(self) -> bool:
+        """True for one cluster's pose, held as the matrices ``J`` and ``J^-1``."""
+        return isinstance(self.forward, np.ndarray)
 
     def update_rows(self, rows: np.ndarray, part: HeldPose) -> None:
-        """Overwrite ``rows`` (indices) with ``part``, the held pose of those rows alone."""
+        """Overwrite ``rows`` (indices) with ``part``, the held pose of those rows alone.
+
+        Both are a batch's held nodes (``hold_pose(..., as_batch=True)`` for ``part``).
+        """
         self.cluster[rows] = part.cluster
         for mine, theirs in zip(self.forward + self.inverse, part.forward + part.inverse):
             mine[rows] = theirs
@@ -267,27 +279,38 @@ class ClusterKinematics(abc.ABC):
 
         ``pos`` is ``(B, n, 3)`` and ``yaw`` ``(B, n)``. With it, :meth:`held_jacobian_product`
         and :meth:`held_inverse_jacobian_product` do only the work that depends on the rates:
-        the simulator holds the measured pose from one GPS sample to the next. NumPy's batched
-        and one-row code (on any backend), the same bits as :meth:`forward_jvp_of_drones` and
-        :meth:`inverse_jacobian_product`; ``as_batch`` runs one row with the batched code (see
-        :meth:`CompiledMap.hold <an_envs.cluster._trace.CompiledMap.hold>`).
+        the simulator holds the measured pose from one GPS sample to the next.
+
+        A batch holds the generated code's pose-only nodes (NumPy's batched code, on any
+        backend), and its products have the bits of :meth:`forward_jvp_of_drones` and
+        :meth:`inverse_jacobian_product`. One cluster, unless ``as_batch`` (a row to go into a
+        batch's held pose), holds the matrices ``J`` and ``J^-1`` on floats
+        (:meth:`CompiledMap.value_and_jacobian
+        <an_envs.cluster._trace.CompiledMap.value_and_jacobian>`): each product is then one
+        matrix-vector product, equal to the direct ones to rounding.
         """
-        forward, C = self._compiled("forward").hold(robot_columns((pos, yaw)), as_batch)
-        inverse, _ = self._compiled("inverse").hold(np.ascontiguousarray(np.moveaxis(C, -1, 0)),
-                                                    as_batch)  # fmt: skip
+        if pos.shape[0] == 1 and not as_batch:
+            R = np.concatenate((pos[0], yaw[0][:, None]), axis=1).ravel().tolist()
+            C, J = self._compiled("forward").value_and_jacobian(R)
+            _, J_inv = self._compiled("inverse").value_and_jacobian(C.tolist())
+            return HeldPose(C[None], J, J_inv)
+        forward, C = self._compiled("forward").hold(robot_columns((pos, yaw)))
+        inverse, _ = self._compiled("inverse").hold(np.ascontiguousarray(np.moveaxis(C, -1, 0)))
         return HeldPose(C, forward, inverse)
 
     def held_jacobian_product(self, held: HeldPose, vel, yaw_rate) -> np.ndarray:
         """``J(R) R_dot`` (eq 7) at the held pose, for ``R_dot = (vel, yaw_rate)`` per drone."""
-        forward = self._compiled("forward")
-        if vel.shape[0] == 1 and held.cluster.shape[0] == 1:  # one cluster: R_dot as floats
-            rates = [x for v, r in zip(vel[0].tolist(), yaw_rate[0].tolist()) for x in (*v, r)]
-            return forward.tangent_held_row(held.forward, rates)
-        return forward.tangent_held(held.forward, robot_columns((vel, yaw_rate)))
+        if held.is_matrix:
+            R_dot = np.concatenate((vel[0], yaw_rate[0][:, None]), axis=1).ravel()
+            return (held.forward @ R_dot)[None]
+        return self._compiled("forward").tangent_held(held.forward,
+                                                      robot_columns((vel, yaw_rate)))  # fmt: skip
 
     def held_inverse_jacobian_product(self, held: HeldPose, C_dot: np.ndarray) -> np.ndarray:
         """``J^-1 C_dot`` (eq 8) at the held pose's ``C = KIN(R)``; ``C_dot`` is ``(B, 4 n)``."""
-        # C_dot's transpose is already the columns tangent_held reads (one row: a free view).
+        if held.is_matrix:
+            return (held.inverse @ C_dot[0])[None]
+        # C_dot's transpose is already the columns tangent_held reads.
         return self._compiled("inverse").tangent_held(held.inverse, np.ascontiguousarray(C_dot.T))
 
     def point_velocity(self, R: np.ndarray, R_dot: np.ndarray) -> np.ndarray:
