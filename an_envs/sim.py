@@ -153,6 +153,9 @@ class ClusterSim:
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
         self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample
         self._compiled_field: tuple | None = None  # (field, its numba evaluation or None)
+        # Eq 8's kinematics at the measured pose are held from one sample to the next (NumPy),
+        # which pays only if a sample is held over several steps.
+        self._holds_pose = self.kin.backend == "numpy" and self.sample_steps > 1
         self._held: HeldPose | None = None  # of the measured pose (its own arrays)
         self._held_input: tuple | None = None  # (held pose, its F(psi)^T J^-1), one cluster
         #: (B,) clusters whose measured pose changed since ``_held`` was computed.
@@ -315,7 +318,7 @@ class ClusterSim:
         B, n = self.batch_size, self.n
         if setpoint is not None:
             c_des, c_dot_des, mask = setpoint
-            if self.kin.backend == "numpy":
+            if self._holds_pose:
                 pose = self._held_pose(meas)
                 c_act = pose.cluster
                 c_dot_act = self.kin.held_jacobian_product(pose, meas.vel, meas.yaw_rate)
@@ -325,7 +328,7 @@ class ClusterSim:
                     u = self._held_input_matrix(pose, meas) @ c_dot_com[0]
                     return self.vehicle.saturate(u.reshape(B, n, 4))
                 rates = self.kin.held_inverse_jacobian_product(pose, c_dot_com)
-            else:  # the numba backend's compiled loops, in the velocity-tracking mode
+            else:  # a sample every step, or numba's compiled loops in velocity-tracking mode
                 c_act, c_dot_act = self.kin.forward_jvp_of_drones(meas.pos, meas.yaw, meas.vel,
                                                                   meas.yaw_rate)  # fmt: skip
                 c_dot_com = self.controller.cluster_rates(c_act, c_dot_act, c_des, c_dot_des,

@@ -114,6 +114,27 @@ def test_held_measured_pose_follows_samples_and_resets_exactly(cluster, monkeypa
         sim.measurement.robot_space))  # fmt: skip
 
 
+@pytest.mark.parametrize("batch", [1, 3])
+def test_a_sensor_sampling_every_step_flies_eq_8_at_each_fresh_pose(batch):
+    # With a sample every control step there is no pose to hold: eq 8's kinematics run
+    # directly on each new measured pose, as the held ones would, to rounding.
+    def fly(holds):
+        sim = ClusterSim("prism", "plume_1", batch_size=batch, rng=5,
+                         sensors=SensorConfig(rate_hz=10.0))  # fmt: skip
+        assert sim.sample_steps == 1 and not sim._holds_pose
+        sim._holds_pose = holds
+        sim.reset(sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
+        return mission_like(sim, 40), sim
+
+    direct, sim = fly(False)
+    held, _ = fly(True)
+    assert sim._held is None  # the direct path never held a pose
+    for a, b in zip(direct, held):
+        for x, y in zip(a, b):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-9)
+    assert ClusterSim("prism", "plume_1")._holds_pose  # 1 Hz samples, 10 Hz control
+
+
 def snapshot(sim):
     return (sim.state.copy(), sim.measurement.copy(), sim.t.copy(), sim.wind_state.copy(),
             sim.rng.bit_generator.state)  # fmt: skip
