@@ -481,12 +481,10 @@ class CompiledMap:
         exec(compile(self.held_source, f"<kinematics {name} (held, batched)>", "exec"), namespace)
         self._held_fns = (namespace["tangent_held"], namespace["tangent_moving"])
         self._n_held = split["n_held"]
-        # One row holds the matrix itself: f(x) and the nonzero entries of df/dx, on floats.
-        pairs, entries = _jacobian_entries(graph, tangents, n)
-        self.jacobian_source = _emit(graph, outputs + entries, n, "value_and_jacobian")
-        exec(compile(self.jacobian_source, f"<kinematics {name} (Jacobian)>", "exec"), scalar)
-        self._value_and_jacobian = scalar["value_and_jacobian"]
-        self._jacobian_index = np.array([row * n + k for row, k in pairs], dtype=np.intp)
+        # One row holds the matrix itself (value_and_jacobian), generated on first use: batches
+        # never need it, and it is a fifth of the maps' build time.
+        self._graph_parts = (graph, outputs, tangents, name)
+        self._jacobian: tuple | None = None
         self._n_registers["tangent_held"] = split["held_registers"]
         self._n_registers["tangent_moving"] = split["moving_registers"]
         self._registers: dict[tuple[str, tuple[int, ...]], list[np.ndarray]] = {}
@@ -583,10 +581,23 @@ class CompiledMap:
         matrix-vector product instead of the tangent's hundreds of operations. It equals
         :meth:`tangent` to rounding (the sums run in another order).
         """
-        out = self._value_and_jacobian(*x)
+        if self._jacobian is None:
+            self._jacobian = self._build_jacobian()
+        fn, index = self._jacobian
+        out = fn(*x)
         jac = np.zeros(self.m * self.n)
-        jac[self._jacobian_index] = out[self.m :]
+        jac[index] = out[self.m :]
         return np.array(out[: self.m]), jac.reshape(self.m, self.n)
+
+    def _build_jacobian(self) -> tuple:
+        # f(x) and the nonzero entries of df/dx as one function of floats, and where each goes.
+        graph, outputs, tangents, name = self._graph_parts
+        pairs, entries = _jacobian_entries(graph, tangents, self.n)
+        source = _emit(graph, outputs + entries, self.n, "value_and_jacobian")
+        scalar = dict(MATH_NAMESPACE)
+        exec(compile(source, f"<kinematics {name} (Jacobian)>", "exec"), scalar)
+        index = np.array([row * self.n + k for row, k in pairs], dtype=np.intp)
+        return scalar["value_and_jacobian"], index
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``f(x)`` for ``x`` of shape ``(..., n)``."""
