@@ -44,6 +44,62 @@ def test_record_video_writes_a_file(tmp_path):
     assert list(tmp_path.glob("*.mp4"))
 
 
+@pytest.mark.parametrize("autoreset", ["NextStep", "SameStep"])
+def test_native_vector_env_renders_each_cluster_as_its_single_env_would(autoreset):
+    # One frame per cluster, as SyncVectorEnv gives (what the vector RecordVideo takes), each
+    # drawing that cluster's own path, which starts again when the cluster is reset.
+    pytest.importorskip("matplotlib")
+    quiet = dict(wind="off", noise="off")
+    starts = [(-150.0, 80.0, 200.0, 0.3), (120.0, -60.0, 300.0, -1.0)]
+    native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, max_episode_steps=6,
+                          vectorization_mode="vector_entry_point", render_mode="rgb_array",
+                          autoreset_mode=autoreset, start=starts, **quiet)  # fmt: skip
+    singles = [gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array", start=s, **quiet)
+               for s in starts]  # fmt: skip
+    native.reset(seed=0)
+    for env in singles:
+        env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    for _ in range(4):
+        action = rng.uniform(-1, 1, (2, 3)).astype(np.float32)
+        native.step(action)
+        for env, a in zip(singles, action):
+            env.step(a)
+    frames = native.render()
+    assert len(frames) == 2
+    for frame, viewer, env in zip(frames, native.unwrapped._renderer.viewers, singles):
+        assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8 and frame.std() > 0
+        alone = np.asarray(env.unwrapped._renderer.viewer.trail)
+        assert viewer.trail.shape == alone.shape == (5, 3)
+        np.testing.assert_allclose(viewer.trail, alone, atol=1e-6)
+    for _ in range(3):  # the episodes end at step 6; each cluster then starts a new path
+        native.step(rng.uniform(-1, 1, (2, 3)).astype(np.float32))
+    native.render()
+    truth = native.unwrapped.engine.truth
+    for viewer in native.unwrapped._renderer.viewers:
+        want = 1 if autoreset == "NextStep" else 2  # reset on step 7, or within step 6
+        assert len(viewer.trail) == want
+        np.testing.assert_array_equal(viewer.trail[-1], truth.point[viewer.row])
+    with pytest.raises(ValueError, match="'human'"):
+        gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode="human",
+                     vectorization_mode="vector_entry_point")  # fmt: skip
+
+
+def test_vector_record_video_records_the_native_vector_env(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers.vector import RecordVideo
+
+    env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, max_episode_steps=5,
+                       render_mode="rgb_array",
+                       vectorization_mode="vector_entry_point")  # fmt: skip
+    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    env.reset(seed=0)
+    for _ in range(6):
+        env.step(env.action_space.sample())
+    env.close()
+    assert list(tmp_path.glob("*.mp4"))
+
+
 def test_render_mode_is_checked_at_construction():
     with pytest.raises(ValueError, match="render_mode"):
         gym.make("an_envs/SourceSeeking-v0", render_mode="ascii")

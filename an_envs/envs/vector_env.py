@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium import logger
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -12,6 +13,7 @@ from gymnasium.vector.utils import batch_space
 from .._validation import count
 from .engine import TaskEngine
 from .spaces import action_space, observation_space
+from .viewer import VectorRenderer
 
 
 class ClusterVectorEnv(VectorEnv):
@@ -21,6 +23,10 @@ class ClusterVectorEnv(VectorEnv):
     the single env. ``max_episode_steps`` truncates by step count, as ``TimeLimit`` does for the
     single env. Every other keyword is the single env's; ``start`` (the keyword, or
     ``reset(options={"start": ...})``) may also give each cluster its own, one row per cluster.
+
+    ``render_mode="rgb_array"`` makes :meth:`render` return one frame per cluster, each the
+    single env's frame of that cluster (drawing them all costs what drawing that many single
+    envs does); ``gymnasium.wrappers.vector.RecordVideo`` records them.
 
     ``autoreset_mode`` (Gymnasium's ``AutoresetMode`` or its value):
 
@@ -32,7 +38,9 @@ class ClusterVectorEnv(VectorEnv):
       This is what SB3's ``VecEnv`` contract needs (``policies.ClusterSB3VecEnv``).
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 10,
+    }  # fmt: skip
 
     def __init__(
         self,
@@ -43,8 +51,11 @@ class ClusterVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **kwargs: Any,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError("the native vector env does not render; use a single env")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None for the "
+                f'native vector env ("human" is a single env\'s), got {render_mode!r}'
+            )
         modes = {m.value: m for m in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)}
         mode = autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
         if mode not in modes:
@@ -63,7 +74,8 @@ class ClusterVectorEnv(VectorEnv):
         self.single_action_space = action_space(self.engine)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._renderer = VectorRenderer(self.engine, render_mode)
         self._autoreset = np.zeros(self.num_envs, bool)
         self._ready = False
 
@@ -77,12 +89,14 @@ class ClusterVectorEnv(VectorEnv):
         obs = self.engine.reset(self.np_random, start=start)
         self._autoreset[:] = False
         self._ready = True
+        self._renderer.on_reset(self.engine)
         return obs, _with_masks(self.engine.reset_info())
 
     def step(self, actions):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         obs, reward, terminated, truncated, info = self.engine.step(actions)
+        self._renderer.on_step(self.engine)
         if self.max_episode_steps is not None:
             truncated = truncated | ((self.engine.steps >= self.max_episode_steps) & ~terminated)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
@@ -109,10 +123,17 @@ class ClusterVectorEnv(VectorEnv):
     def _reset_rows(self, mask: np.ndarray, info: dict) -> tuple[np.ndarray, dict]:
         """Reset the clusters in ``mask``: new observations, and their reset info spliced in."""
         obs = self.engine.reset(self.np_random, mask=mask)
+        self._renderer.on_reset(self.engine, mask)
         fresh = self.engine.reset_info()
         info = {k: np.where(_col(mask, v), fresh[k], v) if k in fresh else v
                 for k, v in info.items()}  # fmt: skip
         return obs, info
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One ``(H, W, 3)`` uint8 frame per cluster with ``render_mode="rgb_array"``, else None."""
+        if self.render_mode is None:
+            logger.warn("render() called without a render_mode; set one at construction")
+        return self._renderer.render()
 
 
 def _col(mask, v):

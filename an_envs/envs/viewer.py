@@ -28,12 +28,14 @@ def _matplotlib():
 
 
 class ClusterViewer:
-    """Draws cluster 0 of an engine; :meth:`record` appends to the trajectory."""
+    """Draws cluster ``row`` of an engine; :meth:`record` appends to the trajectory."""
 
-    def __init__(self, engine) -> None:
+    def __init__(self, engine, row: int = 0) -> None:
         self.engine = engine
+        self.row = row
         self._mpl, self._Figure, self._Canvas = _matplotlib()
-        self.trail: list[np.ndarray] = []
+        #: The true cluster points of this episode so far, a list or a ``(k, 3)`` array.
+        self.trail: list[np.ndarray] | np.ndarray = []
         self._window = None
 
     def clear(self) -> None:
@@ -42,21 +44,21 @@ class ClusterViewer:
 
     def record(self, engine) -> None:
         """Append the true cluster point."""
-        self.trail.append(engine.truth.point[0].copy())
+        self.trail.append(engine.truth.point[self.row].copy())
 
     def _draw(self, fig) -> None:
-        eng = self.engine
+        eng, row = self.engine, self.row
         ax = fig.add_subplot(projection="3d")
-        pos = eng.sim.state.pos[0]
-        C = eng.truth.cluster[0]
+        pos = eng.sim.state.pos[row]
+        C = eng.truth.cluster[row]
         point = C[:3]
         ws = eng.task.workspace
-        trail = np.array(self.trail) if self.trail else point[None]
+        trail = np.asarray(self.trail) if len(self.trail) else point[None]
         # A cube around the trail and the drones, at least a quarter of the workspace's
         # narrowest side (or four cluster lengths) across on either side of the cluster.
         span = max(4 * eng.length_scale, 0.25 * float(np.min(ws[:, 1] - ws[:, 0])))
         lo, hi = view_box(np.vstack([trail, pos, point - span, point + span]), 0.0)
-        t = float(eng.sim.t[0])
+        t = float(eng.sim.t[row])
         draw_field_context(ax, eng.task, eng.field, lo, hi, t, plane_z=float(point[2]))
         ax.plot(trail[:, 0], trail[:, 1], trail[:, 2], color="tab:blue", lw=1.2, label="path")
         ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], color="black", s=14, label="drones")
@@ -128,3 +130,56 @@ class Renderer:
         """Close any window."""
         if self.viewer is not None:
             self.viewer.close()
+
+
+class VectorRenderer:
+    """The native vector env's ``rgb_array`` rendering: one frame per cluster.
+
+    As Gymnasium's ``SyncVectorEnv.render`` returns one per env, which is what
+    ``gymnasium.wrappers.vector.RecordVideo`` and ``HumanRendering`` take.
+
+    Every step's true cluster points are kept as one ``(B, 3)`` array, with the step each
+    cluster's episode began; steps before every cluster's start are dropped.
+    """
+
+    def __init__(self, engine, mode: str | None) -> None:
+        self.mode = mode
+        self.viewers = (
+            [ClusterViewer(engine, row) for row in range(engine.num_envs)] if mode else None
+        )  # fmt: skip
+        self._points: list[np.ndarray] = []
+        self._first = 0  # the step number of _points[0]
+        self._start = np.zeros(engine.num_envs, int)  # the step each cluster's episode began
+
+    def on_reset(self, engine, mask: np.ndarray | None = None) -> None:
+        """Start new trajectories for the clusters in ``mask`` (all if None)."""
+        if self.viewers is None:
+            return
+        if mask is None:
+            self._points, self._first = [], 0
+            self._start[:] = 0
+            self._points.append(engine.truth.point.copy())
+            return
+        # The reset clusters' first points replace this step's last ones.
+        self._start[mask] = self._first + len(self._points) - 1
+        self._points[-1] = np.where(mask[:, None], engine.truth.point, self._points[-1])
+        drop = int(self._start.min()) - self._first
+        if drop > 0:
+            del self._points[:drop]
+            self._first += drop
+
+    def on_step(self, engine) -> None:
+        """Record every cluster's point."""
+        if self.viewers is not None:
+            self._points.append(engine.truth.point.copy())
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One ``(H, W, 3)`` uint8 frame per cluster; None without a render mode."""
+        if self.viewers is None:
+            return None
+        points = np.stack(self._points)
+        frames = []
+        for viewer in self.viewers:
+            viewer.trail = points[self._start[viewer.row] - self._first :, viewer.row]
+            frames.append(viewer.render(self.mode))
+        return tuple(frames)
