@@ -40,12 +40,15 @@ class ClusterSB3VecEnv(VecEnv):
         task: a task name (``"SourceSeeking"``) or id (``"an_envs/SourceSeeking-v0"``).
         num_envs: number of clusters.
         max_episode_steps: the time limit in steps; None uses the registered one.
+        render_mode: None or ``"rgb_array"``: ``render()`` then tiles one frame per cluster (and
+            ``get_images()`` gives them), which SB3's ``VecVideoRecorder`` records.
         **env_kwargs: the single env's keyword arguments (field, noise, wind, ...).
     """
 
     def __init__(
-        self, task: str, num_envs: int, max_episode_steps: int | None = None, **env_kwargs: Any
-    ) -> None:
+        self, task: str, num_envs: int, max_episode_steps: int | None = None,
+        render_mode: str | None = None, **env_kwargs: Any,
+    ) -> None:  # fmt: skip
         name = task.removeprefix("an_envs/").removesuffix("-v0")
         if name not in MAX_EPISODE_STEPS:
             raise ValueError(f"unknown task {task!r}; known: {list(MAX_EPISODE_STEPS)}")
@@ -53,10 +56,11 @@ class ClusterSB3VecEnv(VecEnv):
         steps = MAX_EPISODE_STEPS[name] if max_episode_steps is None else int(max_episode_steps)
         self.venv = gym.make_vec(
             f"an_envs/{name}-v0", num_envs=int(num_envs), vectorization_mode="vector_entry_point",
-            max_episode_steps=steps, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs,
+            max_episode_steps=steps, autoreset_mode=AutoresetMode.SAME_STEP,
+            render_mode=render_mode, **env_kwargs,
         )  # fmt: skip
         self.env_kwargs = dict(env_kwargs)
-        self.render_mode = None
+        self.render_mode = render_mode
         super().__init__(int(num_envs), self.venv.single_observation_space,
                          self.venv.single_action_space)  # fmt: skip
         self._actions: np.ndarray | None = None
@@ -125,6 +129,11 @@ class ClusterSB3VecEnv(VecEnv):
     def _split(self, info: dict) -> list[dict]:
         columns = {k: np.asarray(info[k]) for k in INFO_KEYS if k in info}
         return [{k: v[i].item() for k, v in columns.items()} for i in range(self.num_envs)]
+
+    def get_images(self) -> list[np.ndarray | None]:
+        if self.render_mode is None:
+            return [None] * self.num_envs
+        return list(self.venv.render())
 
     def close(self) -> None:
         self.venv.close()

@@ -36,6 +36,26 @@ def test_adapter_shapes_and_types():
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
 
 
+def test_adapter_renders_every_cluster_for_sb3s_video_recorder(tmp_path):
+    # SB3's VecEnv.render tiles get_images(); its VecVideoRecorder records that.
+    pytest.importorskip("moviepy")
+    from stable_baselines3.common.vec_env import VecVideoRecorder
+
+    venv = ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=5, render_mode="rgb_array")
+    venv.reset()
+    images = venv.get_images()
+    assert len(images) == 2 and all(i.shape == (480, 640, 3) for i in images)
+    assert venv.render().shape == (960, 640, 3)  # SB3's tile of two frames
+    assert ClusterSB3VecEnv("SourceSeeking", 2).get_images() == [None, None]
+    recorder = VecVideoRecorder(venv, str(tmp_path), record_video_trigger=lambda s: s == 0,
+                                video_length=4)  # fmt: skip
+    recorder.reset()
+    for _ in range(6):  # through an autoreset at step 5
+        recorder.step(np.zeros((2,) + venv.action_space.shape))
+    recorder.close()
+    assert list(tmp_path.glob("*.mp4"))
+
+
 def test_adapter_terminal_observation_and_time_limit():
     # The adapter's terminal observation is the observation the env really ended on: the same as
     # a next-step-autoreset native env with the same seed returns on that step.
