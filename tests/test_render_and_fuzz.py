@@ -100,6 +100,21 @@ def test_vector_record_video_records_the_native_vector_env(tmp_path):
     assert list(tmp_path.glob("*.mp4"))
 
 
+def test_a_rendering_env_copies_and_pickles():
+    pytest.importorskip("matplotlib")
+    import pickle
+
+    env = gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    for twin in (copy.deepcopy(env), pickle.loads(pickle.dumps(env))):
+        np.testing.assert_array_equal(twin.render(), env.render())
+    native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode="rgb_array",
+                          vectorization_mode="vector_entry_point")  # fmt: skip
+    native.reset(seed=0)
+    assert len(copy.deepcopy(native).render()) == 2
+
+
 def test_render_mode_is_checked_at_construction():
     with pytest.raises(ValueError, match="render_mode"):
         gym.make("an_envs/SourceSeeking-v0", render_mode="ascii")

@@ -33,10 +33,14 @@ class ClusterViewer:
     def __init__(self, engine, row: int = 0) -> None:
         self.engine = engine
         self.row = row
-        self._mpl, self._Figure, self._Canvas = _matplotlib()
+        _, self._Figure, self._Canvas = _matplotlib()
         #: The true cluster points of this episode so far, a list or a ``(k, 3)`` array.
         self.trail: list[np.ndarray] | np.ndarray = []
         self._window = None
+
+    def __getstate__(self) -> dict:
+        # A copy (deepcopy, pickle) draws in a window of its own, opened when it first renders.
+        return {**self.__dict__, "_window": None}
 
     def clear(self) -> None:
         """Forget the trajectory (a new episode)."""
