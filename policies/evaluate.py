@@ -172,13 +172,10 @@ def _one_thread() -> None:
 
 def _check_policy_kwargs(task: str, policy_kwargs: dict) -> None:
     """Build the scripted policy once here, so an unknown or bad option fails before any work."""
+    from an_envs.envs.engine import TaskEngine
     from baselines import for_env
 
-    env = gym.make(f"an_envs/{task}-v0")
-    try:
-        for_env(env, policy_kwargs=policy_kwargs)
-    finally:
-        env.close()
+    for_env(TaskEngine(task, 1), policy_kwargs=policy_kwargs)
 
 
 def _run_one(task: str, policy: str, reset_seed: int, kwargs: dict, start,

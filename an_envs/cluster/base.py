@@ -290,7 +290,7 @@ class ClusterKinematics(abc.ABC):
         matrix-vector product, equal to the direct ones to rounding.
         """
         if pos.shape[0] == 1 and not as_batch:
-            R = np.concatenate((pos[0], yaw[0][:, None]), axis=1).ravel().tolist()
+            R = robot_columns((pos, yaw)).ravel().tolist()  # one row: R itself
             C, J = self._compiled("forward").value_and_jacobian(R)
             _, J_inv = self._compiled("inverse").value_and_jacobian(C.tolist())
             return HeldPose(C[None], J, J_inv)
@@ -301,8 +301,7 @@ class ClusterKinematics(abc.ABC):
     def held_jacobian_product(self, held: HeldPose, vel, yaw_rate) -> np.ndarray:
         """``J(R) R_dot`` (eq 7) at the held pose, for ``R_dot = (vel, yaw_rate)`` per drone."""
         if held.is_matrix:
-            R_dot = np.concatenate((vel[0], yaw_rate[0][:, None]), axis=1).ravel()
-            return (held.forward @ R_dot)[None]
+            return (held.forward @ robot_columns((vel, yaw_rate)).ravel())[None]
         return self._compiled("forward").tangent_held(held.forward,
                                                       robot_columns((vel, yaw_rate)))  # fmt: skip
 
