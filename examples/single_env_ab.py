@@ -2,6 +2,7 @@
 
     python examples/single_env_ab.py OLD_TREE [NEW_TREE] [--backend numpy|numba]
                                      [--api gym|pettingzoo|mission] [--rounds 30] [--steps 200]
+                                     [--rate-hz HZ]
 
 Each tree runs in its own worker process (``PYTHONPATH=TREE``), with one SourceSeeking
 (tetrahedron) and one PlumeFollowing (prism) env through ``gym.make``, the bench's own single-env
@@ -15,7 +16,8 @@ workers for a block of ``--steps`` steps in turn, alternating which goes first, 
 per case, so that both trees see the same machine at nearly the same moment. It prints each tree's
 best block (microseconds per step) and the median over the rounds of the ratio of the two blocks of
 a round, old over new: on a shared machine whose speed drifts by 2x within a minute, that paired
-ratio is what holds (two copies of the same tree give 0.97x-1.03x). ``NEW_TREE`` defaults to this
+ratio is what holds (two copies of the same tree give 0.97x-1.03x). ``--rate-hz`` builds the
+gym envs with that sensor clock (``noise={"rate_hz": HZ}``). ``NEW_TREE`` defaults to this
 checkout.
 """
 
@@ -68,6 +70,21 @@ if sys.argv[3] == "mission":
 else:
     from an_envs import bench
     make = bench._gym_make_step if sys.argv[3] == "gym" else bench._pettingzoo_step
+if sys.argv[4] != "none":  # --rate-hz: the gym env with that sensor clock
+    import gymnasium as gym
+
+    def make(cluster, backend, rate=float(sys.argv[4])):
+        env = gym.make(f"an_envs/{bench.TASK_BY_CLUSTER[cluster]}-v0", backend=backend,
+                       noise={"rate_hz": rate})  # fmt: skip
+        env.reset(seed=0)
+        action = bench._env_action(env.action_space)
+
+        def step():
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+
+        return step
 steps = {c: make(c, sys.argv[1]) for c in sys.argv[2].split(",")}
 for step in steps.values():  # warm up: first samples, caches, compiled code
     for _ in range(300):
@@ -82,11 +99,12 @@ for line in sys.stdin:
 """
 
 
-def _worker(tree: Path, backend: str, api: str) -> subprocess.Popen:
+def _worker(tree: Path, backend: str, api: str, rate_hz: float | None = None) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(tree))
     # Started outside both trees, so that each imports an_envs from its own PYTHONPATH only.
     return subprocess.Popen(
-        [sys.executable, "-c", _WORKER, backend, ",".join(CASES[api]), api], cwd=tree.anchor,
+        [sys.executable, "-c", _WORKER, backend, ",".join(CASES[api]), api,
+         "none" if rate_hz is None else repr(rate_hz)], cwd=tree.anchor,
         env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
 
@@ -100,9 +118,10 @@ def _block(proc: subprocess.Popen, cluster: str, steps: int) -> float:
     return json.loads(line)
 
 
-def compare(old: Path, new: Path, backend: str, rounds: int, steps: int, api: str = "gym") -> dict:
+def compare(old: Path, new: Path, backend: str, rounds: int, steps: int, api: str = "gym",
+            rate_hz: float | None = None) -> dict:  # fmt: skip
     """``{case: {"old": [us...], "new": [us...]}}``, one figure per block."""
-    procs = {"old": _worker(old, backend, api), "new": _worker(new, backend, api)}
+    procs = {"old": _worker(old, backend, api, rate_hz), "new": _worker(new, backend, api, rate_hz)}
     times = {c: {"old": [], "new": []} for c in CASES[api]}
     try:
         for r in range(rounds):
@@ -124,14 +143,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--api", default="gym", choices=tuple(CASES))
     parser.add_argument("--rounds", type=int, default=30)
     parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--rate-hz", type=float, default=None,
+                        help="the gym envs' sensor clock (noise rate_hz; --api gym)")  # fmt: skip
     args = parser.parse_args(argv)
     for tree in (args.old, args.new):
         if not (tree / "an_envs" / "__init__.py").is_file():
             parser.error(f"{tree} is not a source tree of an_envs (no an_envs/__init__.py)")
     if args.rounds < 1 or args.steps < 1:
         parser.error(f"--rounds and --steps must be positive, got {args.rounds}, {args.steps}")
+    if args.rate_hz is not None and args.api != "gym":
+        parser.error("--rate-hz sets the gym envs' sensor clock: it needs --api gym")
     times = compare(args.old.resolve(), args.new.resolve(), args.backend, args.rounds, args.steps,
-                    args.api)  # fmt: skip
+                    args.api, args.rate_hz)  # fmt: skip
     for cluster, t in times.items():
         ratio = statistics.median(a / b for a, b in zip(t["old"], t["new"]))
         print(f"{args.api} {args.backend} {cluster}: best block old {min(t['old']):.1f} us, "

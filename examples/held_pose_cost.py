@@ -1,0 +1,99 @@
+"""What eq 8's kinematics at the held measured pose cost, per call, on one cluster or a batch.
+
+    python examples/held_pose_cost.py [--batch 1] [--calls 2000]
+    PYTHONPATH=OLD_TREE python examples/held_pose_cost.py        # the same on another tree
+    python examples/held_pose_cost.py --batch 1024 --matrices    # the matrices for a batch
+
+For each cluster it times ``ClusterKinematics.hold_pose`` (once per GPS sample) and the two
+products eq 8 takes every step, ``held_jacobian_product`` (``J R_dot``) and
+``held_inverse_jacobian_product`` (``J^-1 C_dot``), in loops of ``--calls`` calls (microseconds
+per call, the mean of the loop). It uses only what older trees have too, so run it on each tree
+in turn to compare them (docs/performance.md, "A batch of one, a fourth time").
+
+``--matrices`` also times what holding ``J`` and ``J^-1`` as matrices would cost a batch, which
+is not shipped: the generated entries (``_trace._jacobian_entries``) as batched ufunc code, and
+a stacked ``np.matmul`` by them. This needs this tree.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from an_envs.cluster import Prism, Tetrahedron
+
+
+def per_call(fn, calls: int) -> float:
+    fn()  # compiles the generated code on first use
+    tic = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return (time.perf_counter() - tic) / calls * 1e6
+
+
+def matrices_for_a_batch(kin, pos, yaw, calls: int) -> tuple[float, float]:
+    """``(building J and J^-1's entries, two stacked products)``, us, on the batched code."""
+    from an_envs.cluster._trace import _emit_into, _jacobian_entries
+    from an_envs.cluster.base import robot_columns
+
+    B = yaw.shape[0]
+    builds = []
+    for which in ("forward", "inverse"):
+        cm = kin._compiled(which)
+        graph, outputs, tangents, _ = cm._graph_parts
+        _, entries = _jacobian_entries(graph, tangents, cm.n)
+        source, registers = _emit_into(graph, list(outputs) + entries, cm.n, "entries")
+        namespace = {"np": np}
+        exec(source, namespace)
+        builds.append((namespace["entries"], list(np.empty((registers, B))), len(outputs)))
+    (fwd, fwd_regs, m), (inv, inv_regs, _) = builds
+
+    def build():
+        out = fwd(*robot_columns((pos, yaw)), fwd_regs)
+        inv(*np.array(out[:m]), inv_regs)
+
+    J = np.random.default_rng(0).normal(size=(B, kin.dim, kin.dim))
+    v = np.ones((B, kin.dim, 1))
+    return per_call(build, max(1, calls // 100)), 2 * per_call(lambda: np.matmul(J, v), calls // 10)
+
+
+def held_pose_costs(kin, batch: int, calls: int, rng) -> dict[str, float]:
+    """Microseconds per call of holding the pose and of eq 8's two products at it."""
+    n = kin.n_robots
+    C = kin.nominal(position=(1.0, 2.0, 60.0)) + rng.normal(0.0, 0.01, (batch, kin.dim))
+    R = kin.inverse(C).reshape(batch, n, 4)
+    pos, yaw = R[..., :3].copy(), R[..., 3].copy()
+    vel, yaw_rate = rng.normal(size=(batch, n, 3)), rng.normal(size=(batch, n))
+    C_dot = rng.normal(size=(batch, kin.dim))
+    held = kin.hold_pose(pos, yaw)
+    return {
+        "hold_pose": per_call(lambda: kin.hold_pose(pos, yaw), calls),
+        "J R_dot": per_call(lambda: kin.held_jacobian_product(held, vel, yaw_rate), calls),
+        "J^-1 C_dot": per_call(lambda: kin.held_inverse_jacobian_product(held, C_dot), calls),
+        "pose": (pos, yaw),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", type=int, default=1)
+    parser.add_argument("--calls", type=int, default=2000)
+    parser.add_argument("--matrices", action="store_true",
+                        help="also the matrices for a batch (this tree only)")  # fmt: skip
+    args = parser.parse_args()
+    rng = np.random.default_rng(0)
+    calls = max(10, args.calls // args.batch)
+    for kin in (Tetrahedron(), Prism()):
+        costs = held_pose_costs(kin, args.batch, calls, rng)
+        pos, yaw = costs.pop("pose")
+        cells = ", ".join(f"{k} {v:.1f} us" for k, v in costs.items())
+        print(f"{type(kin).__name__}, B = {args.batch}: {cells}")
+        if args.matrices:
+            build, products = matrices_for_a_batch(kin, pos, yaw, calls)
+            print(f"  as matrices: entries {build:.1f} us, two stacked products {products:.1f} us")
+
+
+if __name__ == "__main__":
+    main()
