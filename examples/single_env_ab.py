@@ -38,8 +38,10 @@ CASES = {
     "mission": ("seek-static-1", "iso-map-B", "plume-2"),
 }
 
-_WORKER = r"""
-import json, sys, time
+#: Defines ``steps``, ``{case: step()}``, from ``sys.argv[1:5]`` (backend, cases, api, rate or
+#: "none"); ``examples/step_instructions.py`` runs it too.
+STEP_MAKERS = r"""
+import sys
 
 
 def mission_step(name, backend):
@@ -86,6 +88,13 @@ if sys.argv[4] != "none":  # --rate-hz: the gym env with that sensor clock
 
         return step
 steps = {c: make(c, sys.argv[1]) for c in sys.argv[2].split(",")}
+"""
+
+_WORKER = (
+    STEP_MAKERS
+    + r"""
+import json, time
+
 for step in steps.values():  # warm up: first samples, caches, compiled code
     for _ in range(300):
         step()
@@ -97,6 +106,7 @@ for line in sys.stdin:
         step()
     print(json.dumps((time.perf_counter() - tic) / n * 1e6), flush=True)
 """
+)
 
 
 def _worker(tree: Path, backend: str, api: str, rate_hz: float | None = None) -> subprocess.Popen:

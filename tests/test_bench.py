@@ -102,3 +102,41 @@ def test_step_breakdown_times_every_engine_stage():
     # Clusters out of phase: a tenth of them sample on each step.
     out = module.breakdown("SourceSeeking", "numpy", 20, 20, out_of_phase=True, repeats=2)
     assert all(out[s] > 0.0 for s in stages + list(module.SIM_STAGES))
+
+
+def _example(name: str):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_step_instructions_counts_only_the_reduce_loop():
+    """examples/step_instructions.py counts the steps run inside functools.reduce and nothing
+    else: twice the loop, twice the count, whatever the program did before it."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    module = _example("step_instructions")
+    tree = Path(__file__).resolve().parents[1]
+    # The counted program itself, without valgrind: it builds the env and steps it.
+    run = subprocess.run([sys.executable, "-c", module._COUNTED, "numpy", "tetrahedron", "gym",
+                          "none", "10"], cwd=tree.anchor, capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is not installed")
+    program = (
+        "import functools, sys\n"
+        "sum(i * i for i in range(200_000))  # not counted\n"
+        "functools.reduce(lambda a, b: a + b * b, range(int(sys.argv[1])), 0)\n"
+    )
+    one, two = (module.callgrind_count(program, [str(n)], dict(os.environ), str(tree.anchor))
+                for n in (20_000, 40_000))  # fmt: skip
+    assert 1.9 < two / one < 2.1

@@ -149,6 +149,28 @@ def test_leaving_the_workspace_terminates_with_penalty():
     assert term and info["out_of_bounds"] and not info["is_success"] and reward < -5.0
 
 
+def test_one_cluster_is_inside_the_workspace_as_a_batch_row_is():
+    # A single env tests its point on floats, a batch with ufuncs: the same answer on and just
+    # beyond every face, and a NaN point is outside.
+    from an_envs.envs.tasks import SourceSeeking
+
+    task = SourceSeeking()
+    lo, hi = task.workspace[:, 0], task.workspace[:, 1]
+    points = [task.centre.copy()]
+    for axis in range(3):
+        for bound, step in ((lo, -1.0), (hi, 1.0)):
+            for offset in (0.0, abs(np.spacing(bound[axis])) * step):
+                p = task.centre.copy()
+                p[axis] = bound[axis] + offset
+                points.append(p)
+    points.append(np.full(3, np.nan))
+    points = np.array(points)
+    batch = task.inside(points)
+    alone = np.array([task.inside(p[None])[0] for p in points])
+    np.testing.assert_array_equal(alone, batch)
+    assert batch.tolist() == [True] + [True, False] * 6 + [False]
+
+
 @pytest.mark.parametrize("bad, match", [(np.nan, "index"), (np.inf, "index")])
 def test_non_finite_action_is_rejected_and_env_unchanged(bad, match):
     env = gym.make("an_envs/SourceSeeking-v0")

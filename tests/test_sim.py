@@ -71,6 +71,38 @@ def test_every_draw_uses_the_given_generator():
     assert gen.bit_generator.state != before
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("noise", ["all", "no rates", "no samples", "no wind", "none"])
+def test_a_step_takes_the_gusts_then_the_rates_then_the_samples_normals(noise, backend):
+    # A seed's trajectory depends on the order of a step's draws: the gust filters', the rate
+    # sensors', then the 1 Hz sample's. Each is checked against its own draw from a copy of the
+    # generator, and the generator must end where those draws leave it.
+    if backend == "numba":
+        pytest.importorskip("numba")
+    sensors = {"no rates": SensorConfig(velocity_sigma=0.0, yaw_rate_sigma=0.0),
+               "no samples": SensorConfig(gps_sigma=0.0, yaw_sigma=0.0, scalar_sigma=0.0),
+               "none": SensorConfig.noiseless()}.get(noise, SensorConfig())  # fmt: skip
+    wind = WindConfig.off() if noise in ("no wind", "none") else WindConfig()
+    sim = ClusterSim("tetrahedron", "seek_static", batch_size=2, rng=5, wind=wind,
+                     sensors=sensors, backend=backend)  # fmt: skip
+    sim.reset(sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
+    ref = np.random.default_rng()
+    for k in range(12):  # a 1 Hz sample on the 10th step
+        ref.bit_generator.state = sim.rng.bit_generator.state
+        wind_state = sim.wind_state
+        sim.step()
+        z = sim.wind.draws(ref, 2)
+        rate_noise = sim.sensors.rate_noise(ref, (2, 4))
+        sample_noise = sim.sensors.sample_noise(ref, (2, 4)) if sim.sampled.all() else None
+        assert sim.sampled.all() == (k == 9)
+        assert sim.rng.bit_generator.state == ref.bit_generator.state
+        np.testing.assert_array_equal(sim.wind_state, sim.wind.advance(wind_state, z))
+        meas = sim.measurement
+        np.testing.assert_array_equal(meas.vel, sim.state.vel + rate_noise[..., :3])
+        if sample_noise is not None:
+            np.testing.assert_array_equal(meas.pos, sim.state.pos + sample_noise[..., :3])
+
+
 def test_partial_reset_leaves_other_clusters_alone():
     sim = ClusterSim("tetrahedron", "seek_static", batch_size=3, rng=0)
     R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 50.0)))

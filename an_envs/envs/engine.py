@@ -396,15 +396,12 @@ class TaskEngine:
         sim = self.sim
         C = sim.true_cluster()
         point = C[:, :3]
-        ws = self.task.workspace
-        # The ufunc's reduce: ndarray.all's wrapper costs more than the test on one cluster.
-        inside = np.logical_and.reduce((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
         return Truth(
             t=sim.t.copy(), cluster=C, point=point,
             readings=sim.true_readings(),
             gradient=(raw_gradient(self.field, point, sim.t) if self.task.uses_true_gradient
                       else self._no_gradient),
-            inside=inside,
+            inside=self.task.inside(point),
         )  # fmt: skip
 
     # --- observation and info ------------------------------------------------------------------

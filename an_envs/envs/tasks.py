@@ -100,6 +100,18 @@ class Task:
         """Box ``(3, 2)`` from which the cluster point's start is drawn uniformly."""
         raise NotImplementedError
 
+    def inside(self, point: np.ndarray) -> np.ndarray:
+        """``(B,)`` whether each cluster point ``(B, 3)`` lies in the workspace, bounds included."""
+        ws = self.workspace
+        if point.shape == (1, 3):
+            # One cluster (a single env, every step): six float comparisons, the same answer
+            # as the five ufunc calls below (NaN compares false in both) at a fifth of the cost.
+            (x0, x1), (y0, y1), (z0, z1) = ws.tolist()
+            x, y, z = point[0].tolist()
+            return np.array([x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1])
+        # The ufunc's reduce: ndarray.all's wrapper costs more than the test on a few clusters.
+        return np.logical_and.reduce((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
+
     def sample_start(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
         """Start positions (count, 3) uniform in :meth:`start_box`; yaws uniform in [-pi, pi)."""
         box = self.start_box()
@@ -176,7 +188,7 @@ class SourceSeeking(Task):
         success = self._success(arrived, dt)
         reward = progress + SUCCESS_BONUS * success
         info = {"reward_progress": progress, "distance_to_source": d}
-        return reward, info, success, np.where(success, 1, 0)
+        return reward, info, success, success.astype(int)  # phase 1 on success, else 0
 
     def _success(self, arrived, dt):
         return arrived

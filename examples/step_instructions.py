@@ -1,0 +1,114 @@
+"""Two source trees' single-env step, counted in machine instructions under valgrind.
+
+    python examples/step_instructions.py OLD_TREE [NEW_TREE] [--backend numpy|numba]
+                                         [--api gym|pettingzoo|mission] [--steps 200]
+                                         [--rate-hz HZ] [--cases a,b]
+
+Wall-clock ratios on a shared machine need many paired rounds (``single_env_ab.py``), and still
+carry a few percent of noise. ``valgrind --tool=callgrind`` counts the instructions a program
+executes instead, which do not depend on what else the machine runs: the same tree, inputs and
+environment give the same count. This builds the same envs as ``single_env_ab.py`` (its
+``STEP_MAKERS``) in one process per tree and case, warms each up for 300 steps, then counts only
+the ``--steps`` steps run inside ``functools.reduce`` (``--toggle-collect=functools_reduce``), so
+that imports, code generation and warmup are left out. It prints each tree's instructions per
+step and the ratio old over new.
+
+An instruction count is not a time: a cache miss or a slow division costs more than an addition,
+and valgrind runs the code about 50x slower. It is a noise-free proxy for the interpreter-bound
+step of one env, where most of the time is NumPy's and Python's per-call overhead; the timed ratio
+is still ``single_env_ab.py``'s. ``--steps`` should be a multiple of the sensor's period in steps
+(10 by default), so that each count takes in the same share of 1 Hz samples.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from single_env_ab import CASES, STEP_MAKERS  # noqa: E402
+
+_COUNTED = (
+    STEP_MAKERS
+    + r"""
+import functools
+
+step = steps[sys.argv[2]]
+for _ in range(300):  # warm up: first samples, caches, compiled code
+    step()
+functools.reduce(lambda _, __: step(), range(int(sys.argv[5])), None)  # only this is counted
+"""
+)
+
+
+def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str) -> int:
+    """Instructions executed inside ``functools.reduce`` by ``python -c program *args``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "callgrind.out"
+        # One BLAS thread: an idle OpenBLAS worker spins, and valgrind counts its spinning.
+        env = dict(env, OPENBLAS_NUM_THREADS="1", PYTHONHASHSEED="0")
+        cmd = ["valgrind", "--tool=callgrind", "--collect-atstart=no",
+               "--toggle-collect=functools_reduce", f"--callgrind-out-file={out}",
+               sys.executable, "-c", program, *args]  # fmt: skip
+        run = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+        if run.returncode != 0 or not out.is_file():
+            raise RuntimeError(f"callgrind failed ({' '.join(args)}):\n{run.stderr[-2000:]}")
+        for line in out.read_text().splitlines():
+            if line.startswith(("summary:", "totals:")):
+                return int(line.split()[1])
+    raise RuntimeError(f"callgrind wrote no total ({' '.join(args)})")
+
+
+def count(tree: Path, backend: str, api: str, case: str, steps: int,
+          rate_hz: float | None = None) -> int:  # fmt: skip
+    """Instructions executed by ``steps`` steps of ``case`` on ``tree``, under callgrind."""
+    args = [backend, case, api, "none" if rate_hz is None else repr(rate_hz), str(steps)]
+    # Started outside both trees, so that each imports an_envs from its own PYTHONPATH only.
+    return callgrind_count(_COUNTED, args, dict(os.environ, PYTHONPATH=str(tree)), tree.anchor)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("old", type=Path)
+    parser.add_argument("new", type=Path, nargs="?", default=Path(__file__).resolve().parents[1])
+    parser.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
+    parser.add_argument("--api", default="gym", choices=tuple(CASES))
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--rate-hz", type=float, default=None,
+                        help="the gym envs' sensor clock (noise rate_hz; --api gym)")  # fmt: skip
+    parser.add_argument(
+        "--cases", default=None, help="comma-separated subset of the api's cases (default: all)"
+    )
+    args = parser.parse_args(argv)
+    if shutil.which("valgrind") is None:
+        parser.error("valgrind is not installed (Debian: apt-get install valgrind)")
+    for tree in (args.old, args.new):
+        if not (tree / "an_envs" / "__init__.py").is_file():
+            parser.error(f"{tree} is not a source tree of an_envs (no an_envs/__init__.py)")
+    if args.steps < 1:
+        parser.error(f"--steps must be positive, got {args.steps}")
+    if args.rate_hz is not None and args.api != "gym":
+        parser.error("--rate-hz sets the gym envs' sensor clock: it needs --api gym")
+    cases = CASES[args.api] if args.cases is None else tuple(args.cases.split(","))
+    unknown = [c for c in cases if c not in CASES[args.api]]
+    if unknown:
+        parser.error(f"--cases {unknown} not among {args.api}'s cases {CASES[args.api]}")
+    jobs = [(tree.resolve(), case) for case in cases for tree in (args.old, args.new)]
+    # Two at a time: each valgrind process runs on one core.
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        counts = list(pool.map(lambda job: count(job[0], args.backend, args.api, job[1],
+                                                 args.steps, args.rate_hz), jobs))  # fmt: skip
+    for i, case in enumerate(cases):
+        old, new = counts[2 * i] / args.steps, counts[2 * i + 1] / args.steps
+        print(f"{args.api} {args.backend} {case}: old {old:,.0f} instructions per step, "
+              f"new {new:,.0f}; old/new {old / new:.3f}x")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
