@@ -161,3 +161,12 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
     a = np.asarray(a)
     # floor() instead of the % operator: the same result, about 6x faster on batches.
     return a - _TWO_PI * np.floor((a + np.pi) / _TWO_PI)
+
+
+def wrap_angle_float(a: float) -> float:
+    """:func:`wrap_angle` of one Python float, with the same bits.
+
+    The same operations in the same order; ``x // 1.0`` is ``floor(x)`` exactly, as ``np.floor``
+    is, and like it gives NaN rather than an error for a non-finite angle.
+    """
+    return a - _TWO_PI * ((a + math.pi) / _TWO_PI // 1.0)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import choice, positive
+from ._validation import choice, positive, wrap_angle, wrap_angle_float
 
 #: Table II.
 PROPELLERS = 4
@@ -313,14 +313,23 @@ class VehicleModel:
         return self.advance(state, u_body, wind, 1)
 
     def advance(
-        self, state: DroneState, u_body: np.ndarray, wind: np.ndarray, substeps: int
-    ) -> DroneState:
-        """Advance ``substeps`` substeps under a held command and wind: :meth:`step` repeated."""
+        self, state: DroneState, u_body: np.ndarray, wind: np.ndarray, substeps: int,
+        wrap_yaw: bool = False,
+    ) -> DroneState:  # fmt: skip
+        """Advance ``substeps`` substeps under a held command and wind: :meth:`step` repeated.
+
+        ``wrap_yaw`` wraps the new headings to ``[-pi, pi)`` (:func:`wrap_angle`), as the
+        simulator keeps them.
+        """
+        if state.pos.shape[0] == 1 and self._compiled is None:
+            return self._step_one(state, u_body, wind, substeps, wrap_yaw)
         if self._compiled is not None:
-            return self._step_compiled(state, u_body, wind, substeps)
-        if state.pos.shape[0] == 1:
-            return self._step_one(state, u_body, wind, substeps)
-        return self._step_batch(state, u_body, wind, substeps)
+            new = self._step_compiled(state, u_body, wind, substeps)
+        else:
+            new = self._step_batch(state, u_body, wind, substeps)
+        if wrap_yaw:
+            new.yaw = wrap_angle(new.yaw)
+        return new
 
     def _step_batch(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray,
                     substeps: int) -> DroneState:  # fmt: skip
@@ -351,8 +360,9 @@ class VehicleModel:
         return new
 
     def _step_one(
-        self, state: DroneState, u_body: np.ndarray, wind: np.ndarray, substeps: int
-    ) -> DroneState:
+        self, state: DroneState, u_body: np.ndarray, wind: np.ndarray, substeps: int,
+        wrap_yaw: bool,
+    ) -> DroneState:  # fmt: skip
         # One cluster: Python floats drone by drone, through the same substep_channels, all the
         # substeps before going back to arrays.
         k = self.constants
@@ -365,12 +375,18 @@ class VehicleModel:
         commands = [(*u, *w) for u, w in zip(u_body[0].tolist(), wind[0].tolist())]
         for _ in range(substeps):
             # NumPy's tan, not math.tan (they can differ in the last bit), so that a cluster
-            # steps bit for bit as it would in a batch; the rest is IEEE arithmetic either way.
-            half_tan = np.tan(0.5 * np.array([row[3] for row in rows])).tolist()
+            # steps bit for bit as it would in a batch; the rest, the halving included, is IEEE
+            # arithmetic either way.
+            half_tan = np.tan(np.array([0.5 * row[3] for row in rows])).tolist()
             rows = [
                 substep_channels(*half_angle(t), *row, *command, k)
                 for t, row, command in zip(half_tan, rows, commands)
             ]
         a = np.array(rows)[None]
-        return DroneState(pos=a[..., 0:3].copy(), yaw=a[..., 3].copy(), vel=a[..., 4:7].copy(),
+        yaw = (
+            # On the floats, with wrap_angle's bits, in place of its five ufunc calls.
+            np.array([[wrap_angle_float(row[3]) for row in rows]]) if wrap_yaw
+            else a[..., 3].copy()
+        )  # fmt: skip
+        return DroneState(pos=a[..., 0:3].copy(), yaw=yaw, vel=a[..., 4:7].copy(),
                           yaw_rate=a[..., 7].copy())  # fmt: skip

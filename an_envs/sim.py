@@ -273,8 +273,7 @@ class ClusterSim:
         else:
             u = self._vehicle_input(meas, arrays, command)
             wind = self.wind.velocity(self.wind_state)
-            state = self.vehicle.advance(self.state, u, wind, self.substeps)
-            state.yaw = wrap_angle(state.yaw)
+            state = self.vehicle.advance(self.state, u, wind, self.substeps, wrap_yaw=True)
             wind_state = self.wind.step(self.wind_state, self.rng)
             true_cluster = None
             new_meas = self._measure(state, t, meas, sample=due)

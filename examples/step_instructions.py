@@ -17,7 +17,13 @@ An instruction count is not a time: a cache miss or a slow division costs more t
 and valgrind runs the code about 50x slower. It is a noise-free proxy for the interpreter-bound
 step of one env, where most of the time is NumPy's and Python's per-call overhead; the timed ratio
 is still ``single_env_ab.py``'s. ``--steps`` should be a multiple of the sensor's period in steps
-(10 by default), so that each count takes in the same share of 1 Hz samples.
+(10 by default), so that each count takes in the same share of 1 Hz samples. ``--keep DIR`` keeps
+callgrind's outputs; ``callgrind_annotate --inclusive=yes DIR/callgrind.new.tetrahedron.out``
+then shows which C functions (NumPy's ufunc dispatch, array creation, the interpreter) the
+instructions went to.
+
+The numba backend counts too, but importing numba and loading its compiled code under valgrind
+takes far longer than the NumPy run (tens of minutes).
 """
 
 from __future__ import annotations
@@ -47,8 +53,12 @@ functools.reduce(lambda _, __: step(), range(int(sys.argv[5])), None)  # only th
 )
 
 
-def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str) -> int:
-    """Instructions executed inside ``functools.reduce`` by ``python -c program *args``."""
+def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str,
+                    keep: Path | None = None) -> int:  # fmt: skip
+    """Instructions executed inside ``functools.reduce`` by ``python -c program *args``.
+
+    ``keep``, if given, is where callgrind's own output is copied, for ``callgrind_annotate``.
+    """
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         # One BLAS thread: an idle OpenBLAS worker spins, and valgrind counts its spinning.
@@ -59,6 +69,8 @@ def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str
         run = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
         if run.returncode != 0 or not out.is_file():
             raise RuntimeError(f"callgrind failed ({' '.join(args)}):\n{run.stderr[-2000:]}")
+        if keep is not None:
+            shutil.copyfile(out, keep)
         for line in out.read_text().splitlines():
             if line.startswith(("summary:", "totals:")):
                 return int(line.split()[1])
@@ -66,11 +78,12 @@ def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str
 
 
 def count(tree: Path, backend: str, api: str, case: str, steps: int,
-          rate_hz: float | None = None) -> int:  # fmt: skip
+          rate_hz: float | None = None, keep: Path | None = None) -> int:  # fmt: skip
     """Instructions executed by ``steps`` steps of ``case`` on ``tree``, under callgrind."""
     args = [backend, case, api, "none" if rate_hz is None else repr(rate_hz), str(steps)]
+    env = dict(os.environ, PYTHONPATH=str(tree))
     # Started outside both trees, so that each imports an_envs from its own PYTHONPATH only.
-    return callgrind_count(_COUNTED, args, dict(os.environ, PYTHONPATH=str(tree)), tree.anchor)
+    return callgrind_count(_COUNTED, args, env, tree.anchor, keep)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -85,6 +98,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--cases", default=None, help="comma-separated subset of the api's cases (default: all)"
     )
+    parser.add_argument("--keep", type=Path, default=None,
+                        help="a folder to keep callgrind's outputs in, one per tree and case, "
+                             "for callgrind_annotate")  # fmt: skip
     args = parser.parse_args(argv)
     if shutil.which("valgrind") is None:
         parser.error("valgrind is not installed (Debian: apt-get install valgrind)")
@@ -99,11 +115,19 @@ def main(argv: list[str] | None = None) -> None:
     unknown = [c for c in cases if c not in CASES[args.api]]
     if unknown:
         parser.error(f"--cases {unknown} not among {args.api}'s cases {CASES[args.api]}")
-    jobs = [(tree.resolve(), case) for case in cases for tree in (args.old, args.new)]
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
+    jobs = [(name, tree.resolve(), case) for case in cases
+            for name, tree in (("old", args.old), ("new", args.new))]  # fmt: skip
+
+    def run(job):
+        name, tree, case = job
+        keep = None if args.keep is None else args.keep / f"callgrind.{name}.{case}.out"
+        return count(tree, args.backend, args.api, case, args.steps, args.rate_hz, keep)
+
     # Two at a time: each valgrind process runs on one core.
     with ThreadPoolExecutor(max_workers=2) as pool:
-        counts = list(pool.map(lambda job: count(job[0], args.backend, args.api, job[1],
-                                                 args.steps, args.rate_hz), jobs))  # fmt: skip
+        counts = list(pool.map(run, jobs))
     for i, case in enumerate(cases):
         old, new = counts[2 * i] / args.steps, counts[2 * i + 1] / args.steps
         print(f"{args.api} {args.backend} {case}: old {old:,.0f} instructions per step, "

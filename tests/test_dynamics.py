@@ -71,20 +71,28 @@ def test_exact_integration_matches_fine_step_reference(drag):
     np.testing.assert_allclose(s.vel[0, 0], ref[3:], atol=1e-9)
 
 
+@pytest.mark.parametrize("wrap_yaw", [False, True])
 @pytest.mark.parametrize("drag", ["wind", "airspeed"])
-def test_a_single_cluster_steps_as_its_row_of_a_batch(drag):
-    # B = 1 runs eq 2 on Python floats, a batch on arrays: one definition, the same bits.
+def test_a_single_cluster_steps_as_its_row_of_a_batch(drag, wrap_yaw):
+    # B = 1 runs eq 2 on Python floats, a batch on arrays: one definition, the same bits. With
+    # wrap_yaw, one cluster wraps its headings on floats and a batch with wrap_angle.
     rng = np.random.default_rng(4)
     model = VehicleModel(VehicleParams(drag=drag), 0.05)
     B, n = 5, 4
     state = DroneState(rng.normal(0, 50, (B, n, 3)), rng.uniform(-np.pi, np.pi, (B, n)),
                        rng.normal(0, 3, (B, n, 3)), rng.normal(0, 0.5, (B, n)))  # fmt: skip
+    state.yaw[:, 0] = (np.pi - 1e-4, -np.pi + 1e-4, 3 * np.pi, -7.0, np.pi)  # wrapped or at pi
+    state.yaw_rate[:, 0] = (2.0, -2.0, 0.0, 0.0, 0.0)
     u, wind = rng.uniform(-1, 1, (B, n, 4)), rng.normal(0, 4, (B, n, 3))
-    batched = model.step(state, u, wind)
+    batched = model.advance(state, u, wind, 2, wrap_yaw)
+    if wrap_yaw:
+        assert ((batched.yaw >= -np.pi) & (batched.yaw < np.pi)).all()
+    else:
+        assert batched.yaw[0, 0] > np.pi and batched.yaw[2, 0] > np.pi
     for b in range(B):
         one = DroneState(state.pos[b : b + 1], state.yaw[b : b + 1], state.vel[b : b + 1],
                          state.yaw_rate[b : b + 1])  # fmt: skip
-        single = model.step(one, u[b : b + 1], wind[b : b + 1])
+        single = model.advance(one, u[b : b + 1], wind[b : b + 1], 2, wrap_yaw)
         for name in ("pos", "yaw", "vel", "yaw_rate"):
             got, want = getattr(single, name), getattr(batched, name)[b : b + 1]
             assert got.shape == want.shape
@@ -128,3 +136,16 @@ def test_bad_vehicle_parameters():
         VehicleParams(ku=(1.0, 2.0, 3.0))
     with pytest.raises(ValueError, match="substep"):
         VehicleModel(VehicleParams(), 0.0)
+
+
+def test_wrapping_one_float_gives_wrap_angles_bits():
+    from an_envs._validation import wrap_angle, wrap_angle_float
+
+    rng = np.random.default_rng(0)
+    a = np.concatenate([rng.uniform(-50, 50, 2000), rng.normal(0, 1e6, 200),
+                        np.array([np.pi, -np.pi, 0.0, -0.0, 2 * np.pi, -3 * np.pi, 1e300, 5e-324,
+                                  np.nextafter(np.pi, 0), np.nextafter(-np.pi, -4)])])  # fmt: skip
+    np.testing.assert_array_equal([wrap_angle_float(x) for x in a.tolist()], wrap_angle(a))
+    for bad in (np.nan, np.inf, -np.inf):  # NaN, as wrap_angle gives, not an error
+        with np.errstate(invalid="ignore"):
+            assert np.isnan(wrap_angle_float(bad)) and np.isnan(wrap_angle(bad))
