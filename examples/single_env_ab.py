@@ -145,24 +145,38 @@ def compare(old: Path, new: Path, backend: str, rounds: int, steps: int, api: st
     return times
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def tree_parser(doc: str) -> argparse.ArgumentParser:
+    """The arguments that name two trees and what to step on them (here and in
+    ``step_instructions.py``)."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
     parser.add_argument("old", type=Path)
     parser.add_argument("new", type=Path, nargs="?", default=Path(__file__).resolve().parents[1])
     parser.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
     parser.add_argument("--api", default="gym", choices=tuple(CASES))
-    parser.add_argument("--rounds", type=int, default=30)
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--rate-hz", type=float, default=None,
                         help="the gym envs' sensor clock (noise rate_hz; --api gym)")  # fmt: skip
-    args = parser.parse_args(argv)
+    return parser
+
+
+def check_trees(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """:func:`tree_parser`'s arguments checked: two source trees, and options that fit."""
     for tree in (args.old, args.new):
         if not (tree / "an_envs" / "__init__.py").is_file():
             parser.error(f"{tree} is not a source tree of an_envs (no an_envs/__init__.py)")
-    if args.rounds < 1 or args.steps < 1:
-        parser.error(f"--rounds and --steps must be positive, got {args.rounds}, {args.steps}")
+    if args.steps < 1:
+        parser.error(f"--steps must be positive, got {args.steps}")
     if args.rate_hz is not None and args.api != "gym":
         parser.error("--rate-hz sets the gym envs' sensor clock: it needs --api gym")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = tree_parser(__doc__)
+    parser.add_argument("--rounds", type=int, default=30)
+    args = parser.parse_args(argv)
+    check_trees(parser, args)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be positive, got {args.rounds}")
     times = compare(args.old.resolve(), args.new.resolve(), args.backend, args.rounds, args.steps,
                     args.api, args.rate_hz)  # fmt: skip
     for cluster, t in times.items():

@@ -28,7 +28,6 @@ takes far longer than the NumPy run (tens of minutes).
 
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 import subprocess
@@ -38,7 +37,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from single_env_ab import CASES, STEP_MAKERS  # noqa: E402
+from single_env_ab import CASES, STEP_MAKERS, check_trees, tree_parser  # noqa: E402
 
 _COUNTED = (
     STEP_MAKERS
@@ -87,14 +86,7 @@ def count(tree: Path, backend: str, api: str, case: str, steps: int,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("old", type=Path)
-    parser.add_argument("new", type=Path, nargs="?", default=Path(__file__).resolve().parents[1])
-    parser.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
-    parser.add_argument("--api", default="gym", choices=tuple(CASES))
-    parser.add_argument("--steps", type=int, default=200)
-    parser.add_argument("--rate-hz", type=float, default=None,
-                        help="the gym envs' sensor clock (noise rate_hz; --api gym)")  # fmt: skip
+    parser = tree_parser(__doc__)
     parser.add_argument(
         "--cases", default=None, help="comma-separated subset of the api's cases (default: all)"
     )
@@ -104,13 +96,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if shutil.which("valgrind") is None:
         parser.error("valgrind is not installed (Debian: apt-get install valgrind)")
-    for tree in (args.old, args.new):
-        if not (tree / "an_envs" / "__init__.py").is_file():
-            parser.error(f"{tree} is not a source tree of an_envs (no an_envs/__init__.py)")
-    if args.steps < 1:
-        parser.error(f"--steps must be positive, got {args.steps}")
-    if args.rate_hz is not None and args.api != "gym":
-        parser.error("--rate-hz sets the gym envs' sensor clock: it needs --api gym")
+    check_trees(parser, args)
     cases = CASES[args.api] if args.cases is None else tuple(args.cases.split(","))
     unknown = [c for c in cases if c not in CASES[args.api]]
     if unknown:
