@@ -3,7 +3,8 @@
 Every step reads the field at each drone (the true readings, and the scalar sensor at each
 sample). With NumPy that is a score of array operations on a handful of points, whose per-call
 overhead is most of their cost at a batch of one. The numba backend compiles
-:func:`~an_envs.fields.profile_at`, :func:`~an_envs.fields.d1_terms` and
+:func:`~an_envs.fields.profile_at`, :func:`~an_envs.fields.d1_terms` (with the
+:func:`~an_envs.fields.d1_decay` and :func:`~an_envs.fields.d1_section` it calls) and
 :func:`~an_envs.fields.d1_value` from their source text, so D1 keeps one definition; only the loop
 over drones and plumes is written here. It serves every field that is a sum of D1 plumes, each
 possibly scaled (all of App. D's); any other field keeps its own NumPy code.
@@ -62,7 +63,8 @@ def plume_rows(field: object, scale: float = 1.0) -> list[list[float]] | None:
 
 def _compiled():
     _numba.require()
-    shared = (fields.profile_at, fields.d1_terms, fields.d1_value)
+    shared = (fields.profile_at, fields.d1_terms, fields.d1_decay, fields.d1_section,
+              fields.d1_value)  # fmt: skip
     constants = "".join(
         f"{name} = {value!r}\n"
         for name, value in (("P1", P1), ("P2", P2), ("P3", P3), ("XP", XP), ("YP", YP),

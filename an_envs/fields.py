@@ -128,12 +128,25 @@ def d1_terms(x, y, z, ax, ay, p4):
     ``z`` is already clipped to the plume's range and ``(ax, ay)`` is the axis at that altitude;
     the value is :func:`d1_value` of them. Also compiled, from this source, by the numba backend.
     """
-    decay = np.exp(-0.002 * np.maximum(z, 0.0))  # exp(-|0.001 z| (sign z + 1))
+    width, dx, dy, q = d1_section(x, y, z, ax, ay, p4)
+    return d1_decay(z), width, dx, dy, q
+
+
+def d1_decay(z):
+    """Eq D1's altitude decay ``e^(-|0.001 z| (sign z + 1))`` at the clipped ``z``."""
+    return np.exp(-0.002 * np.maximum(z, 0.0))
+
+
+def d1_section(x, y, z, ax, ay, p4):
+    """Eq D1's cross-section at ``(x, y, z)``: ``(width, dx, dy, q)``, ``q = (r / width)^2``.
+
+    Only ``+ - * /``: on Python floats as on arrays, with the same bits.
+    """
     width = p4 * (0.1 * z + 1.0)
     dx = x - ax
     dy = y - ay
     q = (dx * dx + dy * dy) / (width * width)
-    return decay, width, dx, dy, q
+    return width, dx, dy, q
 
 
 def d1_value(amp, decay, q):
@@ -319,8 +332,30 @@ class D1Plume(Field):
         return (z, amp, *d1_terms(x, y, z, ax, ay, self.p4))
 
     def _value(self, pos, t):
+        if pos.ndim == 3 and pos.shape[0] == 1 and np.size(t) == 1:
+            return self._cluster_value(pos[0], np.reshape(t, -1)[0])
         _, amp, decay, _, _, _, q = self._parts(pos[..., 0], pos[..., 1], pos[..., 2], t)
         return d1_value(amp, decay, q)
+
+    def _cluster_value(self, pos, t):
+        # One cluster's drones (n, 3) at one time (a single env's truth and samples, every step):
+        # the altitude clip, the decay and any profile on one (n,) array each, the rest of eq D1
+        # (d1_section, d1_value: + - * / only) on Python floats, drone by drone. The same
+        # operations on the same numbers as _parts, so the same bits, in a fraction of the
+        # ufunc calls: on arrays of one cluster's drones each of them costs more than its
+        # arithmetic.
+        z = self._clip_z(pos[:, 2])
+        ax, ay = self._axis_xy(z, t)
+        n = z.shape[0]
+        amp, p4 = float(_at(self._c[0], t)), self.p4
+        axes = (ax.tolist() if isinstance(ax, np.ndarray) else [float(ax)] * n,
+                ay.tolist() if isinstance(ay, np.ndarray) else [float(ay)] * n)  # fmt: skip
+        values = []
+        for (x, y), zi, decay, axi, ayi in zip(pos[:, :2].tolist(), z.tolist(),
+                                               d1_decay(z).tolist(), *axes):  # fmt: skip
+            q = d1_section(x, y, zi, axi, ayi, p4)[3]
+            values.append(d1_value(amp, decay, q))
+        return np.array([values])
 
     def _gradient(self, pos, t):
         if pos.shape == (1, 3) and np.size(t) == 1:

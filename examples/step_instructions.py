@@ -20,7 +20,8 @@ is still ``single_env_ab.py``'s. ``--steps`` should be a multiple of the sensor'
 (10 by default), so that each count takes in the same share of 1 Hz samples. ``--keep DIR`` keeps
 callgrind's outputs; ``callgrind_annotate --inclusive=yes DIR/callgrind.new.tetrahedron.out``
 then shows which C functions (NumPy's ufunc dispatch, array creation, the interpreter) the
-instructions went to.
+instructions went to. ``--field`` counts one cluster's field values at its drones (the truth's
+read of eq D1, once a step) instead of whole steps.
 
 The numba backend counts too, but importing numba and loading its compiled code under valgrind
 takes far longer than the NumPy run (tens of minutes).
@@ -52,6 +53,23 @@ functools.reduce(lambda _, __: step(), range(int(sys.argv[5])), None)  # only th
 )
 
 
+#: ``--field``: one cluster's field values alone (the truth's read of eq D1 at the drones, once a
+#: step), as the simulator calls them, from ``sys.argv[1:]`` (backend, case, steps).
+_FIELD = r"""
+import functools, sys
+import gymnasium as gym
+from an_envs import bench
+
+env = gym.make(f"an_envs/{bench.TASK_BY_CLUSTER[sys.argv[2]]}-v0", backend=sys.argv[1])
+env.reset(seed=0)
+sim = env.unwrapped.engine.sim
+pos, t = sim.state.pos, sim.t
+for _ in range(300):
+    sim._field_values(pos, t)
+functools.reduce(lambda _, __: sim._field_values(pos, t), range(int(sys.argv[3])), None)
+"""
+
+
 def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str,
                     keep: Path | None = None) -> int:  # fmt: skip
     """Instructions executed inside ``functools.reduce`` by ``python -c program *args``.
@@ -77,12 +95,20 @@ def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str
 
 
 def count(tree: Path, backend: str, api: str, case: str, steps: int,
-          rate_hz: float | None = None, keep: Path | None = None) -> int:  # fmt: skip
-    """Instructions executed by ``steps`` steps of ``case`` on ``tree``, under callgrind."""
-    args = [backend, case, api, "none" if rate_hz is None else repr(rate_hz), str(steps)]
+          rate_hz: float | None = None, keep: Path | None = None,
+          field: bool = False) -> int:  # fmt: skip
+    """Instructions executed by ``steps`` steps of ``case`` on ``tree``, under callgrind.
+
+    With ``field``, ``steps`` calls of the field values at the drones instead (``--field``).
+    """
+    if field:
+        program, args = _FIELD, [backend, case, str(steps)]
+    else:
+        program = _COUNTED
+        args = [backend, case, api, "none" if rate_hz is None else repr(rate_hz), str(steps)]
     env = dict(os.environ, PYTHONPATH=str(tree))
     # Started outside both trees, so that each imports an_envs from its own PYTHONPATH only.
-    return callgrind_count(_COUNTED, args, env, tree.anchor, keep)
+    return callgrind_count(program, args, env, tree.anchor, keep)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -93,7 +119,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--keep", type=Path, default=None,
                         help="a folder to keep callgrind's outputs in, one per tree and case, "
                              "for callgrind_annotate")  # fmt: skip
+    parser.add_argument("--field", action="store_true",
+                        help="count one cluster's field values at its drones, the truth's call "
+                             "of eq D1 each step, instead of whole steps (--api gym)")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.field and (args.api != "gym" or args.rate_hz is not None):
+        parser.error("--field counts the gym envs' field values: it takes --api gym alone")
     if shutil.which("valgrind") is None:
         parser.error("valgrind is not installed (Debian: apt-get install valgrind)")
     check_trees(parser, args)
@@ -109,14 +140,16 @@ def main(argv: list[str] | None = None) -> None:
     def run(job):
         name, tree, case = job
         keep = None if args.keep is None else args.keep / f"callgrind.{name}.{case}.out"
-        return count(tree, args.backend, args.api, case, args.steps, args.rate_hz, keep)
+        return count(tree, args.backend, args.api, case, args.steps, args.rate_hz, keep,
+                     args.field)  # fmt: skip
 
     # Two at a time: each valgrind process runs on one core.
     with ThreadPoolExecutor(max_workers=2) as pool:
         counts = list(pool.map(run, jobs))
     for i, case in enumerate(cases):
         old, new = counts[2 * i] / args.steps, counts[2 * i + 1] / args.steps
-        print(f"{args.api} {args.backend} {case}: old {old:,.0f} instructions per step, "
+        what = "field call" if args.field else "step"
+        print(f"{args.api} {args.backend} {case}: old {old:,.0f} instructions per {what}, "
               f"new {new:,.0f}; old/new {old / new:.3f}x")  # fmt: skip
 
 

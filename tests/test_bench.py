@@ -130,6 +130,10 @@ def test_step_instructions_counts_only_the_reduce_loop():
                           "none", "10"], cwd=tree.anchor, capture_output=True, text=True,
                          env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
     assert run.returncode == 0, run.stderr
+    run = subprocess.run([sys.executable, "-c", module._FIELD, "numpy", "prism", "10"],
+                         cwd=tree.anchor, capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
+    assert run.returncode == 0, run.stderr
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind is not installed")
     program = (

@@ -199,6 +199,25 @@ def test_gradient_at_one_point_has_the_bits_of_its_row_in_a_batch(name):
             assert one.tobytes() == batch[i : i + 1].tobytes(), (i, one, batch[i])
 
 
+@pytest.mark.parametrize("name", fields.PAPER_FIELD_NAMES)
+def test_one_clusters_values_have_the_bits_of_its_row_in_a_batch(name):
+    # One cluster's drones at one time (a single env's truth and samples) take a float path;
+    # it must read the field as the cluster's row of a batch does, for every time and altitude
+    # profile, and at drones below z_min, at the decay's kink and beyond z_max.
+    field = paper_field(name)
+    rng = np.random.default_rng(5)
+    for n in (4, 9):
+        pos = rng.uniform([-500.0, -500.0, -30.0], [500.0, 500.0, 1500.0], (12, n, 3))
+        pos[0, :3, 2] = (-12.0, 0.0, 6000.0)
+        t = rng.uniform(0.0, 600.0, 12)
+        batch = fields.raw_value(field, pos, t[:, None])
+        for b in range(len(pos)):
+            one = fields.raw_value(field, pos[b : b + 1], t[b : b + 1, None])
+            assert one.shape == (1, n) and one.dtype == np.float64
+            assert one.tobytes() == batch[b : b + 1].tobytes(), (b, one, batch[b])
+            assert one.tobytes() == field.value(pos[b : b + 1], t[b]).tobytes()
+
+
 def test_line_plume_gradient_matches_central_differences():
     plume = fields.LinePlume(source=(0.0, 0.0, 60.0), direction=(1.0, 0.5, 0.2), length=400.0,
                              taper=150.0)  # fmt: skip
