@@ -23,8 +23,9 @@ then shows which C functions (NumPy's ufunc dispatch, array creation, the interp
 instructions went to. ``--field`` counts one cluster's field values at its drones (the truth's
 read of eq D1, once a step) instead of whole steps.
 
-The numba backend counts too, but importing numba and loading its compiled code under valgrind
-takes far longer than the NumPy run (tens of minutes).
+The numba backend counts too in principle, but importing numba and loading its compiled code
+under valgrind takes far longer than the NumPy run: one count of the numba single env had not
+finished after 50 minutes here, against 2-3 minutes for NumPy's.
 """
 
 from __future__ import annotations
