@@ -21,7 +21,10 @@ is still ``single_env_ab.py``'s. ``--steps`` should be a multiple of the sensor'
 callgrind's outputs; ``callgrind_annotate --inclusive=yes DIR/callgrind.new.tetrahedron.out``
 then shows which C functions (NumPy's ufunc dispatch, array creation, the interpreter) the
 instructions went to. ``--field`` counts one cluster's field values at its drones (the truth's
-read of eq D1, once a step) instead of whole steps.
+read of eq D1, once a step) instead of whole steps. ``--stages`` counts each stage of the new
+tree's step alone, called as the step calls it (eq 8, the substeps, the gusts, the sensors, the
+truth's kinematics and field, the reward, the observation, the refresh at a sample and the
+generator's snapshot), ``--steps`` calls each: a map of the step in instructions.
 
 The numba backend counts too in principle, but importing numba and loading its compiled code
 under valgrind takes far longer than the NumPy run: one count of the numba single env had not
@@ -71,6 +74,63 @@ functools.reduce(lambda _, __: sim._field_values(pos, t), range(int(sys.argv[3])
 """
 
 
+#: ``--stages``: what each stage of one env's step costs, each counted alone, called as the step
+#: calls it, from ``sys.argv[1:]`` (backend, case, stage, calls).
+_STAGE = r"""
+import functools, sys
+import gymnasium as gym
+import numpy as np
+from an_envs import bench
+
+env = gym.make(f"an_envs/{bench.TASK_BY_CLUSTER[sys.argv[2]]}-v0", backend=sys.argv[1])
+env.reset(seed=0)
+action = bench._env_action(env.action_space)
+for _ in range(300):
+    env.step(action)
+engine = env.unwrapped.engine
+sim, task = engine.sim, engine.task
+setpoint = engine._setpoint
+arrays = (setpoint.position, setpoint.velocity, setpoint.velocity_mask)
+no_sample = np.zeros(1, bool)
+
+
+def refresh():
+    sim.sampled = np.ones(1, bool)  # as after a 1 Hz sample, which is when it computes
+    engine._refresh_measured()
+
+
+STAGES = {
+    "whole step": lambda: env.step(action),
+    "eq 8 at the held pose": lambda: sim._vehicle_input(sim.measurement, arrays, None),
+    "substeps of eq 2": lambda: sim.vehicle.advance(sim.state, sim.last_input, sim.last_wind,
+                                                     sim.substeps, wrap_yaw=True),
+    "gusts": lambda: (sim.wind.velocity(sim.wind_state), sim.wind.step(sim.wind_state, sim.rng)),
+    "sensors, no sample": lambda: sim._measure(sim.state, sim.t, sim.measurement,
+                                               sample=no_sample),
+    "true KIN": lambda: sim.kin.forward_of_drones(sim.state.pos, sim.state.yaw),
+    "field at the drones": lambda: sim._field_values(sim.state.pos, sim.t),
+    "reward": lambda: task.evaluate(engine.truth, engine.truth, engine.dt),
+    "observation": engine.observe,
+    "refresh, per sample": refresh,
+    "generator snapshot": lambda: sim.rng.bit_generator.state,
+}
+if sys.argv[3] == "all":  # a check that every stage runs, outside valgrind
+    for stage in STAGES.values():
+        stage()
+    print("|".join(STAGES))
+    sys.exit()
+stage = STAGES[sys.argv[3]]
+for _ in range(30):
+    stage()
+functools.reduce(lambda _, __: stage(), range(int(sys.argv[4])), None)
+"""
+
+#: The stages ``--stages`` counts, in the order it prints them (``_STAGE``'s ``STAGES``).
+STAGES = ("whole step", "eq 8 at the held pose", "substeps of eq 2", "gusts",
+          "sensors, no sample", "true KIN", "field at the drones", "reward", "observation",
+          "refresh, per sample", "generator snapshot")  # fmt: skip
+
+
 def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str,
                     keep: Path | None = None) -> int:  # fmt: skip
     """Instructions executed inside ``functools.reduce`` by ``python -c program *args``.
@@ -112,6 +172,17 @@ def count(tree: Path, backend: str, api: str, case: str, steps: int,
     return callgrind_count(program, args, env, tree.anchor, keep)
 
 
+def print_stages(tree: Path, backend: str, cases: tuple[str, ...], calls: int) -> None:
+    """Instructions per call of each of :data:`STAGES`, for each case, on ``tree``."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    jobs = [(case, stage) for case in cases for stage in STAGES]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        counts = list(pool.map(lambda job: callgrind_count(
+            _STAGE, [backend, job[0], job[1], str(calls)], env, tree.anchor), jobs))  # fmt: skip
+    for (case, stage), n in zip(jobs, counts):
+        print(f"{case} {backend}: {stage:24s} {n / calls:>11,.0f} instructions per call")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = tree_parser(__doc__)
     parser.add_argument(
@@ -120,12 +191,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--keep", type=Path, default=None,
                         help="a folder to keep callgrind's outputs in, one per tree and case, "
                              "for callgrind_annotate")  # fmt: skip
+    parser.add_argument("--stages", action="store_true",
+                        help="count each stage of one env's step alone, on NEW_TREE only "
+                             "(--api gym); OLD_TREE is still checked")  # fmt: skip
     parser.add_argument("--field", action="store_true",
                         help="count one cluster's field values at its drones, the truth's call "
                              "of eq D1 each step, instead of whole steps (--api gym)")  # fmt: skip
     args = parser.parse_args(argv)
-    if args.field and (args.api != "gym" or args.rate_hz is not None):
-        parser.error("--field counts the gym envs' field values: it takes --api gym alone")
+    if (args.field or args.stages) and (args.api != "gym" or args.rate_hz is not None):
+        parser.error("--field and --stages count parts of the gym envs' step: they take --api "
+                     "gym alone")  # fmt: skip
+    if args.field and args.stages:
+        parser.error("--field is one of --stages' stages: give one or the other")
     if shutil.which("valgrind") is None:
         parser.error("valgrind is not installed (Debian: apt-get install valgrind)")
     check_trees(parser, args)
@@ -135,6 +212,9 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--cases {unknown} not among {args.api}'s cases {CASES[args.api]}")
     if args.keep is not None:
         args.keep.mkdir(parents=True, exist_ok=True)
+    if args.stages:
+        print_stages(args.new.resolve(), args.backend, cases, args.steps)
+        return
     jobs = [(name, tree.resolve(), case) for case in cases
             for name, tree in (("old", args.old), ("new", args.new))]  # fmt: skip
 

@@ -134,6 +134,12 @@ def test_step_instructions_counts_only_the_reduce_loop():
                          cwd=tree.anchor, capture_output=True, text=True,
                          env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
     assert run.returncode == 0, run.stderr
+    # --stages: every stage it names runs as the step calls it.
+    run = subprocess.run([sys.executable, "-c", module._STAGE, "numpy", "tetrahedron", "all", "1"],
+                         cwd=tree.anchor, capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip().splitlines()[-1].split("|") == list(module.STAGES)
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind is not installed")
     program = (
