@@ -21,7 +21,8 @@ is still ``single_env_ab.py``'s. ``--steps`` should be a multiple of the sensor'
 callgrind's outputs; ``callgrind_annotate --inclusive=yes DIR/callgrind.new.tetrahedron.out``
 then shows which C functions (NumPy's ufunc dispatch, array creation, the interpreter) the
 instructions went to. ``--field`` counts one cluster's field values at its drones (the truth's
-read of eq D1, once a step) instead of whole steps. ``--stages`` counts each stage of the new
+read of eq D1, once a step; ``--stages``' "field at the drones") on both trees instead of whole
+steps. ``--stages`` counts each stage of the new
 tree's step alone, called as the step calls it (eq 8, the substeps, the gusts, the sensors, the
 truth's kinematics and field, the reward, the observation, the refresh at a sample and the
 generator's snapshot), ``--steps`` calls each: a map of the step in instructions.
@@ -55,23 +56,6 @@ for _ in range(300):  # warm up: first samples, caches, compiled code
 functools.reduce(lambda _, __: step(), range(int(sys.argv[5])), None)  # only this is counted
 """
 )
-
-
-#: ``--field``: one cluster's field values alone (the truth's read of eq D1 at the drones, once a
-#: step), as the simulator calls them, from ``sys.argv[1:]`` (backend, case, steps).
-_FIELD = r"""
-import functools, sys
-import gymnasium as gym
-from an_envs import bench
-
-env = gym.make(f"an_envs/{bench.TASK_BY_CLUSTER[sys.argv[2]]}-v0", backend=sys.argv[1])
-env.reset(seed=0)
-sim = env.unwrapped.engine.sim
-pos, t = sim.state.pos, sim.t
-for _ in range(300):
-    sim._field_values(pos, t)
-functools.reduce(lambda _, __: sim._field_values(pos, t), range(int(sys.argv[3])), None)
-"""
 
 
 #: ``--stages``: what each stage of one env's step costs, each counted alone, called as the step
@@ -140,11 +124,11 @@ def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         # One BLAS thread: an idle OpenBLAS worker spins, and valgrind counts its spinning.
-        env = dict(env, OPENBLAS_NUM_THREADS="1", PYTHONHASHSEED="0")
+        run_env = dict(env, OPENBLAS_NUM_THREADS="1", PYTHONHASHSEED="0")
         cmd = ["valgrind", "--tool=callgrind", "--collect-atstart=no",
                "--toggle-collect=functools_reduce", f"--callgrind-out-file={out}",
                sys.executable, "-c", program, *args]  # fmt: skip
-        run = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+        run = subprocess.run(cmd, cwd=cwd, env=run_env, capture_output=True, text=True)
         if run.returncode != 0 or not out.is_file():
             raise RuntimeError(f"callgrind failed ({' '.join(args)}):\n{run.stderr[-2000:]}")
         if keep is not None:
@@ -162,8 +146,8 @@ def count(tree: Path, backend: str, api: str, case: str, steps: int,
 
     With ``field``, ``steps`` calls of the field values at the drones instead (``--field``).
     """
-    if field:
-        program, args = _FIELD, [backend, case, str(steps)]
+    if field:  # the stage of --stages, on both trees
+        program, args = _STAGE, [backend, case, "field at the drones", str(steps)]
     else:
         program = _COUNTED
         args = [backend, case, api, "none" if rate_hz is None else repr(rate_hz), str(steps)]

@@ -84,13 +84,7 @@ def test_compare_vmas_without_the_extra_is_a_clear_error(capsys):
 def test_step_breakdown_times_every_engine_stage():
     """examples/step_breakdown.py wraps the stages the engine really calls each step: every
     stage is timed (a renamed stage would fail here), and they add up to less than the step."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "examples" / "step_breakdown.py"
-    spec = importlib.util.spec_from_file_location("step_breakdown", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _example("step_breakdown")
     stages = ["simulator", "refresh", "truth", "reward", "info", "observation"]
     for num_envs in (1, 8):  # one env through gym.make, and the native vector env
         out = module.breakdown("SourceSeeking", "numpy", 300, num_envs)
@@ -128,10 +122,6 @@ def test_step_instructions_counts_only_the_reduce_loop():
     # The counted program itself, without valgrind: it builds the env and steps it.
     run = subprocess.run([sys.executable, "-c", module._COUNTED, "numpy", "tetrahedron", "gym",
                           "none", "10"], cwd=tree.anchor, capture_output=True, text=True,
-                         env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
-    assert run.returncode == 0, run.stderr
-    run = subprocess.run([sys.executable, "-c", module._FIELD, "numpy", "prism", "10"],
-                         cwd=tree.anchor, capture_output=True, text=True,
                          env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
     assert run.returncode == 0, run.stderr
     # --stages: every stage it names runs as the step calls it.
