@@ -77,6 +77,9 @@ def _reproduce(args) -> int:
     departures = [c for c in report["checks"] if c["departure"]]
     extra = (f" (documented departures: {sum(c['passed'] for c in departures)} of "
              f"{len(departures)})" if departures else "")  # fmt: skip
+    unknown = sum(not c["passed"] and not c["cause"] for c in report["checks"])
+    if unknown:  # a failure nothing in docs/paper-notes.md explains: perhaps a regression
+        extra += f"; {unknown} failing without a documented cause"
     print(f"{sum(c['passed'] for c in paper)} of {len(paper)} checks pass{extra}; "
           f"{wall:.0f} s with {workers} worker process{'es' if workers > 1 else ''}; "
           f"report: {out / 'report.md'}")  # fmt: skip

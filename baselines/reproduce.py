@@ -3,7 +3,10 @@
 Each check states the paper's value, ours (mean and sd over seeds), a tolerance and pass or fail.
 The formation checks use the paper's own acceptance band, 0.5-2 times the 1.8 m GPS sigma.
 Scenarios that fly a documented departure from the paper as printed (:data:`DEPARTURES`) are
-checked against the same figures in a table of their own, not counted with the paper's.
+checked against the same figures in a table of their own, not counted with the paper's. A check
+that our runs have been seen to fail names the entry of ``docs/paper-notes.md`` that works out why
+(:data:`CAUSES`); the report lists each failing check under its cause, and those without one
+apart, as possible regressions.
 """
 
 from __future__ import annotations
@@ -44,6 +47,48 @@ DEPARTURES = {
 #: with nothing to check them against.
 WITHOUT_FIGURE = {"iso-map-C": "the third slicing orientation Sec. V.D promises, n_hat = Y"}
 
+# Entries of docs/paper-notes.md, by their bold titles, that work out why a check fails.
+VERTICAL_CAP = "Trial IV's heading error (Fig. 7: 0.30 rad; ours 0.46)."
+TETRAHEDRON_RMS = "Formation RMS error."
+PLUME_END = "Why Transition B cannot come at the paper's times with D1 as printed"
+RING_DESCENT = "Eq 23's descent leads back toward the source below the ring's peak."
+PRISM_RMS = "Formation gains and the plume missions."
+PLUME_CHAOS = "One seed is not enough for the plume checks."
+#: Why a check has been seen to fail: each key is the title of the ``docs/paper-notes.md`` entry
+#: that works it out, as printed there in bold; each value says it in a sentence for the report.
+CAUSES = {
+    VERTICAL_CAP: (
+        "eq 2's vertical speed is capped at App. A's Ku_z / Kv_z = 0.88 m/s, a third of the "
+        "3 m/s eq 11 commands down the gradient, so the cluster's velocity tilts toward the "
+        "horizontal; with Ku_z doubled (the `-vertical-x2` departures) both heading errors pass"
+    ),
+    TETRAHEDRON_RMS: (
+        "in flight the tetrahedron's lengths sit near the band's top (L12 3.0 m at 3 m/s in "
+        "`python examples/hold_formation.py`), as the paper's own 3.5 m does, and every run "
+        "must lie inside the band; seek-moving's L12 over seeds 0-5 is 2.76-3.76 m"
+    ),
+    PLUME_END: (
+        "with D1 and Table X as printed, the prominence of a cluster centred on the plume "
+        "falls below s_term only at z = 304 m (plume 1) or 412 m (plume 2), far beyond where "
+        "the paper's Transition B comes, 64-65 s after acquisition"
+    ),
+    RING_DESCENT: (
+        "eq 23 steers by the ring robots, which one arm off the axis see D1 rise outward up "
+        "to z = 93 m (73 m with plume 2's 25 m arms), so below that its descent can head back "
+        "toward the source; steered by robot 1's trend (the `-trend` departures) it goes outward"
+    ),
+    PRISM_RMS: (
+        "the prism's length error is largest in State 1, where eq 26 pitches it at 5 degrees/s "
+        "and asks the front plane to climb faster than eq 2's 0.88 m/s cap (with Ku_z times 8, "
+        "trial 3's State 1 holds 2.5-2.8 m); plume 2's the notes do not yet work out in full"
+    ),
+    PLUME_CHAOS: (
+        "the plume missions are chaotic: a last-bit change in the state moved plume 1's "
+        "acquisition from 265 s to 467 s, and the starts were chosen for App. A's gains "
+        '(`docs/scenarios.md`, "The departures\' starts")'
+    ),
+}
+
 
 @dataclass
 class Check:
@@ -56,6 +101,7 @@ class Check:
     tolerance: str
     passed: bool
     departure: str = ""  # the departure's scenario, or "" for the paper as printed
+    cause: str = ""  # the CAUSES entry that explains a failure of it, or "" for none known
 
 
 def _stat(values) -> tuple[float, float]:
@@ -76,13 +122,20 @@ def _near(values, target, tol) -> bool:
     return all(x is not None and abs(x - target) <= tol for x in values)
 
 
+def _if_above(cause: str, values, limit: float) -> str:
+    """``cause`` if a run lies above ``limit`` or has no value (the direction it works out)."""
+    return cause if any(v is None or v > limit for v in values) else ""
+
+
 def _band_checks(section, runs, paper_rms) -> list[Check]:
     checks = []
     for name, paper in paper_rms.items():
         vals = [r["formation_rms_m"][name] for r in runs]
+        # Only a length above the band is worked out; one below it would be news.
         checks.append(Check(section, f"{name} RMS error (m)", f"{paper}", _fmt(vals),
                             "within the paper's band 0.9-3.6 m (0.5-2 GPS sigma)",
-                            all(BAND[0] <= v <= BAND[1] for v in vals)))  # fmt: skip
+                            all(BAND[0] <= v <= BAND[1] for v in vals),
+                            cause=_if_above(TETRAHEDRON_RMS, vals, BAND[1])))  # fmt: skip
     return checks
 
 
@@ -106,7 +159,8 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
         runs = results["seek-static-4"]
         vals = [r["heading_error_rms_rad"] for r in runs]
         checks.append(Check("IV.D.1", "trial IV heading error RMS (rad)", "0.30", _fmt(vals),
-                            "+- 0.15 rad", _near(vals, 0.30, 0.15)))  # fmt: skip
+                            "+- 0.15 rad", _near(vals, 0.30, 0.15),
+                            cause=_if_above(VERTICAL_CAP, vals, 0.30)))  # fmt: skip
         vals = [r["time_to_source_s"] for r in runs]
         checks.append(Check("IV.D.1", "trial IV time to source (s)", "about 530", _fmt(vals),
                             "+- 200 s", _near(vals, 530.0, 200.0)))  # fmt: skip
@@ -115,7 +169,8 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
         runs = results["seek-moving"]
         vals = [r["heading_error_rms_rad"] for r in runs]
         checks.append(Check("IV.D.2", "heading error RMS (rad)", "0.22", _fmt(vals),
-                            "+- 0.15 rad", _near(vals, 0.22, 0.15)))  # fmt: skip
+                            "+- 0.15 rad", _near(vals, 0.22, 0.15),
+                            cause=_if_above(VERTICAL_CAP, vals, 0.22)))  # fmt: skip
         checks.append(Check("IV.D.2", "catches the source moving at ~75 % of its speed",
                             "yes, near 390 s", _fmt([r["time_to_source_s"] for r in runs], " s"),
                             "every run succeeds", all(r["success"] for r in runs)))  # fmt: skip
@@ -155,10 +210,12 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             runs = results[name]
             vals = [r["time_plume_acquired_s"] for r in runs]
             checks.append(Check("VI.D", f"{name}: plume located (s)", f"about {acq:.0f}",
-                                _fmt(vals), "+- 60 s", _near(vals, acq, 60.0)))  # fmt: skip
+                                _fmt(vals), "+- 60 s", _near(vals, acq, 60.0),
+                                cause=PLUME_CHAOS))  # fmt: skip
             vals = [r["time_plume_end_s"] for r in runs]
             checks.append(Check("VI.D", f"{name}: followed until (s)", f"about {end:.0f}",
-                                _fmt(vals), "+- 60 s", _near(vals, end, 60.0)))  # fmt: skip
+                                _fmt(vals), "+- 60 s", _near(vals, end, 60.0),
+                                cause=_if_above(PLUME_END, vals, end)))  # fmt: skip
             # Fig. 24: every trial follows the plume away from its source. B's time alone would
             # pass a cluster that followed it back down (docs/paper-notes.md). As far as the
             # env's judge asks.
@@ -166,11 +223,13 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             checks.append(Check("VI.D", f"{name}: outward along the axis in State 2 (m)",
                                 "away from the source", _fmt(vals),
                                 f"at least {MIN_FOLLOW:.0f} m, every run",
-                                all(v >= MIN_FOLLOW for v in vals)))  # fmt: skip
+                                all(v >= MIN_FOLLOW for v in vals),
+                                cause=RING_DESCENT))  # fmt: skip
             rms = [float(np.mean(list(r["formation_rms_m"].values()))) for r in runs]
             in_band = all(BAND[0] <= v <= BAND[1] for v in rms)
             checks.append(Check("VI.D", f"{name}: mean length RMS (m)", "about 3", _fmt(rms),
-                                "within 0.9-3.6 m", in_band))  # fmt: skip
+                                "within 0.9-3.6 m", in_band,
+                                cause=_if_above(PRISM_RMS, rms, BAND[1])))  # fmt: skip
     for variant, base in DEPARTURES.items():
         if variant in results:
             flown = build_checks({base: results[variant]})
@@ -315,4 +374,28 @@ def _markdown(checks: list[Check], seeds: int, quick: bool, machine_info: dict,
             *_table(departures, "scenario"),
         ]
     lines += _without_figure(results or {})
+    lines += _failures(checks)
     return "\n".join(lines) + "\n"
+
+
+def _failures(checks: list[Check]) -> list[str]:
+    """Markdown lines: the failing checks grouped by their :data:`CAUSES`, the rest apart."""
+    failing = [c for c in checks if not c.passed]
+    if not failing:
+        return []
+    lines = ["", "## Why the failing checks fail", "",
+             "Each failing check (its departure's name where it has one) under what "
+             "`docs/paper-notes.md` works out about it, in the entry named.", ""]  # fmt: skip
+
+    def names(group):
+        return "; ".join(f"{c.departure or c.section}: {c.quantity}" for c in group)
+
+    for title, why in CAUSES.items():
+        group = [c for c in failing if c.cause == title]
+        if group:
+            lines.append(f'- {names(group)}. Why: {why} (`docs/paper-notes.md`, "{title}").')
+    unknown = [c for c in failing if not c.cause]
+    if unknown:
+        lines.append(f"- {names(unknown)}. No documented cause: we have not seen our runs fail "
+                     "these, so this may be a regression.")  # fmt: skip
+    return lines

@@ -230,6 +230,26 @@ def test_reproduce_flies_one_process_per_cpu_unless_told(monkeypatch, tmp_path, 
     assert " s with 1 worker process; report: " in out[1]
 
 
+def test_reproduce_says_how_many_checks_fail_with_no_documented_cause(monkeypatch, tmp_path,
+                                                                     capsys):  # fmt: skip
+    import baselines.reproduce
+
+    def check(passed, cause, departure=""):
+        return {"passed": passed, "cause": cause, "departure": departure}
+
+    checks = [check(True, ""), check(False, "Formation RMS error."), check(False, ""),
+              check(False, "", "seek-moving-vertical-x2")]  # fmt: skip
+    monkeypatch.setattr(
+        baselines.reproduce,
+        "reproduce",
+        lambda out, seeds, quick, workers: {"checks": checks, "runs": {}},
+    )
+    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
+    line = capsys.readouterr().out
+    assert line.startswith("1 of 3 checks pass (documented departures: 0 of 1); "
+                           "2 failing without a documented cause; ")  # fmt: skip
+
+
 def test_report_checks_fail_honestly():
     from baselines.reproduce import build_checks
 
@@ -240,6 +260,43 @@ def test_report_checks_fail_honestly():
     assert not checks["trial IV heading error RMS (rad)"].passed
     assert not checks["trial IV time to source (s)"].passed
     assert not checks["L12 RMS error (m)"].passed and checks["L13 RMS error (m)"].passed
+
+
+def test_every_cause_the_report_gives_is_an_entry_of_the_paper_notes():
+    from baselines.reproduce import CAUSES
+
+    notes = (Path(__file__).parents[1] / "docs" / "paper-notes.md").read_text()
+    missing = [title for title in CAUSES if f"- **{title}**" not in notes]
+    assert not missing, missing
+
+
+def test_report_explains_each_failing_check_or_flags_it_as_news():
+    from an_envs._machine import machine
+    from baselines.reproduce import CAUSES, TETRAHEDRON_RMS, VERTICAL_CAP, _markdown, build_checks
+
+    run = {"success": False, "heading_error_rms_rad": 0.47, "time_to_source_s": None,
+           "formation_rms_m": {"L12": 3.8, "L13": 0.5, "LB4": 1.0}}  # fmt: skip
+    checks = {c.quantity: c for c in build_checks({"seek-static-4": [run]})}
+    assert checks["trial IV heading error RMS (rad)"].cause == VERTICAL_CAP
+    assert checks["L12 RMS error (m)"].cause == TETRAHEDRON_RMS
+    # Below the band, or a heading error below the paper's, is not what the notes work out.
+    assert not checks["L13 RMS error (m)"].passed and not checks["L13 RMS error (m)"].cause
+    low = {**run, "heading_error_rms_rad": 0.05}
+    assert not next(c for c in build_checks({"seek-static-4": [low]})
+                    if c.quantity == "trial IV heading error RMS (rad)").cause  # fmt: skip
+    text = _markdown(list(checks.values()), 1, False, machine())
+    why = text[text.index("## Why the failing checks fail") :].splitlines()
+    line = next(x for x in why if "trial IV heading error RMS (rad)" in x)
+    assert CAUSES[VERTICAL_CAP] in line and f'"{VERTICAL_CAP}"' in line
+    assert "L12 RMS error (m)" in next(x for x in why if CAUSES[TETRAHEDRON_RMS] in x)
+    news = next(x for x in why if "No documented cause" in x)
+    for quantity in ("static-source trials reaching the source", "trial IV time to source (s)",
+                     "L13 RMS error (m)"):  # fmt: skip
+        assert quantity in news
+    assert "LB4" not in text[text.index("## Why") :]  # a passing check is not listed
+    good = {**run, "success": True, "heading_error_rms_rad": 0.3, "time_to_source_s": 530.0,
+            "formation_rms_m": {"L12": 3.0, "L13": 3.0, "LB4": 1.0}}  # fmt: skip
+    assert "## Why" not in _markdown(build_checks({"seek-static-4": [good]}), 1, False, machine())
 
 
 def test_plume_checks_need_the_cluster_to_follow_outward():
