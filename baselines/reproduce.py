@@ -52,7 +52,7 @@ VERTICAL_CAP = "Trial IV's heading error (Fig. 7: 0.30 rad; ours 0.46)."
 TETRAHEDRON_RMS = "Formation RMS error."
 PLUME_END = "Why Transition B cannot come at the paper's times with D1 as printed"
 RING_DESCENT = "Eq 23's descent leads back toward the source below the ring's peak."
-PRISM_RMS = "Formation gains and the plume missions."
+PRISM_RMS = "The prism's length RMS on the plume missions, taken apart."
 PLUME_CHAOS = "One seed is not enough for the plume checks."
 #: Why a check has been seen to fail: each key is the title of the ``docs/paper-notes.md`` entry
 #: that works it out, as printed there in bold; each value says it in a sentence for the report.
@@ -78,9 +78,11 @@ CAUSES = {
         "toward the source; steered by robot 1's trend (the `-trend` departures) it goes outward"
     ),
     PRISM_RMS: (
-        "the prism's length error is largest in State 1, where eq 26 pitches it at 5 degrees/s "
-        "and asks the front plane to climb faster than eq 2's 0.88 m/s cap (with Ku_z times 8, "
-        "trial 3's State 1 holds 2.5-2.8 m); plume 2's the notes do not yet work out in full"
+        "with noise and wind off the mission's own motion leaves 4.1 m on plume-1-3, most of "
+        "it in State 1, where eq 26 pitches the prism at 5 degrees/s and asks the front plane "
+        "to climb faster than eq 2's 0.88 m/s cap, and 2.2 m on plume-2, where the GPS noise "
+        "through the 1 Hz sample-and-hold (3.2-3.5 m with the wind off) and the wind add the "
+        "rest"
     ),
     PLUME_CHAOS: (
         "the plume missions are chaotic: a last-bit change in the state moved plume 1's "

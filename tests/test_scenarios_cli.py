@@ -299,6 +299,32 @@ def test_report_explains_each_failing_check_or_flags_it_as_news():
     assert "## Why" not in _markdown(build_checks({"seek-static-4": [good]}), 1, False, machine())
 
 
+def test_plume_rms_parts_switches_off_what_its_variants_name():
+    # examples/plume_rms_parts.py takes the plume missions' length RMS apart by these variants;
+    # docs/paper-notes.md quotes its table, so each must change what it says and nothing else.
+    import importlib.util
+
+    from baselines.runner import make_env
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "plume_rms_parts.py"
+    spec = importlib.util.spec_from_file_location("plume_rms_parts", path)
+    parts = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(parts)
+    seen = {}
+    for variant, kwargs in parts.VARIANTS.items():
+        engine = make_env(load_scenario("plume-2"), **kwargs).unwrapped.engine
+        sensors = engine.sim.sensors
+        seen[variant] = (engine.sim.wind.order > 0, sensors._sample_noisy, sensors._rate_noisy,
+                         round(np.degrees(engine.task.rot_speed), 9))  # fmt: skip
+    assert seen == {
+        "paper": (True, True, True, 5.0),
+        "noise off": (True, False, False, 5.0),
+        "wind off": (False, True, True, 5.0),
+        "noise and wind off": (False, False, False, 5.0),
+        "R = 2.5 deg/s": (True, True, True, 2.5),
+    }
+
+
 def test_plume_checks_need_the_cluster_to_follow_outward():
     # Transition B at the paper's time passes its own check, but a run that followed the plume
     # back toward its source fails the outward one (Fig. 24: every trial moves away from it).
