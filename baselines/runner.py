@@ -345,24 +345,38 @@ def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
         history("heading_error.png", "cluster velocity vs estimated gradient (Figs. 7, 10, 13)",
                 "angle (rad)", [("", _angle(traj["velocity"], traj["gradient"]))])  # fmt: skip
     if scenario.task == "IsosurfaceMapping":
-        n_hat = np.asarray(scenario.env_kwargs.get("n_hat", (0.0, 0.0, 1.0)), float)
-        n_hat /= np.linalg.norm(n_hat)
-        fig = Figure(figsize=(7, 5))
-        ax1, ax2 = fig.subplots(2, 1, sharex=True)
-        ax1.plot(t, traj["point"] @ n_hat, label="P_B . n_hat")
-        ax1.plot(t, traj["n_des"], "--", label="n_des")
-        ax1.set_ylabel("m")
-        ax1.legend()
-        ax2.plot(t, traj["readings"].mean(axis=1))
-        ax2.set_ylabel("mean reading")
-        ax2.set_xlabel("t (s)")
-        ax1.set_title("slice coordinate and mean reading (Figs. 17, 19)")
-        fig.tight_layout()
-        paths.append(save(fig, "mapping.png"))
+        paths.append(save(mapping_figure(traj, scenario), "mapping.png"))
     if scenario.task == "PlumeFollowing":
         history("back_plane.png", "back-plane readings (Figs. 26, 28)", "reading",
                 [(f"s{i + 1}", traj["readings"][:, i]) for i in (0, 1, 3, 5, 7)])  # fmt: skip
     return paths
+
+
+def mapping_figure(traj: dict, scenario: Scenario):
+    """The slice coordinate ``P_B . n_hat`` against ``n_des``, and the mean reading (Figs. 17, 19).
+
+    ``n_des`` is drawn from Transition A on: before it (State 1) the mission has no slice plane,
+    and the tracker's placeholder would read as a plane at 0 m.
+    """
+    from matplotlib.figure import Figure
+
+    from an_envs.missions import LOCATE
+
+    t = traj["t"]
+    n_hat = np.asarray(scenario.env_kwargs.get("n_hat", (0.0, 0.0, 1.0)), float)
+    n_hat /= np.linalg.norm(n_hat)
+    fig = Figure(figsize=(7, 5))
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    ax1.plot(t, traj["point"] @ n_hat, label="P_B . n_hat")
+    ax1.plot(t, np.where(traj["phase"] == LOCATE, np.nan, traj["n_des"]), "--", label="n_des")
+    ax1.set_ylabel("m")
+    ax1.legend()
+    ax2.plot(t, traj["readings"].mean(axis=1))
+    ax2.set_ylabel("mean reading")
+    ax2.set_xlabel("t (s)")
+    ax1.set_title("slice coordinate and mean reading (Figs. 17, 19)")
+    fig.tight_layout()
+    return fig
 
 
 def path_figure(traj: dict, scenario: Scenario):

@@ -561,6 +561,21 @@ def test_path_figure_draws_the_field_context_inside_its_view(name, context):
         assert context in labels, labels
 
 
+def test_mapping_figure_draws_n_des_only_once_the_mission_has_a_slice_plane():
+    pytest.importorskip("matplotlib")
+    from an_envs.missions import DONE, LOCATE, MAP
+    from baselines.runner import mapping_figure
+
+    phase = np.array([LOCATE, LOCATE, MAP, MAP, DONE])
+    n_des = np.array([0.0, 0.0, 628.0, 518.0, 518.0])  # the tracker's 0 before Transition A
+    traj = {"t": np.arange(1.0, 6.0), "point": np.full((5, 3), 600.0), "phase": phase,
+            "n_des": n_des, "readings": np.full((5, 4), 8.0)}  # fmt: skip
+    ax = mapping_figure(traj, load_scenario("iso-map-A")).axes[0]
+    line = next(x for x in ax.lines if x.get_label() == "n_des")
+    drawn = np.asarray(line.get_ydata(), float)
+    assert np.isnan(drawn[:2]).all() and (drawn[2:] == n_des[2:]).all()
+
+
 def test_fly_ends_a_run_its_hold_after_the_missions_end(monkeypatch):
     """``reproduce`` flies a mission until its own end (Transition B or C) and then holds for
     ``hold_after_end`` seconds, not the rest of the scenario's duration."""
