@@ -21,6 +21,7 @@ modules are cached on disk like the kinematics (:mod:`an_envs.cluster._numba`).
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 
 import numpy as np
 
@@ -112,7 +113,7 @@ def _loop_module(kin: ClusterKinematics, which: str, name: str) -> str:
     return kin._compiled(which)._loops[name].py_func.__module__
 
 
-def compiled_period(kin: ClusterKinematics):
+def compiled_period(kin: ClusterKinematics) -> Callable[..., int]:
     """The compiled :data:`control_period <_PERIOD_LOOP>` for a numba-backed cluster."""
     _numba.require()
     if kin.backend != "numba":

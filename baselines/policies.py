@@ -60,7 +60,9 @@ class ScriptedPolicy:
 
     # SB3 API ----------------------------------------------------------------------------------
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(
+        self, observation, state=None, episode_start=None, deterministic: bool = True
+    ) -> tuple[np.ndarray, tuple | None]:
         """Actions for one observation (O,) or a batch (N, O); returns ``(actions, state)``.
 
         An ``obs_mode="dict"`` observation (a mapping of the parts, each ``(k,)`` or ``(N, k)``)
@@ -437,7 +439,9 @@ class LawnmowerSearch(ScriptedPolicy):
         x = np.where((k // 2) % 2 == 0, self.lane_length, 0.0)
         return np.stack([x, ((k + 1) // 2) * self.lane_spacing], axis=-1)
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+    def predict(
+        self, observation, state=None, episode_start=None, deterministic: bool = True
+    ) -> tuple[np.ndarray, tuple | None]:
         """As :meth:`ScriptedPolicy.predict`; the wrapped primitive runs every step too."""
         obs, single = self._as_batch(observation)
         starts = self._episode_starts(episode_start, obs.shape[0])  # checked before any change

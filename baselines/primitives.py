@@ -33,7 +33,7 @@ def extrema_direction(gradient: np.ndarray, d_extrema: float = 1.0) -> np.ndarra
     return d_extrema * unit(gradient)
 
 
-def isosurface_direction(gradient, s_cluster, s_des, n_hat, d_orbit=1.0, K_surf=30.0):
+def isosurface_direction(gradient, s_cluster, s_des, n_hat, d_orbit=1.0, K_surf=30.0) -> np.ndarray:
     """Eqs 12-13: orbit ``n_hat`` within the surface, corrected toward ``s_des`` along ``g``."""
     tangent = unit(cross(gradient, n_hat))
     v = d_orbit * tangent + K_surf * (s_des - s_cluster)[..., None] * gradient
@@ -41,7 +41,7 @@ def isosurface_direction(gradient, s_cluster, s_des, n_hat, d_orbit=1.0, K_surf=
 
 
 def mapping_direction(gradient, s_cluster, s_des, n_hat, n_des, p_b, d_orbit=1.0, K_surf=30.0,
-                      K_n=0.05):  # fmt: skip
+                      K_n=0.05) -> np.ndarray:  # fmt: skip
     """Eqs 14-16: isosurface navigation plus ``K_n (n_des - P_B_proj) n_hat`` (eq 15)."""
     n = np.asarray(n_hat, float)
     tangent = unit(cross(gradient, n))
@@ -150,7 +150,9 @@ def cluster_axes(attitude: np.ndarray) -> np.ndarray:
     return axes
 
 
-def to_global(v_cluster: np.ndarray, attitude: np.ndarray, axes: np.ndarray | None = None):
+def to_global(
+    v_cluster: np.ndarray, attitude: np.ndarray, axes: np.ndarray | None = None
+) -> np.ndarray:
     """A cluster-frame vector (..., 3) in the global frame, for attitude (phi, theta, psi).
 
     ``axes`` (:func:`cluster_axes` of ``attitude``) may be given when several vectors share it.

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import numpy as np
@@ -15,15 +16,19 @@ from an_envs.envs.tasks import SourceSeeking
 from an_envs.scenarios import Scenario
 
 from . import MappingState, PlumeState, for_env
+from .policies import ScriptedPolicy
+
+if TYPE_CHECKING:  # matplotlib is the plot extra, imported where a figure is drawn
+    from matplotlib.figure import Figure
 
 
-def make_env(scenario: Scenario, render_mode=None, **overrides):
+def make_env(scenario: Scenario, render_mode=None, **overrides) -> gym.Env:
     """The scenario's env, with its duration as the time limit; ``overrides`` replace env kwargs."""
     return gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps,
                     render_mode=render_mode, **{**scenario.env_kwargs, **overrides})  # fmt: skip
 
 
-def scripted_policy(scenario: Scenario, env, policy_kwargs: dict | None = None):
+def scripted_policy(scenario: Scenario, env, policy_kwargs: dict | None = None) -> ScriptedPolicy:
     """The scripted policy for ``env`` with the scenario's ``[policy]`` options, then the caller's.
 
     Everything that flies a scenario's scripted mission builds it here, so that a file's
@@ -39,7 +44,7 @@ def policy_options(scenario: Scenario, policy_kwargs: dict | None = None) -> dic
 
 def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
         hold_after_end: float | None = None, policy_kwargs: dict | None = None,
-        **overrides):  # fmt: skip
+        **overrides) -> tuple[dict, dict[str, np.ndarray]]:  # fmt: skip
     """Run one episode; returns ``(metrics, trajectory)``. ``overrides`` replace env kwargs.
 
     ``policy`` is ``"scripted"`` (the paper's state machine, :func:`baselines.for_env`),
@@ -352,7 +357,7 @@ def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
     return paths
 
 
-def mapping_figure(traj: dict, scenario: Scenario):
+def mapping_figure(traj: dict, scenario: Scenario) -> Figure:
     """The slice coordinate ``P_B . n_hat`` against ``n_des``, and the mean reading (Figs. 17, 19).
 
     ``n_des`` is drawn from Transition A on: before it (State 1) the mission has no slice plane,
@@ -379,7 +384,7 @@ def mapping_figure(traj: dict, scenario: Scenario):
     return fig
 
 
-def path_figure(traj: dict, scenario: Scenario):
+def path_figure(traj: dict, scenario: Scenario) -> Figure:
     """The 3D flight path: every drone, the cluster point, and the field it steered by.
 
     The field context (:mod:`an_envs.envs.field_context`) is cut to a cube around the flight

@@ -50,7 +50,9 @@ class LearnedPolicy:
         """Deterministic actions for raw observations ``(..., obs_dim)``."""
         return self.predict(obs)[0]
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(
+        self, observation, state=None, episode_start=None, deterministic: bool = True
+    ) -> tuple[np.ndarray, tuple | None]:
         """SB3's ``predict`` on raw observations, one ``(O,)`` or a batch ``(N, O)``.
 
         The training normalisation is applied first, so ``evaluate_policy(policy, env)`` takes

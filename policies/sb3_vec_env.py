@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 import an_envs  # noqa: F401  (registers the ids)
 from an_envs.envs import MAX_EPISODE_STEPS
@@ -67,7 +68,7 @@ class ClusterSB3VecEnv(VecEnv):
 
     # --- the VecEnv contract ---------------------------------------------------------------------
 
-    def reset(self):
+    def reset(self) -> VecEnvObs:
         seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else None
         options = self._joint_options()
         obs, info = self.venv.reset(seed=seed, options=options)
@@ -111,7 +112,7 @@ class ClusterSB3VecEnv(VecEnv):
             raise ValueError(f"actions must have shape {want}, got {a.shape}")
         self._actions = a.reshape(want)
 
-    def step_wait(self):
+    def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
             raise RuntimeError("step_wait() without a pending step_async()")
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
@@ -175,12 +176,12 @@ class SeedablePerDroneVecEnv(VecEnvWrapper):
         self._pending_seed = seed
         return [None if seed is None else seed + i for i in range(self.num_envs)]
 
-    def reset(self):
+    def reset(self) -> VecEnvObs:
         if self._pending_seed is None:
             return self.venv.reset()
         obs, self.venv.reset_infos = self.venv.venv.reset(seed=self._pending_seed)
         self._pending_seed = None
         return obs
 
-    def step_wait(self):
+    def step_wait(self) -> VecEnvStepReturn:
         return self.venv.step_wait()

@@ -18,12 +18,15 @@ import platform
 import time
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from an_envs._validation import count
 from an_envs.envs import MAX_EPISODE_STEPS
+
+if TYPE_CHECKING:  # stable-baselines3 is the rl extra, imported where it is used
+    from stable_baselines3.common.vec_env import VecEnv
 
 ALGOS = ("ppo", "sac", "td3")
 
@@ -56,7 +59,7 @@ def make_training_env(
     max_episode_steps: int | None = None,
     env_kwargs: dict | None = None,
     randomize_fields: bool = False,
-):
+) -> VecEnv:
     """The SB3 ``VecEnv`` (monitored, not yet normalised) that :func:`train` learns on.
 
     With ``randomize_fields`` every episode gets its own field (:class:`policies.heldout.

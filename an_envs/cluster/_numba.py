@@ -15,6 +15,7 @@ import importlib.util
 import os
 import sys
 from pathlib import Path
+from types import ModuleType
 
 # The loops run on one thread: on 2 cores, numba's thread pool measured slower inside the env
 # step than a serial loop (the rest of the step is single-threaded NumPy, working on what the
@@ -44,7 +45,7 @@ def _unwritable(path: Path, exc: OSError) -> OSError:
     )  # fmt: skip
 
 
-def load_module(text: str, stem: str):
+def load_module(text: str, stem: str) -> ModuleType:
     """Import ``text`` (source whose functions carry ``@njit(cache=True)``) from the cache.
 
     The file is named by a hash of its text and numba's version, so a changed definition is

@@ -118,7 +118,9 @@ class ClusterEnv(gym.Env):
         self._ready = False
         self._renderer = Renderer(self.engine, render_mode)
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray | dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
         options = dict(options or {})
         start = options.pop("start", None)
@@ -129,7 +131,9 @@ class ClusterEnv(gym.Env):
         self._renderer.on_reset(self.engine)
         return _first(obs), _first(self.engine.reset_info())
 
-    def step(self, action):
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[np.ndarray | dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
         try:
@@ -147,12 +151,12 @@ class ClusterEnv(gym.Env):
         self._renderer.on_step(self.engine)
         return _first(obs), float(reward[0]), bool(terminated[0]), bool(truncated[0]), _first(info)
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; set one at construction")
         return self._renderer.render()
 
-    def close(self):
+    def close(self) -> None:
         self._renderer.close()
 
 

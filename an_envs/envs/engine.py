@@ -26,6 +26,10 @@ ACTION_MODES = ("cluster", "cluster_full", "robot")
 OBS_MODES = ("flat", "dict")
 #: Observations are clipped to this range (they are O(1) by construction).
 OBS_BOUND = 100.0
+#: What an engine observes for its clusters: one (B, k) vector each, or named (B, k_i) parts.
+Observation = np.ndarray | dict[str, np.ndarray]
+#: ``(obs, reward, terminated, truncated, info)``, each batched over the clusters.
+StepResult = tuple[Observation, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]
 #: Shape-variable velocity scale in ``cluster_full`` mode (m/s for lengths).
 LENGTH_RATE = 2.0
 
@@ -264,7 +268,7 @@ class TaskEngine:
         check_finite(name, a)
         return clip_unit(a)
 
-    def setpoint(self, action: np.ndarray):
+    def setpoint(self, action: np.ndarray) -> tuple[ClusterSetpoint | None, np.ndarray | None]:
         """``(ClusterSetpoint or None, robot_velocity or None)`` for clipped actions (B, A).
 
         The setpoint is the engine's own, rewritten every step: the simulator reads it within
@@ -276,7 +280,7 @@ class TaskEngine:
         self._velocity[:, self._action_columns] = scaled
         return self._setpoint, None
 
-    def step_clipped(self, action: np.ndarray):
+    def step_clipped(self, action: np.ndarray) -> StepResult:
         """:meth:`step` for actions already checked finite, shaped ``(B, A)`` and clipped."""
         if self.truth is None:
             raise RuntimeError("step() called before reset()")
@@ -320,7 +324,9 @@ class TaskEngine:
             raise ValueError(f"start: {exc}") from exc
         return C
 
-    def reset(self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None):
+    def reset(
+        self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None
+    ) -> Observation:
         """Reset the clusters in ``mask`` (all if None); returns observations (B, ...)."""
         B = self.num_envs
         mask = np.ones(B, bool) if mask is None else bool_mask("mask", mask, ((B,),))
@@ -349,11 +355,11 @@ class TaskEngine:
         self.task.reset(mask, self.truth)
         return self.observe()
 
-    def step(self, action):
+    def step(self, action: np.ndarray) -> StepResult:
         """One step for all clusters: ``(obs, reward, terminated, truncated, info)``, batched."""
         return self.step_clipped(self.check_action(action))
 
-    def step_robots(self, action, residual: bool):
+    def step_robots(self, action: np.ndarray, residual: bool) -> StepResult:
         """Per-drone actions (B, n, 4) in [-1, 1], scaled like ``action_mode="robot"``.
 
         With ``residual`` they are added to the cluster controller's command for each drone while
@@ -462,7 +468,8 @@ class TaskEngine:
             "previous_action": self.prev_action,
         }
 
-    def observe(self):
+    def observe(self) -> Observation:
+        """The clusters' observations now, from measurements only (``obs_mode``'s layout)."""
         if self.obs_mode == "dict":
             return {k: _bounded(v.astype(np.float32)) for k, v in self.observation_parts().items()}
         # Every part but the previous action derives from the sensor samples (1 Hz by default)

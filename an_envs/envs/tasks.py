@@ -23,6 +23,8 @@ OUT_OF_BOUNDS_PENALTY = -10.0
 SUCCESS_BONUS = 10.0
 #: How far outward along the plume axis ``PlumeFollowing`` needs a cluster to follow (m).
 MIN_FOLLOW = 50.0
+#: What :meth:`Task.evaluate` returns: ``(reward, reward_info, success, phase)``, batched.
+Evaluation = tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]
 #: Largest ``speed`` (m/s) and ``rot_speed`` (rad/s) a task accepts.
 MAX_SPEED, MAX_ROT_SPEED = 1000.0, 100.0
 
@@ -122,7 +124,7 @@ class Task:
     def reset(self, mask: np.ndarray, truth: Truth) -> None:
         """Start the task's bookkeeping for the clusters in ``mask``."""
 
-    def evaluate(self, truth: Truth, prev: Truth, dt: float):
+    def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         """``(reward, reward_info, success, phase)`` for one step, each (B,) or dict of (B,)."""
         raise NotImplementedError
 
@@ -148,7 +150,7 @@ class SourceSeeking(Task):
                 raise ValueError(f"source must be a finite (x, y, z) point, got {source!r}")
             self.fixed_source = src
 
-    def start_box(self):
+    def start_box(self) -> np.ndarray:
         return np.array([[-300.0, 300.0], [-300.0, 300.0], [150.0, 450.0]])
 
     def source(self, t: np.ndarray) -> np.ndarray:
@@ -169,7 +171,7 @@ class SourceSeeking(Task):
         self._last_distance = (truth, d)
         return d
 
-    def bind(self, field, batch):
+    def bind(self, field, batch: int) -> None:
         super().bind(field, batch)
         self.hold = np.zeros(batch)
         self._last_distance = None
@@ -178,10 +180,10 @@ class SourceSeeking(Task):
         static = self.fixed_source is not None or _single_plume(field).source_is_static
         self._static_source = self.source(np.zeros(1))[0].copy() if static else None
 
-    def reset(self, mask, truth):
+    def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.hold[mask] = 0.0
 
-    def evaluate(self, truth, prev, dt):
+    def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         d_prev, d = self.distance(prev), self.distance(truth)
         progress = (d_prev - d) / (self.speed * dt)
         arrived = d < self.arrival_radius
@@ -207,14 +209,14 @@ class MovingSourceSeeking(SourceSeeking):
         super().__init__(speed, rot_speed, workspace, arrival_radius, source)
         self.hold_time = non_negative("hold_time", hold_time)
 
-    def start_box(self):
+    def start_box(self) -> np.ndarray:
         return np.array([[100.0, 300.0], [-200.0, 200.0], [100.0, 300.0]])
 
     def _success(self, arrived, dt):
         self.hold = np.where(arrived, self.hold + dt, 0.0)
         return self.hold >= self.hold_time - 1e-9
 
-    def evaluate(self, truth, prev, dt):
+    def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         reward, info, success, _ = super().evaluate(truth, prev, dt)
         phase = np.where(success, 2, np.where(self.hold > 0, 1, 0))
         info["time_near_source"] = self.hold.copy()
@@ -241,20 +243,20 @@ class IsosurfaceNavigation(Task):
         self.s_threshold = positive("s_threshold", s_threshold)
         self.hold_time = non_negative("hold_time", hold_time)
 
-    def start_box(self):
+    def start_box(self) -> np.ndarray:
         return np.array([[-450.0, -350.0], [-100.0, 100.0], [100.0, 300.0]])
 
-    def surface_error(self, truth):
+    def surface_error(self, truth: Truth) -> np.ndarray:
         return np.abs(self.s_des - mean(truth.readings))
 
-    def bind(self, field, batch):
+    def bind(self, field, batch: int) -> None:
         super().bind(field, batch)
         self.hold = np.zeros(batch)
 
-    def reset(self, mask, truth):
+    def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.hold[mask] = 0.0
 
-    def evaluate(self, truth, prev, dt):
+    def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         e, e_prev = self.surface_error(truth), self.surface_error(prev)
         on = e < self.s_threshold
         self.hold = np.where(on, self.hold + dt, 0.0)
@@ -296,7 +298,7 @@ class IsosurfaceMapping(Task):
     #: is a few degrees ahead or behind the truth, and must still be credited.
     JUDGE_TOLERANCE = 2.0
 
-    def bind(self, field, batch):
+    def bind(self, field, batch: int) -> None:
         super().bind(field, batch)
         p = self.params
         judge = dataclasses.replace(
@@ -305,14 +307,14 @@ class IsosurfaceMapping(Task):
         )  # fmt: skip
         self.tracker = MappingTracker(judge, batch)
 
-    def start_box(self):
+    def start_box(self) -> np.ndarray:
         # Beside the s = 8 dome near its top (z = 661 m), as Scenario A arrives at 650 m.
         return np.array([[-250.0, -150.0], [-50.0, 50.0], [630.0, 650.0]])
 
-    def reset(self, mask, truth):
+    def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.tracker.reset(mask)
 
-    def evaluate(self, truth, prev, dt):
+    def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         s_cluster = mean(truth.readings)
         events = self.tracker.update(truth.point, s_cluster, truth.gradient)
         err = np.abs(self.s_des - s_cluster)
@@ -361,7 +363,7 @@ class PlumeFollowing(Task):
         self.centre_tolerance = positive("centre_tolerance", centre_tolerance)
         self.min_follow = non_negative("min_follow", min_follow)
 
-    def bind(self, field, batch):
+    def bind(self, field, batch: int) -> None:
         super().bind(field, batch)
         line = "an_envs.fields.LinePlume (a straight plume with an end)"
         self.plume = field if isinstance(field, LinePlume) else _single_plume(field, line)
@@ -369,10 +371,10 @@ class PlumeFollowing(Task):
         self.progress = np.zeros(batch)  # outward along the axis since acquisition, m
         self._last_offset = None
 
-    def start_box(self):
+    def start_box(self) -> np.ndarray:
         return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 90.0]])
 
-    def axis_offset(self, point, t):
+    def axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance from the plume axis (perpendicular to it, to first order) and its tangent.
 
         ``point`` is the truth's own finite ``(B, 3)`` array: the field's checks are skipped.
@@ -387,11 +389,11 @@ class PlumeFollowing(Task):
             self._last_offset = (truth, self.axis_offset(truth.point, truth.t))
         return self._last_offset[1]
 
-    def reset(self, mask, truth):
+    def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.acquired[mask] = False
         self.progress[mask] = 0.0
 
-    def evaluate(self, truth, prev, dt):
+    def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         prom = plume_prominence(truth.readings)
         r_prev, _ = self._truth_offset(prev)
         r, tangent = self._truth_offset(truth)

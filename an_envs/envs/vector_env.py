@@ -79,7 +79,9 @@ class ClusterVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, bool)
         self._ready = False
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray | dict[str, np.ndarray], dict[str, Any]]:
         if seed is not None or self._np_random is None:
             self._np_random, self._np_random_seed = seeding.np_random(seed)
         options = dict(options or {})
@@ -92,7 +94,11 @@ class ClusterVectorEnv(VectorEnv):
         self._renderer.on_reset(self.engine)
         return obs, _with_masks(self.engine.reset_info())
 
-    def step(self, actions):
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[
+        np.ndarray | dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]
+    ]:
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         obs, reward, terminated, truncated, info = self.engine.step(actions)

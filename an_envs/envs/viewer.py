@@ -73,7 +73,7 @@ class ClusterViewer:
         set_box(ax, lo, hi)
         ax.set_title(f"{eng.task.name}  t = {t:.1f} s")
 
-    def render(self, mode: str):
+    def render(self, mode: str) -> np.ndarray | None:
         """An (H, W, 3) uint8 frame for ``"rgb_array"``; draws a window for ``"human"``."""
         if mode == "human":
             import matplotlib.pyplot as plt
@@ -124,7 +124,7 @@ class Renderer:
             if self.mode == "human":
                 self.render()
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         """The frame for ``rgb_array``; None otherwise."""
         if self.viewer is None:
             return None

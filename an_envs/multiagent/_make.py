@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+from pettingzoo import AECEnv
 from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_to_aec
 
@@ -27,7 +30,13 @@ class CheckedActions(wrappers.BaseWrapper):
         super().step(action)
 
 
-def make_api(task: str):
+#: A task's constructors: the raw parallel env, the parallel env, the wrapped AEC env.
+EnvConstructors = tuple[
+    Callable[..., ClusterParallelEnv], Callable[..., ClusterParallelEnv], Callable[..., AECEnv]
+]
+
+
+def make_api(task: str) -> EnvConstructors:
     """Constructors for one task: the raw parallel env, the parallel env, the wrapped AEC env."""
 
     def raw_env(**kwargs) -> ClusterParallelEnv:
@@ -38,7 +47,7 @@ def make_api(task: str):
         """The Parallel env (PettingZoo Parallel API)."""
         return ClusterParallelEnv(task=task, **kwargs)
 
-    def env(**kwargs):
+    def env(**kwargs) -> AECEnv:
         """The AEC env, through ``parallel_to_aec`` and the order-enforcing wrapper."""
         parallel = ClusterParallelEnv(task=task, **kwargs)
         return wrappers.OrderEnforcingWrapper(CheckedActions(parallel_to_aec(parallel), parallel))

@@ -102,7 +102,9 @@ class ClusterParallelEnv(ParallelEnv):
     def action_space(self, agent: str) -> spaces.Box:
         return self._act_space[agent]
 
-    def reset(self, seed: int | None = None, options: dict | None = None):
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
         # Other options are ignored, not refused: PettingZoo's parallel_api_test resets with
@@ -127,7 +129,10 @@ class ClusterParallelEnv(ParallelEnv):
             raise ValueError(f"action for {agent} has a non-finite entry: {a.tolist()}")
         return a
 
-    def step(self, actions: dict[str, np.ndarray]):
+    def step(self, actions: dict[str, np.ndarray]) -> tuple[
+        dict[str, np.ndarray], dict[str, float], dict[str, bool], dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:  # fmt: skip
         if not self.agents:
             raise RuntimeError("step() called before reset() or after the episode ended")
         if not isinstance(actions, dict):
@@ -226,8 +231,8 @@ class ClusterParallelEnv(ParallelEnv):
         ])  # fmt: skip
         return np.clip(vec, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         return self._renderer.render()
 
-    def close(self):
+    def close(self) -> None:
         self._renderer.close()
