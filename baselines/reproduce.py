@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -104,6 +104,7 @@ class Check:
     passed: bool
     departure: str = ""  # the departure's scenario, or "" for the paper as printed
     cause: str = ""  # the CAUSES entry that explains a failure of it, or "" for none known
+    per_run: list[str] = field(default_factory=list)  # each run's own value, by its seed
 
 
 def _stat(values) -> tuple[float, float]:
@@ -124,6 +125,31 @@ def _near(values, target, tol) -> bool:
     return all(x is not None and abs(x - target) <= tol for x in values)
 
 
+def _per_run(runs: list[dict], values, show=None) -> list[str]:
+    """``"seed S: value"`` for each run, ``show`` formatting the value (two decimals if None).
+
+    A run without a ``seed`` (a hand-made one) is named by its place instead.
+    """
+
+    def text(v):
+        if show is not None:
+            return show(v)
+        return "none" if v is None else f"{v:.2f}"
+
+    def name(k, r):
+        return f"seed {r['seed']}" if "seed" in r else f"run {k + 1}"
+
+    return [f"{name(k, r)}: {text(v)}" for k, (r, v) in enumerate(zip(runs, values))]
+
+
+def _reached(ok: bool) -> str:
+    return "reached" if ok else "not reached"
+
+
+def _held(ok: bool) -> str:
+    return "held" if ok else "not held"
+
+
 def _if_above(cause: str, values, limit: float) -> str:
     """``cause`` if a run lies above ``limit`` or has no value (the direction it works out)."""
     return cause if any(v is None or v > limit for v in values) else ""
@@ -137,7 +163,8 @@ def _band_checks(section, runs, paper_rms) -> list[Check]:
         checks.append(Check(section, f"{name} RMS error (m)", f"{paper}", _fmt(vals),
                             "within the paper's band 0.9-3.6 m (0.5-2 GPS sigma)",
                             all(BAND[0] <= v <= BAND[1] for v in vals),
-                            cause=_if_above(TETRAHEDRON_RMS, vals, BAND[1])))  # fmt: skip
+                            cause=_if_above(TETRAHEDRON_RMS, vals, BAND[1]),
+                            per_run=_per_run(runs, vals)))  # fmt: skip
     return checks
 
 
@@ -151,31 +178,40 @@ def _slice_outcomes(runs: list[dict]) -> tuple[list[int], list[np.ndarray]]:
 def build_checks(results: dict[str, list[dict]]) -> list[Check]:
     """The report's checks from each scenario's runs (missing scenarios are skipped)."""
     checks: list[Check] = []
-    seek = [results[f"seek-static-{k}"] for k in range(1, 5) if f"seek-static-{k}" in results]
+    trials = {k: results[f"seek-static-{k}"] for k in range(1, 5) if f"seek-static-{k}" in results}
+    seek = list(trials.values())
     if seek:
         ok = all(r["success"] for runs in seek for r in runs)
         checks.append(Check("IV.D.1", "static-source trials reaching the source",
                             "all 4 trials", f"{sum(r['success'] for runs in seek for r in runs)} "
-                            f"of {sum(len(runs) for runs in seek)} runs", "all", ok))  # fmt: skip
+                            f"of {sum(len(runs) for runs in seek)} runs", "all", ok,
+                            per_run=[f"trial {k} {line}" for k, runs in trials.items()
+                                     for line in _per_run(runs, [r["success"] for r in runs],
+                                                          _reached)]))  # fmt: skip
     if "seek-static-4" in results:
         runs = results["seek-static-4"]
         vals = [r["heading_error_rms_rad"] for r in runs]
         checks.append(Check("IV.D.1", "trial IV heading error RMS (rad)", "0.30", _fmt(vals),
                             "+- 0.15 rad", _near(vals, 0.30, 0.15),
-                            cause=_if_above(VERTICAL_CAP, vals, 0.30)))  # fmt: skip
+                            cause=_if_above(VERTICAL_CAP, vals, 0.30),
+                            per_run=_per_run(runs, vals)))  # fmt: skip
         vals = [r["time_to_source_s"] for r in runs]
         checks.append(Check("IV.D.1", "trial IV time to source (s)", "about 530", _fmt(vals),
-                            "+- 200 s", _near(vals, 530.0, 200.0)))  # fmt: skip
+                            "+- 200 s", _near(vals, 530.0, 200.0),
+                            per_run=_per_run(runs, vals)))  # fmt: skip
         checks += _band_checks("IV.D.1", runs, {"L12": 3.5, "L13": 3.6, "LB4": 0.9})
     if "seek-moving" in results:
         runs = results["seek-moving"]
         vals = [r["heading_error_rms_rad"] for r in runs]
         checks.append(Check("IV.D.2", "heading error RMS (rad)", "0.22", _fmt(vals),
                             "+- 0.15 rad", _near(vals, 0.22, 0.15),
-                            cause=_if_above(VERTICAL_CAP, vals, 0.22)))  # fmt: skip
+                            cause=_if_above(VERTICAL_CAP, vals, 0.22),
+                            per_run=_per_run(runs, vals)))  # fmt: skip
         checks.append(Check("IV.D.2", "catches the source moving at ~75 % of its speed",
                             "yes, near 390 s", _fmt([r["time_to_source_s"] for r in runs], " s"),
-                            "every run succeeds", all(r["success"] for r in runs)))  # fmt: skip
+                            "every run succeeds", all(r["success"] for r in runs),
+                            per_run=_per_run(runs, [r["success"] for r in runs],
+                                             _reached)))  # fmt: skip
         checks += _band_checks("IV.D.2", runs, {"L12": 3.5, "L13": 3.5, "LB4": 0.9})
     for tag in ("A", "B"):
         name = f"iso-nav-{tag}"
@@ -184,14 +220,18 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             vals = [r["time_to_surface_s"] for r in runs]
             if tag == "B":  # the paper times trial B only (Figs. 12-13); both start alike
                 checks.append(Check("V.B", "trial B: time to reach s = 7 (s)", "about 200",
-                                    _fmt(vals), "+- 100 s", _near(vals, 200.0, 100.0)))  # fmt: skip
+                                    _fmt(vals), "+- 100 s", _near(vals, 200.0, 100.0),
+                                    per_run=_per_run(runs, vals)))  # fmt: skip
             else:
                 checks.append(Check("V.B", "trial A: reaches s = 7", "yes (not timed)",
                                     _fmt(vals, " s"), "every run",
-                                    all(v is not None for v in vals)))  # fmt: skip
+                                    all(v is not None for v in vals),
+                                    per_run=_per_run(runs, vals)))  # fmt: skip
             checks.append(Check("V.B", f"trial {tag}: surface held (60 s on it)", "held",
                                 f"{sum(r['success'] for r in runs)} of {len(runs)} runs",
-                                "every run", all(r["success"] for r in runs)))  # fmt: skip
+                                "every run", all(r["success"] for r in runs),
+                                per_run=_per_run(runs, [r["success"] for r in runs],
+                                                 _held)))  # fmt: skip
     for tag, spacing, rms in (("A", -110.0, {"L12": 3.5, "L13": 3.5, "LB4": 0.9}),
                               ("B", -100.0, {"L12": 3.3, "L13": 3.0, "LB4": 1.4})):  # fmt: skip
         name = f"iso-map-{tag}"
@@ -202,10 +242,13 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             ok = spaced and min(done) >= 2
             checks.append(Check("V.D", f"scenario {tag}: slices completed {spacing:+.0f} m apart",
                                 "slices at the stated spacing", f"{done} slices",
-                                "at least 2, spaced exactly delta_n", ok))  # fmt: skip
+                                "at least 2, spaced exactly delta_n", ok,
+                                per_run=_per_run(runs, done, lambda n: f"{n} slices")))  # fmt: skip
             checks.append(Check("V.D", f"scenario {tag}: mapping ends by Transition C", "C",
                                 ", ".join(r["terminated_by"] for r in runs), "every run",
-                                all(r["terminated_by"] == "C" for r in runs)))  # fmt: skip
+                                all(r["terminated_by"] == "C" for r in runs),
+                                per_run=_per_run(runs, [r["terminated_by"] for r in runs],
+                                                 str)))  # fmt: skip
             checks += _band_checks("V.D", runs, rms)
     for name, acq, end in (("plume-1-3", 99.0, 163.0), ("plume-2", 114.0, 179.0)):
         if name in results:
@@ -213,11 +256,12 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
             vals = [r["time_plume_acquired_s"] for r in runs]
             checks.append(Check("VI.D", f"{name}: plume located (s)", f"about {acq:.0f}",
                                 _fmt(vals), "+- 60 s", _near(vals, acq, 60.0),
-                                cause=PLUME_CHAOS))  # fmt: skip
+                                cause=PLUME_CHAOS, per_run=_per_run(runs, vals)))  # fmt: skip
             vals = [r["time_plume_end_s"] for r in runs]
             checks.append(Check("VI.D", f"{name}: followed until (s)", f"about {end:.0f}",
                                 _fmt(vals), "+- 60 s", _near(vals, end, 60.0),
-                                cause=_if_above(PLUME_END, vals, end)))  # fmt: skip
+                                cause=_if_above(PLUME_END, vals, end),
+                                per_run=_per_run(runs, vals)))  # fmt: skip
             # Fig. 24: every trial follows the plume away from its source. B's time alone would
             # pass a cluster that followed it back down (docs/paper-notes.md). As far as the
             # env's judge asks.
@@ -226,12 +270,13 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
                                 "away from the source", _fmt(vals),
                                 f"at least {MIN_FOLLOW:.0f} m, every run",
                                 all(v >= MIN_FOLLOW for v in vals),
-                                cause=RING_DESCENT))  # fmt: skip
+                                cause=RING_DESCENT, per_run=_per_run(runs, vals)))  # fmt: skip
             rms = [float(np.mean(list(r["formation_rms_m"].values()))) for r in runs]
             in_band = all(BAND[0] <= v <= BAND[1] for v in rms)
             checks.append(Check("VI.D", f"{name}: mean length RMS (m)", "about 3", _fmt(rms),
                                 "within 0.9-3.6 m", in_band,
-                                cause=_if_above(PRISM_RMS, rms, BAND[1])))  # fmt: skip
+                                cause=_if_above(PRISM_RMS, rms, BAND[1]),
+                                per_run=_per_run(runs, rms)))  # fmt: skip
     for variant, base in DEPARTURES.items():
         if variant in results:
             flown = build_checks({base: results[variant]})
@@ -390,7 +435,11 @@ def _failures(checks: list[Check]) -> list[str]:
              "`docs/paper-notes.md` works out about it, in the entry named.", ""]  # fmt: skip
 
     def names(group):
-        return "; ".join(f"{c.departure or c.section}: {c.quantity}" for c in group)
+        return "; ".join(
+            f"{c.departure or c.section}: {c.quantity}"
+            + (f" ({', '.join(c.per_run)})" if c.per_run else "")
+            for c in group
+        )
 
     for title, why in CAUSES.items():
         group = [c for c in failing if c.cause == title]

@@ -275,7 +275,7 @@ def test_report_explains_each_failing_check_or_flags_it_as_news():
     from baselines.reproduce import CAUSES, TETRAHEDRON_RMS, VERTICAL_CAP, _markdown, build_checks
 
     run = {"success": False, "heading_error_rms_rad": 0.47, "time_to_source_s": None,
-           "formation_rms_m": {"L12": 3.8, "L13": 0.5, "LB4": 1.0}}  # fmt: skip
+           "formation_rms_m": {"L12": 3.8, "L13": 0.5, "LB4": 1.0}, "seed": 3}  # fmt: skip
     checks = {c.quantity: c for c in build_checks({"seek-static-4": [run]})}
     assert checks["trial IV heading error RMS (rad)"].cause == VERTICAL_CAP
     assert checks["L12 RMS error (m)"].cause == TETRAHEDRON_RMS
@@ -288,6 +288,9 @@ def test_report_explains_each_failing_check_or_flags_it_as_news():
     why = text[text.index("## Why the failing checks fail") :].splitlines()
     line = next(x for x in why if "trial IV heading error RMS (rad)" in x)
     assert CAUSES[VERTICAL_CAP] in line and f'"{VERTICAL_CAP}"' in line
+    assert "trial IV heading error RMS (rad) (seed 3: 0.47)" in line  # which run, and its value
+    assert "trial IV time to source (s) (seed 3: none)" in text
+    assert "static-source trials reaching the source (trial 4 seed 3: not reached)" in text
     assert "L12 RMS error (m)" in next(x for x in why if CAUSES[TETRAHEDRON_RMS] in x)
     news = next(x for x in why if "No documented cause" in x)
     for quantity in ("static-source trials reaching the source", "trial IV time to source (s)",
