@@ -1,6 +1,6 @@
-"""Why the tetrahedron cannot fly without the autopilot's saturation: robot 4's loop, traced.
+"""Robot 4 and LB4, traced: why the tetrahedron cannot fly without saturation, and LB4 with it.
 
-    python examples/unsaturated_lb4.py [--scenario seek-static-4] [--seed N]
+    python examples/lb4_trace.py [--scenario seek-static-4] [--seed N]
                                        [--noise off] [--wind off] [--saturate]
 
 Flies the scenario with its scripted policy and ``VehicleParams(saturate=False)`` (``--saturate``
