@@ -1,7 +1,7 @@
 """Robot 4 and LB4, traced: why the tetrahedron cannot fly without saturation, and LB4 with it.
 
     python examples/lb4_trace.py [--scenario seek-static-4] [--seed N]
-                                       [--noise off] [--wind off] [--saturate]
+                                 [--noise off] [--wind off] [--saturate]
 
 Flies the scenario with its scripted policy and ``VehicleParams(saturate=False)`` (``--saturate``
 keeps App. A's clip to [-1, 1], as shipped) and prints, whenever the true LB4 error has doubled
@@ -76,10 +76,9 @@ def main(argv: list[str] | None = None) -> None:
     def rms(x):
         return f"{np.sqrt(np.mean(x**2)):.2f} m" if x.size else "none"
 
-    print(f"LB4 error over {e.size / 10:.0f} s: RMS {rms(e)}, mean {e.mean():+.2f} m; a vertical "
-          f"command at +-1 or beyond on {100 * at_clip.mean():.0f}% of steps "
-          f"(RMS {rms(e[at_clip])}), "
-          f"else RMS {rms(e[~at_clip])}")  # fmt: skip
+    print(f"LB4 error over {e.size * engine.dt:.0f} s: RMS {rms(e)}, mean {e.mean():+.2f} m; "
+          f"a vertical command at +-1 or beyond on {100 * at_clip.mean():.0f}% of steps "
+          f"(RMS {rms(e[at_clip])}), else RMS {rms(e[~at_clip])}")  # fmt: skip
 
 
 if __name__ == "__main__":
