@@ -431,8 +431,9 @@ def _failures(checks: list[Check]) -> list[str]:
     if not failing:
         return []
     lines = ["", "## Why the failing checks fail", "",
-             "Each failing check (its departure's name where it has one) under what "
-             "`docs/paper-notes.md` works out about it, in the entry named.", ""]  # fmt: skip
+             "Each failing check (its departure's name where it has one), with each run's "
+             "value by its seed, under what `docs/paper-notes.md` works out about it, in the "
+             "entry named.", ""]  # fmt: skip
 
     def names(group):
         return "; ".join(
