@@ -179,12 +179,11 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
     """The report's checks from each scenario's runs (missing scenarios are skipped)."""
     checks: list[Check] = []
     trials = {k: results[f"seek-static-{k}"] for k in range(1, 5) if f"seek-static-{k}" in results}
-    seek = list(trials.values())
-    if seek:
-        ok = all(r["success"] for runs in seek for r in runs)
+    if trials:
+        reached = [r["success"] for runs in trials.values() for r in runs]
         checks.append(Check("IV.D.1", "static-source trials reaching the source",
-                            "all 4 trials", f"{sum(r['success'] for runs in seek for r in runs)} "
-                            f"of {sum(len(runs) for runs in seek)} runs", "all", ok,
+                            "all 4 trials", f"{sum(reached)} of {len(reached)} runs", "all",
+                            all(reached),
                             per_run=[f"trial {k} {line}" for k, runs in trials.items()
                                      for line in _per_run(runs, [r["success"] for r in runs],
                                                           _reached)]))  # fmt: skip

@@ -13,6 +13,7 @@ import numpy as np
 import an_envs  # noqa: F401  (registers the ids)
 from an_envs.envs.field_context import draw_field_context, set_box, view_box
 from an_envs.envs.tasks import SourceSeeking
+from an_envs.missions import LOCATE
 from an_envs.scenarios import Scenario
 
 from . import MappingState, PlumeState, for_env
@@ -364,8 +365,6 @@ def mapping_figure(traj: dict, scenario: Scenario) -> Figure:
     and the tracker's placeholder would read as a plane at 0 m.
     """
     from matplotlib.figure import Figure
-
-    from an_envs.missions import LOCATE
 
     t = traj["t"]
     n_hat = np.asarray(scenario.env_kwargs.get("n_hat", (0.0, 0.0, 1.0)), float)

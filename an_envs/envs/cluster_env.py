@@ -9,7 +9,7 @@ import numpy as np
 
 from .._validation import all_finite
 from ..dynamics import clip_unit
-from .engine import TaskEngine
+from .engine import Observation, TaskEngine
 from .spaces import action_space, observation_space
 from .viewer import Renderer
 
@@ -120,7 +120,7 @@ class ClusterEnv(gym.Env):
 
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
-    ) -> tuple[np.ndarray | dict[str, np.ndarray], dict[str, Any]]:
+    ) -> tuple[Observation, dict[str, Any]]:
         super().reset(seed=seed)
         options = dict(options or {})
         start = options.pop("start", None)
@@ -131,9 +131,7 @@ class ClusterEnv(gym.Env):
         self._renderer.on_reset(self.engine)
         return _first(obs), _first(self.engine.reset_info())
 
-    def step(
-        self, action: np.ndarray
-    ) -> tuple[np.ndarray | dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+    def step(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
         try:

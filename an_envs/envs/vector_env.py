@@ -11,7 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .._validation import count
-from .engine import TaskEngine
+from .engine import Observation, StepResult, TaskEngine
 from .spaces import action_space, observation_space
 from .viewer import VectorRenderer
 
@@ -81,7 +81,7 @@ class ClusterVectorEnv(VectorEnv):
 
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
-    ) -> tuple[np.ndarray | dict[str, np.ndarray], dict[str, Any]]:
+    ) -> tuple[Observation, dict[str, Any]]:
         if seed is not None or self._np_random is None:
             self._np_random, self._np_random_seed = seeding.np_random(seed)
         options = dict(options or {})
@@ -94,11 +94,7 @@ class ClusterVectorEnv(VectorEnv):
         self._renderer.on_reset(self.engine)
         return obs, _with_masks(self.engine.reset_info())
 
-    def step(
-        self, actions: np.ndarray
-    ) -> tuple[
-        np.ndarray | dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]
-    ]:
+    def step(self, actions: np.ndarray) -> StepResult:
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         obs, reward, terminated, truncated, info = self.engine.step(actions)
