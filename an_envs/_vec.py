@@ -25,6 +25,20 @@ def norm(v: np.ndarray) -> np.ndarray:
     return np.sqrt(np.add.reduce(v * v, axis=-1))
 
 
+def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``norm(a - b)``: the distances between 3-vectors ``a`` (..., 3) and ``b``, broadcast.
+
+    One pair (a single cluster's point and a source) on Python floats: the same differences,
+    squares and root as :func:`norm` of the difference, without the subtraction's ufunc call.
+    """
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape == (1, 3) and b.shape in ((3,), (1, 3)) and a.dtype == b.dtype == np.float64:
+        (x, y, z), (u, v, w) = a[0].tolist(), b.reshape(3).tolist()
+        dx, dy, dz = x - u, y - v, z - w
+        return np.array([math.sqrt(dx * dx + dy * dy + dz * dz)])
+    return norm(a - b)
+
+
 def mean(v: np.ndarray) -> np.ndarray:
     """Mean over the last axis: ``np.mean(v, axis=-1)``'s sum and division, without its wrapper."""
     return np.add.reduce(v, axis=-1) / v.shape[-1]

@@ -41,11 +41,17 @@ def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     # Means as sums over n (what np.mean computes, without its wrapper's cost at small batches).
     a = pos - np.add.reduce(pos, axis=-2, keepdims=True) / n
     y = readings - np.add.reduce(readings, axis=-1, keepdims=True) / n
+    if pos.ndim == 3 and pos.shape[0] == 1:
+        return _one_cluster(a[0].tolist(), y[0].tolist())
     m = np.einsum("...ni,...nj->...ij", a, a)
     rhs = np.einsum("...ni,...n->...i", a, y)
     r0, r1, r2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
     c0, c1, c2 = cross(r1, r2), cross(r2, r0), cross(r0, r1)
-    det = np.einsum("...i,...i->...", r0, c0)
+    # r0 . c0 as NumPy's einsum summed it here (x86-64 without AVX-512: its SIMD kernel adds
+    # the first and the third product, then the second), written out so that one cluster's
+    # floats (_one_cluster) take the same order on any CPU, and trajectories keep their bits.
+    p = r0 * c0
+    det = (p[..., 0] + p[..., 2]) + p[..., 1]
     scale = ((m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]) / 3.0) ** 3  # the trace, in order
     if not (np.abs(det) > _SINGULAR_TOL * scale).all():
         raise ValueError(
@@ -54,3 +60,37 @@ def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
         )
     g = c0 * rhs[..., :1] + c1 * rhs[..., 1:2] + c2 * rhs[..., 2:3]
     return g / det[..., None]
+
+
+def _one_cluster(a: list, y: list) -> np.ndarray:
+    """The rest of :func:`gradient_unchecked` for one cluster, on Python floats: ``(1, 3)``.
+
+    ``a`` are the centred positions and ``y`` the centred readings. At a sample of a single env
+    its twenty-odd ufunc and einsum calls on 3-vectors cost more than their arithmetic. The same
+    operations in the same order as on arrays, so the same bits (``tests/test_gradient.py``):
+    einsum sums the products of ``a^T a`` and ``a^T y`` over the robots one by one from zero,
+    the cross products are ``_vec.cross``'s and the determinant is summed as written there.
+    """
+    m00 = m01 = m02 = m11 = m12 = m22 = r0 = r1 = r2 = 0.0
+    for (x0, x1, x2), yk in zip(a, y):
+        m00 += x0 * x0
+        m01 += x0 * x1
+        m02 += x0 * x2
+        m11 += x1 * x1
+        m12 += x1 * x2
+        m22 += x2 * x2
+        r0 += x0 * yk
+        r1 += x1 * yk
+        r2 += x2 * yk
+    # m is symmetric bit for bit (IEEE products commute): rows (m00 m01 m02), (m01 m11 m12), ...
+    c0 = (m11 * m22 - m12 * m12, m12 * m02 - m01 * m22, m01 * m12 - m11 * m02)  # r1 x r2
+    c1 = (m12 * m02 - m22 * m01, m22 * m00 - m02 * m02, m02 * m01 - m12 * m00)  # r2 x r0
+    c2 = (m01 * m12 - m02 * m11, m02 * m01 - m00 * m12, m00 * m11 - m01 * m01)  # r0 x r1
+    det = (m00 * c0[0] + m02 * c0[2]) + m01 * c0[1]
+    scale = ((m00 + m11 + m22) / 3.0) ** 3
+    if not abs(det) > _SINGULAR_TOL * scale:
+        raise ValueError(
+            "degenerate formation: the robots are (nearly) coplanar, so eq 9's matrix is "
+            f"singular (normalised determinant {abs(det) / scale!r})"
+        )
+    return np.array([[(c0[i] * r0 + c1[i] * r1 + c2[i] * r2) / det for i in range(3)]])

@@ -128,6 +128,10 @@ class ClusterSim:
         self.controller_config = optional("controller", controller, ControllerConfig,
                                           ControllerConfig())  # fmt: skip
         self.sample_steps = self.sensor_config.period_steps(self.dt)
+        # The step's clock arithmetic takes its constants as 0-d arrays: with a Python number as
+        # an operand, NumPy 2's ufuncs spend about as long again on the number's type as on a
+        # small array's arithmetic (NEP 50). The same values, so the same bits.
+        self._clock = (np.array(self.dt), np.array(1), np.array(self.sample_steps))
         h = self.dt / self.substeps
         self.vehicle = VehicleModel(self.vehicle_params, h, backend=self.kin.backend)
         # The gusts are sampled once per control period and held: their shortest time constant
@@ -259,9 +263,11 @@ class ClusterSim:
                 (setpoint.position, setpoint.velocity, setpoint.velocity_mask) if checked
                 else self._checked_setpoint(setpoint)
             )  # fmt: skip
-        t = self.t + self.dt
-        since = self._since_sample + 1
-        due = since >= self.sample_steps
+        dt, one, period = self._clock
+        t = self.t + dt
+        since = self._since_sample + one
+        due = since >= period
+        n_due = np.count_nonzero(due)
         if self._period is not None:
             # The same draws in the same order as below: the gust filters', then the rates'.
             z = self.wind.draws(self.rng, B)
@@ -269,21 +275,24 @@ class ClusterSim:
             state, u, wind, wind_state, true_cluster, rates = self._period(
                 meas, arrays, command, self.state, self.wind_state, z, rate_noise
             )
-            new_meas = self._measure(state, t, meas, sample=due, measured_rates=rates)
+            new_meas = self._measure(state, t, meas, sample=due, n_sample=n_due,
+                                     measured_rates=rates)  # fmt: skip
         else:
             u = self._vehicle_input(meas, arrays, command)
             wind = self.wind.velocity(self.wind_state)
             state = self.vehicle.advance(self.state, u, wind, self.substeps, wrap_yaw=True)
             wind_state = self.wind.step(self.wind_state, self.rng)
             true_cluster = None
-            new_meas = self._measure(state, t, meas, sample=due)
+            new_meas = self._measure(state, t, meas, sample=due, n_sample=n_due)
             for name in ("pos", "vel"):
                 if not all_finite(getattr(state, name)):
                     raise FloatingPointError(f"simulation produced a non-finite drone {name}")
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
-        self._since_sample = np.where(due, 0, since)
+        # Most steps sample no cluster (1 Hz against 10 Hz by default): nothing to restart.
+        self._since_sample = np.where(due, 0, since) if n_due else since
         self.sampled = due
-        self._pose_stale |= due
+        if n_due:
+            self._pose_stale |= due
         self.last_input, self.last_wind = u, wind
         self._true_cluster = true_cluster
         return new_meas
@@ -415,9 +424,11 @@ class ClusterSim:
             )
         return values
 
-    def _measure(self, state, t, prev, *, sample, rates=None, measured_rates=None) -> Measurement:
+    def _measure(self, state, t, prev, *, sample, n_sample=None, rates=None,
+                 measured_rates=None) -> Measurement:  # fmt: skip
         """The measurement after ``state``: fresh rates, and a fresh sample where ``sample``.
 
+        ``n_sample`` is ``sample``'s count of True if the caller has it (None: counted here).
         ``rates`` (B,) marks the clusters whose rate estimates are new (None: all).
         ``measured_rates`` are this period's ``(vel, yaw_rate)`` estimates if already taken
         (the compiled period takes them with the state); else their noise is drawn here.
@@ -435,7 +446,8 @@ class ClusterSim:
                 np.zeros((B, n, 3)), np.zeros((B, n)), np.zeros(B),
             )  # fmt: skip
         pos, yaw, reading, sample_time = prev.pos, prev.yaw, prev.reading, prev.sample_time
-        n_sample = np.count_nonzero(sample)
+        if n_sample is None:
+            n_sample = np.count_nonzero(sample)
         if n_sample:
             noise = self.sensors.sample_noise(self.rng, (B, n))
             s = sample[:, None]

@@ -90,6 +90,18 @@ if sys.argv[4] != "none":  # --rate-hz: the gym env with that sensor clock
 steps = {c: make(c, sys.argv[1]) for c in sys.argv[2].split(",")}
 """
 
+#: ``STEP_MAKERS`` and then ``step``, the one case ``sys.argv[2]`` names, warmed up for 300 steps
+#: (first samples, caches, compiled code): what ``step_instructions.py`` counts and
+#: ``step_profile.py`` samples.
+WARMED_STEP = (
+    STEP_MAKERS
+    + r"""
+step = steps[sys.argv[2]]
+for _ in range(300):
+    step()
+"""
+)
+
 _WORKER = (
     STEP_MAKERS
     + r"""

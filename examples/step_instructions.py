@@ -43,16 +43,13 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from single_env_ab import CASES, STEP_MAKERS, check_trees, tree_parser  # noqa: E402
+from single_env_ab import CASES, WARMED_STEP, check_trees, tree_parser  # noqa: E402
 
 _COUNTED = (
-    STEP_MAKERS
+    WARMED_STEP
     + r"""
 import functools
 
-step = steps[sys.argv[2]]
-for _ in range(300):  # warm up: first samples, caches, compiled code
-    step()
 functools.reduce(lambda _, __: step(), range(int(sys.argv[5])), None)  # only this is counted
 """
 )

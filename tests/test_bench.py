@@ -140,3 +140,40 @@ def test_step_instructions_counts_only_the_reduce_loop():
     one, two = (module.callgrind_count(program, [str(n)], dict(os.environ), str(tree.anchor))
                 for n in (20_000, 40_000))  # fmt: skip
     assert 1.9 < two / one < 2.1
+
+
+def test_step_profile_counts_only_the_stepping_loop_and_charges_our_lines():
+    """examples/step_profile.py reads py-spy's raw stacks: only samples inside the stepping loop
+    count, a function once per sample, and a line's share goes to its deepest frame of ours."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    module = _example("step_profile")
+    raw = "\n".join([
+        # Construction, outside the loop: not counted.
+        "<module> (<string>:1);make (an_envs/bench.py:140) 50",
+        # A step whose time NumPy spends for one of our lines, and a recursive function.
+        "<module> (<string>:3);_profiled_loop (<string>:9);step (an_envs/sim.py:20);"
+        "norm (an_envs/_vec.py:24);sum (numpy/_core/fromnumeric.py:9) 30",
+        "<module> (<string>:3);_profiled_loop (<string>:9);step (an_envs/sim.py:20);"
+        "f (a.py:1);f (a.py:1) 10",
+        "<module> (<string>:3);_profiled_loop (<string>:9) 10",
+        "garbage",
+    ])  # fmt: skip
+    total, functions, lines = module.shares(raw)
+    assert total == 50
+    assert dict((what, pct) for pct, what in functions) == {
+        "step (an_envs/sim.py)": 80.0, "norm (an_envs/_vec.py)": 60.0,
+        "sum (numpy/_core/fromnumeric.py)": 60.0, "f (a.py)": 20.0,
+    }  # fmt: skip
+    assert lines == [(60.0, "norm (an_envs/_vec.py:24)"), (20.0, "step (an_envs/sim.py:20)"),
+                     (20.0, "_profiled_loop (<string>:9)")]  # fmt: skip
+    assert module.shares("", 5) == (0, [], [])
+    # The profiled program itself runs, without py-spy, for a moment of stepping.
+    tree = Path(__file__).resolve().parents[1]
+    run = subprocess.run([sys.executable, "-c", module._PROFILED, "numpy", "tetrahedron", "gym",
+                          "none", "0.05"], cwd=tree.anchor, capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
+    assert run.returncode == 0, run.stderr

@@ -35,6 +35,8 @@ def test_flat_formation_is_rejected():
     pos = np.array([[0, 0, 0], [30, 0, 0], [0, 30, 0], [10, 10, 0]], float)
     with pytest.raises(ValueError, match="coplanar"):
         estimate_gradient(pos, np.arange(4.0))
+    with pytest.raises(ValueError, match=r"coplanar.*normalised determinant 0\.0"):
+        estimate_gradient(pos[None], np.arange(4.0)[None])  # one cluster: the float path
 
 
 def test_shape_errors():
@@ -50,13 +52,18 @@ def test_shape_errors():
 def test_one_cluster_gets_the_bits_of_its_row_in_a_batch(kin):
     # A single env estimates its gradient on Python floats where the batch uses ufuncs (the
     # cross products of the closed-form solve); both must give the same bits, as np.cross does.
-    from an_envs._vec import cross, norm
+    from an_envs._vec import cross, distance, norm
 
     rng = np.random.default_rng(3)
-    pos = positions(kin, 6, rng)
-    readings = rng.normal(size=pos.shape[:-1]) * 10.0
+    # Formations from a metre to a kilometre across, anywhere, with readings of any scale: the
+    # float path's sums must take einsum's order (one ulp off in a third of these otherwise).
+    size = 10.0 ** rng.uniform(0, 3, (200, 1, 1))
+    pos = np.concatenate([positions(kin, 6, rng),
+                          rng.normal(size=(200, kin.n_robots, 3)) * size
+                          + rng.normal(size=(200, 1, 3)) * 500.0])  # fmt: skip
+    readings = rng.normal(size=pos.shape[:-1]) * 10.0 ** rng.uniform(-2, 3, (len(pos), 1))
     batch = estimate_gradient(pos, readings)
-    for b in range(6):
+    for b in range(len(pos)):
         np.testing.assert_array_equal(estimate_gradient(pos[b : b + 1], readings[b : b + 1]),
                                       batch[b : b + 1])  # fmt: skip
         np.testing.assert_array_equal(estimate_gradient(pos[b], readings[b]), batch[b])
@@ -68,8 +75,16 @@ def test_one_cluster_gets_the_bits_of_its_row_in_a_batch(kin):
         expected = np.cross(x, y)
         got = cross(x, y)
         assert got.shape == expected.shape and got.tobytes() == expected.tobytes(), (x, y)
-    # So does the norm of one 3-vector, from tiny to huge, against its row in a batch.
+    # So does the norm of one 3-vector, from tiny to huge, against its row in a batch, and the
+    # distance of one point from another.
     v = rng.normal(size=(400, 3)) * 10.0 ** rng.uniform(-150, 150, (400, 1))
-    rows = norm(v)
+    w = rng.normal(size=(400, 3)) * 10.0 ** rng.uniform(-150, 150, (400, 1))
+    rows, apart = norm(v), distance(v, w)
+    assert apart.tobytes() == norm(v - w).tobytes()
     for i in range(len(v)):
         assert norm(v[i : i + 1]).tobytes() == rows[i : i + 1].tobytes(), v[i]
+        for b in (w[i], w[i : i + 1]):  # a fixed source (3,) or a moving one (1, 3)
+            assert distance(v[i : i + 1], b).tobytes() == apart[i : i + 1].tobytes(), (v[i], b)
+    # Shapes that broadcast to more than one pair keep NumPy's broadcasting.
+    assert distance(v[:1], w[:3]).tobytes() == norm(v[:1] - w[:3]).tobytes()
+    assert distance(v[:1], np.ones((3, 1))).shape == (3,)

@@ -222,6 +222,11 @@ def test_per_drone_entry_points_give_the_bits_of_joined_robot_space(kin, batch, 
     pos, yaw = drones[..., :3].copy(), drones[..., 3].copy()
     vel, yaw_rate = rates[..., :3].copy(), rates[..., 3].copy()
     np.testing.assert_array_equal(robot_columns((pos, yaw)), R.T)
+    # Strided views, as the measurement's slices are; one cluster's columns take a path of
+    # their own.
+    np.testing.assert_array_equal(robot_columns((drones[..., :3], drones[..., 3])), R.T)
+    np.testing.assert_array_equal(robot_columns((pos, yaw), (vel, yaw_rate)),
+                                  np.concatenate([R.T, V.T]))  # fmt: skip
     np.testing.assert_array_equal(kin.forward_of_drones(pos, yaw), kin.forward_unchecked(R))
     for got, want in zip(kin.forward_jvp_of_drones(pos, yaw, vel, yaw_rate),
                          kin.forward_jvp(R, V)):  # fmt: skip

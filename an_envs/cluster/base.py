@@ -46,6 +46,11 @@ def robot_columns(*pairs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     :meth:`CompiledMap.run_columns <an_envs.cluster._trace.CompiledMap.run_columns>` reads them.
     """
     B, n = pairs[0][1].shape
+    if B == 1 and len(pairs) == 1:
+        # One cluster's R (a single env's true KIN and eq 8, every step): one join of its
+        # columns, at about 60 % of the cost of the scatter into a new array below.
+        xyz, psi = pairs[0]
+        return np.concatenate((xyz[0], psi.T), axis=1).reshape(-1, 1)
     cols = np.empty((len(pairs), n, 4, B))
     for k, (xyz, psi) in enumerate(pairs):
         cols[k, :, :3] = xyz.transpose(1, 2, 0)

@@ -212,6 +212,9 @@ class TaskEngine:
         self.targets = np.broadcast_to(self.nominal, (num_envs, dim)).copy()
         self._setup_actions()
         self.steps = np.zeros(num_envs, int)
+        # The step's bookkeeping constants as 0-d arrays (see ClusterSim's clock): the same
+        # values, without NumPy's handling of a Python number on every call.
+        self._penalty, self._one = np.array(OUT_OF_BOUNDS_PENALTY), np.array(1)
         self.prev_action = np.zeros((num_envs, self.action_dim))
         self.truth: Truth | None = None
         self._no_gradient = np.zeros((num_envs, 3))  # Truth.gradient of tasks that never read it
@@ -386,9 +389,9 @@ class TaskEngine:
         prev, truth = self.truth, self._truth()
         reward, reward_info, success, phase = self.task.evaluate(truth, prev, self.dt)
         out = ~truth.inside
-        reward = reward + OUT_OF_BOUNDS_PENALTY * out
+        reward = reward + self._penalty * out
         terminated = success | out
-        self.steps += 1
+        self.steps = self.steps + self._one  # a new array: in place costs twice as much here
         truncated = (
             np.zeros(self.num_envs, bool) if self.max_steps is None
             else (self.steps >= self.max_steps) & ~terminated

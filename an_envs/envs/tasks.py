@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import non_negative, positive, sign
-from .._vec import mean, norm
+from .._vec import distance, mean
 from ..fields import D1Plume, LinePlume, SumField
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
 
@@ -167,7 +167,7 @@ class SourceSeeking(Task):
         if self._last_distance is not None and self._last_distance[0] is truth:
             return self._last_distance[1]
         source = self._static_source if self._static_source is not None else self.source(truth.t)
-        d = norm(truth.point - source)
+        d = distance(truth.point, source)
         self._last_distance = (truth, d)
         return d
 
