@@ -8,6 +8,8 @@ is the least-squares plane fit. The 3 x 3 normal equations are solved in closed 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._validation import as_array
@@ -54,12 +56,17 @@ def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     det = (p[..., 0] + p[..., 2]) + p[..., 1]
     scale = ((m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]) / 3.0) ** 3  # the trace, in order
     if not (np.abs(det) > _SINGULAR_TOL * scale).all():
-        raise ValueError(
-            "degenerate formation: the robots are (nearly) coplanar, so eq 9's matrix is "
-            f"singular (normalised determinant {float(np.min(np.abs(det) / scale))!r})"
-        )
+        with np.errstate(divide="ignore", invalid="ignore"):  # robots at one point: 0 / 0
+            _degenerate(float(np.min(np.abs(det) / scale)))
     g = c0 * rhs[..., :1] + c1 * rhs[..., 1:2] + c2 * rhs[..., 2:3]
     return g / det[..., None]
+
+
+def _degenerate(ratio: float) -> None:
+    raise ValueError(
+        "degenerate formation: the robots are (nearly) coplanar, so eq 9's matrix is singular "
+        f"(normalised determinant {ratio!r})"
+    )
 
 
 def _one_cluster(a: list, y: list) -> np.ndarray:
@@ -89,8 +96,5 @@ def _one_cluster(a: list, y: list) -> np.ndarray:
     det = (m00 * c0[0] + m02 * c0[2]) + m01 * c0[1]
     scale = ((m00 + m11 + m22) / 3.0) ** 3
     if not abs(det) > _SINGULAR_TOL * scale:
-        raise ValueError(
-            "degenerate formation: the robots are (nearly) coplanar, so eq 9's matrix is "
-            f"singular (normalised determinant {abs(det) / scale!r})"
-        )
+        _degenerate(abs(det) / scale if scale else math.nan)  # robots at one point: 0 / 0
     return np.array([[(c0[i] * r0 + c1[i] * r1 + c2[i] * r2) / det for i in range(3)]])

@@ -1,5 +1,7 @@
 """Gradient estimate of eqs 9-10."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -37,6 +39,12 @@ def test_flat_formation_is_rejected():
         estimate_gradient(pos, np.arange(4.0))
     with pytest.raises(ValueError, match=r"coplanar.*normalised determinant 0\.0"):
         estimate_gradient(pos[None], np.arange(4.0)[None])  # one cluster: the float path
+    # All robots at one point: 0 / 0 in the normalised determinant, named as NaN, not raised.
+    for batch in (1, 2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # and without a RuntimeWarning
+            with pytest.raises(ValueError, match=r"coplanar.*normalised determinant nan"):
+                estimate_gradient(np.zeros((batch, 4, 3)), np.zeros((batch, 4)))
 
 
 def test_shape_errors():
