@@ -3,11 +3,12 @@
     python examples/trajectory_hash.py [--backend numpy|numba] [--missions NAME,NAME,...]
 
 Flies every task with seeded random actions: one env through ``gym.make`` (400 steps, resetting
-when an episode ends), 8 native vector envs (150 steps), 300 native vector envs (120 steps), and
+when an episode ends), 8 native vector envs (150 steps), 300 native vector envs (120 steps),
 1024 clusters of the simulator sampling out of phase (a tenth of them reset on each of ten
-steps, then 40 steps). It prints one hash per part, of every observation, reward, termination
-and info, or of the simulator's state, measurement and commands. ``--missions`` instead flies the
-named shipped scenarios with their scripted policies as ``an-envs reproduce`` does
+steps, then 40 steps), and every task's PettingZoo parallel env (150 steps, both controls, with
+and without the shared gradient). It prints one hash per part, of every observation, reward,
+termination and info, or of the simulator's state, measurement and commands. ``--missions``
+instead flies the named shipped scenarios with their scripted policies as ``an-envs reproduce`` does
 (:func:`baselines.reproduce.fly_for_report`, seed 0: plume missions to the policy's own
 Transition B, every run ending 60 s after its mission's end), and prints one hash per
 scenario of its whole trajectory and its metrics but the wall time. Run it before and after a
@@ -15,8 +16,10 @@ change (the old tree on ``PYTHONPATH``): equal hashes mean the same trajectories
 
 Compare on one machine: the hashes themselves can differ between CPUs, since NumPy picks its
 transcendental kernels by the SIMD the CPU has. On a machine without AVX-512 (NumPy's
-``X86_V4`` not found) both backends printed the same hashes; earlier machines printed other
-hashes, and different ones for the two backends.
+``X86_V4`` not found) both backends printed the same hashes for the batches; one cluster's
+differ (the gym env's and the PettingZoo envs'), since NumPy holds eq 8's ``J^-1`` as a matrix
+for one cluster between samples, which equals the compiled period's product to rounding only.
+Earlier machines printed other hashes, and different ones for the two backends.
 """
 
 from __future__ import annotations
@@ -62,6 +65,31 @@ def env_hashes(backend: str) -> dict[str, str]:
                     _feed(h, *env.reset())
         out[label] = h.hexdigest()[:16]
     return out
+
+
+def pettingzoo_hash(backend: str, steps: int = 150) -> str:
+    """Every task's PettingZoo parallel env, one agent per drone, with seeded actions.
+
+    Both controls, with and without the shared gradient; an episode that ends starts the next.
+    """
+    from an_envs import multiagent
+
+    h = hashlib.sha256()
+    modules = ("source_seeking_v0", "moving_source_seeking_v0", "isosurface_navigation_v0",
+               "isosurface_mapping_v0", "plume_following_v0")  # fmt: skip
+    for k, name in enumerate(modules):
+        env = getattr(multiagent, name).parallel_env(
+            backend=backend, control=("residual", "direct")[k % 2], shared_gradient=k % 2 == 0
+        )
+        rng = np.random.default_rng(5)
+        _feed(h, *env.reset(seed=3))
+        for _ in range(steps):
+            actions = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents}
+            out_step = env.step(actions)
+            _feed(h, *out_step)
+            if not env.agents:
+                _feed(h, *env.reset())
+    return h.hexdigest()[:16]
 
 
 def out_of_phase_hash(backend: str, batch: int = 1024) -> str:
@@ -121,6 +149,7 @@ def main() -> None:
     for label, digest in env_hashes(args.backend).items():
         print(f"{label:24s} {digest}")
     print(f"{'1024 clusters out of phase':24s} {out_of_phase_hash(args.backend)}")
+    print(f"{'pettingzoo':24s} {pettingzoo_hash(args.backend)}")
 
 
 if __name__ == "__main__":

@@ -177,26 +177,44 @@ def test_each_drone_observes_itself_then_the_others_in_order(shared_gradient):
     # reading, the others' positions relative to it and their readings (others in index order),
     # the mission, its own previous action, then the shared eq 9 gradient. All agents' rows are
     # built at once; each must be what this drone's own formula gives, to the bit.
+    # The rows are rebuilt only at a sample, a reset or a change of mission, and each step writes
+    # its previous actions into a copy: checked on every step across two 1 Hz samples, a reset
+    # and a new s_des, and after a caller scribbled over the observations it was given.
     env = plume_following_v0.parallel_env(shared_gradient=shared_gradient)
     rng = np.random.default_rng(8)
-    obs, _ = env.reset(seed=5)
-    for _ in range(13):  # past a 1 Hz sample, with non-zero previous actions
-        obs, *_ = env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
     eng = env.engine
-    meas, task = eng.sim.measurement, eng.task
-    pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
-    prev = eng.prev_action[0].reshape(env.n, 4)
-    for i, agent in enumerate(env.possible_agents):
-        others = [j for j in range(env.n) if j != i]
-        want = np.concatenate([
-            (pos[i] - task.centre) / task.half_size, [readings[i]],
-            ((pos[others] - pos[i]) / eng.length_scale).ravel(), readings[others],
-            [task.s_des / eng.reading_scale, *task.n_hat], prev[i],
-            eng.measured_gradient[0] if shared_gradient else [],
-        ])  # fmt: skip
-        want = np.clip(want, -OBS_BOUND, OBS_BOUND).astype(np.float32)
-        np.testing.assert_array_equal(obs[agent], want)
-        assert env.observation_space(agent).contains(obs[agent])
+
+    def check(obs):
+        meas, task = eng.sim.measurement, eng.task
+        pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
+        prev = eng.prev_action[0].reshape(env.n, 4)
+        for i, agent in enumerate(env.possible_agents):
+            others = [j for j in range(env.n) if j != i]
+            want = np.concatenate([
+                (pos[i] - task.centre) / task.half_size, [readings[i]],
+                ((pos[others] - pos[i]) / eng.length_scale).ravel(), readings[others],
+                [task.s_des / eng.reading_scale, *task.n_hat], prev[i],
+                eng.measured_gradient[0] if shared_gradient else [],
+            ])  # fmt: skip
+            want = np.clip(want, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+            np.testing.assert_array_equal(obs[agent], want)
+            assert env.observation_space(agent).contains(obs[agent])
+
+    def step():
+        obs, *_ = env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
+        return obs
+
+    check(env.reset(seed=5)[0])
+    for k in range(25):
+        obs = step()
+        check(obs)
+        if k == 13:
+            eng.task.s_des = eng.task.s_des + 1.0  # a new mission, between two samples
+        if k == 16:
+            for row in obs.values():
+                row[:] = 7.0
+    check(env.reset(seed=6)[0])
+    check(step())
 
 
 @pytest.mark.parametrize("option, value", [("action_mode", "cluster"), ("obs_mode", "dict")])

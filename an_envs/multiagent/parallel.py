@@ -94,6 +94,9 @@ class ClusterParallelEnv(ParallelEnv):
         # Index arrays, built once: each length's members, and each drone's others in order.
         self._members = tuple(np.array(m) for m in LENGTH_MEMBERS[n])
         self._others = np.array([[j for j in range(n) if j != i] for i in range(n)])
+        self._prev_columns = slice(4 * n + 4, 4 * n + 8)  # each row's previous action
+        self._observed: np.ndarray | None = None  # the agents' rows at the last sample ...
+        self._observed_key: tuple | None = None  # ... and the sample and mission they are of
         self._renderer = Renderer(self.engine, render_mode)
 
     def observation_space(self, agent: str) -> spaces.Box:
@@ -202,22 +205,32 @@ class ClusterParallelEnv(ParallelEnv):
 
     def _observations(self) -> dict[str, np.ndarray]:
         eng = self.engine
-        meas = eng.sim.measurement
-        centre, half = eng.task.centre, eng.task.half_size
-        pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
-        mission = np.array([eng.task.s_des / eng.reading_scale, *eng.task.n_hat])
-        n, others = self.n, self._others
+        n = self.n
         prev = eng.prev_action[0].reshape(n, 4)
-        shared = eng.measured_gradient[0] if self.shared_gradient else np.zeros(0)
-        # Every agent's row at once (row i is drone i's view; the same arithmetic, element by
-        # element, as one agent at a time, in a tenth of the NumPy calls).
-        rows = np.concatenate([
-            (pos - centre) / half, readings[:, None],
-            ((pos[others] - pos[:, None]) / eng.length_scale).reshape(n, -1), readings[others],
-            np.broadcast_to(mission, (n, mission.size)), prev,
-            np.broadcast_to(shared, (n, shared.size)),
-        ], axis=1)  # fmt: skip
-        rows = np.clip(rows, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        # Every part of a row but the previous action derives from the sensor samples (1 Hz by
+        # default) and the mission, so the rows are built again only when a sample, a reset or
+        # the mission changed them (as the engine's own observation is); a step writes the
+        # previous actions, in [-1, 1] and so never clipped, into a copy.
+        key = (eng._sample_epoch, eng.task.s_des, *eng.task.n_hat)
+        if self._observed_key != key:
+            meas = eng.sim.measurement
+            centre, half = eng.task.centre, eng.task.half_size
+            pos, readings = meas.pos[0], meas.reading[0] / eng.reading_scale
+            mission = np.array([eng.task.s_des / eng.reading_scale, *eng.task.n_hat])
+            others = self._others
+            shared = eng.measured_gradient[0] if self.shared_gradient else np.zeros(0)
+            # Every agent's row at once (row i is drone i's view; the same arithmetic, element
+            # by element, as one agent at a time, in a tenth of the NumPy calls).
+            rows = np.concatenate([
+                (pos - centre) / half, readings[:, None],
+                ((pos[others] - pos[:, None]) / eng.length_scale).reshape(n, -1),
+                readings[others], np.broadcast_to(mission, (n, mission.size)), prev,
+                np.broadcast_to(shared, (n, shared.size)),
+            ], axis=1)  # fmt: skip
+            self._observed = np.clip(rows, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+            self._observed_key = key
+        rows = self._observed.copy()
+        rows[:, self._prev_columns] = prev
         return {agent: rows[i] for i, agent in enumerate(self.possible_agents)}
 
     def state(self) -> np.ndarray:
