@@ -160,6 +160,7 @@ def test_d1_axis_offset_measures_from_the_axis_and_one_row_has_the_batch_bits(na
     plume = paper_field(name)
     rng = np.random.default_rng(2)
     z = rng.uniform(-20.0, 1200.0, 50)
+    z[:4] = (-12.0, plume.z_min, plume.z_max, 6000.0)  # each side of both clips, and on them
     t = rng.uniform(0.0, 600.0, 50)
     on_axis = np.column_stack([plume.axis(z, t), z])
     dist, tangent = plume.axis_offset(on_axis, t)
