@@ -14,14 +14,29 @@ import math
 import numpy as np
 
 
+def length_of(x: float, y: float, z: float) -> float:
+    """One 3-vector's length on Python floats, with :func:`norm`'s bits.
+
+    The same squares summed in the same order, and IEEE's correctly rounded square root.
+    """
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def cross_of(a: tuple[float, float, float], b: tuple[float, float, float]) -> tuple[float, ...]:
+    """``a x b`` of two 3-vectors on Python floats, with :func:`cross`'s bits.
+
+    The same IEEE products and differences as on arrays.
+    """
+    (a0, a1, a2), (b0, b1, b2) = a, b
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
 def norm(v: np.ndarray) -> np.ndarray:
     """Euclidean norm over the last axis (``np.linalg.norm(v, axis=-1)`` for real ``v``)."""
     v = np.asarray(v)
     if v.shape == (1, 3) and v.dtype == np.float64:
-        # One 3-vector (a single cluster's): in Python floats, the same squares summed in the
-        # same order, and IEEE's correctly rounded square root, without three ufunc calls.
-        x, y, z = v[0].tolist()
-        return np.array([math.sqrt(x * x + y * y + z * z)])
+        # One 3-vector (a single cluster's): on floats, without three ufunc calls.
+        return np.array([length_of(*v[0].tolist())])
     return np.sqrt(np.add.reduce(v * v, axis=-1))
 
 
@@ -34,8 +49,7 @@ def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a, b = np.asarray(a), np.asarray(b)
     if a.shape == (1, 3) and b.shape in ((3,), (1, 3)) and a.dtype == b.dtype == np.float64:
         (x, y, z), (u, v, w) = a[0].tolist(), b.reshape(3).tolist()
-        dx, dy, dz = x - u, y - v, z - w
-        return np.array([math.sqrt(dx * dx + dy * dy + dz * dz)])
+        return np.array([length_of(x - u, y - v, z - w)])
     return norm(a - b)
 
 
@@ -68,9 +82,8 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         # One pair (a single cluster's, or one against a fixed axis such as n_hat): in Python
         # floats, a tenth of the ufuncs' call overhead, and the same IEEE products and
         # differences. Two shapes of size 3 broadcast to the one with more axes.
-        (a0, a1, a2), (b0, b1, b2) = a.reshape(3).tolist(), b.reshape(3).tolist()
         shape = a.shape if a.ndim >= b.ndim else b.shape
-        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0]).reshape(shape)
+        return np.array(cross_of(a.reshape(3).tolist(), b.reshape(3).tolist())).reshape(shape)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ._validation import as_array
-from ._vec import cross
+from ._vec import cross, cross_of
 
 # Below this normalised determinant the positions are treated as coplanar.
 _SINGULAR_TOL = 1e-9
@@ -76,7 +76,8 @@ def _one_cluster(a: list, y: list) -> np.ndarray:
     its twenty-odd ufunc and einsum calls on 3-vectors cost more than their arithmetic. The same
     operations in the same order as on arrays, so the same bits (``tests/test_gradient.py``):
     einsum sums the products of ``a^T a`` and ``a^T y`` over the robots one by one from zero,
-    the cross products are ``_vec.cross``'s and the determinant is summed as written there.
+    the cross products are ``_vec.cross_of``, which ``_vec.cross`` runs for one pair, and the
+    determinant is summed as written there.
     """
     m00 = m01 = m02 = m11 = m12 = m22 = r0 = r1 = r2 = 0.0
     for (x0, x1, x2), yk in zip(a, y):
@@ -89,10 +90,9 @@ def _one_cluster(a: list, y: list) -> np.ndarray:
         r0 += x0 * yk
         r1 += x1 * yk
         r2 += x2 * yk
-    # m is symmetric bit for bit (IEEE products commute): rows (m00 m01 m02), (m01 m11 m12), ...
-    c0 = (m11 * m22 - m12 * m12, m12 * m02 - m01 * m22, m01 * m12 - m11 * m02)  # r1 x r2
-    c1 = (m12 * m02 - m22 * m01, m22 * m00 - m02 * m02, m02 * m01 - m12 * m00)  # r2 x r0
-    c2 = (m01 * m12 - m02 * m11, m02 * m01 - m00 * m12, m00 * m11 - m01 * m01)  # r0 x r1
+    # m is symmetric bit for bit (IEEE products commute), so its rows are these.
+    row0, row1, row2 = (m00, m01, m02), (m01, m11, m12), (m02, m12, m22)
+    c0, c1, c2 = cross_of(row1, row2), cross_of(row2, row0), cross_of(row0, row1)
     det = (m00 * c0[0] + m02 * c0[2]) + m01 * c0[1]
     scale = ((m00 + m11 + m22) / 3.0) ** 3
     if not abs(det) > _SINGULAR_TOL * scale:

@@ -471,6 +471,18 @@ class TaskEngine:
             "previous_action": self.prev_action,
         }
 
+    def observed_key(self) -> tuple:
+        """What every observed part but the previous action derives from.
+
+        The sensor samples (counted by the sample epoch, which a sample or a reset advances)
+        and the mission (``s_des``, ``n_hat``).
+
+        A front that builds its own observations from the measurements (the PettingZoo env)
+        rebuilds them when this changes, as :meth:`observe` does.
+        """
+        task = self.task
+        return (self._sample_epoch, task.s_des, *task.n_hat)
+
     def observe(self) -> Observation:
         """The clusters' observations now, from measurements only (``obs_mode``'s layout)."""
         if self.obs_mode == "dict":
@@ -478,8 +490,7 @@ class TaskEngine:
         # Every part but the previous action derives from the sensor samples (1 Hz by default)
         # and the targets, so the joined vector is rebuilt only when a sample, a reset or the
         # mission changed it; a step writes the previous action into a copy.
-        task = self.task
-        key = (self._sample_epoch, task.s_des, *task.n_hat)
+        key = self.observed_key()
         if self._observed_key != key:
             # One cast and one clip of the joined vector: done per part, their per-call overhead
             # cost more than the arithmetic at small batches.

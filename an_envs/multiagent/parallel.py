@@ -85,7 +85,9 @@ class ClusterParallelEnv(ParallelEnv):
         self.n = n
         self.possible_agents = [f"uav_{i}" for i in range(n)]
         self.agents: list[str] = []
-        size = 3 + 1 + 3 * (n - 1) + (n - 1) + 4 + 4 + (3 if shared_gradient else 0)
+        before_action = 3 + 1 + 3 * (n - 1) + (n - 1) + 4  # own, others', mission (see below)
+        self._prev_columns = slice(before_action, before_action + 4)  # each row's previous action
+        size = before_action + 4 + (3 if shared_gradient else 0)
         self._obs_space = {a: spaces.Box(-OBS_BOUND, OBS_BOUND, (size,), np.float32)
                            for a in self.possible_agents}  # fmt: skip
         self._act_space = {a: spaces.Box(-1.0, 1.0, (4,), np.float32) for a in self.possible_agents}
@@ -94,7 +96,6 @@ class ClusterParallelEnv(ParallelEnv):
         # Index arrays, built once: each length's members, and each drone's others in order.
         self._members = tuple(np.array(m) for m in LENGTH_MEMBERS[n])
         self._others = np.array([[j for j in range(n) if j != i] for i in range(n)])
-        self._prev_columns = slice(4 * n + 4, 4 * n + 8)  # each row's previous action
         self._observed: np.ndarray | None = None  # the agents' rows at the last sample ...
         self._observed_key: tuple | None = None  # ... and the sample and mission they are of
         self._renderer = Renderer(self.engine, render_mode)
@@ -208,10 +209,10 @@ class ClusterParallelEnv(ParallelEnv):
         n = self.n
         prev = eng.prev_action[0].reshape(n, 4)
         # Every part of a row but the previous action derives from the sensor samples (1 Hz by
-        # default) and the mission, so the rows are built again only when a sample, a reset or
-        # the mission changed them (as the engine's own observation is); a step writes the
-        # previous actions, in [-1, 1] and so never clipped, into a copy.
-        key = (eng._sample_epoch, eng.task.s_des, *eng.task.n_hat)
+        # default) and the mission, so the rows are built again only when the engine's
+        # observed_key changes, as its own observation is; a step writes the previous actions,
+        # in [-1, 1] and so never clipped, into a copy.
+        key = eng.observed_key()
         if self._observed_key != key:
             meas = eng.sim.measurement
             centre, half = eng.task.centre, eng.task.half_size
