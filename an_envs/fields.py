@@ -26,7 +26,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ._validation import as_array, positive, real
-from ._vec import columns, norm
+from ._vec import columns, dot, norm
 
 
 @runtime_checkable
@@ -191,6 +191,11 @@ class Field:
     def _axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError(f"a {type(self).__name__} has no plume axis")
 
+    def _axis_offset_one(self, point: list[float], t: float) -> tuple[float, float, float, float]:
+        # One point's axis offset (r, tx, ty, tz) as Python floats, with its batch row's bits.
+        r, tangent = self._axis_offset(np.array([point]), np.array([t]))
+        return (r.item(), *tangent[0].tolist())
+
     def __add__(self, other: object) -> Field:
         if not isinstance(other, Field):
             return NotImplemented
@@ -220,6 +225,11 @@ def _shaped(out, shape: tuple[int, ...]) -> np.ndarray:
     # a value per time.
     out = np.asarray(out)
     return out if out.shape == shape else np.broadcast_to(out, shape).copy()
+
+
+def _sqrt(v):
+    """``np.sqrt``; of one float, ``math.sqrt``: IEEE's correctly rounded root, the same bits."""
+    return math.sqrt(v) if isinstance(v, float) else np.sqrt(v)
 
 
 def _at(profile, u):
@@ -309,13 +319,15 @@ class D1Plume(Field):
         # The distance is perpendicular to the axis to first order: the horizontal offset at the
         # point's altitude, projected off the tangent.
         if point.shape[0] == 1 and np.size(t) == 1:
-            # One cluster (the single env's judge, every step): the same arithmetic on NumPy
-            # scalars, the same bits, about a third of the cost of (1,) arrays.
-            x, y, z = point[0]
-            r, tx, ty, tz = self._offset_terms(x, y, z, np.reshape(t, -1)[0])
+            r, tx, ty, tz = self._axis_offset_one(point[0].tolist(), np.reshape(t, -1)[0].item())
             return np.array([r]), np.array([[tx, ty, tz]])
         r, tx, ty, tz = self._offset_terms(point[:, 0], point[:, 1], point[:, 2], t)
         return r, columns(np.shape(r), tx, ty, tz)
+
+    def _axis_offset_one(self, point, t):
+        # One cluster (the plume judge's, every step): the same arithmetic on Python floats, the
+        # same bits, without a ufunc call.
+        return self._offset_terms(*point, t)
 
     def _offset_terms(self, x, y, z, t):
         # axis_offset's distance and tangent components, on numbers or arrays alike.
@@ -323,11 +335,11 @@ class D1Plume(Field):
         ax, ay = self._axis_xy(z, t)
         hx, hy = x - ax, y - ay  # the horizontal offset h = (hx, hy, 0)
         sx, sy = self._axis_slopes(z)
-        length = np.sqrt(sx * sx + sy * sy + 1.0)
+        length = _sqrt(sx * sx + sy * sy + 1.0)
         tx, ty, tz = sx / length, sy / length, 1.0 / length
         along = hx * tx + hy * ty  # h . tangent
         px, py, pz = hx - along * tx, hy - along * ty, -along * tz
-        return np.sqrt(px * px + py * py + pz * pz), tx, ty, tz
+        return _sqrt(px * px + py * py + pz * pz), tx, ty, tz
 
     def _parts(self, x, y, z_raw, t):
         # Eq D1's pieces at (x, y, z_raw), on numbers or arrays alike.
@@ -443,7 +455,7 @@ class LinePlume(Field):
     def _along_across(self, pos):
         rel = pos - np.asarray(self.source)
         u = np.asarray(self.direction)
-        d = rel @ u
+        d = dot(rel, u)  # not ``@``: BLAS would give a row in a batch other bits than alone
         perp = rel - d[..., None] * u
         return d, perp
 

@@ -1,6 +1,7 @@
 """Gymnasium fronts: registration, API conformance, determinism, vectorisation, strict inputs."""
 
 import copy
+import dataclasses
 import inspect
 import pickle
 import warnings
@@ -169,6 +170,52 @@ def test_one_cluster_is_inside_the_workspace_as_a_batch_row_is():
     alone = np.array([task.inside(p[None])[0] for p in points])
     np.testing.assert_array_equal(alone, batch)
     assert batch.tolist() == [True] + [True, False] * 6 + [False]
+
+
+@pytest.mark.parametrize("name", ["SourceSeeking", "MovingSourceSeeking"])
+def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(name):
+    # A single env judges its distance to the source on floats, a batch on arrays: the same
+    # reward, success, phase, info and hold time alone as in a batch, at and about the arrival
+    # radius, step after step.
+    from an_envs.envs.tasks import TASKS, Truth
+    from an_envs.fields import paper_field
+
+    rng = np.random.default_rng(11)
+    B, dt = 16, 0.1
+    field = paper_field("seek_static" if name == "SourceSeeking" else "seek_moving")
+    kwargs = {} if name == "SourceSeeking" else {"hold_time": 0.3}  # three steps within
+    batch, alone = TASKS[name](**kwargs), [TASKS[name](**kwargs) for _ in range(B)]
+    batch.bind(field, B)
+    for task in alone:
+        task.bind(field, 1)
+    rim = batch.arrival_radius
+    radii = np.array([0.0, rim, np.nextafter(rim, 0.0), np.nextafter(rim, 99.0), 2.0 * rim])
+
+    def truths(k):
+        t = np.full(B, k * dt)
+        radius = np.where(rng.random(B) < 0.7, rng.choice(radii, B), rng.uniform(0.0, 80.0, B))
+        way = rng.normal(size=(B, 3))
+        point = batch.source(t) + radius[:, None] * way / np.linalg.norm(way, axis=-1)[:, None]
+        whole = Truth(t=t, cluster=np.zeros((B, 16)), point=point, readings=np.zeros((B, 4)),
+                      gradient=np.zeros((B, 3)), inside=np.ones(B, bool))  # fmt: skip
+        return whole, [Truth(*(np.array(x[i : i + 1]) for x in dataclasses.astuple(whole)))
+                       for i in range(B)]  # fmt: skip
+
+    prev, prev_rows = truths(0)
+    seen = set()
+    for k in range(1, 60):
+        now, rows = truths(k)
+        reward, info, success, phase = batch.evaluate(now, prev, dt)
+        for i, task in enumerate(alone):
+            r1, info1, s1, p1 = task.evaluate(rows[i], prev_rows[i], dt)
+            for one, whole in [(r1, reward), (s1, success), (p1, phase)] + [
+                    (info1[key], info[key]) for key in info]:  # fmt: skip
+                assert one.dtype == whole.dtype and one.tobytes() == whole[i : i + 1].tobytes()
+            assert sorted(info1) == sorted(info)
+            assert task.hold.tobytes() == batch.hold[i : i + 1].tobytes()
+        seen.update(phase.tolist())
+        prev, prev_rows = now, rows
+    assert seen == ({0, 1} if name == "SourceSeeking" else {0, 1, 2})
 
 
 @pytest.mark.parametrize("bad, match", [(np.nan, "index"), (np.inf, "index")])

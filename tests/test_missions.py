@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 from an_envs.envs.tasks import PlumeFollowing, Truth
-from an_envs.fields import paper_field
-from an_envs.missions import DONE, LOCATE, MAP, MappingParams, MappingTracker, plume_prominence
+from an_envs.fields import LinePlume, paper_field
+from an_envs.missions import (
+    DONE,
+    LOCATE,
+    MAP,
+    MappingParams,
+    MappingTracker,
+    plume_prominence,
+    plume_prominence_of,
+)
 
 PARAMS = MappingParams(s_des=8.0, n_hat=(0, 0, 1), delta_n=-110.0)
 
@@ -140,6 +148,11 @@ def test_bad_mapping_params():
 def test_plume_prominence_is_robot_1_over_the_back_ring():
     s = np.array([[50.0, 10.0, 99.0, 30.0, 99.0, 20.0, 99.0, 40.0, 99.0]])
     assert plume_prominence(s)[0] == 10.0  # 50 - max(10, 30, 20, 40); front robots ignored
+    assert plume_prominence_of(s[0].tolist()) == 10.0  # one cluster's, on floats
+    for k in (1, 3, 7):  # a NaN anywhere in the ring: NaN, alone as in a batch
+        r = s.copy()
+        r[0, k] = np.nan
+        assert np.isnan(plume_prominence(r)[0]) and np.isnan(plume_prominence_of(r[0].tolist()))
 
 
 def truth_with(readings, point):
@@ -201,3 +214,64 @@ def test_plume_success_counts_only_progress_outward_along_the_axis():
     assert success and z > 100.0 + 20.0  # beyond the acquisition point (the axis bends in y)
     _, info, _, _ = task.evaluate(now, prev, 0.1)
     assert info["outward_progress"][0] == task.progress[0]
+
+
+def _near_axis(field, z, t, off):
+    # Points ``off`` from the plume's axis at altitude (for a line, distance along it) ``z``.
+    if isinstance(field, LinePlume):
+        u = np.asarray(field.direction)
+        return np.asarray(field.source) + z[:, None] * u + off
+    return np.column_stack([field.axis(z, t), z]) + off
+
+
+@pytest.mark.parametrize("field", [paper_field("plume_1"), paper_field("plume_2"),
+                                   LinePlume(source=(0.0, 0.0, 10.0), direction=(0.3, 1.0, 0.2),
+                                             length=400.0)])  # fmt: skip
+def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(field):
+    # A single env's judge runs on floats, a batch's on arrays. Clusters wandering along and
+    # across the axis, with prominences on and about s_prom, s_term and 0, get the same reward,
+    # success, phase, info and task state alone as in a batch, bit for bit, step after step.
+    rng = np.random.default_rng(7)
+    B, steps, dt = 24, 80, 0.1
+    batch = PlumeFollowing(min_follow=20.0)
+    batch.bind(field, B)
+    alone = [PlumeFollowing(min_follow=20.0) for _ in range(B)]
+    for task in alone:
+        task.bind(field, 1)
+    z = rng.uniform(20.0, 300.0, B)
+    proms = np.array([20.0, np.nextafter(20.0, 99.0), 2.0, np.nextafter(2.0, 0.0), 0.0, -0.0,
+                      -1.0, 1.0, 10.0, 30.0])  # fmt: skip
+
+    def truths(k):
+        t = np.full(B, k * dt)
+        off = rng.normal(0.0, 12.0, (B, 3)) * rng.choice([0.0, 1.0, 3.0], (B, 1))
+        point = _near_axis(field, z, t, off)
+        prom = np.where(rng.random(B) < 0.5, rng.choice(proms, B), rng.uniform(-5.0, 40.0, B))
+        ring = rng.uniform(0.0, 50.0, (B, 1)) + rng.uniform(-3.0, 0.0, (B, 9))
+        readings = ring.copy()
+        readings[:, 0] = readings[:, 1:9:2].max(axis=-1) + prom
+        whole = Truth(t=t, cluster=np.zeros((B, 36)), point=point, readings=readings,
+                      gradient=np.zeros((B, 3)), inside=np.ones(B, bool))  # fmt: skip
+        return whole, [Truth(*(np.array(x[i : i + 1]) for x in dataclasses.astuple(whole)))
+                       for i in range(B)]  # fmt: skip
+
+    prev, prev_rows = truths(0)
+    seen = set()
+    for k in range(1, steps):
+        z += rng.uniform(-2.0, 6.0, B)
+        now, rows = truths(k)
+        reward, info, success, phase = batch.evaluate(now, prev, dt)
+        for i, task in enumerate(alone):
+            r1, info1, s1, p1 = task.evaluate(rows[i], prev_rows[i], dt)
+            assert r1.tobytes() == reward[i : i + 1].tobytes(), (k, i)
+            assert s1.dtype == success.dtype and s1.tolist() == success[i : i + 1].tolist()
+            assert p1.dtype == phase.dtype and p1.tolist() == phase[i : i + 1].tolist()
+            assert sorted(info1) == sorted(info)
+            for key, value in info.items():
+                assert info1[key].dtype == value.dtype
+                assert info1[key].tobytes() == value[i : i + 1].tobytes(), (key, k, i)
+            assert task.progress.tobytes() == batch.progress[i : i + 1].tobytes()
+            assert task.acquired.tolist() == batch.acquired[i : i + 1].tolist()
+        seen.update(phase.tolist())
+        prev, prev_rows = now, rows
+    assert seen == {0, 1, 2}  # locating, following and success all judged

@@ -16,7 +16,13 @@ import numpy as np
 from .._validation import non_negative, positive, sign
 from .._vec import distance, mean
 from ..fields import D1Plume, LinePlume, SumField
-from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
+from ..missions import (
+    PHASE_NAMES,
+    MappingParams,
+    MappingTracker,
+    plume_prominence,
+    plume_prominence_of,
+)
 
 DEG5, DEG10, DEG15 = math.radians(5.0), math.radians(10.0), math.radians(15.0)
 OUT_OF_BOUNDS_PENALTY = -10.0
@@ -185,12 +191,21 @@ class SourceSeeking(Task):
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         d_prev, d = self.distance(prev), self.distance(truth)
-        progress = (d_prev - d) / (self.speed * dt)
-        arrived = d < self.arrival_radius
-        success = self._success(arrived, dt)
-        reward = progress + SUCCESS_BONUS * success
+        if d.shape == (1,):
+            # One cluster (a single env, every step): the same arithmetic on floats, the same
+            # bits, without six ufunc calls on (1,) arrays.
+            d_now = d.item()
+            gain = (d_prev.item() - d_now) / (self.speed * dt)
+            success = self._success(np.array([d_now < self.arrival_radius]), dt)
+            won = success.item()
+            reward, progress = np.array([gain + SUCCESS_BONUS * won]), np.array([gain])
+            phase = np.array([int(won)])
+        else:
+            progress = (d_prev - d) / (self.speed * dt)
+            success = self._success(d < self.arrival_radius, dt)
+            reward, phase = progress + SUCCESS_BONUS * success, success.astype(int)
         info = {"reward_progress": progress, "distance_to_source": d}
-        return reward, info, success, success.astype(int)  # phase 1 on success, else 0
+        return reward, info, success, phase  # phase 1 on success, else 0
 
     def _success(self, arrived, dt):
         return arrived
@@ -381,12 +396,17 @@ class PlumeFollowing(Task):
         """
         return self.plume._axis_offset(point, t)
 
-    _last_offset: tuple[Truth, tuple[np.ndarray, np.ndarray]] | None = None
+    _last_offset: tuple[Truth, tuple] | None = None
 
-    def _truth_offset(self, truth: Truth) -> tuple[np.ndarray, np.ndarray]:
-        # This step's offset is the next step's previous one: keep the last.
+    def _truth_offset(self, truth: Truth) -> tuple:
+        # This step's offset is the next step's previous one: keep the last. One cluster's is
+        # kept as floats (r, tx, ty, tz), a batch's as arrays (r, tangent).
         if self._last_offset is None or self._last_offset[0] is not truth:
-            self._last_offset = (truth, self.axis_offset(truth.point, truth.t))
+            if truth.point.shape[0] == 1:
+                offset = self.plume._axis_offset_one(truth.point[0].tolist(), truth.t.item())
+            else:
+                offset = self.axis_offset(truth.point, truth.t)
+            self._last_offset = (truth, offset)
         return self._last_offset[1]
 
     def reset(self, mask: np.ndarray, truth: Truth) -> None:
@@ -394,6 +414,8 @@ class PlumeFollowing(Task):
         self.progress[mask] = 0.0
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
+        if truth.point.shape[0] == 1:
+            return self._evaluate_one(truth, prev, dt)
         prom = plume_prominence(truth.readings)
         r_prev, _ = self._truth_offset(prev)
         r, tangent = self._truth_offset(truth)
@@ -417,6 +439,41 @@ class PlumeFollowing(Task):
             "outward_progress": self.progress.copy(),
         }
         return reward, info, success, np.add(acquired, success, dtype=int)  # 0, 1 or 2
+
+    def _evaluate_one(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
+        # One cluster (a single env, every step): evaluate's arithmetic on Python floats, in the
+        # same order, so the batch row's bits, without some thirty ufunc calls on (1,) arrays.
+        prom = plume_prominence_of(truth.readings[0].tolist())
+        r_prev = self._truth_offset(prev)[0]
+        r, tx, ty, tz = self._truth_offset(truth)
+        centred = r < self.centre_tolerance
+        was_acquired = bool(self.acquired[0])
+        newly = prom > self.s_prom and centred and not was_acquired
+        acquired = was_acquired or newly
+        self.acquired[0] = acquired
+        step = self.speed * dt
+        (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
+        moved = (x - x0) * tx + (y - y0) * ty + (z - z0) * tz
+        straddling = centred and prom > 0
+        counted = acquired and straddling
+        if counted:
+            self.progress[0] = self.progress[0] + moved
+        success = counted and prom < self.s_term and bool(self.progress[0] >= self.min_follow)
+        follow = moved / step if straddling else -0.1
+        reward = ((follow if acquired else (r_prev - r) / step) + 2.0 * newly
+                  + SUCCESS_BONUS * success)  # fmt: skip
+        info = {
+            "prominence": np.array([prom]),
+            "distance_to_axis": np.array([r]),
+            "acquired": np.array([float(acquired)]),
+            "outward_progress": self.progress.copy(),
+        }
+        return (
+            np.array([reward]),
+            info,
+            np.array([success]),
+            np.array([int(acquired) + int(success)]),
+        )
 
 
 TASKS = {
