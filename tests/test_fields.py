@@ -182,6 +182,21 @@ def test_d1_axis_offset_measures_from_the_axis_and_one_row_has_the_batch_bits(na
             assert t1.tobytes() == tangent[i : i + 1].tobytes()
 
 
+def test_line_plume_gives_one_point_the_bits_of_its_row_in_a_batch():
+    # Its projection on the axis was a BLAS matrix-vector product, whose kernels gave 3 rows of
+    # a batch of 33 other offsets than alone: the plume judge of a single env and of a vector
+    # env disagreed in the last bit.
+    plume = fields.LinePlume(source=(0.0, 0.0, 10.0), direction=(0.3, 1.0, 0.2), length=400.0)
+    points = np.random.default_rng(0).uniform(-300.0, 300.0, (33, 3))
+    dist, tangent = plume.axis_offset(points)
+    values = plume.value(points[:, None, :])
+    for i in range(len(points)):
+        d1, t1 = plume.axis_offset(points[i : i + 1])
+        assert d1.tobytes() == dist[i : i + 1].tobytes()
+        assert t1.tobytes() == tangent[i : i + 1].tobytes()
+        assert plume.value(points[i : i + 1, None, :]).tobytes() == values[i : i + 1].tobytes()
+
+
 @pytest.mark.parametrize("name", fields.PAPER_FIELD_NAMES)
 def test_gradient_at_one_point_has_the_bits_of_its_row_in_a_batch(name):
     # One point (the mapping judge's true gradient, every step) takes a scalar path. Points
