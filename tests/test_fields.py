@@ -183,11 +183,11 @@ def test_d1_axis_offset_measures_from_the_axis_and_one_row_has_the_batch_bits(na
 
 
 def test_line_plume_gives_one_point_the_bits_of_its_row_in_a_batch():
-    # Its projection on the axis was a BLAS matrix-vector product, whose kernels gave 3 rows of
-    # a batch of 33 other offsets than alone: the plume judge of a single env and of a vector
-    # env disagreed in the last bit.
+    # Its projection on the axis was a BLAS matrix-vector product, whose kernels gave 9 rows of
+    # these 200 other offsets than alone: the plume judge of a single env and of a vector env
+    # disagreed in the last bit.
     plume = fields.LinePlume(source=(0.0, 0.0, 10.0), direction=(0.3, 1.0, 0.2), length=400.0)
-    points = np.random.default_rng(0).uniform(-300.0, 300.0, (33, 3))
+    points = np.random.default_rng(0).uniform(-300.0, 300.0, (200, 3))
     dist, tangent = plume.axis_offset(points)
     values = plume.value(points[:, None, :])
     for i in range(len(points)):
