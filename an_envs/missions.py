@@ -190,17 +190,16 @@ class MappingTracker:
         self.has_dir |= moving
 
 
-def plume_prominence(readings: np.ndarray) -> np.ndarray:
-    """Eq 27's prominence ``s1 - max(s2, s4, s6, s8)`` of a 9-robot cluster, ``(B,)``."""
-    return readings[..., 0] - readings[..., 1:9:2].max(axis=-1)  # robots 2, 4, 6, 8
+def plume_prominence(readings: np.ndarray | list[float]) -> np.ndarray | float:
+    """Eq 27's prominence ``s1 - max(s2, s4, s6, s8)`` of 9-robot clusters ``(B, 9)``: ``(B,)``.
 
-
-def plume_prominence_of(readings: list[float]) -> float:
-    """:func:`plume_prominence` of one cluster's nine readings as Python floats, the same bits.
-
-    The same maximum and difference; a NaN among the four is NaN, as ``max`` on arrays gives.
+    One cluster's nine readings as a list of Python floats (a single env's judge) give a float
+    with the same bits: the same maximum and difference, and NaN if any of the four is NaN, as
+    the array maximum gives.
     """
-    s1, s2, s4, s6, s8 = readings[0], readings[1], readings[3], readings[5], readings[7]
-    if s2 != s2 or s4 != s4 or s6 != s6 or s8 != s8:
-        return math.nan
-    return s1 - max(s2, s4, s6, s8)
+    if isinstance(readings, list):
+        s1, s2, s4, s6, s8 = readings[0], readings[1], readings[3], readings[5], readings[7]
+        if s2 != s2 or s4 != s4 or s6 != s6 or s8 != s8:
+            return math.nan
+        return s1 - max(s2, s4, s6, s8)
+    return readings[..., 0] - readings[..., 1:9:2].max(axis=-1)  # robots 2, 4, 6, 8

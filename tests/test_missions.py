@@ -14,7 +14,6 @@ from an_envs.missions import (
     MappingParams,
     MappingTracker,
     plume_prominence,
-    plume_prominence_of,
 )
 
 PARAMS = MappingParams(s_des=8.0, n_hat=(0, 0, 1), delta_n=-110.0)
@@ -148,11 +147,11 @@ def test_bad_mapping_params():
 def test_plume_prominence_is_robot_1_over_the_back_ring():
     s = np.array([[50.0, 10.0, 99.0, 30.0, 99.0, 20.0, 99.0, 40.0, 99.0]])
     assert plume_prominence(s)[0] == 10.0  # 50 - max(10, 30, 20, 40); front robots ignored
-    assert plume_prominence_of(s[0].tolist()) == 10.0  # one cluster's, on floats
+    assert plume_prominence(s[0].tolist()) == 10.0  # one cluster's, on floats
     for k in (1, 3, 7):  # a NaN anywhere in the ring: NaN, alone as in a batch
         r = s.copy()
         r[0, k] = np.nan
-        assert np.isnan(plume_prominence(r)[0]) and np.isnan(plume_prominence_of(r[0].tolist()))
+        assert np.isnan(plume_prominence(r)[0]) and np.isnan(plume_prominence(r[0].tolist()))
 
 
 def truth_with(readings, point):

@@ -16,13 +16,7 @@ import numpy as np
 from .._validation import non_negative, positive, sign
 from .._vec import distance, mean
 from ..fields import D1Plume, LinePlume, SumField
-from ..missions import (
-    PHASE_NAMES,
-    MappingParams,
-    MappingTracker,
-    plume_prominence,
-    plume_prominence_of,
-)
+from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
 
 DEG5, DEG10, DEG15 = math.radians(5.0), math.radians(10.0), math.radians(15.0)
 OUT_OF_BOUNDS_PENALTY = -10.0
@@ -192,20 +186,19 @@ class SourceSeeking(Task):
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         d_prev, d = self.distance(prev), self.distance(truth)
         if d.shape == (1,):
-            # One cluster (a single env, every step): the same arithmetic on floats, the same
-            # bits, without six ufunc calls on (1,) arrays.
-            d_now = d.item()
-            gain = (d_prev.item() - d_now) / (self.speed * dt)
-            success = self._success(np.array([d_now < self.arrival_radius]), dt)
-            won = success.item()
-            reward, progress = np.array([gain + SUCCESS_BONUS * won]), np.array([gain])
-            phase = np.array([int(won)])
+            # One cluster (a single env, every step): the judge on floats, the same bits,
+            # without six ufunc calls on (1,) arrays.
+            progress, success, reward = map(_row, self._judge(d_prev.item(), d.item(), dt))
         else:
-            progress = (d_prev - d) / (self.speed * dt)
-            success = self._success(d < self.arrival_radius, dt)
-            reward, phase = progress + SUCCESS_BONUS * success, success.astype(int)
+            progress, success, reward = self._judge(d_prev, d, dt)
         info = {"reward_progress": progress, "distance_to_source": d}
-        return reward, info, success, phase  # phase 1 on success, else 0
+        return reward, info, success, success.astype(int)  # phase 1 on success, else 0
+
+    def _judge(self, d_prev, d, dt):
+        # The progress toward the source, success and reward, on numbers or arrays alike.
+        progress = (d_prev - d) / (self.speed * dt)
+        success = self._success(d < self.arrival_radius, dt)
+        return progress, success, progress + SUCCESS_BONUS * success
 
     def _success(self, arrived, dt):
         return arrived
@@ -403,7 +396,8 @@ class PlumeFollowing(Task):
         # kept as floats (r, tx, ty, tz), a batch's as arrays (r, tangent).
         if self._last_offset is None or self._last_offset[0] is not truth:
             if truth.point.shape[0] == 1:
-                offset = self.plume._axis_offset_one(truth.point[0].tolist(), truth.t.item())
+                point, t = truth.point[0].tolist(), truth.t.item()
+                offset = tuple(map(float, self.plume._axis_offset_one(point, t)))
             else:
                 offset = self.axis_offset(truth.point, truth.t)
             self._last_offset = (truth, offset)
@@ -414,66 +408,59 @@ class PlumeFollowing(Task):
         self.progress[mask] = 0.0
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
+        r_prev, offset = self._truth_offset(prev)[0], self._truth_offset(truth)
         if truth.point.shape[0] == 1:
-            return self._evaluate_one(truth, prev, dt)
-        prom = plume_prominence(truth.readings)
-        r_prev, _ = self._truth_offset(prev)
-        r, tangent = self._truth_offset(truth)
-        centred = r < self.centre_tolerance
-        newly = (prom > self.s_prom) & centred & ~self.acquired
-        acquired = self.acquired
-        acquired |= newly  # progress is 0 until acquired: only acquired rows accumulate
-        step = self.speed * dt
-        moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
-        straddling = centred & (prom > 0)
-        counted = acquired & straddling
-        np.add(self.progress, moved, out=self.progress, where=counted)
-        success = counted & (prom < self.s_term) & (self.progress >= self.min_follow)
-        follow = np.where(straddling, moved / step, -0.1)
-        reward = (np.where(acquired, follow, (r_prev - r) / step) + 2.0 * newly
-                  + SUCCESS_BONUS * success)  # fmt: skip
-        info = {
-            "prominence": prom,
-            "distance_to_axis": r,
-            "acquired": acquired.astype(float),
-            "outward_progress": self.progress.copy(),
-        }
-        return reward, info, success, np.add(acquired, success, dtype=int)  # 0, 1 or 2
-
-    def _evaluate_one(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
-        # One cluster (a single env, every step): evaluate's arithmetic on Python floats, in the
-        # same order, so the batch row's bits, without some thirty ufunc calls on (1,) arrays.
-        prom = plume_prominence_of(truth.readings[0].tolist())
-        r_prev = self._truth_offset(prev)[0]
-        r, tx, ty, tz = self._truth_offset(truth)
-        centred = r < self.centre_tolerance
-        was_acquired = bool(self.acquired[0])
-        newly = prom > self.s_prom and centred and not was_acquired
-        acquired = was_acquired or newly
-        self.acquired[0] = acquired
-        step = self.speed * dt
-        (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
-        moved = (x - x0) * tx + (y - y0) * ty + (z - z0) * tz
-        straddling = centred and prom > 0
-        counted = acquired and straddling
-        if counted:
-            self.progress[0] = self.progress[0] + moved
-        success = counted and prom < self.s_term and bool(self.progress[0] >= self.min_follow)
-        follow = moved / step if straddling else -0.1
-        reward = ((follow if acquired else (r_prev - r) / step) + 2.0 * newly
-                  + SUCCESS_BONUS * success)  # fmt: skip
-        info = {
-            "prominence": np.array([prom]),
-            "distance_to_axis": np.array([r]),
-            "acquired": np.array([float(acquired)]),
-            "outward_progress": self.progress.copy(),
-        }
-        return (
-            np.array([reward]),
-            info,
-            np.array([success]),
-            np.array([int(acquired) + int(success)]),
+            # One cluster (a single env, every step): the judge on floats, the same bits,
+            # without some thirty ufunc calls on (1,) arrays.
+            r, tx, ty, tz = offset
+            (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
+            moved = (x - x0) * tx + (y - y0) * ty + (z - z0) * tz  # the batch's sum, its order
+            prom = plume_prominence(truth.readings[0].tolist())
+            acquired, progress = bool(self.acquired[0]), self.progress.item()
+        else:
+            r, tangent = offset
+            moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
+            prom = plume_prominence(truth.readings)
+            acquired, progress = self.acquired, self.progress
+        reward, newly, acquired, progress, success = self._judge(
+            prom, r_prev, r, moved, acquired, progress, self.speed * dt
         )
+        self.acquired[:], self.progress[:] = acquired, progress
+        info = {
+            "prominence": _row(prom),
+            "distance_to_axis": _row(r),
+            "acquired": _row(acquired * 1.0),
+            "outward_progress": self.progress.copy(),
+        }
+        return _row(reward), info, _row(success), _row(acquired * 1 + success)  # 0, 1 or 2
+
+    def _judge(self, prom, r_prev, r, moved, was_acquired, progress, step):
+        # Eqs 27 and 36 (as read) for each cluster, on numbers or arrays alike: acquisition
+        # (straddling with prominence above s_prom), the outward progress it counts, success and
+        # the reward.
+        centred = r < self.centre_tolerance
+        acquired = was_acquired | ((prom > self.s_prom) & centred)
+        newly = acquired != was_acquired
+        straddling = centred & (prom > 0)
+        counted = acquired & straddling  # progress is 0 until acquired: only acquired rows count
+        progress = _where(counted, progress + moved, progress)
+        success = counted & (prom < self.s_term) & (progress >= self.min_follow)
+        follow = _where(straddling, moved / step, -0.1)
+        reward = (_where(acquired, follow, (r_prev - r) / step) + 2.0 * newly
+                  + SUCCESS_BONUS * success)  # fmt: skip
+        return reward, newly, acquired, progress, success
+
+
+def _where(cond, a, b):
+    """``np.where``; for one cluster's bool, the branch it picks."""
+    if isinstance(cond, bool | np.bool_):
+        return a if cond else b
+    return np.where(cond, a, b)
+
+
+def _row(x) -> np.ndarray:
+    """One cluster's number as the ``(1,)`` array a batch of one gives; an array as it is."""
+    return x if isinstance(x, np.ndarray) and x.ndim else np.array([x])
 
 
 TASKS = {
