@@ -422,7 +422,7 @@ class PlumeFollowing(Task):
             moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
             prom = plume_prominence(truth.readings)
             acquired, progress = self.acquired, self.progress
-        reward, newly, acquired, progress, success = self._judge(
+        reward, acquired, progress, success = self._judge(
             prom, r_prev, r, moved, acquired, progress, self.speed * dt
         )
         self.acquired[:], self.progress[:] = acquired, progress
@@ -448,7 +448,7 @@ class PlumeFollowing(Task):
         follow = _where(straddling, moved / step, -0.1)
         reward = (_where(acquired, follow, (r_prev - r) / step) + 2.0 * newly
                   + SUCCESS_BONUS * success)  # fmt: skip
-        return reward, newly, acquired, progress, success
+        return reward, acquired, progress, success
 
 
 def _where(cond, a, b):
