@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -37,3 +39,38 @@ def assert_lines_inside_limits(ax) -> None:
         points = np.column_stack([np.asarray(v, float) for v in line.get_data_3d()])
         points = points[np.isfinite(points).all(axis=1)]
         assert ((points >= lo - 1e-6) & (points <= hi + 1e-6)).all(), line.get_label()
+
+
+def rows_of(truth):
+    """A batched :class:`~an_envs.envs.tasks.Truth`'s clusters, each a batch of one (copies)."""
+    from an_envs.envs.tasks import Truth
+
+    return [Truth(*(np.array(x[i : i + 1]) for x in dataclasses.astuple(truth)))
+            for i in range(len(truth.t))]  # fmt: skip
+
+
+def assert_judged_alone_as_in_batch(batch, alone, truths, steps, dt, state) -> set[int]:
+    """Judge the same truths with ``batch``, a task bound to B clusters, and ``alone``, B tasks
+    bound to one each: every cluster's reward, success, phase, info and ``state`` attributes
+    alone must be its batch row's, bit for bit and dtype for dtype.
+
+    ``truths(k)`` is step ``k``'s batched truth. Returns the phases the batch judged.
+    """
+    prev = truths(0)
+    prev_rows, seen = rows_of(prev), set()
+    for k in range(1, steps):
+        now = truths(k)
+        rows = rows_of(now)
+        reward, info, success, phase = batch.evaluate(now, prev, dt)
+        for i, task in enumerate(alone):
+            r1, info1, s1, p1 = task.evaluate(rows[i], prev_rows[i], dt)
+            assert sorted(info1) == sorted(info)
+            pairs = [(r1, reward), (s1, success), (p1, phase)]
+            pairs += [(info1[key], info[key]) for key in info]
+            pairs += [(getattr(task, name), getattr(batch, name)) for name in state]
+            for one, whole in pairs:
+                assert one.dtype == whole.dtype, (k, i)
+                assert one.tobytes() == whole[i : i + 1].tobytes(), (k, i)
+        seen.update(phase.tolist())
+        prev, prev_rows = now, rows
+    return seen

@@ -1,7 +1,6 @@
 """Gymnasium fronts: registration, API conformance, determinism, vectorisation, strict inputs."""
 
 import copy
-import dataclasses
 import inspect
 import pickle
 import warnings
@@ -9,6 +8,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_judged_alone_as_in_batch
 from gymnasium.utils.env_checker import check_env
 
 import an_envs  # noqa: F401  (registers the ids)
@@ -196,25 +196,10 @@ def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(name):
         radius = np.where(rng.random(B) < 0.7, rng.choice(radii, B), rng.uniform(0.0, 80.0, B))
         way = rng.normal(size=(B, 3))
         point = batch.source(t) + radius[:, None] * way / np.linalg.norm(way, axis=-1)[:, None]
-        whole = Truth(t=t, cluster=np.zeros((B, 16)), point=point, readings=np.zeros((B, 4)),
-                      gradient=np.zeros((B, 3)), inside=np.ones(B, bool))  # fmt: skip
-        return whole, [Truth(*(np.array(x[i : i + 1]) for x in dataclasses.astuple(whole)))
-                       for i in range(B)]  # fmt: skip
+        return Truth(t=t, cluster=np.zeros((B, 16)), point=point, readings=np.zeros((B, 4)),
+                     gradient=np.zeros((B, 3)), inside=np.ones(B, bool))  # fmt: skip
 
-    prev, prev_rows = truths(0)
-    seen = set()
-    for k in range(1, 60):
-        now, rows = truths(k)
-        reward, info, success, phase = batch.evaluate(now, prev, dt)
-        for i, task in enumerate(alone):
-            r1, info1, s1, p1 = task.evaluate(rows[i], prev_rows[i], dt)
-            for one, whole in [(r1, reward), (s1, success), (p1, phase)] + [
-                    (info1[key], info[key]) for key in info]:  # fmt: skip
-                assert one.dtype == whole.dtype and one.tobytes() == whole[i : i + 1].tobytes()
-            assert sorted(info1) == sorted(info)
-            assert task.hold.tobytes() == batch.hold[i : i + 1].tobytes()
-        seen.update(phase.tolist())
-        prev, prev_rows = now, rows
+    seen = assert_judged_alone_as_in_batch(batch, alone, truths, 60, dt, state=("hold",))
     assert seen == ({0, 1} if name == "SourceSeeking" else {0, 1, 2})
 
 

@@ -4,17 +4,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import assert_judged_alone_as_in_batch
 
 from an_envs.envs.tasks import PlumeFollowing, Truth
 from an_envs.fields import LinePlume, paper_field
-from an_envs.missions import (
-    DONE,
-    LOCATE,
-    MAP,
-    MappingParams,
-    MappingTracker,
-    plume_prominence,
-)
+from an_envs.missions import DONE, LOCATE, MAP, MappingParams, MappingTracker, plume_prominence
 
 PARAMS = MappingParams(s_des=8.0, n_hat=(0, 0, 1), delta_n=-110.0)
 
@@ -242,6 +236,8 @@ def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(field):
                       -1.0, 1.0, 10.0, 30.0])  # fmt: skip
 
     def truths(k):
+        if k:
+            z[:] += rng.uniform(-2.0, 6.0, B)
         t = np.full(B, k * dt)
         off = rng.normal(0.0, 12.0, (B, 3)) * rng.choice([0.0, 1.0, 3.0], (B, 1))
         point = _near_axis(field, z, t, off)
@@ -249,28 +245,9 @@ def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(field):
         ring = rng.uniform(0.0, 50.0, (B, 1)) + rng.uniform(-3.0, 0.0, (B, 9))
         readings = ring.copy()
         readings[:, 0] = readings[:, 1:9:2].max(axis=-1) + prom
-        whole = Truth(t=t, cluster=np.zeros((B, 36)), point=point, readings=readings,
-                      gradient=np.zeros((B, 3)), inside=np.ones(B, bool))  # fmt: skip
-        return whole, [Truth(*(np.array(x[i : i + 1]) for x in dataclasses.astuple(whole)))
-                       for i in range(B)]  # fmt: skip
+        return Truth(t=t, cluster=np.zeros((B, 36)), point=point, readings=readings,
+                     gradient=np.zeros((B, 3)), inside=np.ones(B, bool))  # fmt: skip
 
-    prev, prev_rows = truths(0)
-    seen = set()
-    for k in range(1, steps):
-        z += rng.uniform(-2.0, 6.0, B)
-        now, rows = truths(k)
-        reward, info, success, phase = batch.evaluate(now, prev, dt)
-        for i, task in enumerate(alone):
-            r1, info1, s1, p1 = task.evaluate(rows[i], prev_rows[i], dt)
-            assert r1.tobytes() == reward[i : i + 1].tobytes(), (k, i)
-            assert s1.dtype == success.dtype and s1.tolist() == success[i : i + 1].tolist()
-            assert p1.dtype == phase.dtype and p1.tolist() == phase[i : i + 1].tolist()
-            assert sorted(info1) == sorted(info)
-            for key, value in info.items():
-                assert info1[key].dtype == value.dtype
-                assert info1[key].tobytes() == value[i : i + 1].tobytes(), (key, k, i)
-            assert task.progress.tobytes() == batch.progress[i : i + 1].tobytes()
-            assert task.acquired.tolist() == batch.acquired[i : i + 1].tolist()
-        seen.update(phase.tolist())
-        prev, prev_rows = now, rows
+    seen = assert_judged_alone_as_in_batch(batch, alone, truths, steps, dt,
+                                           state=("progress", "acquired"))  # fmt: skip
     assert seen == {0, 1, 2}  # locating, following and success all judged
