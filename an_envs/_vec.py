@@ -22,6 +22,15 @@ def length_of(x: float, y: float, z: float) -> float:
     return math.sqrt(x * x + y * y + z * z)
 
 
+def dot_of(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
+    """``a . b`` of two 3-vectors on Python floats, with :func:`dot`'s bits.
+
+    The three products summed left to right, as ``np.add.reduce`` sums a row of three.
+    """
+    (a0, a1, a2), (b0, b1, b2) = a, b
+    return a0 * b0 + a1 * b1 + a2 * b2
+
+
 def cross_of(a: tuple[float, float, float], b: tuple[float, float, float]) -> tuple[float, ...]:
     """``a x b`` of two 3-vectors on Python floats, with :func:`cross`'s bits.
 
@@ -68,9 +77,7 @@ def dot(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """
     v, axis = np.asarray(v), np.asarray(axis)
     if v.shape == (1, 3) and v.dtype == axis.dtype == np.float64:
-        x, y, z = v[0].tolist()
-        a, b, c = axis.tolist()
-        return np.array([x * a + y * b + z * c])
+        return np.array([dot_of(v[0].tolist(), axis.tolist())])
     return np.add.reduce(v * axis, axis=-1)
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import non_negative, positive, sign
-from .._vec import distance, mean
+from .._vec import distance, dot_of, mean
 from ..fields import D1Plume, LinePlume, SumField
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
 
@@ -412,9 +412,9 @@ class PlumeFollowing(Task):
         if truth.point.shape[0] == 1:
             # One cluster (a single env, every step): the judge on floats, the same bits,
             # without some thirty ufunc calls on (1,) arrays.
-            r, tx, ty, tz = offset
+            r, *tangent = offset
             (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
-            moved = (x - x0) * tx + (y - y0) * ty + (z - z0) * tz  # the batch's sum, its order
+            moved = dot_of((x - x0, y - y0, z - z0), tangent)
             prom = plume_prominence(truth.readings[0].tolist())
             acquired, progress = bool(self.acquired[0]), self.progress.item()
         else:
