@@ -38,6 +38,29 @@ TARGETS = (
 )
 _AT_MOST = {"mission_wall_s", "rss_growth_mb"}
 
+#: The peers' figures in the issue's table, measured on a machine of this kind (env-steps/s).
+ISSUE_PEERS = {
+    "vmas_4_b1024": ("VMAS navigation, 4 agents, B=1024", 96_800),
+    "vmas_9_b1024": ("VMAS navigation, 9 agents, B=1024", 22_400),
+    "mpe2_parallel": ("MPE2 simple_spread, 4 agents, B=1, parallel API", 2_700),
+    "mpe2_aec": ("MPE2 simple_spread, 4 agents, B=1, AEC API", 2_700),
+}
+
+#: Which absolute target each peer reads: (target key, peer key). A target's value over the
+#: peer's in the same run, times the peer's figure in the issue, is the target's value on a
+#: machine as fast as the issue's.
+READINGS = (
+    ("native_4_b1024", "vmas_4_b1024"),
+    ("native_9_b1024", "vmas_9_b1024"),
+    ("gym_make_4", "mpe2_parallel"),
+    ("gym_make_9", "mpe2_parallel"),
+    ("gym_make_4", "mpe2_aec"),
+    ("gym_make_9", "mpe2_aec"),
+)
+
+#: The peers ``--compare`` can run beside ours; each is the module it imports, from the bench extra.
+COMPARISONS = ("vmas", "mpe2")
+
 
 @dataclass
 class Settings:
@@ -51,15 +74,22 @@ class Settings:
     memory_steps: int
     memory_batch: int
     backend: str = "numpy"
-    compare_vmas: bool = False
+    compare: tuple[str, ...] = ()
 
 
-def settings(quick: bool, backend: str = "numpy", compare_vmas: bool = False) -> Settings:
-    """The full run (the issue's sizes) or a quick one (small sizes, for tests)."""
+def settings(quick: bool, backend: str = "numpy", compare: tuple[str, ...] = ()) -> Settings:
+    """The full run (the issue's sizes) or a quick one (small sizes, for tests).
+
+    ``compare`` names the peers to run beside ours (:data:`COMPARISONS`).
+    """
+    unknown = [c for c in compare if c not in COMPARISONS]
+    if unknown:
+        raise ValueError(f"compare takes {', '.join(COMPARISONS)}, got {unknown[0]!r}")
+    compare = tuple(dict.fromkeys(compare))
     if quick:
-        return Settings((1, 64), (8,), 0.05, 3, 20.0, 20_000, 100, backend, compare_vmas)
+        return Settings((1, 64), (8,), 0.05, 3, 20.0, 20_000, 100, backend, compare)
     return Settings((1, 64, 1024, 4096), (64, 1024), 0.5, 5, 600.0, 1_000_000, 1000, backend,
-                    compare_vmas)  # fmt: skip
+                    compare)  # fmt: skip
 
 
 # --- timing ------------------------------------------------------------------------------------
@@ -193,6 +223,45 @@ def _vmas_step(n_agents: int, batch: int) -> Callable[[], object]:
     return lambda: env.step(actions)
 
 
+def _mpe2_step(api: str) -> Callable[[], int]:
+    """One step of MPE2's ``simple_spread`` with 4 agents (the issue's B = 1 peer).
+
+    ``api="parallel"`` steps it as a PettingZoo parallel env, all agents at once, as our
+    single env and our parallel env step; ``"aec"`` steps its native AEC env one agent after
+    another, four agent steps for one env step, which runs faster. Its defaults otherwise
+    (``max_cycles=25``); an ended episode resets, as ours do. The step returns how many agents
+    acted: a parallel env past its episode's end would step no one, and raise nothing.
+    """
+    from mpe2 import simple_spread_v4
+
+    n_agents = 4
+    if api == "parallel":
+        env = simple_spread_v4.parallel_env(N=n_agents)
+        env.reset(seed=0)
+        actions = {a: 0 for a in env.possible_agents}  # 0: no action
+
+        def step():
+            acted = len(env.agents)
+            env.step(actions)
+            if not env.agents:
+                env.reset()
+            return acted
+
+        return step
+    env = simple_spread_v4.env(N=n_agents)
+    env.reset(seed=0)
+
+    def step():
+        for _ in range(n_agents):
+            agent = env.agent_selection
+            if env.terminations[agent] or env.truncations[agent]:
+                env.reset()
+            env.step(0)
+        return n_agents
+
+    return step
+
+
 def mission_wall_time(sim_seconds: float, backend: str) -> dict:
     """Wall time to fly ``sim_seconds`` of ``seek-static-1`` with the scripted baseline.
 
@@ -298,7 +367,7 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
             })  # fmt: skip
 
     report["vmas"] = None
-    if s.compare_vmas:
+    if "vmas" in s.compare:
         say("VMAS navigation, interleaved with the native vector env")
         report["vmas"] = []
         for cluster, agents in (("tetrahedron", 4), ("prism", 9)):
@@ -315,9 +384,28 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
                     "ratio": rates["native"]["per_s"] / rates["vmas"]["per_s"],
                 })  # fmt: skip
 
+    report["mpe2"] = None
+    if "mpe2" in s.compare:
+        say("MPE2 simple_spread, interleaved with the single envs")
+        report["mpe2"] = []
+        cases = {f"mpe2 {api}": (_mpe2_step(api), 1) for api in ("parallel", "aec")}
+        for cluster in ("tetrahedron", "prism"):
+            cases[f"gym.make {cluster}"] = (_gym_make_step(cluster, backend), 1)
+        rates = interleaved_rates(cases, s.block_seconds, s.repeats)
+        for api in ("parallel", "aec"):
+            peer = rates[f"mpe2 {api}"]["per_s"]
+            for cluster in ("tetrahedron", "prism"):
+                ours = rates[f"gym.make {cluster}"]["per_s"]
+                report["mpe2"].append({
+                    "api": api, "agents": 4, "drones": N_DRONES[cluster],
+                    "task": TASK_BY_CLUSTER[cluster], "mpe2_steps_per_s": peer,
+                    "gym_make_steps_per_s": ours, "ratio": ours / peer,
+                })  # fmt: skip
+
     say("memory")
     report["memory"] = memory_growth(s.memory_steps, s.memory_batch, backend)
     report["targets"] = targets(report)
+    report["readings"] = readings(report)
     return report
 
 
@@ -368,6 +456,46 @@ def targets(report: dict) -> list[dict]:
     return out
 
 
+def _side_by_side(report: dict) -> dict[tuple[str, str], tuple[float, float]]:
+    """``{(target key, peer key): (ours / peer, peer's steps/s)}``, as this run measured them."""
+    out = {}
+    for r in report.get("vmas") or ():
+        if r["batch"] == 1024:  # 4 agents beside 4 drones, 9 beside 9
+            pair = (f"native_{r['agents']}_b1024", f"vmas_{r['agents']}_b1024")
+            out[pair] = (r["ratio"], r["vmas_env_steps_per_s"])
+    for r in report.get("mpe2") or ():
+        out[(f"gym_make_{r['drones']}", f"mpe2_{r['api']}")] = (r["ratio"], r["mpe2_steps_per_s"])
+    return out
+
+
+def readings(report: dict) -> list[dict]:
+    """Each absolute target read at the issue's machine speed, through a peer run beside it.
+
+    The issue's absolute targets hold on a machine as fast as the one its peers were measured
+    on, and this shared machine runs up to 2.5x slower at times. A peer measured interleaved
+    with ours slows as ours does, so ours over the peer, times the peer's figure in the issue,
+    reads the target on a machine of the issue's speed. It is scaled, not measured: the
+    targets' own rows keep what this run measured. ``machine_speed``, the peer's figure here
+    over its figure in the issue, says how fast this run's machine was; two peers that agree
+    on it were measured as the issue measured them.
+    """
+    pairs = _side_by_side(report)
+    thresholds = {key: threshold for key, _, threshold in TARGETS}
+    descriptions = {key: description for key, description, _ in TARGETS}
+    out = []
+    for key, peer in READINGS:
+        if (key, peer) not in pairs:
+            continue
+        ratio, peer_here = pairs[(key, peer)]
+        name, issue_figure = ISSUE_PEERS[peer]
+        value = ratio * issue_figure
+        out.append({"key": key, "measure": descriptions[key], "peer": name,
+                    "peer_steps_per_s": peer_here, "peer_in_issue": issue_figure,
+                    "machine_speed": peer_here / issue_figure, "ratio": ratio, "value": value,
+                    "target": thresholds[key], "met": value >= thresholds[key]})  # fmt: skip
+    return out
+
+
 def _si(x: float) -> str:
     return f"{x / 1e3:,.1f}k" if x >= 1e4 else f"{x:,.0f}"
 
@@ -405,6 +533,12 @@ def format_report(report: dict) -> str:
              _si(r["vmas_agent_steps_per_s"]), _si(r["native_steps_per_s"]), f"{r['ratio']:.1f}x")
             for r in report["vmas"]
         ])  # fmt: skip
+    if report.get("mpe2"):
+        lines += ["", "MPE2 simple_spread (4 agents, B = 1), interleaved with our single envs:", ""]
+        lines += _table(("MPE2 API", "MPE2 steps/s", "ours", "ours steps/s", "ratio"), [
+            (r["api"], _si(r["mpe2_steps_per_s"]), f"gym.make, {r['drones']} drones",
+             _si(r["gym_make_steps_per_s"]), f"{r['ratio']:.2f}x") for r in report["mpe2"]
+        ])  # fmt: skip
     m, mem = report["mission"], report["memory"]
     lines += [
         "", f"Mission: {m['sim_seconds']:.0f} s of seek-static-1, scripted, in {m['wall_s']:.2f} s "
@@ -421,6 +555,17 @@ def format_report(report: dict) -> str:
         met = "-" if t["met"] is None else ("yes" if t["met"] else "no")
         rows.append((t["measure"], f"{sign} {t['target']:,}", value, met))
     lines += _table(("target", "wanted", "measured", "met"), rows)
+    if report.get("readings"):
+        lines += ["", "The targets read at the issue's machine speed: ours over a peer run "
+                  "beside it, times the peer's figure in the issue (scaled, not measured):",
+                  ""]  # fmt: skip
+        lines += _table(("target", "peer", "peer here", "in the issue", "machine speed", "ratio",
+                         "reading", "wanted", "met at that speed"), [
+            (r["measure"], r["peer"], _si(r["peer_steps_per_s"]), _si(r["peer_in_issue"]),
+             f"{r['machine_speed']:.2f}x", f"{r['ratio']:.2f}x", _si(r["value"]),
+             f">= {r['target']:,}", "yes" if r["met"] else "no")
+            for r in report["readings"]
+        ])  # fmt: skip
     return "\n".join(lines)
 
 

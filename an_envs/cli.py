@@ -4,7 +4,7 @@ an-envs list
 an-envs run SCENARIO_OR_FILE [--policy scripted|random|PATH] [--seed N] [--out DIR]
                              [--policy-kwargs JSON]
 an-envs reproduce [--out DIR] [--seeds K] [--quick] [--workers N]
-an-envs bench [--json] [--quick] [--compare vmas] [--backend numpy|numba] [--out FILE]
+an-envs bench [--json] [--quick] [--compare vmas,mpe2] [--backend numpy|numba] [--out FILE]
 an-envs train TASK [--algo ppo|sac|td3] [--timesteps N] [--n-envs K] [--seed S] [--out DIR]
                    [--per-drone]
 an-envs evaluate TASK [--policy scripted|random|PATH] [--episodes N] [--heldout] [--seed S]
@@ -87,19 +87,21 @@ def _reproduce(args) -> int:
 
 
 def _bench(args) -> int:
+    import importlib.util
+
     from . import bench
 
-    if args.compare not in (None, "vmas"):
-        print(f"an-envs: --compare takes 'vmas', got {args.compare!r}", file=sys.stderr)
+    compare = [name for value in args.compare or () for name in value.split(",") if name]
+    try:
+        config = bench.settings(args.quick, backend=args.backend, compare=tuple(compare))
+    except ValueError as exc:
+        print(f"an-envs: --{exc}", file=sys.stderr)
         return 2
-    if args.compare == "vmas":
-        import importlib.util
-
-        if importlib.util.find_spec("vmas") is None:
-            print("an-envs: --compare vmas needs the bench extra: pip install 'an-envs[bench]'",
+    for name in config.compare:
+        if importlib.util.find_spec(name) is None:
+            print(f"an-envs: --compare {name} needs the bench extra: pip install 'an-envs[bench]'",
                   file=sys.stderr)  # fmt: skip
             return 2
-    config = bench.settings(args.quick, backend=args.backend, compare_vmas=args.compare == "vmas")
     report = bench.run(config, progress=lambda msg: print(f"bench: {msg}", file=sys.stderr))
     text = bench.to_json(report) if args.json else bench.format_report(report)
     if args.out:
@@ -228,8 +230,9 @@ def main(argv: list[str] | None = None) -> int:
     ben = sub.add_parser("bench", help="throughput and memory, side by side (and against VMAS)")
     ben.add_argument("--json", action="store_true", help="print the report as JSON")
     ben.add_argument("--quick", action="store_true", help="small sizes and short blocks (tests)")
-    ben.add_argument("--compare", default=None, metavar="vmas",
-                     help="also run VMAS navigation (needs the bench extra)")  # fmt: skip
+    ben.add_argument("--compare", action="append", metavar="vmas,mpe2",
+                     help="also run VMAS navigation and/or MPE2 simple_spread beside ours "
+                     "(comma-separated or repeated; needs the bench extra)")  # fmt: skip
     ben.add_argument(
         "--backend",
         default="numpy",

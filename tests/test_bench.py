@@ -22,10 +22,12 @@ def report(tmp_path_factory):
 
 
 def test_report_sections(report):
-    assert set(report) == {"machine", "settings", "core", "single_env", "vector", "vmas",
-                           "mission", "memory", "targets"}  # fmt: skip
+    assert set(report) == {"machine", "settings", "core", "single_env", "vector", "vmas", "mpe2",
+                           "mission", "memory", "targets", "readings"}  # fmt: skip
     assert report["settings"]["backend"] == "numpy"
     assert report["vmas"] is None  # only with --compare vmas
+    assert report["mpe2"] is None  # only with --compare mpe2
+    assert report["readings"] == []  # no peer was run beside ours
     assert report["settings"]["repeats"] >= 3
 
 
@@ -75,10 +77,94 @@ def test_markdown_report_lists_the_targets(report):
     assert "(scaled from 20 s flown)" in text
 
 
-@pytest.mark.skipif(importlib.util.find_spec("vmas") is not None, reason="vmas is installed")
-def test_compare_vmas_without_the_extra_is_a_clear_error(capsys):
-    assert main(["bench", "--quick", "--compare", "vmas"]) == 2
-    assert "pip install 'an-envs[bench]'" in capsys.readouterr().err
+@pytest.mark.parametrize("peer", ["vmas", "mpe2"])
+def test_compare_without_the_extra_is_a_clear_error(peer, capsys):
+    if importlib.util.find_spec(peer) is not None:
+        pytest.skip(f"{peer} is installed")
+    assert main(["bench", "--quick", "--compare", peer]) == 2
+    err = capsys.readouterr().err
+    assert f"--compare {peer} needs the bench extra: pip install 'an-envs[bench]'" in err
+
+
+def test_compare_names_an_unknown_peer(capsys):
+    assert main(["bench", "--quick", "--compare", "mpe2,pyflyt"]) == 2
+    assert "--compare takes vmas, mpe2, got 'pyflyt'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="'VMAS'"):
+        bench.settings(True, compare=("VMAS",))
+    # Named twice, run once.
+    assert bench.settings(True, compare=("mpe2", "vmas", "mpe2")).compare == ("mpe2", "vmas")
+
+
+def _fake_report():
+    """A report's peer rows as a run with --compare vmas,mpe2 writes them, with round numbers."""
+    vmas = [{"agents": a, "batch": b, "vmas_env_steps_per_s": rate, "ratio": ratio}
+            for a, b, rate, ratio in ((4, 64, 9e3, 9.0), (4, 1024, 48_400.0, 4.0),
+                                      (4, 4096, 6e4, 5.0), (9, 1024, 11_200.0, 4.0))]  # fmt: skip
+    mpe2 = [{"api": api, "agents": 4, "drones": d, "mpe2_steps_per_s": rate, "ratio": ratio}
+            for api, rate, d, ratio in (("parallel", 1350.0, 4, 5.0), ("parallel", 1350.0, 9, 2.0),
+                                        ("aec", 2700.0, 4, 3.0),
+                                        ("aec", 2700.0, 9, 2.5))]  # fmt: skip
+    return {"vmas": vmas, "mpe2": mpe2}
+
+
+def test_readings_scale_each_target_by_its_peer_in_the_issue():
+    rows = {(r["key"], r["peer"]): r for r in bench.readings(_fake_report())}
+    vmas4 = rows[("native_4_b1024", "VMAS navigation, 4 agents, B=1024")]
+    # 4.0x VMAS, whose figure in the issue is 96.8k: 387k, met; the machine ran at half speed.
+    assert vmas4["value"] == pytest.approx(387_200.0) and vmas4["met"]
+    assert vmas4["machine_speed"] == pytest.approx(0.5) and vmas4["target"] == 300_000
+    vmas9 = rows[("native_9_b1024", "VMAS navigation, 9 agents, B=1024")]
+    assert vmas9["value"] == pytest.approx(89_600.0) and not vmas9["met"]  # 4.0 x 22.4k < 100k
+    parallel = "MPE2 simple_spread, 4 agents, B=1, parallel API"
+    aec = "MPE2 simple_spread, 4 agents, B=1, AEC API"
+    assert rows[("gym_make_4", parallel)]["value"] == pytest.approx(13_500.0)
+    assert rows[("gym_make_4", parallel)]["met"]
+    assert not rows[("gym_make_9", parallel)]["met"]  # 2.0 x 2.7k = 5.4k < 6k
+    assert rows[("gym_make_4", aec)]["value"] == pytest.approx(8_100.0)
+    assert not rows[("gym_make_4", aec)]["met"]
+    assert rows[("gym_make_9", aec)]["met"]  # 2.5 x 2.7k = 6.75k
+    assert rows[("gym_make_4", aec)]["machine_speed"] == pytest.approx(1.0)
+    # B = 64 and 4096 are no target's batch: only the six pairs the issue's targets have.
+    assert len(rows) == 6
+    # A run without a peer reads nothing.
+    assert bench.readings({"vmas": None, "mpe2": None}) == []
+    assert len(bench.readings({"vmas": None, "mpe2": _fake_report()["mpe2"]})) == 4
+
+
+@pytest.mark.parametrize("api", ["parallel", "aec"])
+def test_mpe2_steps_on_across_its_episodes_ends(api):
+    pytest.importorskip("mpe2")
+    step = bench._mpe2_step(api)
+    # Its episodes end after 25 cycles: every step must still move all four agents.
+    assert [step() for _ in range(60)] == [4] * 60
+
+
+@pytest.fixture(scope="module")
+def mpe2_report(tmp_path_factory):
+    pytest.importorskip("mpe2")
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    assert main(["bench", "--quick", "--json", "--compare", "mpe2", "--out", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def test_compare_mpe2_runs_it_beside_the_single_envs(mpe2_report):
+    report = mpe2_report
+    rows = {(r["api"], r["drones"]): r for r in report["mpe2"]}
+    assert set(rows) == {(api, d) for api in ("parallel", "aec") for d in (4, 9)}
+    for r in rows.values():
+        assert _positive(r["mpe2_steps_per_s"]) and _positive(r["gym_make_steps_per_s"])
+        assert r["ratio"] == pytest.approx(r["gym_make_steps_per_s"] / r["mpe2_steps_per_s"])
+    # Each API's block is timed once, beside both single envs.
+    for api in ("parallel", "aec"):
+        assert rows[(api, 4)]["mpe2_steps_per_s"] == rows[(api, 9)]["mpe2_steps_per_s"]
+    readings = report["readings"]
+    assert {r["key"] for r in readings} == {"gym_make_4", "gym_make_9"} and len(readings) == 4
+    for r in readings:
+        assert r["value"] == pytest.approx(r["ratio"] * 2_700)
+        assert r["met"] == (r["value"] >= r["target"])
+    text = bench.format_report(report)
+    assert "MPE2 simple_spread (4 agents, B = 1), interleaved with our single envs:" in text
+    assert "| target | peer | peer here | in the issue | machine speed | ratio | reading |" in text
 
 
 def test_step_breakdown_times_every_engine_stage():
