@@ -78,9 +78,11 @@ def test_markdown_report_lists_the_targets(report):
 
 
 @pytest.mark.parametrize("peer", ["vmas", "mpe2"])
-def test_compare_without_the_extra_is_a_clear_error(peer, capsys):
-    if importlib.util.find_spec(peer) is not None:
-        pytest.skip(f"{peer} is installed")
+def test_compare_without_the_extra_is_a_clear_error(peer, capsys, monkeypatch):
+    find_spec = importlib.util.find_spec
+    # As on a machine without the bench extra, whether or not this one has it.
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == peer else find_spec(name, *a))  # fmt: skip
     assert main(["bench", "--quick", "--compare", peer]) == 2
     err = capsys.readouterr().err
     assert f"--compare {peer} needs the bench extra: pip install 'an-envs[bench]'" in err
