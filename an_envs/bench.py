@@ -472,12 +472,12 @@ def readings(report: dict) -> list[dict]:
     """Each absolute target read at the issue's machine speed, through a peer run beside it.
 
     The issue's absolute targets hold on a machine as fast as the one its peers were measured
-    on, and this shared machine runs up to 2.5x slower at times. A peer measured interleaved
-    with ours slows as ours does, so ours over the peer, times the peer's figure in the issue,
-    reads the target on a machine of the issue's speed. It is scaled, not measured: the
-    targets' own rows keep what this run measured. ``machine_speed``, the peer's figure here
-    over its figure in the issue, says how fast this run's machine was; two peers that agree
-    on it were measured as the issue measured them.
+    on, and a shared machine's speed drifts by 2x and more. A peer measured interleaved with
+    ours slows as ours does, so ours over the peer, times the peer's figure in the issue, reads
+    the target on a machine of the issue's speed. It is scaled, not measured: the targets' own
+    rows keep what this run measured. ``machine_speed``, the peer's figure here over its figure
+    in the issue, says how fast this run's machine was; peers that agree on it were likely
+    measured as the issue measured them.
     """
     pairs = _side_by_side(report)
     thresholds = {key: threshold for key, _, threshold in TARGETS}

@@ -227,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--workers", type=int, default=None,
                      help="processes flying the runs (default: one per available CPU)")  # fmt: skip
     rep.set_defaults(fn=_reproduce)
-    ben = sub.add_parser("bench", help="throughput and memory, side by side (and against VMAS)")
+    ben = sub.add_parser("bench", help="throughput and memory, side by side (and against peers)")
     ben.add_argument("--json", action="store_true", help="print the report as JSON")
     ben.add_argument("--quick", action="store_true", help="small sizes and short blocks (tests)")
     ben.add_argument("--compare", action="append", metavar="vmas,mpe2",
