@@ -473,9 +473,10 @@ def readings(report: dict) -> list[dict]:
 
     The issue's absolute targets hold on a machine as fast as the one its peers were measured
     on, and a shared machine's speed drifts by 2x and more. A peer measured interleaved with
-    ours slows as ours does, so ours over the peer, times the peer's figure in the issue, reads
-    the target on a machine of the issue's speed. It is scaled, not measured: the targets' own
-    rows keep what this run measured. ``machine_speed``, the peer's figure here over its figure
+    ours slows about as ours does, so ours over the peer, times the peer's figure in the issue,
+    reads the target on a machine of the issue's speed; the ratio still moves between runs (up
+    to 1.5x on this machine), so read several runs. It is scaled, not measured: the targets'
+    own rows keep what this run measured. ``machine_speed``, the peer's figure here over its figure
     in the issue, says how fast this run's machine was; peers that agree on it were likely
     measured as the issue measured them.
     """
