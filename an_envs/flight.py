@@ -1,20 +1,22 @@
-"""The numba backend's control period as one compiled call: eq 8, the wind, eq 2, the rate sensors.
+"""The numba backend's control period in two compiled calls: eq 8, the wind, eq 2, the rate sensors.
 
 One control period composes, per cluster: the measured pose and rates through the forward
 kinematics and their Jacobian (eqs 6-7), eq 8's rates (:func:`~an_envs.controller.eq8_rates`),
 ``J^-1`` (the inverse kinematics' tangent), the body-frame command
 (:func:`~an_envs.dynamics.to_body`), the autopilot's saturation, the gusts at every drone
 (:func:`~an_envs.wind.gust_velocity`), the substeps of eq 2
-(:func:`~an_envs.dynamics.substep_drones`), the wrap of the headings, the gust filters' update
-(:func:`~an_envs.wind.filter_step`), the onboard rate estimates
-(:func:`~an_envs.sensors.rate_estimates`) and the true cluster pose. With
+(:func:`~an_envs.dynamics.substep_drones`), the wrap of the headings and the true cluster pose
+(the first call); then, from the period's normals, the gust filters' update
+(:func:`~an_envs.wind.filter_step`) and the onboard rate estimates
+(:func:`~an_envs.sensors.rate_estimates`) (the second). With
 NumPy, :class:`~an_envs.sim.ClusterSim` calls these one by one, each a handful of array
 operations; at a batch of one, the per-call overhead of those operations is most of a step.
 
 Here numba compiles the *same* functions from their own source text, and only the code that
 chains them is written here: the physics keeps one definition. The generated kinematics are the
 backend's already-compiled loops, imported by their module names. The random normals are drawn
-before the call, from the simulator's generator, in the order the NumPy path draws them. Compiled
+between the two calls, from the simulator's generator, in the order the NumPy path draws them:
+after the new state is known to be finite, so that a rejected step has drawn nothing. Compiled
 modules are cached on disk like the kinematics (:mod:`an_envs.cluster._numba`).
 """
 
@@ -41,15 +43,14 @@ SHARED = (
 _PERIOD_LOOP = """
 @njit(cache=True)
 def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, saturate, drones,
-                   substeps, k, gusts, rate_noise, out):
+                   substeps, k, gusts, out):
     # Whole-batch stages, as NumPy runs them: a few large temporaries, not a few per cluster.
     pos_m, yaw_m, vel_m, rate_m = measured
     c_des, c_dot_des, mask = setpoint
     angle_weight, kp, kv = gains
     pos, yaw, vel, rate = drones
-    gusty, wind_state, z, Ad_T, noise_T, to_gusts, wind_mean = gusts
-    (u_out, new_pos, new_yaw, new_vel, new_rate, true_cluster, wind, new_wind, vel_out,
-     rate_out) = out
+    gusty, wind_state, to_gusts, wind_mean = gusts
+    u_out, new_pos, new_yaw, new_vel, new_rate, true_cluster, wind = out
     B, n = pos.shape[0], pos.shape[1]
     dim = 4 * n
     X = np.empty((B, 2 * dim))
@@ -82,16 +83,12 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
     u_out[:] = u
     if gusty:
         wind[:] = gust_velocity(wind_state, to_gusts, wind_mean)
-        m = wind_state.shape[2]
-        new_wind[:] = filter_step(wind_state.reshape((B * (n + 1), m)), z, Ad_T,
-                                  noise_T).reshape((B, n + 1, m))
     else:
         for b in range(B):
             for i in range(n):
                 wind[b, i] = wind_mean
     substep_drones(pos, yaw, vel, rate, u, wind, k, substeps, new_pos, new_yaw, new_vel,
                    new_rate)
-    vel_out[:], rate_out[:] = rate_estimates(new_vel, new_rate, rate_noise)
     new_yaw[:] = wrap_angle(new_yaw)
     for b in range(B):  # the true pose after the period, for the truth the task judges
         for i in range(n):
@@ -105,6 +102,24 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
     if not np.isfinite(new_vel.sum()):
         return 2
     return 0
+
+
+@njit(cache=True)
+def period_draws(normals, gusty, wind_state, Ad_T, noise_T, rate_sigma, noisy, vel, rate, out):
+    # The period's normals, in the NumPy path's order: the gust filters', then the rates'.
+    new_wind, vel_out, rate_out = out
+    B, n1, m = wind_state.shape
+    used = 0
+    if gusty:
+        used = B * n1 * m
+        new_wind[:] = filter_step(wind_state.reshape((B * n1, m)),
+                                  normals[:used].reshape((B * n1, m)), Ad_T,
+                                  noise_T).reshape((B, n1, m))
+    if noisy:  # Sensors.rate_noise: the normals times each channel's sigma
+        noise = normals[used:].reshape((B, n1 - 1, 4)) * rate_sigma
+    else:
+        noise = np.zeros((B, n1 - 1, 4))
+    vel_out[:], rate_out[:] = rate_estimates(vel, rate, noise)
 """
 
 
@@ -113,8 +128,8 @@ def _loop_module(kin: ClusterKinematics, which: str, name: str) -> str:
     return kin._compiled(which)._loops[name].py_func.__module__
 
 
-def compiled_period(kin: ClusterKinematics) -> Callable[..., int]:
-    """The compiled :data:`control_period <_PERIOD_LOOP>` for a numba-backed cluster."""
+def compiled_period(kin: ClusterKinematics) -> tuple[Callable[..., int], Callable[..., None]]:
+    """The compiled ``(control_period, period_draws)`` of :data:`_PERIOD_LOOP` for a cluster."""
     _numba.require()
     if kin.backend != "numba":
         raise ValueError(f"the compiled control period needs backend='numba', got {kin.backend!r}")
@@ -127,7 +142,8 @@ def compiled_period(kin: ClusterKinematics) -> Callable[..., int]:
         + "".join("\n\n@njit(cache=True)\n" + inspect.getsource(fn) for fn in SHARED)
         + _PERIOD_LOOP
     )
-    return _numba.load_module(text, "flight").control_period
+    module = _numba.load_module(text, "flight")
+    return module.control_period, module.period_draws
 
 
 def _plain(a, dtype=np.float64) -> np.ndarray:
@@ -144,11 +160,14 @@ def _plain(a, dtype=np.float64) -> np.ndarray:
 
 
 class CompiledPeriod:
-    """One control period of a :class:`~an_envs.sim.ClusterSim` in one numba call.
+    """One control period of a :class:`~an_envs.sim.ClusterSim` in two numba calls.
 
-    It computes what the simulator's NumPy path computes from the controller (eq 8,
-    ``mode="paper"``) to the rate sensors, and the true cluster pose ``KIN(R)`` after it, to
-    rounding (``tests/test_backends.py``).
+    :meth:`__call__` computes what the simulator's NumPy path computes from the controller (eq
+    8, ``mode="paper"``) to the substeps of eq 2, and the true cluster pose ``KIN(R)`` after
+    them; :meth:`draws` then takes the period's normals and moves the gust filters and the rate
+    sensors on, to rounding (``tests/test_backends.py``). Two calls, so that a state that is
+    not finite is rejected before the generator has been drawn from: no snapshot of its stream
+    is needed to undo the draws.
     """
 
     def __init__(
@@ -158,9 +177,10 @@ class CompiledPeriod:
         vehicle: dynamics.VehicleModel,
         gusts: wind.WindField,
         substeps: int,
+        rate_sensors: sensors.Sensors,
     ) -> None:
         self.kin = kin
-        self._fn = compiled_period(kin)
+        self._fn, self._draws_fn = compiled_period(kin)
         self._gains = tuple(
             _plain(np.asarray(g, float))
             for g in (kin._angle_weight, ctrl.position_gains, ctrl.velocity_gains)
@@ -169,21 +189,28 @@ class CompiledPeriod:
         self._constants = vehicle.constants
         self._substeps = int(substeps)
         self._wind = gusts
+        n = kin.n_robots
         if gusts.order:  # numba's matrix product takes contiguous operands, as _plain makes
-            maps = (gusts.Ad.T, gusts._noise.T, gusts._to_gusts, gusts.mean)
+            self._filter = (_plain(gusts.Ad.T), _plain(gusts._noise.T))
+            self._gust_map = (_plain(gusts._to_gusts), _plain(gusts.mean))
         else:
             none = np.zeros((1, 1))
-            maps = (none, none, np.zeros((1, 3 * kin.n_robots)), gusts.mean)
-        self._wind_maps = tuple(_plain(a) for a in maps)
+            self._filter = (none, none)
+            self._gust_map = (np.zeros((1, 3 * n)), _plain(gusts.mean))
+        self._rate_sigma = _plain(rate_sensors._rate_sigma)
+        self._rate_noisy = rate_sensors._rate_noisy
+        # The normals a period takes per cluster: the gust filters' (wind.WindField.draws),
+        # then the rate sensors' (sensors.Sensors.rate_noise), in one draw of both.
+        self._normals_per_cluster = (
+            (n + 1) * gusts.order + (4 * n if rate_sensors._rate_noisy else 0)
+        )
 
-    def __call__(self, meas, setpoint, extra, state: dynamics.DroneState, wind_state, z,
-                 rate_noise):  # fmt: skip
-        """One period: ``(state, u, wind, wind_state, true cluster, (vel, yaw_rate) measured)``.
+    def __call__(self, meas, setpoint, extra, state: dynamics.DroneState, wind_state):
+        """One period up to the new state: ``(state, u, wind, true cluster)``; no draws.
 
         ``setpoint`` is the checked ``(C_des, C_dot_des, mask)``, ``(B, 4 n)`` each (the mask
         may be ``(4 n,)``), or None; ``extra`` the per-drone commands ``(B, n, 4)`` added to eq
-        8's (or used alone), or None. ``z`` are the gust filters' normals
-        (:meth:`~an_envs.wind.WindField.draws`) and ``rate_noise`` the rate sensors' noise.
+        8's (or used alone), or None. The gusts are the filters' output at ``wind_state``.
 
         Raises:
             FloatingPointError: if the new state is not finite.
@@ -193,7 +220,6 @@ class CompiledPeriod:
         e = np.empty
         u, cluster, wind_now = e((B, n, 4)), e((B, dim)), e((B, n, 3))
         new = dynamics.DroneState(e((B, n, 3)), e((B, n)), e((B, n, 3)), e((B, n)))
-        vel, yaw_rate = e((B, n, 3)), e((B, n))
         has_setpoint = setpoint is not None
         if not has_setpoint:
             setpoint = (np.zeros((1, dim)), np.zeros((1, dim)), np.zeros((1, dim), bool))
@@ -212,19 +238,33 @@ class CompiledPeriod:
         else:
             extra = u
         gusty = self._wind.order > 0
-        new_wind = e(wind_state.shape) if gusty else wind_state
         bad = self._fn(
             (meas.pos, meas.yaw, meas.vel, meas.yaw_rate), has_setpoint, setpoint, extra,
             has_extra, self._gains, self._saturate,
             (state.pos, state.yaw, state.vel, state.yaw_rate), self._substeps, self._constants,
-            (gusty, wind_state if gusty else np.zeros((B, n + 1, 1)),
-             z if gusty else np.zeros((1, 1)), *self._wind_maps),
-            rate_noise,
-            (u, new.pos, new.yaw, new.vel, new.yaw_rate, cluster, wind_now,
-             new_wind if gusty else np.zeros((B, n + 1, 1)), vel, yaw_rate),
+            (gusty, wind_state if gusty else np.zeros((B, n + 1, 1)), *self._gust_map),
+            (u, new.pos, new.yaw, new.vel, new.yaw_rate, cluster, wind_now),
         )  # fmt: skip
         if bad:
             raise FloatingPointError(
                 f"simulation produced a non-finite drone {'pos' if bad == 1 else 'vel'}"
             )
-        return new, u, wind_now, new_wind, cluster, (vel, yaw_rate)
+        return new, u, wind_now, cluster
+
+    def draws(self, rng: np.random.Generator, wind_state, state: dynamics.DroneState):
+        """The period's draws from ``rng``: ``(new wind_state, (vel, yaw_rate) measured)``.
+
+        One draw of the normals the NumPy path takes in two (the gust filters', then the rate
+        sensors'): the same normals, in the same order, so the same stream.
+        """
+        B, n = state.yaw.shape
+        normals = rng.standard_normal(B * self._normals_per_cluster)
+        gusty = self._wind.order > 0
+        new_wind = np.empty(wind_state.shape) if gusty else wind_state
+        vel, yaw_rate = np.empty((B, n, 3)), np.empty((B, n))
+        self._draws_fn(
+            normals, gusty, wind_state if gusty else np.zeros((B, n + 1, 1)), *self._filter,
+            self._rate_sigma, self._rate_noisy, state.vel, state.yaw_rate,
+            (new_wind if gusty else np.zeros((B, n + 1, 1)), vel, yaw_rate),
+        )  # fmt: skip
+        return new_wind, (vel, yaw_rate)

@@ -150,7 +150,7 @@ class ClusterSim:
             from .flight import CompiledPeriod
 
             self._period = CompiledPeriod(
-                self.kin, self.controller, self.vehicle, self.wind, self.substeps
+                self.kin, self.controller, self.vehicle, self.wind, self.substeps, self.sensors
             )
         self.rng = generator("rng", rng)
         self.state: DroneState | None = None
@@ -205,7 +205,8 @@ class ClusterSim:
             raise RuntimeError("ClusterSim.step() called before reset()")
         if setpoint is not None and not isinstance(setpoint, ClusterSetpoint):
             raise ValueError(f"setpoint must be a ClusterSetpoint or None, got {setpoint!r}")
-        return self._atomic(self._step, setpoint, robot_velocity, checked)
+        # Not _atomic: every check that can reject a step comes before its first draw.
+        return self._step(setpoint, robot_velocity, checked)
 
     def _atomic(self, fn, *args):
         # A rejected call must leave everything as it was, the generator's stream included.
@@ -268,25 +269,29 @@ class ClusterSim:
         since = self._since_sample + one
         due = since >= period
         n_due = np.count_nonzero(due)
+        # Everything that can reject the step (a state or a field value that is not finite)
+        # comes before its first draw, so that a rejected step leaves the generator's stream
+        # as it was without a snapshot of it. The draws: the gust filters', the rate sensors',
+        # then a sample's.
         if self._period is not None:
-            # The same draws in the same order as below: the gust filters', then the rates'.
-            z = self.wind.draws(self.rng, B)
-            rate_noise = self.sensors.rate_noise(self.rng, (B, n))
-            state, u, wind, wind_state, true_cluster, rates = self._period(
-                meas, arrays, command, self.state, self.wind_state, z, rate_noise
+            state, u, wind, true_cluster = self._period(
+                meas, arrays, command, self.state, self.wind_state
             )
-            new_meas = self._measure(state, t, meas, sample=due, n_sample=n_due,
-                                     measured_rates=rates)  # fmt: skip
         else:
             u = self._vehicle_input(meas, arrays, command)
             wind = self.wind.velocity(self.wind_state)
             state = self.vehicle.advance(self.state, u, wind, self.substeps, wrap_yaw=True)
-            wind_state = self.wind.step(self.wind_state, self.rng)
             true_cluster = None
-            new_meas = self._measure(state, t, meas, sample=due, n_sample=n_due)
             for name in ("pos", "vel"):
                 if not all_finite(getattr(state, name)):
                     raise FloatingPointError(f"simulation produced a non-finite drone {name}")
+        true_values = self._field_values(state.pos, t) if n_due else None
+        if self._period is not None:
+            wind_state, rates = self._period.draws(self.rng, self.wind_state, state)
+        else:
+            wind_state, rates = self.wind.step(self.wind_state, self.rng), None
+        new_meas = self._measure(state, t, meas, sample=due, n_sample=n_due,
+                                 measured_rates=rates, true_values=true_values)  # fmt: skip
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         # Most steps sample no cluster (1 Hz against 10 Hz by default): nothing to restart.
         self._since_sample = np.where(due, 0, since) if n_due else since
@@ -425,13 +430,15 @@ class ClusterSim:
         return values
 
     def _measure(self, state, t, prev, *, sample, n_sample=None, rates=None,
-                 measured_rates=None) -> Measurement:  # fmt: skip
+                 measured_rates=None, true_values=None) -> Measurement:  # fmt: skip
         """The measurement after ``state``: fresh rates, and a fresh sample where ``sample``.
 
         ``n_sample`` is ``sample``'s count of True if the caller has it (None: counted here).
         ``rates`` (B,) marks the clusters whose rate estimates are new (None: all).
         ``measured_rates`` are this period's ``(vel, yaw_rate)`` estimates if already taken
-        (the compiled period takes them with the state); else their noise is drawn here.
+        (the compiled period's draws take them); else their noise is drawn here.
+        ``true_values`` are the field's values at ``state`` if the caller has them (None: read
+        here, if a cluster samples).
         """
         B, n = self.batch_size, self.n
         if measured_rates is None:
@@ -453,7 +460,8 @@ class ClusterSim:
             s = sample[:, None]
             pos = np.where(s[..., None], state.pos + noise[..., :3], pos)
             yaw = np.where(s, wrap_angle(state.yaw + noise[..., 3]), yaw)
-            true_values = self._field_values(state.pos, t)
+            if true_values is None:
+                true_values = self._field_values(state.pos, t)
             if n_sample == B:
                 self._sampled_values = (state, t, true_values)
             values = true_values + noise[..., 4]
