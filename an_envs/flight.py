@@ -201,9 +201,8 @@ class CompiledPeriod:
         self._rate_noisy = rate_sensors._rate_noisy
         # The normals a period takes per cluster: the gust filters' (wind.WindField.draws),
         # then the rate sensors' (sensors.Sensors.rate_noise), in one draw of both.
-        self._normals_per_cluster = (
-            (n + 1) * gusts.order + (4 * n if rate_sensors._rate_noisy else 0)
-        )
+        rates = 4 * n if rate_sensors._rate_noisy else 0
+        self._normals_per_cluster = (n + 1) * gusts.order + rates
 
     def __call__(self, meas, setpoint, extra, state: dynamics.DroneState, wind_state):
         """One period up to the new state: ``(state, u, wind, true cluster)``; no draws.
