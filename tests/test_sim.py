@@ -270,14 +270,19 @@ def test_callable_field_that_returns_nan_is_reported():
         sim.reset(sim.kin.inverse(sim.kin.nominal()))
 
 
-def test_step_that_fails_inside_sensing_changes_nothing_not_even_the_stream():
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_step_that_fails_inside_sensing_changes_nothing_not_even_the_stream(backend):
+    # The field is read at a sample after the period's new state: before the step's first
+    # draw, since nothing snapshots the stream to undo the draws.
+    if backend == "numba":
+        pytest.importorskip("numba")
     calls = {"n": 0}
 
     def flaky(p, t):
         calls["n"] += 1
         return np.full(p.shape[:-1], np.nan if calls["n"] > 1 else 1.0)
 
-    sim = ClusterSim("tetrahedron", flaky, batch_size=2, rng=0)
+    sim = ClusterSim("tetrahedron", flaky, batch_size=2, rng=0, backend=backend)
     sim.reset(sim.kin.inverse(sim.kin.nominal()))
     for _ in range(9):  # up to the step before the next 1 Hz sample
         sim.step()
