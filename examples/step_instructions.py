@@ -24,8 +24,8 @@ instructions went to. ``--field`` counts one cluster's field values at its drone
 read of eq D1, once a step; ``--stages``' "field at the drones") on both trees instead of whole
 steps. ``--stages`` counts each stage of the new
 tree's step alone, called as the step calls it (eq 8, the substeps, the gusts, the sensors, the
-truth's kinematics and field, the reward, the observation, the refresh at a sample and the
-generator's snapshot), ``--steps`` calls each: a map of the step in instructions.
+truth's kinematics and field, the reward, the observation and the refresh at a sample),
+``--steps`` calls each: a map of the step in instructions.
 
 The numba backend counts too in principle, but importing numba and loading its compiled code
 under valgrind takes far longer than the NumPy run: one count of the numba single env had not
@@ -93,7 +93,6 @@ STAGES = {
     "reward": lambda: task.evaluate(engine.truth, engine.truth, engine.dt),
     "observation": engine.observe,
     "refresh, per sample": refresh,
-    "generator snapshot": lambda: sim.rng.bit_generator.state,
 }
 if sys.argv[3] == "all":  # a check that every stage runs, outside valgrind
     for stage in STAGES.values():
@@ -109,7 +108,7 @@ functools.reduce(lambda _, __: stage(), range(int(sys.argv[4])), None)
 #: The stages ``--stages`` counts, in the order it prints them (``_STAGE``'s ``STAGES``).
 STAGES = ("whole step", "eq 8 at the held pose", "substeps of eq 2", "gusts",
           "sensors, no sample", "true KIN", "field at the drones", "reward", "observation",
-          "refresh, per sample", "generator snapshot")  # fmt: skip
+          "refresh, per sample")  # fmt: skip
 
 
 def callgrind_count(program: str, args: list[str], env: dict[str, str], cwd: str,
