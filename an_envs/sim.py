@@ -200,6 +200,13 @@ class ClusterSim:
 
         Returns:
             The new measurement.
+
+        Raises:
+            ValueError: for a bad setpoint or command, or a field value at a sample that is not
+                finite.
+            FloatingPointError: if the new state is not finite (eq 2 overflowed).
+
+            A rejected step changes nothing, the generator's stream included.
         """
         if self.state is None:
             raise RuntimeError("ClusterSim.step() called before reset()")
