@@ -134,9 +134,11 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
             fast.true_cluster(), fast.kin.forward_unchecked(fast.state.robot_space)
         )
         assert np.all((fast.state.yaw >= -np.pi) & (fast.state.yaw < np.pi))
-    # Every kind of command, and every test before this one, ran one compiled signature: a
-    # second costs another 20-60 s of compile time in each process with a cold cache.
+    # Every kind of command and weather, and every test before this one, ran one compiled
+    # signature of each of the period's two calls: a second costs another 20-60 s of compile
+    # time in each process with a cold cache.
     assert len(sims[1]._period._fn.signatures) == 1
+    assert len(sims[1]._period._draws_fn.signatures) == 1
 
 
 def test_velocity_tracking_keeps_the_stage_by_stage_step():
