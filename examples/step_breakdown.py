@@ -9,7 +9,7 @@ eq 9 gradient, the truth, the reward, the info and the observation) is wrapped w
 what is left is the env's own checks, the setpoint and the wrappers. With NumPy the simulator's
 own stages are timed too (they are part of its row): eq 8 with ``J`` and ``J^-1``, the substeps
 of eq 2, the gust filters' normals and update, and the sensors. The numba backend runs them as
-one compiled call. The figures are means in microseconds per step.
+two compiled calls around one draw. The figures are means in microseconds per step.
 
 ``--num-envs 1`` (default) is one env through ``gym.make``; more is the native vector env
 (``gym.make_vec``, ``vectorization_mode="vector_entry_point"``), which resets finished clusters
