@@ -11,7 +11,10 @@ envs, one agent per drone (:func:`an_envs.bench._pettingzoo_step`). With ``--api
 is the scripted baseline's ``predict`` and the env's ``step``, on the shipped scenarios
 ``seek-static-1``, ``iso-map-B`` and ``plume-2`` as ``an-envs run`` flies them (a finished episode
 starts the next seed), which is what ``an-envs reproduce`` spends its time on; its worker uses
-only what older trees have too, so that any tree can be the old one. The driver asks the two
+only what older trees have too, so that any tree can be the old one. With ``--api vector`` a
+step is one step of the native vector env of 1024 clusters (``gym.make_vec``, the bench's
+:func:`an_envs.bench._vector_step`), for a change that might cost the batches what it saves one
+env; a block of 20 steps is then long enough. The driver asks the two
 workers for a block of ``--steps`` steps in turn, alternating which goes first, ``--rounds`` times
 per case, so that both trees see the same machine at nearly the same moment. It prints each tree's
 best block (microseconds per step) and the median over the rounds of the ratio of the two blocks of
@@ -36,6 +39,7 @@ CASES = {
     "gym": ("tetrahedron", "prism"),
     "pettingzoo": ("tetrahedron", "prism"),
     "mission": ("seek-static-1", "iso-map-B", "plume-2"),
+    "vector": ("tetrahedron", "prism"),
 }
 
 #: Defines ``steps``, ``{case: step()}``, from ``sys.argv[1:5]`` (backend, cases, api, rate or
@@ -69,6 +73,11 @@ def mission_step(name, backend):
 
 if sys.argv[3] == "mission":
     make = mission_step
+elif sys.argv[3] == "vector":  # the native vector env of 1024 clusters, the bench's own step
+    from an_envs import bench
+
+    def make(cluster, backend):
+        return bench._vector_step(cluster, 1024, backend, "vector_entry_point")
 else:
     from an_envs import bench
     make = bench._gym_make_step if sys.argv[3] == "gym" else bench._pettingzoo_step

@@ -230,6 +230,20 @@ def test_step_instructions_counts_only_the_reduce_loop():
     assert 1.9 < two / one < 2.1
 
 
+def test_single_env_ab_times_the_native_vector_env_too():
+    """examples/single_env_ab.py --api vector: both workers step a 1024-cluster native vector
+    env of each cluster in paired blocks, one figure per block."""
+    from pathlib import Path
+
+    module = _example("single_env_ab")
+    tree = Path(__file__).resolve().parents[1]
+    times = module.compare(tree, tree, "numpy", rounds=2, steps=1, api="vector")
+    assert set(times) == {"tetrahedron", "prism"}
+    for t in times.values():
+        assert len(t["old"]) == len(t["new"]) == 2
+        assert all(x > 0.0 for x in t["old"] + t["new"])
+
+
 def test_step_profile_counts_only_the_stepping_loop_and_charges_our_lines():
     """examples/step_profile.py reads py-spy's raw stacks: only samples inside the stepping loop
     count, a function once per sample, and a line's share goes to its deepest frame of ours."""
