@@ -233,6 +233,9 @@ def test_step_instructions_counts_only_the_reduce_loop():
 def test_single_env_ab_times_the_native_vector_env_too():
     """examples/single_env_ab.py --api vector: both workers step a 1024-cluster native vector
     env of each cluster in paired blocks, one figure per block."""
+    import os
+    import subprocess
+    import sys
     from pathlib import Path
 
     module = _example("single_env_ab")
@@ -242,6 +245,23 @@ def test_single_env_ab_times_the_native_vector_env_too():
     for t in times.values():
         assert len(t["old"]) == len(t["new"]) == 2
         assert all(x > 0.0 for x in t["old"] + t["new"])
+    # What the workers step is a batch of 1024 clusters: one reward each.
+    program = module.STEP_MAKERS + "print(*(len(step()[1]) for step in steps.values()))"
+    run = subprocess.run([sys.executable, "-c", program, "numpy", "tetrahedron,prism", "vector",
+                          "none"], cwd=tree.anchor, capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(tree)))  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["1024", "1024"]
+
+
+def test_in_loop_cost_adds_each_call_to_the_step_and_times_it_alone():
+    """examples/in_loop_cost.py: one row per kind of call, each timed inside the stepping loop
+    (against the plain step) and alone."""
+    module = _example("in_loop_cost")
+    rows = module.costs("numpy", "SourceSeeking", rounds=2, steps=5)
+    assert [name for name, _, _ in rows] == list(module.additions())
+    assert "one bit_generator.state" in module.additions()
+    assert all(math.isfinite(inside) and alone > 0.0 for _, inside, alone in rows)
 
 
 def test_step_profile_counts_only_the_stepping_loop_and_charges_our_lines():
