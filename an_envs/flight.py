@@ -188,7 +188,7 @@ class CompiledPeriod:
         self._saturate = bool(vehicle.params.saturate)
         self._constants = vehicle.constants
         self._substeps = int(substeps)
-        self._wind = gusts
+        self._gusty = gusts.order > 0
         n = kin.n_robots
         if gusts.order:  # numba's matrix product takes contiguous operands, as _plain makes
             self._filter = (_plain(gusts.Ad.T), _plain(gusts._noise.T))
@@ -236,7 +236,7 @@ class CompiledPeriod:
             extra = _plain(extra if extra.shape == (B, n, 4) else np.broadcast_to(extra, (B, n, 4)))
         else:
             extra = u
-        gusty = self._wind.order > 0
+        gusty = self._gusty
         bad = self._fn(
             (meas.pos, meas.yaw, meas.vel, meas.yaw_rate), has_setpoint, setpoint, extra,
             has_extra, self._gains, self._saturate,
@@ -258,7 +258,7 @@ class CompiledPeriod:
         """
         B, n = state.yaw.shape
         normals = rng.standard_normal(B * self._normals_per_cluster)
-        gusty = self._wind.order > 0
+        gusty = self._gusty
         new_wind = np.empty(wind_state.shape) if gusty else wind_state
         vel, yaw_rate = np.empty((B, n, 3)), np.empty((B, n))
         self._draws_fn(
