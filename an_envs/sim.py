@@ -320,6 +320,21 @@ class ClusterSim:
             self._true_cluster = self.kin.forward_of_drones(self.state.pos, self.state.yaw)
         return self._true_cluster
 
+    def measured_cluster(self, rows: np.ndarray | slice) -> np.ndarray:
+        """``KIN(R)`` of the measured pose of clusters ``rows`` (indices or a slice), a new array.
+
+        Once a step has held eq 8's kinematics at the measured pose (:meth:`_held_pose`), the
+        held pose carries ``KIN(R)``: it is then held here, for the clusters that sampled, a step
+        before the controller would have held it, and its cluster is returned, where computing
+        ``KIN(R)`` again would cost the forward map a second time for each sample. The same
+        generated statements on the same rows, so the same bits.
+        """
+        meas = self.measurement
+        if self._held is not None:
+            held = self._held_pose(meas).cluster[rows]
+            return held.copy() if isinstance(rows, slice) else held  # not a view of the held
+        return self.kin.forward_of_drones(meas.pos[rows], meas.yaw[rows])
+
     def true_readings(self) -> np.ndarray:
         """Noise-free field values at the drones (B, n), for info and metrics only."""
         cached = self._sampled_values

@@ -146,6 +146,37 @@ def test_held_measured_pose_follows_samples_and_resets_exactly(cluster, monkeypa
         sim.measurement.robot_space))  # fmt: skip
 
 
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+@pytest.mark.parametrize("batch", [1, 5])
+def test_the_measured_cluster_is_the_forward_map_of_the_measured_pose(cluster, batch):
+    # Once eq 8 has held the measured pose, the measured cluster is the held pose's cluster,
+    # held for the sampled rows a step early: it must keep the bits of KIN of the measured
+    # pose, on every row set, and the caller's array must not be the held pose's.
+    sim = ClusterSim(cluster, "plume_1", batch_size=batch, rng=2)
+    R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0)))
+    sim.reset(R0)
+    rows = [np.arange(batch), slice(None)] + ([np.array([1, 3])] if batch > 1 else [])
+
+    def forward(r):
+        meas = sim.measurement
+        return sim.kin.forward_of_drones(meas.pos[r], meas.yaw[r])
+
+    assert sim._held is None
+    for r in rows:  # before any step held the pose: the forward map itself
+        np.testing.assert_array_equal(sim.measured_cluster(r), forward(r))
+    for k in range(25):
+        mission_like(sim, 1)
+        if batch > 1 and k == 6:
+            sim.reset(R0, mask=np.arange(batch) % 2 == 0)  # those rows now sample out of phase
+        assert sim._held is not None
+        for r in rows:
+            np.testing.assert_array_equal(sim.measured_cluster(r), forward(r))
+    held = sim._held_pose(sim.measurement).cluster.copy()
+    for r in rows:
+        sim.measured_cluster(r)[:] = np.nan
+    np.testing.assert_array_equal(sim._held_pose(sim.measurement).cluster, held)
+
+
 @pytest.mark.parametrize("batch", [1, 3])
 def test_a_sensor_sampling_every_step_flies_eq_8_at_each_fresh_pose(batch):
     # With a sample every control step there is no pose to hold: eq 8's kinematics run

@@ -431,7 +431,7 @@ class TaskEngine:
         every = sampled == self.num_envs  # a single env, or a batch sampling in step
         rows = slice(None) if every else np.flatnonzero(self.sim.sampled)
         pos, reading = meas.pos[rows], meas.reading[rows]
-        C = self.kin.forward_of_drones(pos, meas.yaw[rows])
+        C = self.sim.measured_cluster(rows)
         try:
             grad = gradient_unchecked(pos, reading) * (self.length_scale / self.reading_scale)
         except ValueError:  # a momentarily coplanar measured formation: no estimate this sample
