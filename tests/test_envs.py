@@ -348,6 +348,28 @@ def test_observation_carries_no_ground_truth():
     )
 
 
+@pytest.mark.parametrize("task", ["SourceSeeking", "PlumeFollowing"])
+def test_an_out_of_phase_batch_observes_what_a_whole_rebuild_would(task):
+    # A batch rebuilds the observation rows of the clusters that sampled or reset alone; every
+    # step's observation must have the bits of the joined parts of every cluster.
+    from an_envs.envs.engine import OBS_BOUND, TaskEngine
+
+    engine = TaskEngine(task, 8)
+    rng = np.random.default_rng(3)
+    engine.reset(rng)
+    partial = 0
+    for k in range(40):
+        if k in (3, 8, 14):  # restart a few clusters, so they sample on other steps
+            engine.reset(rng, mask=np.arange(8) % (k % 5 + 2) == 0)
+        action = rng.uniform(-1, 1, (8, engine.action_dim))
+        obs = engine.step(action)[0]
+        partial += 0 < np.count_nonzero(engine.sim.sampled) < 8
+        parts = engine.observation_parts()
+        whole = np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
+        np.testing.assert_array_equal(obs, np.clip(whole, -OBS_BOUND, OBS_BOUND))
+    assert partial >= 5  # steps on which some clusters sampled and others did not
+
+
 @pytest.mark.parametrize("mode, size", [("cluster", 3), ("cluster_full", 16), ("robot", 16)])
 def test_action_modes(mode, size):
     env = gym.make("an_envs/SourceSeeking-v0", action_mode=mode)

@@ -221,7 +221,9 @@ class TaskEngine:
         self._no_gradient.flags.writeable = False
         self._mission_key: tuple | None = None  # the mission the cached observation part is for
         self._sample_epoch = 0  # counts the changes of what the observation derives from
-        self._observed_key: tuple | None = None
+        #: (B,) clusters whose observation row a sample or a reset changed since it was built.
+        self._observed_stale = np.ones(num_envs, bool)
+        self._observed_mission: tuple | None = None  # the mission the joined rows are of
 
     # --- actions -------------------------------------------------------------------------------
 
@@ -430,6 +432,7 @@ class TaskEngine:
         meas = self.sim.measurement
         every = sampled == self.num_envs  # a single env, or a batch sampling in step
         rows = slice(None) if every else np.flatnonzero(self.sim.sampled)
+        self._observed_stale[rows] = True
         pos, reading = meas.pos[rows], meas.reading[rows]
         C = self.sim.measured_cluster(rows)
         try:
@@ -446,29 +449,32 @@ class TaskEngine:
         """The eq 9 gradient from the latest sample (B, 3), times length over reading scale."""
         return self._measured_gradient
 
-    def observation_parts(self) -> dict[str, np.ndarray]:
-        """The observation's named parts, each (B, k), from measurements only."""
+    def observation_parts(self, rows: np.ndarray | slice = slice(None)) -> dict[str, np.ndarray]:
+        """The observation's named parts, each (B, k), from measurements only.
+
+        ``rows`` (indices) gives those clusters' parts alone, ``(len(rows), k)``: element-wise
+        the same arithmetic, so the same bits as their rows of the whole batch's.
+        """
         meas = self.sim.measurement
-        C, grad = self._measured_cluster, self._measured_gradient
+        C, grad = self._measured_cluster[rows], self._measured_gradient[rows]
         point = C[:, :3]
         centre, half = self.task.centre, self.task.half_size
         L, S = self.length_scale, self.reading_scale
-        shape_err = self.kin.difference(C, self.targets)[:, self._shape_slice] / self._shape_scale
+        shape_err = self.kin.difference(C, self.targets[rows])[:, self._shape_slice]
         task = self.task
         key = (task.s_des, *task.n_hat, S)
         if self._mission_key != key:  # built again only if the mission changes
             self._mission_key = key
             self._mission = np.tile([task.s_des / S, *task.n_hat], (self.num_envs, 1))
-        mission = self._mission
         return {
             "position": (point - centre) / half,
             "attitude": C[:, 3:6] / np.pi,
-            "relative_positions": ((meas.pos - point[:, None]) / L).reshape(self.num_envs, -1),
-            "readings": meas.reading / S,
+            "relative_positions": ((meas.pos[rows] - point[:, None]) / L).reshape(len(C), -1),
+            "readings": meas.reading[rows] / S,
             "gradient": grad,
-            "shape_error": shape_err,
-            "mission": mission,
-            "previous_action": self.prev_action,
+            "shape_error": shape_err / self._shape_scale,
+            "mission": self._mission[rows],
+            "previous_action": self.prev_action[rows],
         }
 
     def observed_key(self) -> tuple:
@@ -488,18 +494,31 @@ class TaskEngine:
         if self.obs_mode == "dict":
             return {k: _bounded(v.astype(np.float32)) for k, v in self.observation_parts().items()}
         # Every part but the previous action derives from the sensor samples (1 Hz by default)
-        # and the targets, so the joined vector is rebuilt only when a sample, a reset or the
-        # mission changed it; a step writes the previous action into a copy.
-        key = self.observed_key()
-        if self._observed_key != key:
+        # and the targets, so a cluster's row of the joined vector is rebuilt only when a sample
+        # or a reset changed it (all rows when the mission did); a step writes the previous
+        # action into a copy. Out of phase (autoreset's batches) a tenth of the rows sample on
+        # every step, and rebuilding the others cost a fifth of NumPy's step beside theirs.
+        task = self.task
+        mission = (task.s_des, *task.n_hat)
+        stale = self._observed_stale
+        n_stale = np.count_nonzero(stale)
+        if self._observed_mission != mission or n_stale == stale.size:
             # One cast and one clip of the joined vector: done per part, their per-call overhead
             # cost more than the arithmetic at small batches.
             parts = self.observation_parts()
             self._observed = _bounded(
                 np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
             )
-            self._observed_key = key
+            self._observed_mission = mission
+            stale[:] = False
             return self._observed.copy()
+        if n_stale:
+            rows = np.flatnonzero(stale)
+            parts = self.observation_parts(rows)
+            self._observed[rows] = _bounded(
+                np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
+            )
+            stale[:] = False
         obs = self._observed.copy()
         obs[:, obs.shape[1] - self.action_dim :] = self.prev_action  # in [-1, 1]: no clip
         return obs
