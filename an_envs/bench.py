@@ -196,6 +196,39 @@ def _native_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
     return _vector_step(cluster, n, backend, "vector_entry_point")
 
 
+#: Out of phase, the clusters' 1 Hz sensor clocks are spread over this many control steps.
+SPREAD_STEPS = 10
+
+
+def spread_samples(env, action) -> None:
+    """Restart a tenth of a native vector env's clusters on each of ten steps of ``action``.
+
+    Then a tenth of them take their 1 Hz sample on every step, as autoreset leaves a batch in
+    training; started together, as :func:`_native_step` starts them, they all sample on the same
+    steps. Needs at least :data:`SPREAD_STEPS` clusters.
+    """
+    engine = env.unwrapped.engine
+    if engine.num_envs < SPREAD_STEPS:
+        raise ValueError(f"spreading the samples needs at least {SPREAD_STEPS} clusters, "
+                         f"got {engine.num_envs}")  # fmt: skip
+    for k in range(SPREAD_STEPS):
+        rows = np.zeros(engine.num_envs, bool)
+        rows[k::SPREAD_STEPS] = True
+        engine.reset(engine.sim.rng, rows)
+        env.step(action)
+
+
+def _out_of_phase_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
+    import gymnasium as gym
+
+    env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
+                       vectorization_mode="vector_entry_point", backend=backend)  # fmt: skip
+    env.reset(seed=0)
+    action = _env_action(env.action_space)
+    spread_samples(env, action)
+    return lambda: env.step(action)
+
+
 def _pettingzoo_step(cluster: str, backend: str) -> Callable[[], object]:
     from .multiagent import plume_following_v0, source_seeking_v0
 
@@ -366,6 +399,21 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
                 "ratio": rates["native"]["per_s"] / rates["sync"]["per_s"],
             })  # fmt: skip
 
+    say("the native vector env, its clusters sampling in phase and out of phase")
+    report["out_of_phase"] = []
+    n = max(max(s.vector_sizes), SPREAD_STEPS)
+    for cluster in ("tetrahedron", "prism"):
+        rates = interleaved_rates({
+            "in phase": (_native_step(cluster, n, backend), n),
+            "out of phase": (_out_of_phase_step(cluster, n, backend), n),
+        }, s.block_seconds, s.repeats)  # fmt: skip
+        report["out_of_phase"].append({
+            "task": TASK_BY_CLUSTER[cluster], "drones": N_DRONES[cluster], "num_envs": n,
+            "in_phase_steps_per_s": rates["in phase"]["per_s"],
+            "out_of_phase_steps_per_s": rates["out of phase"]["per_s"],
+            "ratio": rates["out of phase"]["per_s"] / rates["in phase"]["per_s"],
+        })  # fmt: skip
+
     report["vmas"] = None
     if "vmas" in s.compare:
         say("VMAS navigation, interleaved with the native vector env")
@@ -525,6 +573,15 @@ def format_report(report: dict) -> str:
         (r["task"], r["num_envs"], _si(r["sync_steps_per_s"]), _si(r["native_steps_per_s"]),
          f"{r['ratio']:.1f}x") for r in report["vector"]
     ])  # fmt: skip
+    if report.get("out_of_phase"):
+        lines += ["", "The native vector env, its clusters sampling in phase (as the targets "
+                  "measure it) and out of phase (a tenth on every step, as autoreset leaves a "
+                  "batch in training), interleaved:", ""]  # fmt: skip
+        lines += _table(("task", "N", "in phase steps/s", "out of phase steps/s", "ratio"), [
+            (r["task"], r["num_envs"], _si(r["in_phase_steps_per_s"]),
+             _si(r["out_of_phase_steps_per_s"]), f"{r['ratio']:.2f}x")
+            for r in report["out_of_phase"]
+        ])  # fmt: skip
     if report["vmas"]:
         lines += ["", "VMAS navigation (torch CPU), interleaved with ours:", ""]
         header = ("agents / drones", "B", "VMAS env-steps/s", "VMAS agent-steps/s",

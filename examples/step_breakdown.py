@@ -15,7 +15,8 @@ two compiled calls around one draw. The figures are means in microseconds per st
 (``gym.make_vec``, ``vectorization_mode="vector_entry_point"``), which resets finished clusters
 itself. Its clusters start together, so they take their 1 Hz samples on the same steps;
 ``--out-of-phase`` first resets a tenth of them on each of ten steps, so that a tenth sample on
-every step, as in training once autoreset has spread them.
+every step, as in training once autoreset has spread them (``an_envs.bench.spread_samples``, as
+``an-envs bench`` measures them out of phase).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the envs)
+from an_envs import bench
 
 #: The simulator's own stages, timed inside its row (NumPy backend only).
 SIM_STAGES = ("eq 8, J and J^-1", "substeps of eq 2", "gusts: normals and filters", "sensors")
@@ -71,12 +73,8 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
     for label, (obj, name) in stages.items():
         _timed(obj, name, totals, label)
     if out_of_phase:
-        for k in range(10):
-            rows = np.zeros(num_envs, bool)
-            rows[k::10] = True
-            engine.reset(sim.rng, rows)
-            env.step(action)
-        if len(np.unique(sim._since_sample)) < 10:  # the clusters' sensor clocks, spread
+        bench.spread_samples(env, action)
+        if len(np.unique(sim._since_sample)) < bench.SPREAD_STEPS:  # the sensor clocks, spread
             raise RuntimeError("out of phase: the clusters still sample on the same steps")
     for _ in range(max(20, 500 // num_envs)):  # warm up (and compile, with numba)
         env.step(action)
@@ -113,7 +111,7 @@ def main() -> None:
     parser.add_argument("--out-of-phase", action="store_true",
                         help="clusters sampling on different steps (a batch only)")  # fmt: skip
     args = parser.parse_args()
-    if args.out_of_phase and args.num_envs < 10:
+    if args.out_of_phase and args.num_envs < bench.SPREAD_STEPS:
         parser.error("--out-of-phase needs --num-envs of at least 10")
     steps = args.steps or max(200, 20_000 // args.num_envs)
     out = breakdown(args.task, args.backend, steps, args.num_envs, args.out_of_phase,

@@ -23,8 +23,8 @@ def report(tmp_path_factory):
 
 
 def test_report_sections(report):
-    assert set(report) == {"machine", "settings", "core", "single_env", "vector", "vmas", "mpe2",
-                           "mission", "memory", "targets", "readings"}  # fmt: skip
+    assert set(report) == {"machine", "settings", "core", "single_env", "vector", "out_of_phase",
+                           "vmas", "mpe2", "mission", "memory", "targets", "readings"}  # fmt: skip
     assert report["settings"]["backend"] == "numpy"
     assert report["vmas"] is None  # only with --compare vmas
     assert report["mpe2"] is None  # only with --compare mpe2
@@ -54,6 +54,41 @@ def test_single_vector_mission_memory(report):
     mem = report["memory"]
     assert mem["cluster_steps"] > 0
     assert mem["growth_mb"] == pytest.approx(mem["rss_after_mb"] - mem["rss_before_mb"])
+
+
+def test_the_native_vector_env_is_timed_in_phase_and_out_of_phase(report):
+    rows = report["out_of_phase"]
+    assert [r["drones"] for r in rows] == [4, 9]
+    for r in rows:
+        # The quick run's vector envs are 8 clusters, too few to spread over ten steps.
+        assert r["num_envs"] == max(max(report["settings"]["vector_sizes"]), bench.SPREAD_STEPS)
+        assert _positive(r["in_phase_steps_per_s"]) and _positive(r["out_of_phase_steps_per_s"])
+        assert r["ratio"] == pytest.approx(
+            r["out_of_phase_steps_per_s"] / r["in_phase_steps_per_s"]
+        )
+    assert "| task | N | in phase steps/s | out of phase steps/s | ratio |" in (
+        bench.format_report(report)
+    )
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_spreading_the_samples_leaves_a_tenth_of_the_clusters_sampling_on_each_step(cluster):
+    import gymnasium as gym
+
+    env = gym.make_vec(f"an_envs/{bench.TASK_BY_CLUSTER[cluster]}-v0", num_envs=30,
+                       vectorization_mode="vector_entry_point")  # fmt: skip
+    env.reset(seed=0)
+    action = bench._env_action(env.action_space)
+    bench.spread_samples(env, action)
+    sim = env.unwrapped.engine.sim
+    for _ in range(bench.SPREAD_STEPS):
+        env.step(action)
+        assert sim.sampled.sum() == 3
+    with pytest.raises(ValueError, match="at least 10 clusters, got 8"):
+        small = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=8,
+                             vectorization_mode="vector_entry_point")  # fmt: skip
+        small.reset(seed=0)
+        bench.spread_samples(small, bench._env_action(small.action_space))
 
 
 def test_every_target_is_reported(report):
