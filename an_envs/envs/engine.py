@@ -223,7 +223,7 @@ class TaskEngine:
         self._sample_epoch = 0  # counts the changes of what the observation derives from
         #: (B,) clusters whose observation row a sample or a reset changed since it was built.
         self._observed_stale = np.ones(num_envs, bool)
-        self._observed_mission: tuple | None = None  # the mission the joined rows are of
+        self._observed_key: tuple | None = None  # the observed_key the joined rows are of
 
     # --- actions -------------------------------------------------------------------------------
 
@@ -494,30 +494,31 @@ class TaskEngine:
         if self.obs_mode == "dict":
             return {k: _bounded(v.astype(np.float32)) for k, v in self.observation_parts().items()}
         # Every part but the previous action derives from the sensor samples (1 Hz by default)
-        # and the targets, so a cluster's row of the joined vector is rebuilt only when a sample
-        # or a reset changed it (all rows when the mission did); a step writes the previous
-        # action into a copy. Out of phase (autoreset's batches) a tenth of the rows sample on
-        # every step, and rebuilding the others cost a fifth of NumPy's step beside theirs.
-        task = self.task
-        mission = (task.s_des, *task.n_hat)
-        stale = self._observed_stale
-        n_stale = np.count_nonzero(stale)
-        if self._observed_mission != mission or n_stale == stale.size:
-            # One cast and one clip of the joined vector: done per part, their per-call overhead
-            # cost more than the arithmetic at small batches.
-            parts = self.observation_parts()
-            self._observed = _bounded(
-                np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
-            )
-            self._observed_mission = mission
-            stale[:] = False
-            return self._observed.copy()
-        if n_stale:
+        # and the targets, so the joined vector is rebuilt only when a sample, a reset or the
+        # mission changed it, and then only the rows of the clusters that sampled or reset
+        # unless the mission changed: out of phase (autoreset's batches) a tenth of the rows
+        # sample on every step. A step writes the previous action into a copy.
+        key = self.observed_key()
+        if self._observed_key != key:
+            stale = self._observed_stale
+            n_stale = np.count_nonzero(stale)
+            old = self._observed_key
+            if old is None or old[1:] != key[1:] or n_stale == stale.size:  # all rows
+                # One cast and one clip of the joined vector: done per part, their per-call
+                # overhead cost more than the arithmetic at small batches.
+                parts = self.observation_parts()
+                self._observed = _bounded(
+                    np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
+                )
+                self._observed_key = key
+                stale[:] = False
+                return self._observed.copy()
             rows = np.flatnonzero(stale)
             parts = self.observation_parts(rows)
             self._observed[rows] = _bounded(
                 np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
             )
+            self._observed_key = key
             stale[:] = False
         obs = self._observed.copy()
         obs[:, obs.shape[1] - self.action_dim :] = self.prev_action  # in [-1, 1]: no clip
