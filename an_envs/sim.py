@@ -478,16 +478,26 @@ class ClusterSim:
         if n_sample is None:
             n_sample = np.count_nonzero(sample)
         if n_sample:
-            noise = self.sensors.sample_noise(self.rng, (B, n))
-            s = sample[:, None]
-            pos = np.where(s[..., None], state.pos + noise[..., :3], pos)
-            yaw = np.where(s, wrap_angle(state.yaw + noise[..., 3]), yaw)
             if true_values is None:
                 true_values = self._field_values(state.pos, t)
             # Every cluster's values, sampled or not: the truth reads them again this step.
             self._sampled_values = (state, t, true_values)
-            values = true_values + noise[..., 4]
-            reading = np.where(s, values, reading)
+            # The normals of the clusters that sample, in row order: out of phase (autoreset's
+            # batches) a tenth of them sample on each step, and a draw for every cluster threw
+            # nine tenths away (docs/paper-notes.md, "Sample noise").
+            every = n_sample == B
+            rows = slice(None) if every else np.flatnonzero(sample)
+            noise = self.sensors.sample_noise(self.rng, (n_sample, n))
+            fresh = (
+                state.pos[rows] + noise[..., :3],
+                wrap_angle(state.yaw[rows] + noise[..., 3]),
+                true_values[rows] + noise[..., 4],
+            )  # fmt: skip
+            if every:
+                pos, yaw, reading = fresh
+            else:  # the others keep their last sample; the previous measurement keeps its own
+                pos, yaw, reading = pos.copy(), yaw.copy(), reading.copy()
+                pos[rows], yaw[rows], reading[rows] = fresh
             sample_time = np.where(sample, t, sample_time)
         if rates is not None and not rates.all():  # None: every cluster's rates are fresh
             r = rates[:, None]

@@ -103,6 +103,40 @@ def test_a_step_takes_the_gusts_then_the_rates_then_the_samples_normals(noise, b
             np.testing.assert_array_equal(meas.pos, sim.state.pos + sample_noise[..., :3])
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_step_in_which_some_clusters_sample_draws_their_normals_alone(backend):
+    # Out of phase, a step's sample draws the normals of the clusters that sample, in row order,
+    # after the gusts' and the rates'; the others keep their last sample.
+    if backend == "numba":
+        pytest.importorskip("numba")
+    sim = ClusterSim("tetrahedron", "seek_static", batch_size=3, rng=6, backend=backend)
+    R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0)))
+    sim.reset(R0)
+    for _ in range(4):
+        sim.step()
+    sim.reset(R0, mask=np.array([True, False, True]))  # rows 0 and 2 now sample 4 steps later
+    ref = np.random.default_rng()
+    partial = 0
+    for _ in range(16):
+        ref.bit_generator.state = sim.rng.bit_generator.state
+        before = sim.measurement
+        sim.step()
+        sim.wind.draws(ref, 3)
+        sim.sensors.rate_noise(ref, (3, 4))
+        rows = np.flatnonzero(sim.sampled)
+        noise = sim.sensors.sample_noise(ref, (len(rows), 4)) if len(rows) else None
+        assert sim.rng.bit_generator.state == ref.bit_generator.state
+        meas, kept = sim.measurement, np.flatnonzero(~sim.sampled)
+        if noise is not None:
+            np.testing.assert_array_equal(meas.pos[rows], sim.state.pos[rows] + noise[..., :3])
+            np.testing.assert_array_equal(meas.reading[rows], sim.true_readings()[rows]
+                                          + noise[..., 4])  # fmt: skip
+        np.testing.assert_array_equal(meas.pos[kept], before.pos[kept])
+        np.testing.assert_array_equal(meas.reading[kept], before.reading[kept])
+        partial += 0 < len(rows) < 3
+    assert partial == 3  # row 1 samples on steps 10 and 20, rows 0 and 2 on step 14
+
+
 def test_partial_reset_leaves_other_clusters_alone():
     sim = ClusterSim("tetrahedron", "seek_static", batch_size=3, rng=0)
     R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 50.0)))
