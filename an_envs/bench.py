@@ -181,14 +181,22 @@ def _gym_make_step(cluster: str, backend: str) -> Callable[[], object]:
     return step
 
 
-def _vector_step(cluster: str, n: int, backend: str, mode: str) -> Callable[[], object]:
-    """A step of ``n`` envs through ``make_vec`` (``mode``: "vector_entry_point" or "sync")."""
+def _vector_env(cluster: str, n: int, backend: str, mode: str):
+    """``(env, action)``: ``n`` envs through ``make_vec``, reset, and the action to step them with.
+
+    ``mode`` is "vector_entry_point" (the native vector env) or "sync" (a SyncVectorEnv).
+    """
     import gymnasium as gym
 
     env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
                        vectorization_mode=mode, backend=backend)  # fmt: skip
     env.reset(seed=0)
-    action = _env_action(env.action_space)
+    return env, _env_action(env.action_space)
+
+
+def _vector_step(cluster: str, n: int, backend: str, mode: str) -> Callable[[], object]:
+    """A step of ``n`` envs through ``make_vec`` (``mode``: "vector_entry_point" or "sync")."""
+    env, action = _vector_env(cluster, n, backend, mode)
     return lambda: env.step(action)
 
 
@@ -219,12 +227,7 @@ def spread_samples(env, action) -> None:
 
 
 def _out_of_phase_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
-    import gymnasium as gym
-
-    env = gym.make_vec(f"an_envs/{TASK_BY_CLUSTER[cluster]}-v0", num_envs=n,
-                       vectorization_mode="vector_entry_point", backend=backend)  # fmt: skip
-    env.reset(seed=0)
-    action = _env_action(env.action_space)
+    env, action = _vector_env(cluster, n, backend, "vector_entry_point")
     spread_samples(env, action)
     return lambda: env.step(action)
 
@@ -384,35 +387,32 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
                 "steps_per_s": r["per_s"], "runs": r["runs"],
             })  # fmt: skip
 
+    def pair(cluster, n, base, base_step, other, other_step) -> dict:
+        # Two ways of stepping n envs, interleaved: each one's steps/s, and other over base.
+        rates = interleaved_rates({base: (base_step, n), other: (other_step, n)},
+                                  s.block_seconds, s.repeats)  # fmt: skip
+        a, b = rates[base]["per_s"], rates[other]["per_s"]
+        return {"task": TASK_BY_CLUSTER[cluster], "drones": N_DRONES[cluster], "num_envs": n,
+                f"{base}_steps_per_s": a, f"{other}_steps_per_s": b, "ratio": b / a}  # fmt: skip
+
     say("SyncVectorEnv against the native vector env")
     report["vector"] = []
     for cluster in ("tetrahedron", "prism"):
         for n in s.vector_sizes:
-            rates = interleaved_rates({
-                "sync": (_vector_step(cluster, n, backend, "sync"), n),
-                "native": (_native_step(cluster, n, backend), n),
-            }, s.block_seconds, s.repeats)  # fmt: skip
-            report["vector"].append({
-                "task": TASK_BY_CLUSTER[cluster], "drones": N_DRONES[cluster], "num_envs": n,
-                "sync_steps_per_s": rates["sync"]["per_s"],
-                "native_steps_per_s": rates["native"]["per_s"],
-                "ratio": rates["native"]["per_s"] / rates["sync"]["per_s"],
-            })  # fmt: skip
+            sync, native = (
+                _vector_step(cluster, n, backend, "sync"),
+                _native_step(cluster, n, backend),
+            )
+            report["vector"].append(pair(cluster, n, "sync", sync, "native", native))
 
     say("the native vector env, its clusters sampling in phase and out of phase")
     report["out_of_phase"] = []
     n = max(max(s.vector_sizes), SPREAD_STEPS)
     for cluster in ("tetrahedron", "prism"):
-        rates = interleaved_rates({
-            "in phase": (_native_step(cluster, n, backend), n),
-            "out of phase": (_out_of_phase_step(cluster, n, backend), n),
-        }, s.block_seconds, s.repeats)  # fmt: skip
-        report["out_of_phase"].append({
-            "task": TASK_BY_CLUSTER[cluster], "drones": N_DRONES[cluster], "num_envs": n,
-            "in_phase_steps_per_s": rates["in phase"]["per_s"],
-            "out_of_phase_steps_per_s": rates["out of phase"]["per_s"],
-            "ratio": rates["out of phase"]["per_s"] / rates["in phase"]["per_s"],
-        })  # fmt: skip
+        steps = _native_step(cluster, n, backend), _out_of_phase_step(cluster, n, backend)
+        report["out_of_phase"].append(
+            pair(cluster, n, "in_phase", steps[0], "out_of_phase", steps[1])
+        )
 
     report["vmas"] = None
     if "vmas" in s.compare:
