@@ -111,8 +111,10 @@ class Task:
             (x0, x1), (y0, y1), (z0, z1) = ws.tolist()
             x, y, z = point[0].tolist()
             return np.array([x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1])
-        # The ufunc's reduce: ndarray.all's wrapper costs more than the test on a few clusters.
-        return np.logical_and.reduce((point >= ws[:, 0]) & (point <= ws[:, 1]), axis=-1)
+        # The three columns' tests joined one by one: a reduce over an axis of three (or
+        # ndarray.all) cost half as much again at B = 1024, for the same booleans.
+        m = (point >= ws[:, 0]) & (point <= ws[:, 1])
+        return m[..., 0] & m[..., 1] & m[..., 2]
 
     def sample_start(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
         """Start positions (count, 3) uniform in :meth:`start_box`; yaws uniform in [-pi, pi)."""
