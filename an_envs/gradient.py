@@ -69,18 +69,22 @@ def _degenerate(ratio: float) -> None:
     )
 
 
-def _one_cluster(a: list, y: list) -> np.ndarray:
-    """The rest of :func:`gradient_unchecked` for one cluster, on Python floats: ``(1, 3)``.
+def plane_fit(a, y) -> tuple[float, float, float, float, float]:
+    """Eq 9's plane fit of one cluster from centred positions and readings, before the division.
 
-    ``a`` are the centred positions and ``y`` the centred readings. At a sample of a single env
-    its twenty-odd ufunc and einsum calls on 3-vectors cost more than their arithmetic. The same
-    operations in the same order as on arrays, so the same bits (``tests/test_gradient.py``):
-    einsum sums the products of ``a^T a`` and ``a^T y`` over the robots one by one from zero,
-    the cross products are ``_vec.cross_of``, which ``_vec.cross`` runs for one pair, and the
-    determinant is summed as written there.
+    ``a`` is ``n`` rows of 3 (a list of lists, or an ``(n, 3)`` array) and ``y`` ``n`` values.
+    Returns ``(g0 det, g1 det, g2 det, det, scale)``: the gradient times the determinant of
+    ``a^T a``, the determinant, and the cube of the mean of its trace, against which the caller
+    judges the determinant singular before it divides. The operations of :func:`gradient_unchecked`
+    on arrays, in their order, so the same bits (``tests/test_gradient.py``): einsum sums the
+    products of ``a^T a`` and ``a^T y`` over the robots one by one from zero, the cross products
+    are ``_vec.cross_of``, which ``_vec.cross`` runs for one pair, and the determinant is summed
+    as written there. Written on indices, so that the numba backend compiles this source for its
+    batches (:mod:`an_envs.gradient_kernel`) while one cluster runs it on Python floats.
     """
     m00 = m01 = m02 = m11 = m12 = m22 = r0 = r1 = r2 = 0.0
-    for (x0, x1, x2), yk in zip(a, y):
+    for k in range(len(y)):
+        x0, x1, x2, yk = a[k][0], a[k][1], a[k][2], y[k]
         m00 += x0 * x0
         m01 += x0 * x1
         m02 += x0 * x2
@@ -95,6 +99,23 @@ def _one_cluster(a: list, y: list) -> np.ndarray:
     c0, c1, c2 = cross_of(row1, row2), cross_of(row2, row0), cross_of(row0, row1)
     det = (m00 * c0[0] + m02 * c0[2]) + m01 * c0[1]
     scale = ((m00 + m11 + m22) / 3.0) ** 3
+    return (
+        c0[0] * r0 + c1[0] * r1 + c2[0] * r2,
+        c0[1] * r0 + c1[1] * r1 + c2[1] * r2,
+        c0[2] * r0 + c1[2] * r1 + c2[2] * r2,
+        det,
+        scale,
+    )
+
+
+def _one_cluster(a: list, y: list) -> np.ndarray:
+    """The rest of :func:`gradient_unchecked` for one cluster, on Python floats: ``(1, 3)``.
+
+    ``a`` are the centred positions and ``y`` the centred readings. At a sample of a single env
+    its twenty-odd ufunc and einsum calls on 3-vectors cost more than their arithmetic
+    (:func:`plane_fit`, with the same bits).
+    """
+    g0, g1, g2, det, scale = plane_fit(a, y)
     if not abs(det) > _SINGULAR_TOL * scale:
         _degenerate(abs(det) / scale if scale else math.nan)  # robots at one point: 0 / 0
-    return np.array([[(c0[i] * r0 + c1[i] * r1 + c2[i] * r2) / det for i in range(3)]])
+    return np.array([[g0 / det, g1 / det, g2 / det]])

@@ -302,3 +302,40 @@ def test_a_process_forked_after_a_batch_on_numbas_threads_can_fly_one(tmp_path):
                          timeout=600, env=dict(os.environ))  # fmt: skip
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.split() == ["tbb", "True"], run.stdout + run.stderr[-2000:]
+
+
+@pytest.mark.parametrize("cls", [Tetrahedron, Prism])
+def test_compiled_gradient_of_a_batch_has_numpys_bits_and_its_error(cls):
+    # The refresh of a numba batch fits eq 9 with the compiled plane_fit; it must give the NumPy
+    # path's bits, and its error for a coplanar cluster.
+    from an_envs.gradient import gradient_unchecked
+    from an_envs.gradient_kernel import gradient_rows
+
+    kin, rng = cls(), np.random.default_rng(4)
+    C = kin.nominal(position=(5.0, -3.0, 40.0)) + 0.05 * rng.standard_normal((70, kin.dim))
+    pos = kin.inverse(C).reshape(70, kin.n_robots, 4)[..., :3]
+    readings = rng.normal(100.0, 20.0, (70, kin.n_robots))
+    np.testing.assert_array_equal(gradient_rows(pos, readings), gradient_unchecked(pos, readings))
+    flat = pos.copy()
+    flat[3, :, 2] = 40.0  # cluster 3's robots in one horizontal plane
+    with pytest.raises(ValueError, match=r"coplanar.*normalised determinant 0\.0"):
+        gradient_unchecked(flat, readings)
+    with pytest.raises(ValueError, match=r"coplanar.*normalised determinant 0\.0"):
+        gradient_rows(flat, readings)
+
+
+def test_a_numba_batch_refreshes_its_measured_gradient_as_numpy_does():
+    kwargs = dict(num_envs=6, vectorization_mode="vector_entry_point")
+    backends = ("numpy", "numba")
+    envs = [gym.make_vec("an_envs/SourceSeeking-v0", backend=b, **kwargs) for b in backends]
+    for env in envs:
+        env.reset(seed=2)
+        env.unwrapped.engine.reset(env.unwrapped.engine.sim.rng, np.arange(6) % 2 == 0)
+    action = np.zeros((6, 3), np.float32)
+    for _ in range(25):
+        grads = []
+        for env in envs:
+            env.step(action)
+            grads.append(env.unwrapped.engine.measured_gradient.copy())
+        np.testing.assert_allclose(grads[1], grads[0], rtol=1e-9, atol=1e-12)
+    assert np.abs(grads[0]).sum() > 0

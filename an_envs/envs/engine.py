@@ -435,8 +435,11 @@ class TaskEngine:
         self._observed_stale[rows] = True
         pos, reading = meas.pos[rows], meas.reading[rows]
         C = self.sim.measured_cluster(rows)
+        fit = gradient_unchecked
+        if self.kin.backend == "numba" and sampled > 1:  # one cluster: on floats either way
+            from ..gradient_kernel import gradient_rows as fit
         try:
-            grad = gradient_unchecked(pos, reading) * (self.length_scale / self.reading_scale)
+            grad = fit(pos, reading) * (self.length_scale / self.reading_scale)
         except ValueError:  # a momentarily coplanar measured formation: no estimate this sample
             grad = np.zeros((pos.shape[0], 3))
         if every:
