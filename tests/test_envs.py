@@ -361,6 +361,8 @@ def test_an_out_of_phase_batch_observes_what_a_whole_rebuild_would(task):
     for k in range(40):
         if k in (3, 8, 14):  # restart a few clusters, so they sample on other steps
             engine.reset(rng, mask=np.arange(8) % (k % 5 + 2) == 0)
+        if k == 20:  # a reset of none changes no row
+            engine.reset(rng, mask=np.zeros(8, bool))
         action = rng.uniform(-1, 1, (8, engine.action_dim))
         obs = engine.step(action)[0]
         partial += 0 < np.count_nonzero(engine.sim.sampled) < 8

@@ -472,7 +472,9 @@ class TaskEngine:
         return {
             "position": (point - centre) / half,
             "attitude": C[:, 3:6] / np.pi,
-            "relative_positions": ((meas.pos[rows] - point[:, None]) / L).reshape(len(C), -1),
+            "relative_positions": ((meas.pos[rows] - point[:, None]) / L).reshape(
+                len(C), 3 * self.kin.n_robots
+            ),
             "readings": meas.reading[rows] / S,
             "gradient": grad,
             "shape_error": shape_err / self._shape_scale,
@@ -516,13 +518,14 @@ class TaskEngine:
                 self._observed_key = key
                 stale[:] = False
                 return self._observed.copy()
-            rows = np.flatnonzero(stale)
-            parts = self.observation_parts(rows)
-            self._observed[rows] = _bounded(
-                np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
-            )
+            if n_stale:  # a reset of no cluster advances the epoch and changes no row
+                rows = np.flatnonzero(stale)
+                parts = self.observation_parts(rows)
+                self._observed[rows] = _bounded(
+                    np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
+                )
+                stale[:] = False
             self._observed_key = key
-            stale[:] = False
         obs = self._observed.copy()
         obs[:, obs.shape[1] - self.action_dim :] = self.prev_action  # in [-1, 1]: no clip
         return obs
