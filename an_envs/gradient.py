@@ -37,12 +37,20 @@ def estimate_gradient(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     return gradient_unchecked(pos, readings)
 
 
-def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
-    """:func:`estimate_gradient` without the shape and finiteness checks (the hot path)."""
+def centred(pos: np.ndarray, readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (..., n, 3) and readings (..., n) less their means over the robots (eq 9's fit).
+
+    Means as sums over n (what np.mean computes, without its wrapper's cost at small batches).
+    """
     n = pos.shape[-2]
-    # Means as sums over n (what np.mean computes, without its wrapper's cost at small batches).
     a = pos - np.add.reduce(pos, axis=-2, keepdims=True) / n
     y = readings - np.add.reduce(readings, axis=-1, keepdims=True) / n
+    return a, y
+
+
+def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    """:func:`estimate_gradient` without the shape and finiteness checks (the hot path)."""
+    a, y = centred(pos, readings)
     if pos.ndim == 3 and pos.shape[0] == 1:
         return _one_cluster(a[0].tolist(), y[0].tolist())
     m = np.einsum("...ni,...nj->...ij", a, a)

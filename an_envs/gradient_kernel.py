@@ -5,8 +5,8 @@ is a score of array operations (einsum, cross products, the determinant), whose 
 most of their cost at the tenth of a batch that samples on each step out of phase. The numba
 backend compiles :func:`~an_envs.gradient.plane_fit` and the ``_vec.cross_of`` it calls from their
 source text, so eq 9 keeps one definition; only the loop over clusters is written here. The
-centring stays NumPy's (:func:`~an_envs.gradient.gradient_unchecked`'s first two lines), so the
-sums are the same and so are the bits.
+centring stays NumPy's (:func:`~an_envs.gradient.centred`), so the sums are the same and so are
+the bits.
 """
 
 from __future__ import annotations
@@ -54,9 +54,7 @@ def gradient_rows(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     global _FIT_ROWS
     if _FIT_ROWS is None:
         _FIT_ROWS = _compiled()
-    n = pos.shape[-2]
-    a = pos - np.add.reduce(pos, axis=-2, keepdims=True) / n
-    y = readings - np.add.reduce(readings, axis=-1, keepdims=True) / n
+    a, y = gradient.centred(pos, readings)
     out = np.empty(pos.shape[:-2] + (3,))
     bad = _FIT_ROWS(np.ascontiguousarray(a), np.ascontiguousarray(y), gradient._SINGULAR_TOL, out)
     if bad >= 0:  # NumPy's path names the batch's smallest ratio, and raises
