@@ -11,6 +11,7 @@ the bits.
 
 from __future__ import annotations
 
+import functools
 import inspect
 
 import numpy as np
@@ -31,6 +32,7 @@ def fit_rows(a, y, tol, out):
 """
 
 
+@functools.cache
 def _compiled():
     _numba.require()
     shared = "".join(
@@ -41,9 +43,6 @@ def _compiled():
     return _numba.load_module(text, "gradient").fit_rows
 
 
-_FIT_ROWS = None
-
-
 def gradient_rows(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     """:func:`~an_envs.gradient.gradient_unchecked` of a batch ``(B, n, 3)``, ``(B, n)``, compiled.
 
@@ -51,12 +50,10 @@ def gradient_rows(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
         ValueError: NumPy's, naming the batch's smallest normalised determinant, if a cluster's
             robots are (nearly) coplanar.
     """
-    global _FIT_ROWS
-    if _FIT_ROWS is None:
-        _FIT_ROWS = _compiled()
-    a, y = gradient.centred(pos, readings)
+    a, y = gradient.centred(pos, readings)  # new arrays, C-contiguous: one compiled signature
     out = np.empty(pos.shape[:-2] + (3,))
-    bad = _FIT_ROWS(np.ascontiguousarray(a), np.ascontiguousarray(y), gradient._SINGULAR_TOL, out)
-    if bad >= 0:  # NumPy's path names the batch's smallest ratio, and raises
-        gradient.gradient_unchecked(pos, readings)
+    if _compiled()(a, y, gradient._SINGULAR_TOL, out) >= 0:
+        # NumPy's path names the batch's smallest ratio as it raises; should its test of the
+        # determinant differ in the last bit and pass, its values are the answer.
+        return gradient.gradient_unchecked(pos, readings)
     return out

@@ -179,6 +179,12 @@ class TaskEngine:
             )
         self.field_sampler = field_sampler
         self.kin = make_cluster(self.task.cluster, backend)
+        # Eq 9 at a sample: a numba batch's compiled fit, with NumPy's bits; one cluster on floats.
+        self._fit_gradient = gradient_unchecked
+        if backend == "numba" and num_envs > 1:
+            from ..gradient_kernel import gradient_rows
+
+            self._fit_gradient = gradient_rows
         self.field = as_field(field_spec)
         self.sim = ClusterSim(
             self.kin, self.field, batch_size=num_envs, dt=dt, substeps=substeps,
@@ -435,11 +441,8 @@ class TaskEngine:
         self._observed_stale[rows] = True
         pos, reading = meas.pos[rows], meas.reading[rows]
         C = self.sim.measured_cluster(rows)
-        fit = gradient_unchecked
-        if self.kin.backend == "numba" and sampled > 1:  # one cluster: on floats either way
-            from ..gradient_kernel import gradient_rows as fit
         try:
-            grad = fit(pos, reading) * (self.length_scale / self.reading_scale)
+            grad = self._fit_gradient(pos, reading) * (self.length_scale / self.reading_scale)
         except ValueError:  # a momentarily coplanar measured formation: no estimate this sample
             grad = np.zeros((pos.shape[0], 3))
         if every:
