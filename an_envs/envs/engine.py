@@ -510,8 +510,9 @@ class TaskEngine:
         if self._observed_key != key:
             stale = self._observed_stale
             n_stale = np.count_nonzero(stale)
-            old = self._observed_key
-            if old is None or old[1:] != key[1:] or n_stale == stale.size:  # all rows
+            old = self._observed_key  # (sample epoch, *mission), as observed_key builds it
+            mission_changed = old is None or old[1:] != key[1:]
+            if mission_changed or n_stale == stale.size:  # every row
                 # One cast and one clip of the joined vector: done per part, their per-call
                 # overhead cost more than the arithmetic at small batches.
                 parts = self.observation_parts()
