@@ -308,14 +308,19 @@ def test_a_process_forked_after_a_batch_on_numbas_threads_can_fly_one(tmp_path):
 def test_compiled_gradient_of_a_batch_has_numpys_bits_and_its_error(cls):
     # The refresh of a numba batch fits eq 9 with the compiled plane_fit; it must give the NumPy
     # path's bits, and its error for a coplanar cluster.
-    from an_envs.gradient import gradient_unchecked
+    from an_envs import gradient_kernel
+    from an_envs.gradient import _SINGULAR_TOL, centred, gradient_unchecked
     from an_envs.gradient_kernel import gradient_rows
 
     kin, rng = cls(), np.random.default_rng(4)
     C = kin.nominal(position=(5.0, -3.0, 40.0)) + 0.05 * rng.standard_normal((70, kin.dim))
     pos = kin.inverse(C).reshape(70, kin.n_robots, 4)[..., :3]
     readings = rng.normal(100.0, 20.0, (70, kin.n_robots))
-    np.testing.assert_array_equal(gradient_rows(pos, readings), gradient_unchecked(pos, readings))
+    want = gradient_unchecked(pos, readings)
+    np.testing.assert_array_equal(gradient_rows(pos, readings), want)
+    out = np.empty((70, 3))  # the compiled fit itself, not NumPy's path behind it
+    assert gradient_kernel._compiled()(*centred(pos, readings), _SINGULAR_TOL, out) == -1
+    np.testing.assert_array_equal(out, want)
     flat = pos.copy()
     flat[3, :, 2] = 40.0  # cluster 3's robots in one horizontal plane
     with pytest.raises(ValueError, match=r"coplanar.*normalised determinant 0\.0"):
