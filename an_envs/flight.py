@@ -266,8 +266,8 @@ class CompiledPeriod:
         self._rate_noisy = rate_sensors._rate_noisy
         # The normals a period takes per cluster: the gust filters' (wind.WindField.draws),
         # then the rate sensors' (sensors.Sensors.rate_noise), in one draw of both.
-        self._gust_normals = (n + 1) * gusts.order
-        self._normals_per_cluster = self._gust_normals + (4 * n if rate_sensors._rate_noisy else 0)
+        self._gust_normals = gusts.normals_per_step(1)
+        self._normals_per_cluster = self._gust_normals + rate_sensors.rate_normals((1, n))
 
     def __call__(self, meas, setpoint, extra, state: dynamics.DroneState, wind_state):
         """One period up to the new state: ``(state, u, wind, true cluster)``; no draws.

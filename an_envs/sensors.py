@@ -110,6 +110,14 @@ class Sensors:
         self._sample_noisy = bool(self._sample_sigma.any())
         self._rate_noisy = bool(self._rate_sigma.any())
 
+    def sample_normals(self, shape: tuple[int, int]) -> int:
+        """How many normals :meth:`sample_noise` takes for ``shape`` ``(B, n)``."""
+        return shape[0] * shape[1] * 5 if self._sample_noisy else 0
+
+    def rate_normals(self, shape: tuple[int, int]) -> int:
+        """How many normals :meth:`rate_noise` takes for ``shape`` ``(B, n)``."""
+        return shape[0] * shape[1] * 4 if self._rate_noisy else 0
+
     def sample_noise(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
         """Noise for one GPS/compass/scalar sample: ``(B, n, 5)`` (x, y, z, yaw, scalar)."""
         if not self._sample_noisy:

@@ -6,7 +6,10 @@ One control step composes the layers of Fig. 2 in one direction only::
              -> wind (eq 3, Von Karman, held over the period) -> substeps of dynamics (eq 2, exact)
              -> true state -> sensors (GPS, compass, scalar, onboard velocity) -> measurement
 
-Every random draw comes from one ``numpy.random.Generator`` (``sim.rng``), a whole batch per call.
+Every random draw comes from one ``numpy.random.Generator`` (``sim.rng``), a whole batch per call;
+a large NumPy batch takes a step's normals in one call on a worker thread while its physics runs
+(:mod:`an_envs.draw_ahead`), the same normals in the same order. A batch steps and resets with
+BLAS on one thread (:mod:`an_envs._blas`), so that its bits do not depend on the machine's cores.
 A call that is rejected (``ValueError``) changes nothing.
 """
 
@@ -16,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import draw_ahead
+from ._blas import OneBlasThread
 from ._validation import (
     all_finite,
     as_array,
@@ -153,6 +158,10 @@ class ClusterSim:
                 self.kin, self.controller, self.vehicle, self.wind, self.substeps, self.sensors
             )
         self.rng = generator("rng", rng)
+        # A large batch's normals drawn on the other core (numba's batches use both already).
+        self._draws_ahead = draw_ahead.enabled() and self.kin.backend == "numpy"
+        # A batch's products on one BLAS thread, so that its bits do not depend on the cores.
+        self._one_blas_thread = self.batch_size > 1
         self.state: DroneState | None = None
         self._true_cluster: np.ndarray | None = None  # KIN(state), once computed for this state
         self._sampled_values: tuple | None = None  # (state, t, true field values) of a sample
@@ -178,6 +187,9 @@ class ClusterSim:
         ``mask`` (B,) selects which clusters to reset (all if None; the first reset must reset
         all). Wind filters start from their stationary distribution.
         """
+        if self._one_blas_thread:
+            with OneBlasThread():
+                return self._atomic(self._reset, R0, mask)
         return self._atomic(self._reset, R0, mask)
 
     def step(
@@ -212,7 +224,11 @@ class ClusterSim:
             raise RuntimeError("ClusterSim.step() called before reset()")
         if setpoint is not None and not isinstance(setpoint, ClusterSetpoint):
             raise ValueError(f"setpoint must be a ClusterSetpoint or None, got {setpoint!r}")
-        # Not _atomic: every check that can reject a step comes before its first draw.
+        # Not _atomic: every check that can reject a step comes before its first draw, or the
+        # draw ahead puts the generator back.
+        if self._one_blas_thread:
+            with OneBlasThread():
+                return self._step(setpoint, robot_velocity, checked)
         return self._step(setpoint, robot_velocity, checked)
 
     def _atomic(self, fn, *args):
@@ -276,10 +292,38 @@ class ClusterSim:
         since = self._since_sample + one
         due = since >= period
         n_due = np.count_nonzero(due)
-        # Everything that can reject the step (a state or a field value that is not finite)
-        # comes before its first draw, so that a rejected step leaves the generator's stream
-        # as it was without a snapshot of it. The draws: the gust filters', the rate sensors',
-        # then a sample's.
+        # The draws, in this order: the gust filters', the rate sensors', then a sample's. A
+        # large batch draws them all at once on the other core while the physics runs here
+        # (an_envs.draw_ahead; a rejected step then puts the generator's state back).
+        # Otherwise everything that can reject the step (a state or a field value that is not
+        # finite) comes before the first draw, so that a rejected step leaves the generator's
+        # stream as it was without a snapshot of it.
+        ahead = None
+        if self._draws_ahead:
+            count = self._step_normals(n_due)
+            if count >= draw_ahead.MIN_NORMALS:
+                ahead = draw_ahead.DrawAhead(self.rng, count)
+        if ahead is None:
+            done = self._advance(meas, arrays, command, t, due, n_due, None)
+        else:
+            with ahead:
+                done = self._advance(meas, arrays, command, t, due, n_due, ahead)
+        state, wind_state, new_meas, u, wind, true_cluster = done
+        self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
+        # Most steps sample no cluster (1 Hz against 10 Hz by default): nothing to restart.
+        self._since_sample = np.where(due, 0, since) if n_due else since
+        self.sampled = due
+        if n_due:
+            self._pose_stale |= due
+        self.last_input, self.last_wind = u, wind
+        self._true_cluster = true_cluster
+        return new_meas
+
+    def _advance(self, meas, arrays, command, t, due, n_due, ahead):
+        """:meth:`_step`'s physics and draws: ``(state, wind_state, measurement, u, wind, KIN)``.
+
+        ``ahead`` is the step's :class:`~an_envs.draw_ahead.DrawAhead`, or None to draw here.
+        """
         if self._period is not None:
             state, u, wind, true_cluster = self._period(
                 meas, arrays, command, self.state, self.wind_state
@@ -293,21 +337,16 @@ class ClusterSim:
                 if not all_finite(getattr(state, name)):
                     raise FloatingPointError(f"simulation produced a non-finite drone {name}")
         true_values = self._field_values(state.pos, t) if n_due else None
+        draws = self.rng if ahead is None else ahead.normals()
         if self._period is not None:
-            wind_state, rates = self._period.draws(self.rng, self.wind_state, state)
+            wind_state, rates = self._period.draws(draws, self.wind_state, state)
         else:
-            wind_state, rates = self.wind.step(self.wind_state, self.rng), None
-        new_meas = self._measure(state, t, meas, sample=due, n_sample=n_due,
-                                 measured_rates=rates, true_values=true_values)  # fmt: skip
-        self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
-        # Most steps sample no cluster (1 Hz against 10 Hz by default): nothing to restart.
-        self._since_sample = np.where(due, 0, since) if n_due else since
-        self.sampled = due
-        if n_due:
-            self._pose_stale |= due
-        self.last_input, self.last_wind = u, wind
-        self._true_cluster = true_cluster
-        return new_meas
+            wind_state, rates = self.wind.step(self.wind_state, draws), None
+        new_meas = self._measure(state, t, meas, sample=due, n_sample=n_due, measured_rates=rates,
+                                 true_values=true_values, draws=draws)  # fmt: skip
+        if ahead is not None:
+            draws.finish()
+        return state, wind_state, new_meas, u, wind, true_cluster
 
     @property
     def robot_space(self) -> np.ndarray:
@@ -451,8 +490,14 @@ class ClusterSim:
             )
         return values
 
+    def _step_normals(self, n_due: int) -> int:
+        """How many normals a step takes, with ``n_due`` clusters sampling: see :meth:`_step`."""
+        shape = (self.batch_size, self.n)
+        return (self.wind.normals_per_step(shape[0]) + self.sensors.rate_normals(shape)
+                + self.sensors.sample_normals((n_due, self.n)))  # fmt: skip
+
     def _measure(self, state, t, prev, *, sample, n_sample=None, rates=None,
-                 measured_rates=None, true_values=None) -> Measurement:  # fmt: skip
+                 measured_rates=None, true_values=None, draws=None) -> Measurement:  # fmt: skip
         """The measurement after ``state``: fresh rates, and a fresh sample where ``sample``.
 
         ``n_sample`` is ``sample``'s count of True if the caller has it (None: counted here).
@@ -460,12 +505,14 @@ class ClusterSim:
         ``measured_rates`` are this period's ``(vel, yaw_rate)`` estimates if already taken
         (the compiled period's draws take them); else their noise is drawn here.
         ``true_values`` are the field's values at ``state`` if the caller has them (None: read
-        here, if a cluster samples).
+        here, if a cluster samples). ``draws`` is where the noise comes from: the generator
+        (None) or the step's :class:`~an_envs.draw_ahead.Normals`.
         """
         B, n = self.batch_size, self.n
+        draws = self.rng if draws is None else draws
         if measured_rates is None:
             vel, yaw_rate = rate_estimates(
-                state.vel, state.yaw_rate, self.sensors.rate_noise(self.rng, (B, n))
+                state.vel, state.yaw_rate, self.sensors.rate_noise(draws, (B, n))
             )
         else:
             vel, yaw_rate = measured_rates
@@ -487,7 +534,7 @@ class ClusterSim:
             # nine tenths away (docs/paper-notes.md, "Sample noise").
             every = n_sample == B
             rows = slice(None) if every else np.flatnonzero(sample)
-            noise = self.sensors.sample_noise(self.rng, (n_sample, n))
+            noise = self.sensors.sample_noise(draws, (n_sample, n))
             fresh = (
                 state.pos[rows] + noise[..., :3],
                 wrap_angle(state.yaw[rows] + noise[..., 3]),

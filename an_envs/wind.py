@@ -225,6 +225,10 @@ class WindField:
         z = rng.standard_normal((batch, self.n + 1, self.order))
         return z @ self._stationary.T
 
+    def normals_per_step(self, batch: int) -> int:
+        """How many normals :meth:`draws` takes for ``batch`` clusters."""
+        return batch * (self.n + 1) * self.order
+
     def draws(self, rng: np.random.Generator, batch: int) -> np.ndarray | None:
         """The normals one :meth:`step` of ``batch`` clusters takes from ``rng`` (None if none)."""
         if not self.order:
