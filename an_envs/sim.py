@@ -159,7 +159,10 @@ class ClusterSim:
             )
         self.rng = generator("rng", rng)
         # A large batch's normals drawn on the other core (numba's batches use both already).
-        self._draws_ahead = draw_ahead.enabled() and self.kin.backend == "numpy"
+        self._draws_ahead = (
+            draw_ahead.enabled() and self.kin.backend == "numpy"
+            and self._step_normals(self.batch_size) >= draw_ahead.MIN_NORMALS
+        )  # fmt: skip
         # A batch's products on one BLAS thread, so that its bits do not depend on the cores.
         self._one_blas_thread = self.batch_size > 1
         self.state: DroneState | None = None

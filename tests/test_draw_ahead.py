@@ -75,7 +75,9 @@ def test_a_batch_flies_the_same_bits_with_its_normals_drawn_ahead_or_not(monkeyp
 
 def test_a_small_batch_and_numbas_batches_draw_on_the_calling_thread(monkeypatch):
     started = counting_draws_ahead(monkeypatch)
-    flight(ClusterSim("tetrahedron", "plume_1", batch_size=SMALL, rng=3), 12)
+    small = ClusterSim("tetrahedron", "plume_1", batch_size=SMALL, rng=3)
+    assert not small._draws_ahead  # not even on a step on which every cluster samples
+    flight(small, 12)
     assert started == []
     assert not ClusterSim("tetrahedron", batch_size=BIG, backend="numba")._draws_ahead
 
