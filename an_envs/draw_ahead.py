@@ -27,10 +27,12 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-#: Fewest normals worth handing to the worker. Below it the hand-off (a future, a queue and a
-#: thread's wake-up, tens of microseconds) costs about what the draw does (docs/performance.md,
-#: "Normals drawn on the other core").
-MIN_NORMALS = 16384
+#: Fewest clusters in a batch that draws ahead. The worker can start its draw, and hand it back,
+#: only when this thread lets the GIL go, which NumPy's ufuncs do only on arrays of more than
+#: 500 elements; a batch's per-cluster arrays have B. Below it the worker waits for the step to
+#: ask for its normals, and the hand-off is cost alone: 0.87x-0.95x for 64-128 tetrahedra,
+#: 1.00x-1.12x for 256-512 prisms (``examples/draw_ahead_ab.py --every-size``).
+MIN_BATCH = 512
 
 _worker: ThreadPoolExecutor | None = None
 

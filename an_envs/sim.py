@@ -161,7 +161,7 @@ class ClusterSim:
         # A large batch's normals drawn on the other core (numba's batches use both already).
         self._draws_ahead = (
             draw_ahead.enabled() and self.kin.backend == "numpy"
-            and self._step_normals(self.batch_size) >= draw_ahead.MIN_NORMALS
+            and self.batch_size >= draw_ahead.MIN_BATCH and self._step_normals(0) > 0
         )  # fmt: skip
         # A batch's products on one BLAS thread, so that its bits do not depend on the cores.
         self._one_blas_thread = self.batch_size > 1
@@ -303,9 +303,7 @@ class ClusterSim:
         # stream as it was without a snapshot of it.
         ahead = None
         if self._draws_ahead:
-            count = self._step_normals(n_due)
-            if count >= draw_ahead.MIN_NORMALS:
-                ahead = draw_ahead.DrawAhead(self.rng, count)
+            ahead = draw_ahead.DrawAhead(self.rng, self._step_normals(n_due))
         if ahead is None:
             done = self._advance(meas, arrays, command, t, due, n_due, None)
         else:

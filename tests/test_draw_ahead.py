@@ -10,8 +10,8 @@ from threadpoolctl import ThreadpoolController
 from an_envs import draw_ahead
 from an_envs.sim import ClusterSetpoint, ClusterSim
 
-# 300 tetrahedra take 16,800 normals in a step, over draw_ahead.MIN_NORMALS; 8 take 448.
-BIG, SMALL = 300, 8
+# draw_ahead.MIN_BATCH clusters draw ahead; 8 do not.
+BIG, SMALL = 512, 8
 
 
 def counting_draws_ahead(monkeypatch) -> list:
