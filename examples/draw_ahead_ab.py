@@ -2,7 +2,7 @@
 
     python examples/draw_ahead_ab.py [--clusters tetrahedron,prism] [--sizes 1024]
                                      [--rounds 16] [--steps 20] [--every-size]
-                                     [--blas-threads N]
+                                     [--blas-threads N] [--backend numpy|numba]
 
 For each cluster and batch size it builds the bench's native vector env (``an-envs bench``'s
 :func:`an_envs.bench._vector_step`: ``gym.make_vec`` of SourceSeeking for the tetrahedron,
@@ -21,7 +21,8 @@ the step then waits for it. Medians and 90th percentiles.
 see where the hand-off stops paying. ``--blas-threads N`` lifts the simulator's one-thread BLAS
 (:mod:`an_envs._blas`) and runs BLAS on N threads instead, as before the limit: with 2 on this
 2-core machine, OpenBLAS's spinning thread delays the draw's start (docs/performance.md, "Normals
-drawn on the other core").
+drawn on the other core"). ``--backend numba`` forces the draw ahead on numba's batches, which
+do not draw ahead by default (their control period already runs on both cores).
 """
 
 from __future__ import annotations
@@ -95,6 +96,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--every-size", action="store_true")
     ap.add_argument("--blas-threads", type=int, default=None)
+    ap.add_argument("--backend", choices=("numpy", "numba"), default="numpy")
     args = ap.parse_args()
     if args.every_size:
         draw_ahead.MIN_BATCH = 1
@@ -108,7 +110,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for cluster in args.clusters.split(","):
         for batch in map(int, args.sizes.split(",")):
-            step = bench._vector_step(cluster, batch, "numpy", "vector_entry_point")
+            step = bench._vector_step(cluster, batch, args.backend, "vector_entry_point")
             sim = _sim_of(step, batch)
             if args.blas_threads is not None:
                 sim._one_blas_thread = False
