@@ -5,10 +5,11 @@ import sys
 
 import numpy as np
 import pytest
+from test_sim import assert_same, mission_like, snapshot
 from threadpoolctl import ThreadpoolController
 
 from an_envs import draw_ahead
-from an_envs.sim import ClusterSetpoint, ClusterSim
+from an_envs.sim import ClusterSim
 
 # draw_ahead.MIN_BATCH clusters draw ahead; 8 do not.
 BIG, SMALL = 512, 8
@@ -27,33 +28,13 @@ def counting_draws_ahead(monkeypatch) -> list:
     return started
 
 
-def flight(sim, steps, partial_reset_at=None):
-    """States, measurements and the stream after each of ``steps`` steps toward +x."""
-    kin = sim.kin
-    C0 = kin.nominal(position=(0.0, 0.0, 60.0))
-    R0 = kin.inverse(C0)
+def flight(sim, steps, partial_reset_at):
+    """:func:`test_sim.mission_like`, a third of the clusters restarted out of phase midway."""
+    R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0)))
     sim.reset(R0)
-    v = np.zeros(kin.dim)
-    v[:3] = (2.0, 0.5, -0.1)
-    mask = np.zeros(kin.dim, bool)
-    mask[:3] = True
-    out = []
-    for k in range(steps):
-        if k == partial_reset_at:  # a third of the clusters now sample out of phase
-            sim.reset(R0, mask=np.arange(sim.batch_size) % 3 == 0)
-        m = sim.step(ClusterSetpoint(C0, v, mask))
-        out.append(
-            (
-                sim.state.pos.copy(),
-                sim.state.vel.copy(),
-                sim.wind_state.copy(),
-                m.pos.copy(),
-                m.vel.copy(),
-                m.reading.copy(),
-                sim.rng.bit_generator.state,
-            )
-        )
-    return out
+    trace = mission_like(sim, partial_reset_at)
+    sim.reset(R0, mask=np.arange(sim.batch_size) % 3 == 0)
+    return trace + mission_like(sim, steps - partial_reset_at), sim.rng.bit_generator.state
 
 
 def test_a_batch_flies_the_same_bits_with_its_normals_drawn_ahead_or_not(monkeypatch):
@@ -67,17 +48,17 @@ def test_a_batch_flies_the_same_bits_with_its_normals_drawn_ahead_or_not(monkeyp
     assert steps_ahead == 24 and len(started) == 24  # every step drew ahead, then none did
     # In phase, then out of phase (the partial reset): the counts differ by the sampling rows.
     assert len(set(started)) >= 3
-    for a, b in zip(ahead, here_flight):
-        for x, y in zip(a[:-1], b[:-1]):
+    for a, b in zip(ahead[0], here_flight[0]):
+        for x, y in zip(a, b):
             np.testing.assert_array_equal(x, y)
-        assert a[-1] == b[-1]
+    assert ahead[1] == here_flight[1]
 
 
 def test_a_small_batch_and_numbas_batches_draw_on_the_calling_thread(monkeypatch):
     started = counting_draws_ahead(monkeypatch)
     small = ClusterSim("tetrahedron", "plume_1", batch_size=SMALL, rng=3)
     assert not small._draws_ahead  # not even on a step on which every cluster samples
-    flight(small, 12)
+    flight(small, 12, 5)
     assert started == []
     assert not ClusterSim("tetrahedron", batch_size=BIG, backend="numba")._draws_ahead
 
@@ -94,19 +75,12 @@ def test_a_step_rejected_after_its_draw_began_changes_nothing_not_even_the_strea
     sim.reset(sim.kin.inverse(sim.kin.nominal()))
     for _ in range(9):  # up to the step before the next 1 Hz sample
         sim.step()
-    before = (sim.state.copy(), sim.measurement.copy(), sim.t.copy(), sim.wind_state.copy(),
-              sim.rng.bit_generator.state)  # fmt: skip
+    before = snapshot(sim)
     n_started = len(started)
     with pytest.raises(ValueError, match="non-finite"):
         sim.step()
     assert len(started) == n_started + 1  # the draw had begun when the field failed
-    for x, y in zip(before[0].__dict__.values(), sim.state.__dict__.values()):
-        np.testing.assert_array_equal(x, y)
-    for x, y in zip(before[1].__dict__.values(), sim.measurement.__dict__.values()):
-        np.testing.assert_array_equal(x, y)
-    np.testing.assert_array_equal(before[2], sim.t)
-    np.testing.assert_array_equal(before[3], sim.wind_state)
-    assert before[4] == sim.rng.bit_generator.state
+    assert_same(before, snapshot(sim))
 
 
 def test_normals_are_handed_out_in_order_and_a_miscount_is_an_error():
