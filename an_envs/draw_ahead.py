@@ -30,8 +30,9 @@ import numpy as np
 #: Fewest clusters in a batch that draws ahead. The worker can start its draw, and hand it back,
 #: only when this thread lets the GIL go, which NumPy's ufuncs do only on arrays of more than
 #: 500 elements; a batch's per-cluster arrays have B. Below it the worker waits for the step to
-#: ask for its normals, and the hand-off is cost alone: 0.87x-0.95x for 64-128 tetrahedra,
-#: 1.00x-1.12x for 256-512 prisms (``examples/draw_ahead_ab.py --every-size``).
+#: ask for its normals, and the hand-off is cost alone: 0.87x-0.95x for 64-128 tetrahedra and
+#: 0.99x-1.01x for 64-256 prisms, against 1.07x and 1.12x at 512
+#: (``examples/draw_ahead_ab.py --every-size``).
 MIN_BATCH = 512
 
 _worker: ThreadPoolExecutor | None = None
