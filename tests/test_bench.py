@@ -5,6 +5,7 @@ import json
 import math
 import time
 
+import numpy as np
 import pytest
 
 from an_envs import bench
@@ -361,3 +362,23 @@ def test_numba_threads_with_torch_times_each_way_and_leaves_the_backend_as_it_wa
         assert set(out) == {"product", "step", "both"}
         assert all(math.isfinite(v) and v > 0.0 for v in out.values())
         assert _numba.PARALLEL_MIN == before
+
+
+def test_draw_ahead_ab_times_both_ways_and_puts_the_draw_back(monkeypatch):
+    """examples/draw_ahead_ab.py: blocks with and without the draw ahead, then the draw timed
+    from inside; the simulator draws ahead again after, and DrawAhead is its own again."""
+    from an_envs import draw_ahead
+
+    monkeypatch.setattr(draw_ahead, "MIN_BATCH", 1)  # a small batch, so that the test is quick
+    module = _example("draw_ahead_ab")
+    step = bench._vector_step("tetrahedron", 16, "numpy", "vector_entry_point")
+    sim = module._sim_of(step, 16)
+    assert sim._draws_ahead
+    times = module.side_by_side(step, sim, rounds=2, steps=2)
+    assert sorted(times) == [False, True]
+    assert all(len(v) == 2 and min(v) > 0.0 for v in times.values())
+    assert sim._draws_ahead
+    real = (draw_ahead.DrawAhead.__init__, draw_ahead.DrawAhead.normals)
+    parts = module.inside(step, steps=3)
+    assert parts.shape == (3, 3) and np.isfinite(parts).all() and (parts >= 0.0).all()
+    assert (draw_ahead.DrawAhead.__init__, draw_ahead.DrawAhead.normals) == real
