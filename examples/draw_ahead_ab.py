@@ -5,7 +5,7 @@
                                      [--blas-threads N] [--backend numpy|numba]
 
 For each cluster and batch size it builds the bench's native vector env (``an-envs bench``'s
-:func:`an_envs.bench._vector_step`: ``gym.make_vec`` of SourceSeeking for the tetrahedron,
+:func:`an_envs.bench._vector_env`: ``gym.make_vec`` of SourceSeeking for the tetrahedron,
 PlumeFollowing for the prism), warms it up for 200 steps, and then times blocks of ``--steps``
 steps in one process, alternately with the simulator drawing ahead (:mod:`an_envs.draw_ahead`)
 and drawing on the calling thread, ``--rounds`` times, alternating which goes first. It prints
@@ -38,8 +38,10 @@ from an_envs import bench, draw_ahead
 from an_envs.sim import ClusterSim
 
 
-def _sim_of(step, batch: int) -> ClusterSim:
-    return next(o for o in gc.get_objects() if isinstance(o, ClusterSim) and o.batch_size == batch)
+def native_env(cluster: str, batch: int, backend: str):
+    """The bench's native vector env and action: ``(step, its simulator)``."""
+    env, action = bench._vector_env(cluster, batch, backend, "vector_entry_point")
+    return (lambda: env.step(action)), env.unwrapped.engine.sim
 
 
 def side_by_side(step, sim: ClusterSim, rounds: int, steps: int) -> dict:
@@ -110,8 +112,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for cluster in args.clusters.split(","):
         for batch in map(int, args.sizes.split(",")):
-            step = bench._vector_step(cluster, batch, args.backend, "vector_entry_point")
-            sim = _sim_of(step, batch)
+            step, sim = native_env(cluster, batch, args.backend)
             if args.blas_threads is not None:
                 sim._one_blas_thread = False
             for _ in range(200):

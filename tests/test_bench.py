@@ -371,8 +371,7 @@ def test_draw_ahead_ab_times_both_ways_and_puts_the_draw_back(monkeypatch):
 
     monkeypatch.setattr(draw_ahead, "MIN_BATCH", 1)  # a small batch, so that the test is quick
     module = _example("draw_ahead_ab")
-    step = bench._vector_step("tetrahedron", 16, "numpy", "vector_entry_point")
-    sim = module._sim_of(step, 16)
+    step, sim = module.native_env("tetrahedron", 16, "numpy")
     assert sim._draws_ahead
     times = module.side_by_side(step, sim, rounds=2, steps=2)
     assert sorted(times) == [False, True]
