@@ -59,34 +59,40 @@ def side_by_side(step, sim: ClusterSim, rounds: int, steps: int) -> dict:
 
 
 def inside(step, steps: int = 100) -> np.ndarray:
-    """Per step drawn ahead: (start after hand-off, draw, wait for it), microseconds."""
-    log = []
-    real_init, real_normals = draw_ahead.DrawAhead.__init__, draw_ahead.DrawAhead.normals
+    """Per step drawn ahead: (start after hand-off, draw, wait for it), microseconds.
 
-    def init(self, rng, count):
-        self._rng, self._state = rng, rng.bit_generator.state
+    Times the simulator's own DrawAhead: the job it hands to the worker is wrapped in a timer,
+    and so is its wait in ``normals``.
+    """
+    log, times = [], {}
+    real_pool, real_normals = draw_ahead._pool, draw_ahead.DrawAhead.normals
 
-        def timed():
-            start = time.perf_counter()
-            z = rng.standard_normal(count)
-            return z, start, time.perf_counter()
+    class TimedPool:
+        def submit(self, fn, *args):
+            def timed():
+                times["start"] = time.perf_counter()
+                try:
+                    return fn(*args)
+                finally:
+                    times["end"] = time.perf_counter()
 
-        self._handed = time.perf_counter()
-        self._future = draw_ahead._pool().submit(timed)
+            times["handed"] = time.perf_counter()
+            return real_pool().submit(timed)
 
     def normals(self):
         asked = time.perf_counter()
-        z, start, end = self._future.result()
-        log.append(((start - self._handed) * 1e6, (end - start) * 1e6,
-                    (time.perf_counter() - asked) * 1e6))  # fmt: skip
-        return draw_ahead.Normals(z)
+        out = real_normals(self)
+        waited = time.perf_counter() - asked
+        log.append(((times["start"] - times["handed"]) * 1e6,
+                    (times["end"] - times["start"]) * 1e6, waited * 1e6))  # fmt: skip
+        return out
 
-    draw_ahead.DrawAhead.__init__, draw_ahead.DrawAhead.normals = init, normals
+    draw_ahead._pool, draw_ahead.DrawAhead.normals = TimedPool, normals
     try:
         for _ in range(steps):
             step()
     finally:
-        draw_ahead.DrawAhead.__init__, draw_ahead.DrawAhead.normals = real_init, real_normals
+        draw_ahead._pool, draw_ahead.DrawAhead.normals = real_pool, real_normals
     return np.array(log)
 
 

@@ -377,7 +377,7 @@ def test_draw_ahead_ab_times_both_ways_and_puts_the_draw_back(monkeypatch):
     assert sorted(times) == [False, True]
     assert all(len(v) == 2 and min(v) > 0.0 for v in times.values())
     assert sim._draws_ahead
-    real = (draw_ahead.DrawAhead.__init__, draw_ahead.DrawAhead.normals)
+    real = (draw_ahead._pool, draw_ahead.DrawAhead.normals)
     parts = module.inside(step, steps=3)
     assert parts.shape == (3, 3) and np.isfinite(parts).all() and (parts >= 0.0).all()
-    assert (draw_ahead.DrawAhead.__init__, draw_ahead.DrawAhead.normals) == real
+    assert (draw_ahead._pool, draw_ahead.DrawAhead.normals) == real
