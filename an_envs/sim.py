@@ -301,14 +301,11 @@ class ClusterSim:
         # Otherwise everything that can reject the step (a state or a field value that is not
         # finite) comes before the first draw, so that a rejected step leaves the generator's
         # stream as it was without a snapshot of it.
-        ahead = None
         if self._draws_ahead:
-            ahead = draw_ahead.DrawAhead(self.rng, self._step_normals(n_due))
-        if ahead is None:
-            done = self._advance(meas, arrays, command, t, due, n_due, None)
-        else:
-            with ahead:
+            with draw_ahead.DrawAhead(self.rng, self._step_normals(n_due)) as ahead:
                 done = self._advance(meas, arrays, command, t, due, n_due, ahead)
+        else:
+            done = self._advance(meas, arrays, command, t, due, n_due, None)
         state, wind_state, new_meas, u, wind, true_cluster = done
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, new_meas
         # Most steps sample no cluster (1 Hz against 10 Hz by default): nothing to restart.
