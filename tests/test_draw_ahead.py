@@ -60,6 +60,7 @@ def test_a_small_batch_and_numbas_batches_draw_on_the_calling_thread(monkeypatch
     assert not small._draws_ahead  # not even on a step on which every cluster samples
     flight(small, 12, 5)
     assert started == []
+    pytest.importorskip("numba")
     assert not ClusterSim("tetrahedron", batch_size=BIG, backend="numba")._draws_ahead
 
 
