@@ -108,17 +108,25 @@ def _calls_per_block(step: Callable[[], object], seconds: float) -> int:
     return max(2, int(seconds / per_call))
 
 
-def interleaved_rates(
-    cases: dict[str, tuple[Callable[[], object], int]], seconds: float, repeats: int
-) -> dict[str, dict]:
+def interleaved_rates(cases: dict[str, tuple], seconds: float, repeats: int) -> dict[str, dict]:
     """Median units per second of each case, timed in interleaved blocks.
 
-    ``cases`` maps a name to ``(step, units_per_call)``. Returns ``{name: {"per_s", "runs"}}``.
+    ``cases`` maps a name to ``(step, units_per_call)`` or ``(step, units_per_call, prepare)``:
+    ``prepare()``, untimed, puts the case back in the state it is measured in before its
+    calibration and before each of its blocks (:func:`_native_in_phase`). Returns ``{name:
+    {"per_s", "runs"}}``.
     """
-    calls = {name: _calls_per_block(step, seconds) for name, (step, _) in cases.items()}
+    cases = {name: (*case, None) if len(case) == 2 else case for name, case in cases.items()}
+    calls = {}
+    for name, (step, _, prepare) in cases.items():
+        if prepare is not None:
+            prepare()
+        calls[name] = _calls_per_block(step, seconds)
     runs: dict[str, list[float]] = {name: [] for name in cases}
     for _ in range(repeats):
-        for name, (step, units) in cases.items():
+        for name, (step, units, prepare) in cases.items():
+            if prepare is not None:
+                prepare()
             tic = time.perf_counter()
             for _ in range(calls[name]):
                 step()
@@ -204,6 +212,25 @@ def _native_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
     return _vector_step(cluster, n, backend, "vector_entry_point")
 
 
+#: An :func:`interleaved_rates` case with its preparation: ``(step, units per call, prepare)``.
+PreparedCase = tuple[Callable[[], object], int, Callable[[], object]]
+
+
+def _native_in_phase(cluster: str, n: int, backend: str) -> PreparedCase:
+    """An :func:`interleaved_rates` case: ``n`` native clusters stepped with their samples in phase.
+
+    Started together, the clusters take their 1 Hz samples on the same steps only until the first
+    of them ends its episode early (out of bounds or at the source, each at a step of its own):
+    autoreset then restarts that cluster's sensor clock, and soon some cluster samples on every
+    step, which is the out-of-phase case. 1024 tetrahedra flown as the bench flies them end the
+    first episode so at step 1178, 64 at step 1358 (``python examples/phase_drift.py``), fewer
+    steps than a few blocks take on a fast machine. So the case resets them all (seed 0), untimed,
+    before each block.
+    """
+    env, action = _vector_env(cluster, n, backend, "vector_entry_point")
+    return (lambda: env.step(action)), n, (lambda: env.reset(seed=0))
+
+
 #: Out of phase, the clusters' 1 Hz sensor clocks are spread over this many control steps.
 SPREAD_STEPS = 10
 
@@ -212,8 +239,8 @@ def spread_samples(env, action) -> None:
     """Restart a tenth of a native vector env's clusters on each of ten steps of ``action``.
 
     Then a tenth of them take their 1 Hz sample on every step, as autoreset leaves a batch in
-    training; started together, as :func:`_native_step` starts them, they all sample on the same
-    steps. Needs at least :data:`SPREAD_STEPS` clusters.
+    training; started together, as :func:`_native_in_phase` starts them, they all sample on the
+    same steps. Needs at least :data:`SPREAD_STEPS` clusters.
     """
     engine = env.unwrapped.engine
     if engine.num_envs < SPREAD_STEPS:
@@ -226,10 +253,19 @@ def spread_samples(env, action) -> None:
         env.step(action)
 
 
-def _out_of_phase_step(cluster: str, n: int, backend: str) -> Callable[[], object]:
+def _out_of_phase(cluster: str, n: int, backend: str) -> PreparedCase:
+    """An :func:`interleaved_rates` case: ``n`` native clusters, a tenth sampling on every step.
+
+    Before each block the clusters are reset (seed 0) and spread again (:func:`spread_samples`),
+    untimed, so that every block measures the same mix, as :func:`_native_in_phase` does.
+    """
     env, action = _vector_env(cluster, n, backend, "vector_entry_point")
-    spread_samples(env, action)
-    return lambda: env.step(action)
+
+    def prepare():
+        env.reset(seed=0)
+        spread_samples(env, action)
+
+    return (lambda: env.step(action)), n, prepare
 
 
 def _pettingzoo_step(cluster: str, backend: str) -> Callable[[], object]:
@@ -387,10 +423,11 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
                 "steps_per_s": r["per_s"], "runs": r["runs"],
             })  # fmt: skip
 
-    def pair(cluster, n, base, base_step, other, other_step) -> dict:
-        # Two ways of stepping n envs, interleaved: each one's steps/s, and other over base.
-        rates = interleaved_rates({base: (base_step, n), other: (other_step, n)},
-                                  s.block_seconds, s.repeats)  # fmt: skip
+    def pair(cluster, n, base, base_case, other, other_case) -> dict:
+        # Two ways of stepping n envs (interleaved_rates cases), interleaved: each one's steps/s,
+        # and other over base.
+        rates = interleaved_rates({base: base_case, other: other_case}, s.block_seconds,
+                                  s.repeats)  # fmt: skip
         a, b = rates[base]["per_s"], rates[other]["per_s"]
         return {"task": TASK_BY_CLUSTER[cluster], "drones": N_DRONES[cluster], "num_envs": n,
                 f"{base}_steps_per_s": a, f"{other}_steps_per_s": b, "ratio": b / a}  # fmt: skip
@@ -399,19 +436,17 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
     report["vector"] = []
     for cluster in ("tetrahedron", "prism"):
         for n in s.vector_sizes:
-            sync, native = (
-                _vector_step(cluster, n, backend, "sync"),
-                _native_step(cluster, n, backend),
-            )
+            sync = (_vector_step(cluster, n, backend, "sync"), n)
+            native = _native_in_phase(cluster, n, backend)
             report["vector"].append(pair(cluster, n, "sync", sync, "native", native))
 
     say("the native vector env, its clusters sampling in phase and out of phase")
     report["out_of_phase"] = []
     n = max(max(s.vector_sizes), SPREAD_STEPS)
     for cluster in ("tetrahedron", "prism"):
-        steps = _native_step(cluster, n, backend), _out_of_phase_step(cluster, n, backend)
+        cases = _native_in_phase(cluster, n, backend), _out_of_phase(cluster, n, backend)
         report["out_of_phase"].append(
-            pair(cluster, n, "in_phase", steps[0], "out_of_phase", steps[1])
+            pair(cluster, n, "in_phase", cases[0], "out_of_phase", cases[1])
         )
 
     report["vmas"] = None
@@ -422,7 +457,7 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
             for b in s.batches:
                 rates = interleaved_rates({
                     "vmas": (_vmas_step(agents, b), b),
-                    "native": (_native_step(cluster, b, backend), b),
+                    "native": _native_in_phase(cluster, b, backend),
                 }, s.block_seconds, s.repeats)  # fmt: skip
                 report["vmas"].append({
                     "agents": agents, "batch": b,

@@ -3,6 +3,7 @@
 import importlib.util
 import json
 import math
+import re
 import time
 
 import numpy as np
@@ -90,6 +91,48 @@ def test_spreading_the_samples_leaves_a_tenth_of_the_clusters_sampling_on_each_s
                              vectorization_mode="vector_entry_point")  # fmt: skip
         small.reset(seed=0)
         bench.spread_samples(small, bench._env_action(small.action_space))
+
+
+def test_a_case_is_prepared_untimed_before_its_calibration_and_each_block(monkeypatch):
+    log = []
+    # Each perf_counter read is logged, so the order shows what fell inside a timed block.
+    clock = time.perf_counter
+    monkeypatch.setattr(bench.time, "perf_counter", lambda: log.append("clock") or clock())
+    rates = bench.interleaved_rates({
+        "prepared": (lambda: log.append("step"), 2, lambda: log.append("prepare")),
+        "plain": (lambda: log.append("other"), 1),
+    }, seconds=0.001, repeats=3)  # fmt: skip
+    assert set(rates) == {"prepared", "plain"} and len(rates["prepared"]["runs"]) == 3
+    events = "".join({"prepare": "P", "clock": "|", "step": "s", "other": "o"}[e] for e in log)
+    assert events.startswith("Psss|")  # prepared, then calibrated (3 warmup steps, then timed)
+    # Then each timed block: prepared, and only then the clock started, its steps, the clock.
+    assert events.count("P") == 1 + 3
+    assert len(re.findall(r"P\|s+\|", events)) == 3
+
+
+@pytest.mark.parametrize("make", [bench._native_in_phase, bench._out_of_phase])
+def test_the_native_cases_measure_the_same_sampling_mix_in_every_block(make, monkeypatch):
+    # Started together, 64 tetrahedra sample on the same steps until one ends its episode early
+    # (step 1358 here): after that some cluster samples on every step. Each block must start
+    # from the case's own mix again: all or none sampling in phase, a tenth out of phase.
+    envs = []
+    vector_env = bench._vector_env
+    monkeypatch.setattr(bench, "_vector_env", lambda *a: envs.append(vector_env(*a)) or envs[-1])
+    step, units, prepare = make("tetrahedron", 64, "numpy")
+    assert units == 64
+    env, action = envs[0]
+    engine = env.unwrapped.engine
+    drifted = np.zeros(64, bool)
+    drifted[[3, 17, 40]] = True
+    for _ in range(3):
+        step()
+    engine.reset(engine.sim.rng, drifted)  # as three clusters ending early would leave them
+    prepare()
+    counts = set()
+    for _ in range(2 * bench.SPREAD_STEPS):
+        step()
+        counts.add(int(np.count_nonzero(engine.sim.sampled)))
+    assert counts == ({0, 64} if make is bench._native_in_phase else {64 // 10, 64 // 10 + 1})
 
 
 def test_every_target_is_reported(report):
