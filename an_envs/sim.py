@@ -184,16 +184,23 @@ class ClusterSim:
 
     # --- public -----------------------------------------------------------------------------
 
-    def reset(self, R0: np.ndarray, mask: np.ndarray | None = None) -> Measurement:
+    def reset(
+        self, R0: np.ndarray, mask: np.ndarray | None = None, *, checked: bool = False
+    ) -> Measurement:
         """Place clusters at rest at robot poses ``R0`` ((4 n,) or (B, 4 n)) and take a sample.
 
         ``mask`` (B,) selects which clusters to reset (all if None; the first reset must reset
-        all). Wind filters start from their stationary distribution.
+        all); only their rows of ``R0`` are read. Wind filters start from their stationary
+        distribution. The random draws are the reset clusters' alone, in row order.
+
+        ``checked``: the caller guarantees that the reset rows of ``R0`` are a formation the
+        kinematics accept, as :class:`~an_envs.envs.engine.TaskEngine` does (its rows come from
+        the inverse map of checked cluster poses); they are then not mapped forward again.
         """
         if self._one_blas_thread:
             with OneBlasThread():
-                return self._atomic(self._reset, R0, mask)
-        return self._atomic(self._reset, R0, mask)
+                return self._atomic(self._reset, R0, mask, checked)
+        return self._atomic(self._reset, R0, mask, checked)
 
     def step(
         self,
@@ -243,7 +250,7 @@ class ClusterSim:
             self.rng.bit_generator.state = rng_state
             raise
 
-    def _reset(self, R0, mask) -> Measurement:
+    def _reset(self, R0, mask, checked) -> Measurement:
         B, n = self.batch_size, self.n
         R0 = as_array("R0", R0, (4 * n,))
         if R0.shape not in ((4 * n,), (B, 4 * n)):
@@ -252,7 +259,8 @@ class ClusterSim:
         mask = np.ones(B, bool) if mask is None else bool_mask("mask", mask, ((B,),))
         if self.state is None and not mask.all():
             raise ValueError("the first reset must reset every cluster (mask all True)")
-        self.kin.forward(R0[mask])  # rejects degenerate formations
+        if not checked:
+            self.kin.forward(R0[mask])  # rejects degenerate formations
         R0 = R0.reshape(B, n, 4)
         fresh = DroneState.at_rest(R0[..., :3], wrap_angle(R0[..., 3]))
         if self.state is None:
@@ -262,8 +270,9 @@ class ClusterSim:
             state = self.state.copy()
             for name in ("pos", "yaw", "vel", "yaw_rate"):
                 getattr(state, name)[mask] = getattr(fresh, name)[mask]
+            # The reset clusters' draws alone (in row order), as for their sample noise below.
             wind_state = self.wind_state.copy()
-            wind_state[mask] = self.wind.initial_state(self.rng, B)[mask]
+            wind_state[mask] = self.wind.initial_state(self.rng, np.count_nonzero(mask))
             t = np.where(mask, 0.0, self.t)
         meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
@@ -351,8 +360,13 @@ class ClusterSim:
         """True ``R`` (B, 4 n)."""
         return self.state.robot_space
 
-    def true_cluster(self) -> np.ndarray:
-        """True cluster pose ``C = KIN(R_true)`` (B, 4 n), for info and metrics only."""
+    def true_cluster(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """True cluster pose ``C = KIN(R_true)`` (B, 4 n), for info and metrics only.
+
+        ``rows`` (indices) gives those clusters' alone, ``(len(rows), 4 n)``.
+        """
+        if rows is not None:
+            return self.kin.forward_of_drones(self.state.pos[rows], self.state.yaw[rows])
         if self._true_cluster is None:  # the compiled period computes it with the state
             self._true_cluster = self.kin.forward_of_drones(self.state.pos, self.state.yaw)
         return self._true_cluster
@@ -372,8 +386,13 @@ class ClusterSim:
             return held.copy() if isinstance(rows, slice) else held  # not a view of the held
         return self.kin.forward_of_drones(meas.pos[rows], meas.yaw[rows])
 
-    def true_readings(self) -> np.ndarray:
-        """Noise-free field values at the drones (B, n), for info and metrics only."""
+    def true_readings(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """Noise-free field values at the drones (B, n), for info and metrics only.
+
+        ``rows`` (indices) gives those clusters' alone, ``(len(rows), n)``.
+        """
+        if rows is not None:
+            return self._field_values(self.state.pos[rows], self.t[rows])
         cached = self._sampled_values
         if cached is not None and cached[0] is self.state and cached[1] is self.t:
             return cached[2]  # every cluster just sampled the field at this state and time
@@ -508,35 +527,46 @@ class ClusterSim:
         """
         B, n = self.batch_size, self.n
         draws = self.rng if draws is None else draws
-        if measured_rates is None:
-            vel, yaw_rate = rate_estimates(
-                state.vel, state.yaw_rate, self.sensors.rate_noise(draws, (B, n))
-            )
-        else:
-            vel, yaw_rate = measured_rates
         if prev is None:
             prev = Measurement(
                 np.zeros((B, n, 3)), np.zeros((B, n)), np.zeros((B, n)),
                 np.zeros((B, n, 3)), np.zeros((B, n)), np.zeros(B),
             )  # fmt: skip
+        if measured_rates is not None:
+            vel, yaw_rate = measured_rates
+        elif rates is None or rates.all():  # every cluster's rates are fresh
+            vel, yaw_rate = rate_estimates(
+                state.vel, state.yaw_rate, self.sensors.rate_noise(draws, (B, n))
+            )
+        else:  # a reset of some clusters: theirs alone are drawn, the others keep their own
+            fresh = np.flatnonzero(rates)
+            vel, yaw_rate = prev.vel.copy(), prev.yaw_rate.copy()
+            vel[fresh], yaw_rate[fresh] = rate_estimates(
+                state.vel[fresh], state.yaw_rate[fresh],
+                self.sensors.rate_noise(draws, (len(fresh), n)),
+            )  # fmt: skip
         pos, yaw, reading, sample_time = prev.pos, prev.yaw, prev.reading, prev.sample_time
         if n_sample is None:
             n_sample = np.count_nonzero(sample)
         if n_sample:
-            if true_values is None:
-                true_values = self._field_values(state.pos, t)
-            # Every cluster's values, sampled or not: the truth reads them again this step.
-            self._sampled_values = (state, t, true_values)
+            every = n_sample == B
+            rows = slice(None) if every else np.flatnonzero(sample)
+            if true_values is not None or every:
+                if true_values is None:
+                    true_values = self._field_values(state.pos, t)
+                # Every cluster's values, sampled or not: the truth reads them again this step.
+                self._sampled_values = (state, t, true_values)
+                sampled_values = true_values[rows]
+            else:  # a reset of some clusters: the field at theirs alone
+                sampled_values = self._field_values(state.pos[rows], t[rows])
             # The normals of the clusters that sample, in row order: out of phase (autoreset's
             # batches) a tenth of them sample on each step, and a draw for every cluster threw
             # nine tenths away (docs/paper-notes.md, "Sample noise").
-            every = n_sample == B
-            rows = slice(None) if every else np.flatnonzero(sample)
             noise = self.sensors.sample_noise(draws, (n_sample, n))
             fresh = (
                 state.pos[rows] + noise[..., :3],
                 wrap_angle(state.yaw[rows] + noise[..., 3]),
-                true_values[rows] + noise[..., 4],
+                sampled_values + noise[..., 4],
             )  # fmt: skip
             if every:
                 pos, yaw, reading = fresh
@@ -544,10 +574,6 @@ class ClusterSim:
                 pos, yaw, reading = pos.copy(), yaw.copy(), reading.copy()
                 pos[rows], yaw[rows], reading[rows] = fresh
             sample_time = np.where(sample, t, sample_time)
-        if rates is not None and not rates.all():  # None: every cluster's rates are fresh
-            r = rates[:, None]
-            vel = np.where(r[..., None], vel, prev.vel)
-            yaw_rate = np.where(r, yaw_rate, prev.yaw_rate)
         return Measurement(pos=pos, yaw=yaw, reading=reading, vel=vel, yaw_rate=yaw_rate,
                            sample_time=sample_time)  # fmt: skip
 

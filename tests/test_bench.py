@@ -424,3 +424,16 @@ def test_draw_ahead_ab_times_both_ways_and_puts_the_draw_back(monkeypatch):
     parts = module.inside(step, steps=3)
     assert parts.shape == (3, 3) and np.isfinite(parts).all() and (parts >= 0.0).all()
     assert (draw_ahead._pool, draw_ahead.DrawAhead.normals) == real
+
+
+def test_reset_cost_times_resets_and_a_batch_whose_episodes_end():
+    """examples/reset_cost.py: one reset of each count of clusters, and a batch whose episodes
+    (of 5 steps here) are staggered so that about a sixth of its clusters end on every step."""
+    module = _example("reset_cost")
+    times = module.reset_times("tetrahedron", 16, [1, 16], "numpy")
+    assert set(times) == {"reset 1", "reset 16", "step"}
+    assert all(t > 0.0 for t in times.values())
+    rate, per_step = module.staggered_rate("tetrahedron", 20, 5, 4, "numpy")
+    assert rate > 0.0
+    # Each cluster's cycle is its 5 steps and the step that resets it (next-step autoreset).
+    assert per_step == pytest.approx(20 / 6, abs=0.2)

@@ -372,6 +372,52 @@ def test_an_out_of_phase_batch_observes_what_a_whole_rebuild_would(task):
     assert partial >= 5  # steps on which some clusters sampled and others did not
 
 
+@pytest.mark.parametrize("task", ["SourceSeeking", "PlumeFollowing"])
+def test_a_partial_reset_draws_and_computes_the_reset_clusters_alone(task):
+    # Autoreset restarts a few clusters of a batch at a time. Their draws (start, gust filters,
+    # rate and sample noise) must be theirs alone, in row order, so the rows reset are those a
+    # batch of just them would get from the same generator; the others must not change at all.
+    from an_envs.envs.engine import TaskEngine
+
+    engine, alone = TaskEngine(task, 9), TaskEngine(task, 3)
+    rng = np.random.default_rng(11)
+    engine.reset(rng)
+    for _ in range(4):
+        engine.step(rng.uniform(-1, 1, (9, engine.action_dim)))
+    rows = np.array([1, 4, 8])
+    mask = np.isin(np.arange(9), rows)
+    before = copy.deepcopy((engine.sim.state, engine.sim.wind_state, engine.sim.measurement,
+                            engine.truth, engine.observe()))  # fmt: skip
+    twin = copy.deepcopy(rng)
+    obs = engine.reset(rng, mask)
+    obs_alone = alone.reset(twin)
+    assert rng.bit_generator.state == twin.bit_generator.state  # the same draws, no more
+    sim, ref = engine.sim, alone.sim
+    for name in ("pos", "yaw", "vel", "yaw_rate"):
+        np.testing.assert_array_equal(getattr(sim.state, name)[rows], getattr(ref.state, name))
+        np.testing.assert_array_equal(getattr(sim.state, name)[~mask],
+                                      getattr(before[0], name)[~mask])  # fmt: skip
+    np.testing.assert_array_equal(sim.wind_state[rows], ref.wind_state)
+    np.testing.assert_array_equal(sim.wind_state[~mask], before[1][~mask])
+    for name in ("pos", "yaw", "reading", "vel", "yaw_rate", "sample_time"):
+        np.testing.assert_array_equal(getattr(sim.measurement, name)[rows],
+                                      getattr(ref.measurement, name))  # fmt: skip
+        np.testing.assert_array_equal(getattr(sim.measurement, name)[~mask],
+                                      getattr(before[2], name)[~mask])  # fmt: skip
+    for name in ("cluster", "readings", "inside", "gradient"):
+        np.testing.assert_array_equal(getattr(engine.truth, name)[rows],
+                                      getattr(alone.truth, name))  # fmt: skip
+        np.testing.assert_array_equal(getattr(engine.truth, name)[~mask],
+                                      getattr(before[3], name)[~mask])  # fmt: skip
+    np.testing.assert_array_equal(obs[rows], obs_alone)
+    np.testing.assert_array_equal(obs[~mask], before[4][~mask])
+    # A reset of none draws nothing and changes no cluster.
+    state = rng.bit_generator.state
+    engine.reset(rng, np.zeros(9, bool))
+    assert rng.bit_generator.state == state
+    np.testing.assert_array_equal(engine.sim.state.pos, sim.state.pos)
+
+
 @pytest.mark.parametrize("mode, size", [("cluster", 3), ("cluster_full", 16), ("robot", 16)])
 def test_action_modes(mode, size):
     env = gym.make("an_envs/SourceSeeking-v0", action_mode=mode)

@@ -327,6 +327,13 @@ def test_construction_and_reset_errors():
     with pytest.raises(ValueError, match="flat tetrahedron"):
         sim.reset(flat)
     assert sim.state is None
+    # A masked reset reads the rows it resets alone: a flat row elsewhere is not looked at.
+    sim = ClusterSim("tetrahedron", batch_size=3)
+    sim.reset(R0)
+    with pytest.raises(ValueError, match="flat tetrahedron"):
+        sim.reset(np.stack([R0, flat, R0]), mask=np.array([False, True, False]))
+    sim.reset(np.stack([R0, flat, R0]), mask=np.array([True, False, True]))
+    np.testing.assert_array_equal(sim.state.pos[1], sim.state.pos[0])  # all three at R0
 
 
 def test_callable_field_that_returns_nan_is_reported():

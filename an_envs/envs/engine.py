@@ -348,21 +348,35 @@ class TaskEngine:
             self.field = as_field(self.field_sampler(rng))
             self.sim.field = self.field
             self.task.bind(self.field, B)
+        # Only the clusters reset draw their starts and are mapped: a batch's autoreset restarts
+        # a few at a time, and doing every cluster's to keep those rows cost more than a step.
+        # Resetting them all draws and computes what it always did.
+        every = self.truth is None or bool(mask.all())
+        rows = slice(None) if every else np.flatnonzero(mask)
+        k = B if every else len(rows)
+        dim = self.kin.dim
         if chosen is not None:
-            C0 = np.broadcast_to(chosen, (B, self.kin.dim)).copy()
+            C0 = np.broadcast_to(chosen, (B, dim))[rows].copy()
         else:
-            pos, yaw = self.task.sample_start(rng, B)
-            C0 = np.broadcast_to(self.nominal, (B, self.kin.dim)).copy()
+            pos, yaw = self.task.sample_start(rng, k)
+            C0 = np.broadcast_to(self.nominal, (k, dim)).copy()
             C0[:, :3], C0[:, 5] = pos, yaw
-        self.kin.inverse(C0)  # validates
-        self.targets[mask] = C0[mask]
+        R0 = self.kin.inverse(C0) if k else np.zeros((0, dim))  # validates
+        self.targets[rows] = C0
         self._sample_epoch += 1
-        self.sim.reset(self.kin.inverse(C0), mask=mask if self.truth is not None else None)
+        if every:
+            self.sim.reset(R0, mask=None if self.truth is None else mask, checked=True)
+        else:  # the sim reads R0's rows of the clusters it resets alone
+            R = np.zeros((B, dim))
+            R[rows] = R0
+            self.sim.reset(R, mask=mask, checked=True)
         self._refresh_measured()
         self.steps[mask] = 0
         self.prev_action[mask] = 0.0
-        truth = self._truth()
-        self.truth = truth if self.truth is None else _merge(self.truth, truth, mask)
+        if every:
+            self.truth = self._truth()
+        elif k:
+            self.truth = _merge_rows(self.truth, self._truth(rows), rows)
         self.task.reset(mask, self.truth)
         return self.observe()
 
@@ -409,15 +423,17 @@ class TaskEngine:
         info = self.info(success, phase, reward_info, out)
         return self.observe(), reward, terminated, truncated, info
 
-    def _truth(self) -> Truth:
+    def _truth(self, rows: np.ndarray | None = None) -> Truth:
+        """The ground truth now, of every cluster, or of clusters ``rows`` (indices) alone."""
         sim = self.sim
-        C = sim.true_cluster()
+        C = sim.true_cluster(rows)
         point = C[:, :3]
+        t = sim.t.copy() if rows is None else sim.t[rows]
         return Truth(
-            t=sim.t.copy(), cluster=C, point=point,
-            readings=sim.true_readings(),
-            gradient=(raw_gradient(self.field, point, sim.t) if self.task.uses_true_gradient
-                      else self._no_gradient),
+            t=t, cluster=C, point=point,
+            readings=sim.true_readings(rows),
+            gradient=(raw_gradient(self.field, point, t) if self.task.uses_true_gradient
+                      else self._no_gradient if rows is None else self._no_gradient[rows]),
             inside=self.task.inside(point),
         )  # fmt: skip
 
@@ -562,9 +578,11 @@ def _bounded(obs: np.ndarray) -> np.ndarray:
     return np.minimum(obs, OBS_BOUND, out=obs)
 
 
-def _merge(old: Truth, new: Truth, mask: np.ndarray) -> Truth:
-    return Truth(**{
-        f.name: np.where(mask.reshape((-1,) + (1,) * (getattr(new, f.name).ndim - 1)),
-                         getattr(new, f.name), getattr(old, f.name))
-        for f in dataclass_fields(Truth)
-    })  # fmt: skip
+def _merge_rows(old: Truth, new: Truth, rows: np.ndarray) -> Truth:
+    """``old`` with clusters ``rows`` replaced by ``new``'s (its rows, in that order)."""
+    merged = {}
+    for f in dataclass_fields(Truth):
+        a = getattr(old, f.name).copy()  # a new array: the old truth is the previous step's
+        a[rows] = getattr(new, f.name)
+        merged[f.name] = a
+    return Truth(**merged)
