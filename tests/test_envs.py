@@ -372,14 +372,17 @@ def test_an_out_of_phase_batch_observes_what_a_whole_rebuild_would(task):
     assert partial >= 5  # steps on which some clusters sampled and others did not
 
 
-@pytest.mark.parametrize("task", ["SourceSeeking", "PlumeFollowing"])
-def test_a_partial_reset_draws_and_computes_the_reset_clusters_alone(task):
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("task", [env_id.split("/")[1][:-3] for env_id in ENV_IDS])
+def test_a_partial_reset_draws_and_computes_the_reset_clusters_alone(task, backend):
     # Autoreset restarts a few clusters of a batch at a time. Their draws (start, gust filters,
     # rate and sample noise) must be theirs alone, in row order, so the rows reset are those a
     # batch of just them would get from the same generator; the others must not change at all.
     from an_envs.envs.engine import TaskEngine
 
-    engine, alone = TaskEngine(task, 9), TaskEngine(task, 3)
+    if backend == "numba":
+        pytest.importorskip("numba")
+    engine, alone = TaskEngine(task, 9, backend=backend), TaskEngine(task, 3, backend=backend)
     rng = np.random.default_rng(11)
     engine.reset(rng)
     for _ in range(4):
