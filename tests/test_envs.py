@@ -514,3 +514,14 @@ def test_the_native_vector_env_starts_each_cluster_where_told():
     degenerate[1, 6:] = 0.0
     with pytest.raises(ValueError, match=r"start\[1\]: .*must be positive"):
         vec.reset(options={"start": degenerate})
+    # A tiny length passes the inverse map's checks but collapses the formation: refused by
+    # name before any reset, which then trusts its starts (ClusterSim.reset's checked=True).
+    collapsed = np.tile(engine.nominal, (3, 1))
+    collapsed[2, engine.kin.names.index("LB4")] = 1e-300
+    with pytest.raises(ValueError, match=r"start\[2\]: KIN\(R\): .*a flat tetrahedron"):
+        vec.reset(options={"start": collapsed})
+    with pytest.raises(ValueError, match=r"start: KIN\(R\): .*a flat tetrahedron"):
+        gym.make("an_envs/SourceSeeking-v0", start=collapsed[2])
+    # So is a shape whose formation collapses, which the random starts would take.
+    with pytest.raises(ValueError, match=r"shape \{'LB4': 1e-300\}: KIN\(R\): .*flat tetrahedron"):
+        gym.make("an_envs/SourceSeeking-v0", shape={"LB4": 1e-300})

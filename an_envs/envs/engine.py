@@ -201,6 +201,10 @@ class TaskEngine:
             )  # fmt: skip
         self.reading_scale = positive("reading_scale", reading_scale)
         self.nominal = self.kin.nominal(shape=shape)
+        try:  # the random starts take this formation: checked once, here
+            self._formation(self.nominal)
+        except ValueError as exc:
+            raise ValueError(f"shape {shape!r}: {exc}") from exc
         self.length_scale = float(max(self.nominal[self.kin.length_index]))
         self.max_steps = None
         if max_time is not None:
@@ -325,15 +329,25 @@ class TaskEngine:
             C[..., :3] = a[..., :3]
             C[..., 5] = a[..., 3] if row == (4,) else 0.0
         try:
-            self.kin.inverse(C)  # a full pose may name a degenerate formation
+            self._formation(C)  # a full pose may name a degenerate formation
         except ValueError as exc:
             for i in range(len(C)) if C.ndim == 2 else ():  # name the cluster whose pose it is
                 try:
-                    self.kin.inverse(C[i])
+                    self._formation(C[i])
                 except ValueError as row_exc:
                     raise ValueError(f"start[{i}]: {row_exc}") from exc
             raise ValueError(f"start: {exc}") from exc
         return C
+
+    def _formation(self, C: np.ndarray) -> None:
+        """Reject a cluster pose whose formation the kinematics refuse either way.
+
+        The inverse map checks the cluster variables; some it accepts still place the robots in
+        a formation the forward map refuses (a flat tetrahedron, a prism link of length zero).
+        Checked both ways here, a start needs no check when a reset uses it
+        (``ClusterSim.reset(..., checked=True)``).
+        """
+        self.kin.forward(self.kin.inverse(C))
 
     def reset(
         self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None
