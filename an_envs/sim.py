@@ -194,8 +194,9 @@ class ClusterSim:
         distribution. The random draws are the reset clusters' alone, in row order.
 
         ``checked``: the caller guarantees that the reset rows of ``R0`` are a formation the
-        kinematics accept, as :class:`~an_envs.envs.engine.TaskEngine` does (its rows come from
-        the inverse map of checked cluster poses); they are then not mapped forward again.
+        kinematics accept, as :class:`~an_envs.envs.engine.TaskEngine` does (it checks each start,
+        and the shape of its random starts, both ways when it takes them); they are then not
+        mapped forward again.
         """
         if self._one_blas_thread:
             with OneBlasThread():
