@@ -5,7 +5,8 @@ NumPy hands to its BLAS. OpenBLAS splits a product this size over its threads, o
 the rows at the edge of each thread's share go through another kernel: the same seed then flew a
 300-cluster batch to other bits with OpenBLAS on one thread than on two (``trajectory_hash.py``,
 and so on any machine with another count of cores, or under ``OPENBLAS_NUM_THREADS``). The
-threads gain these thin products nothing measurable, and after each product OpenBLAS keeps its
+threads gain these thin products little, if anything (one thread against two stayed at the
+edge of the machine's noise: docs/performance.md), and after each product OpenBLAS keeps its
 other thread spinning on the other core, where it delays the step's normals drawn ahead
 (:mod:`an_envs.draw_ahead`) by about a scheduler's time slice.
 
