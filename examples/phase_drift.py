@@ -14,8 +14,9 @@ For each cluster and batch size this prints the first step at which any cluster 
 out of bounds, at the source, or truncated), or that none did within ``--max-steps``. Then, for
 the first cluster at the largest size, it steps ``--blocks`` blocks of ``--block-steps`` steps
 from a fresh reset, without resetting between them, and prints for each block its cluster-steps
-per second, the share of its steps on which only part of the batch sampled, and how many
-clusters share the commonest sensor phase. ``an-envs bench`` resets its in-phase cases before
+per second, the share of its steps on which only part of the batch sampled, how many clusters
+share the commonest sensor phase, and how many clusters ended an episode in it (autoreset
+restarts each on the next step). ``an-envs bench`` resets its in-phase cases before
 every timed block for this reason (:func:`an_envs.bench._native_in_phase`).
 """
 
@@ -43,7 +44,7 @@ def first_end(cluster: str, n: int, backend: str, max_steps: int) -> str:
 
 
 def drift(cluster: str, n: int, backend: str, blocks: int, block_steps: int) -> list[tuple]:
-    """Per block from a fresh reset: (first step, cluster-steps/s, partial share, commonest)."""
+    """Per block from a reset: (first step, cluster-steps/s, partial share, commonest, ends)."""
     env, action = bench._vector_env(cluster, n, backend, "vector_entry_point")
     sim = env.unwrapped.engine.sim
     for _ in range(20):  # warm up, within the first episode
@@ -51,14 +52,15 @@ def drift(cluster: str, n: int, backend: str, blocks: int, block_steps: int) -> 
     env.reset(seed=0)
     rows, step = [], 0
     for _ in range(blocks):
-        partial = 0
+        partial = ended = 0
         tic = time.perf_counter()
         for _ in range(block_steps):
-            env.step(action)
+            _, _, terminated, truncated, _ = env.step(action)
             partial += 0 < np.count_nonzero(sim.sampled) < n
+            ended += np.count_nonzero(terminated | truncated)
         rate = n * block_steps / (time.perf_counter() - tic)
         phases = np.bincount(np.asarray(sim._since_sample, int) % bench.SPREAD_STEPS)
-        rows.append((step + 1, rate, partial / block_steps, int(phases.max())))
+        rows.append((step + 1, rate, partial / block_steps, int(phases.max()), ended))
         step += block_steps
     return rows
 
@@ -81,12 +83,13 @@ def main() -> None:
     cluster, n = clusters[0], max(sizes)
     head = f"{cluster}, B = {n}, {args.backend}, blocks of {args.block_steps} steps from a reset"
     print(f"\n{head}:\n")
-    print("| steps | cluster-steps/s | steps with part of the batch sampling | commonest phase |")
-    print("|---|---|---|---|")
-    for first, rate, partial, common in drift(cluster, n, args.backend, args.blocks,
-                                              args.block_steps):  # fmt: skip
+    print("| steps | cluster-steps/s | steps with part of the batch sampling | commonest phase "
+          "| episodes ended |")  # fmt: skip
+    print("|---|---|---|---|---|")
+    for first, rate, partial, common, ended in drift(cluster, n, args.backend, args.blocks,
+                                                     args.block_steps):  # fmt: skip
         last = first + args.block_steps - 1
-        print(f"| {first}-{last} | {rate / 1e3:.0f}k | {partial:.0%} | {common} of {n} |")
+        print(f"| {first}-{last} | {rate / 1e3:.0f}k | {partial:.0%} | {common} of {n} | {ended} |")
 
 
 if __name__ == "__main__":

@@ -437,3 +437,13 @@ def test_reset_cost_times_resets_and_a_batch_whose_episodes_end():
     assert rate > 0.0
     # Each cluster's cycle is its 5 steps and the step that resets it (next-step autoreset).
     assert per_step == pytest.approx(20 / 6, abs=0.2)
+
+
+def test_phase_drift_reports_each_block_from_one_reset():
+    """examples/phase_drift.py: blocks stepped on from one reset, within the first episode."""
+    module = _example("phase_drift")
+    rows = module.drift("tetrahedron", 16, "numpy", blocks=2, block_steps=5)
+    assert [r[0] for r in rows] == [1, 6]  # the first step of each block
+    for _, rate, partial, common, ended in rows:
+        assert rate > 0.0 and partial == 0.0 and common == 16 and ended == 0
+    assert module.first_end("tetrahedron", 4, "numpy", max_steps=3) == "none within 3 steps"
