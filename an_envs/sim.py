@@ -262,26 +262,33 @@ class ClusterSim:
             raise ValueError("the first reset must reset every cluster (mask all True)")
         if not checked:
             self.kin.forward(R0[mask])  # rejects degenerate formations
-        R0 = R0.reshape(B, n, 4)
-        fresh = DroneState.at_rest(R0[..., :3], wrap_angle(R0[..., 3]))
-        if self.state is None:
+        every = self.state is None or bool(mask.all())
+        reset = R0.reshape(B, n, 4) if every else R0[mask].reshape(-1, n, 4)
+        fresh = DroneState.at_rest(reset[..., :3], wrap_angle(reset[..., 3]))
+        if every:
             state, wind_state = fresh, self.wind.initial_state(self.rng, B)
             t = np.zeros(B)
         else:
             state = self.state.copy()
             for name in ("pos", "yaw", "vel", "yaw_rate"):
-                getattr(state, name)[mask] = getattr(fresh, name)[mask]
+                getattr(state, name)[mask] = getattr(fresh, name)
             # The reset clusters' draws alone (in row order), as for their sample noise below.
             wind_state = self.wind_state.copy()
-            wind_state[mask] = self.wind.initial_state(self.rng, np.count_nonzero(mask))
+            wind_state[mask] = self.wind.initial_state(self.rng, len(reset))
             t = np.where(mask, 0.0, self.t)
         meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas
         self._since_sample = np.where(mask, 0, self._since_sample)
         self.sampled = mask
         self._pose_stale |= mask
-        self.last_input = np.zeros((B, n, 4))
-        self.last_wind = self.wind.velocity(wind_state)
+        if every:
+            self.last_input = np.zeros((B, n, 4))
+            self.last_wind = self.wind.velocity(wind_state)
+        else:  # the clusters not reset keep what their last step applied
+            self.last_input = self.last_input.copy()
+            self.last_input[mask] = 0.0
+            self.last_wind = self.last_wind.copy()
+            self.last_wind[mask] = self.wind.velocity(wind_state[mask])
         self._true_cluster = None
         return meas
 

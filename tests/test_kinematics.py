@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import random_cluster, wrapped
 
-from an_envs.cluster import Prism, Tetrahedron
+from an_envs.cluster import Prism, Tetrahedron, _dual
 from an_envs.cluster.base import robot_columns
 
 
@@ -145,6 +145,25 @@ def test_prism_rejects_bad_cluster_poses():
         kin.forward(np.zeros((2, 35)))
 
 
+@pytest.mark.parametrize("batch", [None, 3])  # one row on math's functions, a batch on NumPy's
+@pytest.mark.parametrize("length", [1e-170, 1e-300])
+def test_inverse_refuses_lengths_whose_arithmetic_underflows_instead_of_giving_nan(batch, length):
+    # Positive, so the checks pass, but the base triangle's centroid distance underflows to 0:
+    # the map divides by it. A pose of NaN (what the dual numbers gave) must not come back.
+    kin = Tetrahedron()
+    C = kin.nominal(shape={"L12": length, "L13": length})
+    with pytest.raises(ValueError, match="C is a degenerate formation: inverse kinematics"):
+        kin.inverse(C if batch is None else np.tile(C, (batch, 1)))
+
+
+def test_inverse_gives_the_same_bits_on_either_backend(kin):
+    pytest.importorskip("numba")
+    C = random_cluster(kin, np.random.default_rng(13), batch=4)
+    compiled = type(kin)(backend="numba")
+    for rows in (C[:1], C):
+        np.testing.assert_array_equal(compiled.inverse(rows), kin.inverse(rows))
+
+
 def test_forward_rejects_degenerate_robot_poses():
     kin = Tetrahedron()
     R = np.zeros(16)  # every robot on one point
@@ -164,10 +183,12 @@ def test_compiled_kinematics_equal_the_dual_number_definitions(kin, batch):
     # The hot path runs generated straight-line code; it must be the same map as the definition.
     rng = np.random.default_rng(6)
     C = random_cluster(kin, rng, batch=batch)
-    R = kin.inverse(C)
+    R = _dual.evaluate(kin._inverse, C)
     np.testing.assert_allclose(kin.forward_unchecked(R), kin.forward(R), rtol=0, atol=1e-12)
     R_hot, _ = kin.inverse_jvp(C, np.zeros_like(C))
     np.testing.assert_allclose(R_hot, R, rtol=0, atol=1e-12)
+    # The public inverse runs the generated code too (resets map their starts with it).
+    np.testing.assert_allclose(kin.inverse(C), R, rtol=0, atol=1e-12)
     clone = pickle.loads(pickle.dumps(kin))
     np.testing.assert_array_equal(clone.forward_jvp(R, C)[1], kin.forward_jvp(R, C)[1])
 

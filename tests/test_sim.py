@@ -144,10 +144,16 @@ def test_partial_reset_leaves_other_clusters_alone():
     mission_like(sim, 20)
     kept = sim.state.copy()
     t_kept = sim.t.copy()
+    # What the last step applied (diagnostics read it): the clusters not reset keep theirs.
+    u_kept, wind_kept = sim.last_input.copy(), sim.last_wind.copy()
     sim.reset(R0, mask=np.array([False, True, False]))
     np.testing.assert_array_equal(sim.state.pos[[0, 2]], kept.pos[[0, 2]])
     np.testing.assert_array_equal(sim.t, [t_kept[0], 0.0, t_kept[2]])
     np.testing.assert_array_equal(sim.state.vel[1], 0.0)
+    np.testing.assert_array_equal(sim.last_input[[0, 2]], u_kept[[0, 2]])
+    np.testing.assert_array_equal(sim.last_wind[[0, 2]], wind_kept[[0, 2]])
+    np.testing.assert_array_equal(sim.last_input[1], 0.0)
+    np.testing.assert_array_equal(sim.last_wind[1], sim.wind.velocity(sim.wind_state[1:2])[0])
     with pytest.raises(ValueError, match="first reset"):
         ClusterSim("tetrahedron", batch_size=2).reset(R0, mask=np.array([True, False]))
 

@@ -222,12 +222,22 @@ class ClusterKinematics(abc.ABC):
         """Robot pose ``R = KIN^-1(C)``, analytic.
 
         Raises:
-            ValueError: if ``C`` has the wrong shape, a non-finite entry, a negative length or a
-                degenerate formation.
+            ValueError: if ``C`` has the wrong shape, a non-finite entry, a negative length, a
+                degenerate formation, or lengths so small or large that the map's arithmetic
+                under- or overflows to an undefined robot pose.
         """
         C = as_array("C", C, (self.dim,))
         self._check_cluster(C, "C")
-        return _dual.evaluate(self._inverse, C)
+        # The generated code of the definition (tested against it): a reset maps its starts
+        # here, and one row on floats costs a twentieth of the dual numbers' evaluation. NumPy's
+        # map on every backend, so a start has the same bits whichever runs the hot path.
+        try:
+            with np.errstate(all="ignore"):  # a non-finite result is reported below
+                R = self._compiled("inverse", "numpy").value(C)
+        except (ArithmeticError, ValueError):  # one row on math's functions: 1 / 0, sin(inf)
+            R = np.full(C.shape, np.nan)
+        self._check_finite_result(R, "C", "inverse kinematics")
+        return R
 
     def jacobian(self, R: np.ndarray) -> np.ndarray:
         """``J(R) = d KIN / dR`` (eq 7), shape ``(..., 4n, 4n)``."""
@@ -242,10 +252,11 @@ class ClusterKinematics(abc.ABC):
 
     # --- hot path: no validation, one tangent, compiled -----------------------------------------
 
-    def _compiled(self, which: str) -> CompiledMap:
+    def _compiled(self, which: str, backend: str | None = None) -> CompiledMap:
         # One generated map per (definition, backend, map), shared by every instance: a
         # SyncVectorEnv of a thousand envs traces and compiles each once.
-        key = (type(self), self.backend, which)
+        backend = self.backend if backend is None else backend
+        key = (type(self), backend, which)
         if key not in _COMPILED:
             fn = {
                 "forward": self._forward,
@@ -253,7 +264,7 @@ class ClusterKinematics(abc.ABC):
                 # Only the cluster point's three outputs: the generator drops every other node.
                 "point": lambda r: self._forward(r)[:3],
             }[which]
-            _COMPILED[key] = CompiledMap(fn, self.dim, self.backend)
+            _COMPILED[key] = CompiledMap(fn, self.dim, backend)
         return _COMPILED[key]
 
     def forward_jvp(self, R: np.ndarray, R_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
