@@ -1,6 +1,6 @@
 """Every env constructor argument given a bad value: is it rejected by name, or accepted safely?
 
-    python examples/argument_fuzz.py [--task SourceSeeking ...]
+    python examples/argument_fuzz.py [--task SourceSeeking ...] [--shapes]
 
 For each task and each argument (the engine's and the task's own), it builds the env through
 ``gymnasium.make`` with NaN, inf, -1, 0, a string, None, True, a 2-list, a 1-element table and
@@ -14,6 +14,11 @@ For each task and each argument (the engine's and the task's own), it builds the
 A ``ValueError`` naming the argument prints nothing: that is the wanted answer. The last line
 counts each kind. Many ACCEPTs are right (0 for a tolerance, a negative ``delta_n``, None for a
 default); the others are bugs.
+
+``--shapes`` instead gives each shape variable of the task's cluster (``shape={name: value}``)
+the values of :data:`SHAPE_BAD`, lengths from 1e-300 m to 1e300 m among them, and wants a
+``ValueError`` naming the variable or a finite step (``ACCEPT``, which it then prints only for
+lengths no formation of UAVs takes: see :data:`SHAPE_ODD`).
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the envs)
-from an_envs.envs.engine import ENGINE_KWARGS
+from an_envs.envs.engine import ENGINE_KWARGS, TaskEngine
 from an_envs.envs.tasks import TASKS
 
 BAD = {
@@ -36,6 +41,13 @@ BAD = {
     "bool": True, "list2": [1.0, 2.0], "table": {"a": 1}, "huge": 1e308,
 }  # fmt: skip
 TASK_ARGS = ("speed", "rot_speed", "workspace")
+SHAPE_BAD = {
+    "nan": np.nan, "inf": np.inf, "neg": -1.0, "zero": 0.0, "str": "abc", "1e-300": 1e-300,
+    "1e-170": 1e-170, "1e-12": 1e-12, "1e12": 1e12, "1e150": 1e150, "1e300": 1e300,
+}  # fmt: skip
+#: Accepted as a length, these print: finite, but not a formation of UAVs. (An angle of any
+#: finite size is an angle: the kinematics take its sine and cosine.)
+SHAPE_ODD = ("1e-300", "1e-170", "1e-12", "1e150", "1e300")
 
 
 class _Hang(Exception):
@@ -46,8 +58,12 @@ def _alarm(*_):
     raise _Hang
 
 
-def outcome(task: str, arg: str, value) -> str | None:
-    """The case's kind (see the module docstring), or None for a ValueError naming ``arg``."""
+def outcome(task: str, arg: str, value, name: str | None = None) -> str | None:
+    """The case's kind (see the module docstring), or None for a ValueError naming ``name``.
+
+    ``name`` is ``arg`` unless given (a shape variable's, for ``shape={name: value}``).
+    """
+    name = arg if name is None else name
     signal.alarm(5)
     try:
         env = gym.make(f"an_envs/{task}-v0", **{arg: value})
@@ -55,7 +71,7 @@ def outcome(task: str, arg: str, value) -> str | None:
         obs, reward, *_ = env.step(env.action_space.sample())
         return "ACCEPT" if np.all(np.isfinite(obs)) and np.isfinite(reward) else "NONFINITE"
     except (ValueError, TypeError) as exc:
-        return None if arg in str(exc) else f"UNNAMED: {type(exc).__name__}: {exc}"
+        return None if name in str(exc) else f"UNNAMED: {type(exc).__name__}: {exc}"
     except _Hang:
         return "HANG"
     except Exception as exc:  # noqa: BLE001 - the point is to catch what should not happen
@@ -67,10 +83,29 @@ def outcome(task: str, arg: str, value) -> str | None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", nargs="+", default=list(TASKS), choices=list(TASKS))
+    parser.add_argument(
+        "--shapes",
+        action="store_true",
+        help="fuzz each shape variable instead of the constructor arguments",
+    )
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
     signal.signal(signal.SIGALRM, _alarm)
     counts: collections.Counter = collections.Counter()
+    if args.shapes:
+        for task in args.task:
+            kin = TaskEngine(task, 1).kin
+            for var in kin.nominal_shape:
+                for label, value in SHAPE_BAD.items():
+                    kind = outcome(task, "shape", {var: value}, name=var)
+                    head, _, detail = (kind or "named").partition(": ")
+                    counts[head] += 1
+                    odd = label in SHAPE_ODD and var in kin.length_names
+                    if kind is not None and (head != "ACCEPT" or odd):
+                        print(f"{head} {task}.shape[{var}]={label}"
+                              + (f": {detail[:140]}" if detail else ""))  # fmt: skip
+        print("; ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
+        return
     for task in args.task:
         own = [p for p in inspect.signature(TASKS[task].__init__).parameters if p != "self"]
         for arg in dict.fromkeys([*ENGINE_KWARGS, *TASK_ARGS, *own]):

@@ -448,3 +448,25 @@ def test_phase_drift_reports_each_block_from_one_reset():
     for _, rate, partial, common, ended in rows:
         assert rate > 0.0 and partial == 0.0 and common == 16 and ended == 0
     assert module.first_end("tetrahedron", 4, "numpy", max_steps=3) == "none within 3 steps"
+
+
+def test_argument_fuzz_judges_a_shape_variable_by_its_own_name():
+    """examples/argument_fuzz.py --shapes: a shape entry's bad value is wanted refused naming the
+    entry; a finite length is an ACCEPT, which it prints when no formation takes it."""
+    import signal
+
+    module = _example("argument_fuzz")
+    # Its 5 s alarm must raise its _Hang, not end the test process (main() installs this).
+    previous = signal.signal(signal.SIGALRM, module._alarm)
+    try:
+        _shape_outcomes(module)
+    finally:
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _shape_outcomes(module) -> None:
+    assert module.outcome("SourceSeeking", "shape", {"LB4": 1e150}, name="LB4") is None
+    assert module.outcome("SourceSeeking", "shape", {"LB4": np.nan}, name="LB4") is None
+    assert module.outcome("SourceSeeking", "shape", {"LB4": 1e-12}, name="LB4") == "ACCEPT"
+    # A message that names another variable is not the answer wanted.
+    assert module.outcome("SourceSeeking", "shape", {"LB4": -1.0}, name="L12").startswith("UNNAMED")

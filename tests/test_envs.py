@@ -525,3 +525,8 @@ def test_the_native_vector_env_starts_each_cluster_where_told():
     # So is a shape whose formation collapses, which the random starts would take.
     with pytest.raises(ValueError, match=r"shape \{'LB4': 1e-300\}: KIN\(R\): .*flat tetrahedron"):
         gym.make("an_envs/SourceSeeking-v0", shape={"LB4": 1e-300})
+    # A length so long that eq 9's sums of sixth powers overflow: refused by name, where a
+    # single env raised OverflowError at its first sample and a batch's gradient read zero.
+    for task, key in (("SourceSeeking", "LB4"), ("PlumeFollowing", "L_C2")):
+        with pytest.raises(ValueError, match=rf"length {key} must be at most 1e\+12 m"):
+            gym.make(f"an_envs/{task}-v0", shape={key: 1e150})

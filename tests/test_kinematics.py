@@ -122,6 +122,7 @@ def test_prism_angle_signs_follow_appendix_c():
     [
         (lambda C: C[:-1], "shape"),
         (lambda C: np.where(np.arange(16) == 6, -3.0, C), "L12 must be positive"),
+        (lambda C: np.where(np.arange(16) == 8, 1e150, C), "LB4 must be at most 1e\\+12 m"),
         (lambda C: np.where(np.arange(16) == 11, np.pi / 2, C), "flat tetrahedron"),
         (lambda C: np.where(np.arange(16) == 10, 0.0, C), "collinear"),
         (lambda C: np.where(np.arange(16) == 0, np.nan, C), "non-finite"),

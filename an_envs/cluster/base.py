@@ -23,6 +23,9 @@ _COMPILED: dict[tuple[type, str, str], CompiledMap] = {}
 
 #: A formation closer than this (in sine or cosine of an angle) to degenerate is rejected.
 DEGENERATE_TOL = 1e-6
+#: The longest shape length accepted (m). Eq 9's plane fit sums sixth powers of the robots'
+#: offsets, which overflow from about 1e50 m; a UAV formation is nowhere near either.
+MAX_LENGTH = 1e12
 
 
 def angle_difference(C_a, C_b, angle_weight):
@@ -134,10 +137,19 @@ class ClusterKinematics(abc.ABC):
 
     def _check_cluster(self, C: np.ndarray, name: str) -> None:
         """Raise ``ValueError`` for a non-positive length or a degenerate or singular formation."""
-        for key in self.length_names:
-            v = C[..., self.index(key)]
-            if np.any(v <= 0.0):
-                raise ValueError(f"{name}: length {key} must be positive, got {float(np.min(v))!r}")
+        lengths = C[..., self.length_index]
+        if not ((lengths > 0.0) & (lengths <= MAX_LENGTH)).all():  # one test; the name if not
+            for key in self.length_names:
+                v = C[..., self.index(key)]
+                if np.any(v <= 0.0):
+                    raise ValueError(
+                        f"{name}: length {key} must be positive, got {float(np.min(v))!r}"
+                    )
+                if np.any(v > MAX_LENGTH):
+                    raise ValueError(
+                        f"{name}: length {key} must be at most {MAX_LENGTH:g} m, "
+                        f"got {float(np.max(v))!r}"
+                    )
         phi, theta = C[..., self.index("Phi_C")], C[..., self.index("Theta_C")]
         if np.any(np.abs(np.cos(theta)) < DEGENERATE_TOL):
             raise ValueError(
