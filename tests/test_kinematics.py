@@ -146,23 +146,36 @@ def test_prism_rejects_bad_cluster_poses():
         kin.forward(np.zeros((2, 35)))
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("batch", [None, 3])  # one row on math's functions, a batch on NumPy's
 @pytest.mark.parametrize("length", [1e-170, 1e-300])
-def test_inverse_refuses_lengths_whose_arithmetic_underflows_instead_of_giving_nan(batch, length):
+def test_inverse_refuses_lengths_whose_arithmetic_underflows_instead_of_giving_nan(
+    backend, batch, length
+):
     # Positive, so the checks pass, but the base triangle's centroid distance underflows to 0:
     # the map divides by it. A pose of NaN (what the dual numbers gave) must not come back.
-    kin = Tetrahedron()
+    if backend == "numba":
+        pytest.importorskip("numba")
+    kin = Tetrahedron(backend=backend)
     C = kin.nominal(shape={"L12": length, "L13": length})
     with pytest.raises(ValueError, match="C is a degenerate formation: inverse kinematics"):
         kin.inverse(C if batch is None else np.tile(C, (batch, 1)))
 
 
-def test_inverse_gives_the_same_bits_on_either_backend(kin):
+def test_inverse_gives_numpys_bits_on_the_numba_backend(kin):
+    # A reset maps its starts with the backend's own generated map. Without AVX-512, NumPy's
+    # sin and cos are libm's, as numba's are, and a start has the same bits on either backend;
+    # with it NumPy has kernels of its own, and the two agree to rounding.
     pytest.importorskip("numba")
-    C = random_cluster(kin, np.random.default_rng(13), batch=4)
+    from an_envs._machine import numpy_simd
+
+    C = random_cluster(kin, np.random.default_rng(13), batch=5)
     compiled = type(kin)(backend="numba")
-    for rows in (C[:1], C):
-        np.testing.assert_array_equal(compiled.inverse(rows), kin.inverse(rows))
+    same = (np.testing.assert_array_equal if not any("AVX512" in s or s == "X86_V4"
+                                                     for s in numpy_simd())
+            else partial(np.testing.assert_allclose, rtol=0, atol=1e-9))  # fmt: skip
+    for rows in (C[:1], C[:2], C):
+        same(compiled.inverse(rows), kin.inverse(rows))
 
 
 def test_forward_rejects_degenerate_robot_poses():

@@ -241,11 +241,11 @@ class ClusterKinematics(abc.ABC):
         C = as_array("C", C, (self.dim,))
         self._check_cluster(C, "C")
         # The generated code of the definition (tested against it): a reset maps its starts
-        # here, and one row on floats costs a twentieth of the dual numbers' evaluation. NumPy's
-        # map on every backend, so a start has the same bits whichever runs the hot path.
+        # here, and one row on floats costs a twentieth of the dual numbers' evaluation; the
+        # numba backend's compiled loop maps a few rows in a twentieth of NumPy's ufunc calls.
         try:
             with np.errstate(all="ignore"):  # a non-finite result is reported below
-                R = self._compiled("inverse", "numpy").value(C)
+                R = self._compiled("inverse").value(C)
         except (ArithmeticError, ValueError):  # one row on math's functions: 1 / 0, sin(inf)
             R = np.full(C.shape, np.nan)
         self._check_finite_result(R, "C", "inverse kinematics")
@@ -264,11 +264,10 @@ class ClusterKinematics(abc.ABC):
 
     # --- hot path: no validation, one tangent, compiled -----------------------------------------
 
-    def _compiled(self, which: str, backend: str | None = None) -> CompiledMap:
+    def _compiled(self, which: str) -> CompiledMap:
         # One generated map per (definition, backend, map), shared by every instance: a
         # SyncVectorEnv of a thousand envs traces and compiles each once.
-        backend = self.backend if backend is None else backend
-        key = (type(self), backend, which)
+        key = (type(self), self.backend, which)
         if key not in _COMPILED:
             fn = {
                 "forward": self._forward,
@@ -276,7 +275,7 @@ class ClusterKinematics(abc.ABC):
                 # Only the cluster point's three outputs: the generator drops every other node.
                 "point": lambda r: self._forward(r)[:3],
             }[which]
-            _COMPILED[key] = CompiledMap(fn, self.dim, backend)
+            _COMPILED[key] = CompiledMap(fn, self.dim, self.backend)
         return _COMPILED[key]
 
     def forward_jvp(self, R: np.ndarray, R_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
