@@ -136,7 +136,10 @@ class ClusterKinematics(abc.ABC):
         """Raise ``ValueError`` if the shape angles make the formation degenerate or singular."""
 
     def _check_cluster(self, C: np.ndarray, name: str) -> None:
-        """Raise ``ValueError`` for a non-positive length or a degenerate or singular formation."""
+        """Raise ``ValueError`` for a length outside ``(0, MAX_LENGTH]`` or a bad formation.
+
+        A bad formation is degenerate (robots collinear or coplanar) or singular (gimbal lock).
+        """
         lengths = C[..., self.length_index]
         if not ((lengths > 0.0) & (lengths <= MAX_LENGTH)).all():  # one test; the name if not
             for key in self.length_names:
@@ -246,7 +249,7 @@ class ClusterKinematics(abc.ABC):
         try:
             with np.errstate(all="ignore"):  # a non-finite result is reported below
                 R = self._compiled("inverse").value(C)
-        except (ArithmeticError, ValueError):  # one row on math's functions: 1 / 0, sin(inf)
+        except (ArithmeticError, ValueError):  # math's functions or numba's loop: 1 / 0, sin(inf)
             R = np.full(C.shape, np.nan)
         self._check_finite_result(R, "C", "inverse kinematics")
         return R
