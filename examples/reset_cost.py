@@ -12,7 +12,8 @@ in training. For each cluster this builds the bench's native vector env of ``--b
 - the time of one reset of ``--rows`` of its clusters (the vector env's own ``_reset_rows``,
   best of 5 repeats of 10), beside the time of one step;
 - the time of one ``env.reset()`` of one env through ``gym.make`` (best of 5 repeats of 100),
-  as a single env pays at each episode's end;
+  as a single env pays at each episode's end, and of one ``env.reset(options={"start": ...})``,
+  which checks the start it is given both ways first (as evaluations from fixed starts do);
 - the steps per second of the same env given episodes of ``--episode-steps`` steps
   (``max_episode_steps``), with its clusters' episodes staggered over that many steps first, so
   that about ``batch / (episode-steps + 1)`` of them end on every step and are reset on the next
@@ -51,13 +52,23 @@ def reset_times(cluster: str, batch: int, rows: list[int], backend: str) -> dict
     return out
 
 
-def single_reset_time(cluster: str, backend: str, number: int = 100) -> float:
-    """Microseconds for one ``reset()`` of one env through ``gym.make`` (best of 5 repeats)."""
+#: The start given to :func:`single_reset_time`'s reset with a start: ``(x, y, z)`` in m.
+START = (10.0, -20.0, 300.0)
+
+
+def single_reset_time(cluster: str, backend: str, number: int = 100,
+                      start: tuple | None = None) -> float:  # fmt: skip
+    """Microseconds for one ``reset()`` of one env through ``gym.make`` (best of 5 repeats).
+
+    ``start`` is passed as ``options={"start": start}`` if given.
+    """
     import gymnasium as gym
 
     env = gym.make(f"an_envs/{bench.TASK_BY_CLUSTER[cluster]}-v0", backend=backend)
     env.reset(seed=0)
-    return min(timeit.repeat(env.reset, number=number, repeat=5)) / number * 1e6
+    options = None if start is None else {"start": start}
+    return min(timeit.repeat(lambda: env.reset(options=options), number=number,
+                             repeat=5)) / number * 1e6  # fmt: skip
 
 
 def staggered_rate(cluster: str, batch: int, episode_steps: int, steps: int,
@@ -98,16 +109,17 @@ def main() -> None:
     rows = [int(r) for r in args.rows.split(",")]
     print(f"| cluster | {' | '.join(f'reset {k} (us)' for k in rows)} | step (us) "
           f"| steps/s, episodes of {args.episode_steps} | reset per step "
-          "| one env's reset (us) |")  # fmt: skip
-    print("|---" * (len(rows) + 5) + "|")
+          "| one env's reset (us) | with a start (us) |")  # fmt: skip
+    print("|---" * (len(rows) + 6) + "|")
     for cluster in args.clusters.split(","):
         t = reset_times(cluster, args.batch, rows, args.backend)
         rate, per_step = staggered_rate(cluster, args.batch, args.episode_steps, args.steps,
                                         args.backend)  # fmt: skip
         single = single_reset_time(cluster, args.backend)
+        started = single_reset_time(cluster, args.backend, start=START)
         cells = " | ".join(f"{t[f'reset {k}']:,.0f}" for k in rows)
         print(f"| {cluster} | {cells} | {t['step']:,.0f} | {rate / 1e3:.0f}k | {per_step:.1f} "
-              f"| {single:,.0f} |")  # fmt: skip
+              f"| {single:,.0f} | {started:,.0f} |")  # fmt: skip
 
 
 if __name__ == "__main__":

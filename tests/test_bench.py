@@ -438,6 +438,7 @@ def test_reset_cost_times_resets_and_a_batch_whose_episodes_end():
     # Each cluster's cycle is its 5 steps and the step that resets it (next-step autoreset).
     assert per_step == pytest.approx(20 / 6, abs=0.2)
     assert module.single_reset_time("prism", "numpy", number=2) > 0.0
+    assert module.single_reset_time("tetrahedron", "numpy", number=2, start=module.START) > 0.0
 
 
 def test_phase_drift_reports_each_block_from_one_reset():

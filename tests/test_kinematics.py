@@ -162,7 +162,7 @@ def test_inverse_refuses_lengths_whose_arithmetic_underflows_instead_of_giving_n
         kin.inverse(C if batch is None else np.tile(C, (batch, 1)))
 
 
-def test_inverse_gives_numpys_bits_on_the_numba_backend(kin):
+def test_public_maps_give_numpys_bits_on_the_numba_backend(kin):
     # A reset maps its starts with the backend's own generated map. Without AVX-512, NumPy's
     # sin and cos are libm's, as numba's are, and a start has the same bits on either backend;
     # with it NumPy has kernels of its own, and the two agree to rounding.
@@ -176,6 +176,42 @@ def test_inverse_gives_numpys_bits_on_the_numba_backend(kin):
             else partial(np.testing.assert_allclose, rtol=0, atol=1e-9))  # fmt: skip
     for rows in (C[:1], C[:2], C):
         same(compiled.inverse(rows), kin.inverse(rows))
+        R = kin.inverse(rows)
+        same(compiled.forward(R), kin.forward(R))
+
+
+def test_the_one_pass_check_accepts_exactly_what_the_named_checks_accept(kin):
+    # _check_cluster runs its tests one by one, to name the first that fails, only when the
+    # one-pass test of them all fails: the two must agree on every pose, near every boundary.
+    rng = np.random.default_rng(14)
+    base = random_cluster(kin, rng, batch=400)
+    tol = 1e-6
+    near = np.array([0.0, np.pi / 2, np.pi, -np.pi / 2])
+    columns = [kin.index(k) for k in ("Theta_C", "Phi_C")] + [
+        kin.index(k) for k, _, _ in kin.shape_rules
+    ]
+    for row in base:
+        j = rng.choice(columns)
+        row[j] = rng.choice(near) + rng.choice([-2, -1, -0.5, 0.5, 1, 2]) * tol
+    # A frame whose Z_C is near horizontal by roll and pitch together, neither alone.
+    phi, theta = kin.index("Phi_C"), kin.index("Theta_C")
+    base[40:60, phi] = np.pi / 2 - rng.uniform(1.0, 3.0, 20) * tol
+    base[40:60, theta] = rng.uniform(-1.2, 1.2, 20)
+    lengths = rng.choice(kin.length_index, size=40)
+    base[np.arange(40), lengths] = rng.choice([-1.0, 0.0, 1e-300, 1e12, 1.0000001e12], size=40)
+    outcomes = []
+    for row in base:
+        try:
+            kin._name_failure(row, "C")
+            refused = False
+        except ValueError:
+            refused = True
+        assert kin._is_plainly_valid(row) is not refused, row
+        outcomes.append(refused)
+    assert 50 < sum(outcomes) < 390  # both kinds were made, near the boundaries
+    assert kin._is_plainly_valid(base) is not any(outcomes)
+    with pytest.raises(ValueError):
+        kin._check_cluster(base, "C")
 
 
 def test_forward_rejects_degenerate_robot_poses():
@@ -198,11 +234,13 @@ def test_compiled_kinematics_equal_the_dual_number_definitions(kin, batch):
     rng = np.random.default_rng(6)
     C = random_cluster(kin, rng, batch=batch)
     R = _dual.evaluate(kin._inverse, C)
-    np.testing.assert_allclose(kin.forward_unchecked(R), kin.forward(R), rtol=0, atol=1e-12)
+    C_ref = _dual.evaluate(kin._forward, R)
+    np.testing.assert_allclose(kin.forward_unchecked(R), C_ref, rtol=0, atol=1e-12)
     R_hot, _ = kin.inverse_jvp(C, np.zeros_like(C))
     np.testing.assert_allclose(R_hot, R, rtol=0, atol=1e-12)
-    # The public inverse runs the generated code too (resets map their starts with it).
+    # The public maps run the generated code too (resets map and check their starts with it).
     np.testing.assert_allclose(kin.inverse(C), R, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kin.forward(R), C_ref, rtol=0, atol=1e-12)
     clone = pickle.loads(pickle.dumps(kin))
     np.testing.assert_array_equal(clone.forward_jvp(R, C)[1], kin.forward_jvp(R, C)[1])
 

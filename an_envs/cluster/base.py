@@ -105,6 +105,10 @@ class ClusterKinematics(abc.ABC):
     angle_names: tuple[str, ...]
     #: The nominal shape (Table V or X): every shape variable, lengths in m, angles in rad.
     nominal_shape: dict[str, float]
+    #: The shape angles a formation needs away from degenerate: ``(name, test, why)``, where
+    #: ``test`` of the angle (``"sin"``, ``"|sin|"`` or ``"|cos|"``) must be at least
+    #: :data:`DEGENERATE_TOL`, and ``why`` ends the message that rejects it.
+    shape_rules: tuple[tuple[str, str, str], ...]
 
     def __init__(self, backend: str = "numpy") -> None:
         """A cluster definition.
@@ -120,6 +124,12 @@ class ClusterKinematics(abc.ABC):
         self.angle_mask = np.isin(np.array(self.names), self.angle_names)
         self._angle_weight = self.angle_mask.astype(float)
         self.length_index = np.array([self._index[n] for n in self.length_names])
+        # _is_plainly_valid's angles: Theta_C and Phi_C (by cosine), then each shape rule's.
+        rules = (("Theta_C", "|cos|"), ("Phi_C", "|cos|"),
+                 *((key, test) for key, test, _ in self.shape_rules))  # fmt: skip
+        self._rule_index = np.array([self._index[key] for key, _ in rules])
+        self._rule_sin = np.array([test in ("sin", "|sin|") for _, test in rules])
+        self._rule_abs = np.array([test.startswith("|") for _, test in rules])
 
     # --- the two equations, written once by each definition ---------------------------------
 
@@ -131,28 +141,42 @@ class ClusterKinematics(abc.ABC):
     def _inverse(self, c: list) -> list:
         """Cluster-space components to robot-space components."""
 
-    @abc.abstractmethod
-    def _check_shape(self, C: np.ndarray, name: str) -> None:
-        """Raise ``ValueError`` if the shape angles make the formation degenerate or singular."""
+    def _is_plainly_valid(self, C: np.ndarray) -> bool:
+        """Whether every test of :meth:`_check_cluster` passes, in one pass over ``C``.
+
+        The same comparisons, negated, on the same sines and cosines: a reset checks its starts
+        once or three times, and the tests one at a time cost 45-100 us on one row.
+        """
+        lengths = C[..., self.length_index]
+        angles = C[..., self._rule_index]  # Theta_C, Phi_C, then each shape rule's angle
+        cos = np.cos(angles)
+        value = np.where(self._rule_sin, np.sin(angles), cos)
+        value = np.where(self._rule_abs, np.abs(value), value)
+        value[..., 1] = np.abs(cos[..., 1] * cos[..., 0])  # Z_C's vertical component (B21)
+        return bool(((lengths > 0.0) & (lengths <= MAX_LENGTH)).all()
+                    and (value >= DEGENERATE_TOL).all())  # fmt: skip
 
     def _check_cluster(self, C: np.ndarray, name: str) -> None:
         """Raise ``ValueError`` for a length outside ``(0, MAX_LENGTH]`` or a bad formation.
 
-        A bad formation is degenerate (robots collinear or coplanar) or singular (gimbal lock).
+        A bad formation is degenerate (robots collinear or coplanar, :attr:`shape_rules`) or
+        singular (gimbal lock). The tests run one by one, to name the first that fails, only if
+        they do not all pass together.
         """
-        lengths = C[..., self.length_index]
-        if not ((lengths > 0.0) & (lengths <= MAX_LENGTH)).all():  # one test; the name if not
-            for key in self.length_names:
-                v = C[..., self.index(key)]
-                if np.any(v <= 0.0):
-                    raise ValueError(
-                        f"{name}: length {key} must be positive, got {float(np.min(v))!r}"
-                    )
-                if np.any(v > MAX_LENGTH):
-                    raise ValueError(
-                        f"{name}: length {key} must be at most {MAX_LENGTH:g} m, "
-                        f"got {float(np.max(v))!r}"
-                    )
+        if not self._is_plainly_valid(C):
+            self._name_failure(C, name)
+
+    def _name_failure(self, C: np.ndarray, name: str) -> None:
+        """:meth:`_check_cluster`'s tests one by one: a ``ValueError`` naming the first failed."""
+        for key in self.length_names:
+            v = C[..., self.index(key)]
+            if np.any(v <= 0.0):
+                raise ValueError(f"{name}: length {key} must be positive, got {float(np.min(v))!r}")
+            if np.any(v > MAX_LENGTH):
+                raise ValueError(
+                    f"{name}: length {key} must be at most {MAX_LENGTH:g} m, "
+                    f"got {float(np.max(v))!r}"
+                )
         phi, theta = C[..., self.index("Phi_C")], C[..., self.index("Theta_C")]
         if np.any(np.abs(np.cos(theta)) < DEGENERATE_TOL):
             raise ValueError(
@@ -165,7 +189,13 @@ class ClusterKinematics(abc.ABC):
                 f"{name}: Phi_C = {float(phi.flat[0])!r} rad stands Z_C horizontal, where robot "
                 "headings relative to the cluster frame (B21) are undefined"
             )
-        self._check_shape(C, name)
+        tests = {"sin": np.sin, "|sin|": lambda a: np.abs(np.sin(a)),
+                 "|cos|": lambda a: np.abs(np.cos(a))}  # fmt: skip
+        for key, test, why in self.shape_rules:
+            angle = C[..., self.index(key)]
+            flags = tests[test](angle) < DEGENERATE_TOL
+            if np.any(flags):
+                raise ValueError(f"{name}: {key} = {float(angle[flags].flat[0])!r} rad {why}")
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -227,8 +257,7 @@ class ClusterKinematics(abc.ABC):
             ValueError: if ``R`` has the wrong shape, a non-finite entry, or a degenerate formation.
         """
         R = as_array("R", R, (self.dim,))
-        with np.errstate(divide="ignore", invalid="ignore"):  # degenerate poses are reported below
-            C = _dual.evaluate(self._forward, R)
+        C = self._generated("forward", R)
         self._check_finite_result(C, "R", "forward kinematics")
         self._check_cluster(C, "KIN(R)")
         return C
@@ -243,16 +272,23 @@ class ClusterKinematics(abc.ABC):
         """
         C = as_array("C", C, (self.dim,))
         self._check_cluster(C, "C")
-        # The generated code of the definition (tested against it): a reset maps its starts
-        # here, and one row on floats costs a twentieth of the dual numbers' evaluation; the
-        # numba backend's compiled loop maps a few rows in a twentieth of NumPy's ufunc calls.
-        try:
-            with np.errstate(all="ignore"):  # a non-finite result is reported below
-                R = self._compiled("inverse").value(C)
-        except (ArithmeticError, ValueError):  # math's functions or numba's loop: 1 / 0, sin(inf)
-            R = np.full(C.shape, np.nan)
+        R = self._generated("inverse", C)
         self._check_finite_result(R, "C", "inverse kinematics")
         return R
+
+    def _generated(self, which: str, x: np.ndarray) -> np.ndarray:
+        """The map ``which`` of ``x`` by its generated code, NaN where its arithmetic fails.
+
+        The generated code of the definition (tested against it), not its dual numbers: a reset
+        maps its starts with the inverse, and checks a start both ways. One row on floats costs
+        a twentieth of the dual numbers' evaluation; the numba backend's compiled loop maps a
+        few rows in a twentieth of NumPy's ufunc calls.
+        """
+        try:
+            with np.errstate(all="ignore"):  # the caller reports a non-finite result
+                return self._compiled(which).value(x)
+        except (ArithmeticError, ValueError):  # math's functions or numba's loop: 1 / 0, sin(inf)
+            return np.full(x.shape[:-1] + (self.dim,), np.nan)
 
     def jacobian(self, R: np.ndarray) -> np.ndarray:
         """``J(R) = d KIN / dR`` (eq 7), shape ``(..., 4n, 4n)``."""
@@ -359,14 +395,6 @@ class ClusterKinematics(abc.ABC):
     def difference(self, C_a: np.ndarray, C_b: np.ndarray) -> np.ndarray:
         """``C_a - C_b`` with angle variables wrapped to ``[-pi, pi)`` (eq 8's error terms)."""
         return angle_difference(C_a, C_b, self._angle_weight)
-
-    def _reject_angle(self, C, name, key, bad, why) -> None:
-        """Raise ``ValueError`` if ``bad(angle)`` holds for variable ``key`` anywhere in ``C``."""
-        angle = C[..., self.index(key)]
-        flags = bad(angle)
-        if np.any(flags):
-            value = float(angle[flags].flat[0])
-            raise ValueError(f"{name}: {key} = {value!r} rad {why}")
 
     def _check_finite_result(self, C: np.ndarray, name: str, what: str) -> None:
         if not np.all(np.isfinite(C)):

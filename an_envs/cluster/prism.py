@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _dual as d
-from .base import DEGENERATE_TOL, ClusterKinematics
+from .base import ClusterKinematics
 from .frames import euler_from_frame, frame_from_euler, relative_yaw, robot_space
 
 _NAMES = (
@@ -82,6 +82,12 @@ class Prism(ClusterKinematics):
     length_names = _NAMES[6:14]
     angle_names = ("Phi_C", "Theta_C", "Psi_C", *_NAMES[14:27], *_NAMES[27:36])
     nominal_shape = TABLE_X
+    shape_rules = (
+        ("zeta", "sin", "makes robots 1, 2 and 8 collinear, leaving X_C undefined; zeta must lie "
+         "in (0, pi)"),
+        *((key, "|cos|", f"stands its link on the plane normal, where beta_{key[6:]} is "
+           "undefined") for key in _NAMES[15:21]),
+    )  # fmt: skip
 
     def _forward(self, r: list) -> list:
         p = [(r[4 * i], r[4 * i + 1], r[4 * i + 2]) for i in range(9)]
@@ -128,13 +134,3 @@ class Prism(ClusterKinematics):
             )
             p[robot - 1] = d.add(p[parent - 1], d.scale(direction, length[lname]))
         return robot_space(p, c[27:36], x_axis, y_axis, z_axis)
-
-    def _check_shape(self, C: np.ndarray, name: str) -> None:
-        tol = DEGENERATE_TOL
-        self._reject_angle(C, name, "zeta", lambda a: np.sin(a) < tol,
-                           "makes robots 1, 2 and 8 collinear, leaving X_C undefined; zeta must "
-                           "lie in (0, pi)")  # fmt: skip
-        for key in _NAMES[15:21]:
-            self._reject_angle(C, name, key, lambda a: np.abs(np.cos(a)) < tol,
-                               f"stands its link on the plane normal, where beta_{key[6:]} is "
-                               "undefined")  # fmt: skip

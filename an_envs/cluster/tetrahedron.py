@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _dual as d
-from .base import DEGENERATE_TOL, ClusterKinematics
+from .base import ClusterKinematics
 from .frames import euler_from_frame, frame_from_euler, relative_yaw, robot_space
 
 _NAMES = (
@@ -49,6 +49,14 @@ class Tetrahedron(ClusterKinematics):
     angle_names = ("Phi_C", "Theta_C", "Psi_C", "alpha", "beta", "xi",
                    "psi_1", "psi_2", "psi_3", "psi_4")  # fmt: skip
     nominal_shape = TABLE_V
+    shape_rules = (
+        ("beta", "sin", "makes robots 1-3 collinear (degenerate formation); beta must lie in "
+         "(0, pi)"),
+        ("xi", "|cos|", "puts robot 4 in the plane of robots 1-3: a flat tetrahedron, where "
+         "eq 9's matrix is singular"),
+        ("xi", "|sin|", "puts robot 4 on Z_C, where its azimuth alpha (B16) is undefined "
+         "(kinematic singularity)"),
+    )  # fmt: skip
 
     def _forward(self, r: list) -> list:
         p = [(r[4 * i], r[4 * i + 1], r[4 * i + 2]) for i in range(4)]
@@ -90,15 +98,3 @@ class Tetrahedron(ClusterKinematics):
             (lb4 * d.cos(xi), z_axis),
         )))  # fmt: skip
         return robot_space(p, c[12:16], x_axis, y_axis, z_axis)
-
-    def _check_shape(self, C: np.ndarray, name: str) -> None:
-        tol = DEGENERATE_TOL
-        self._reject_angle(C, name, "beta", lambda a: np.sin(a) < tol,
-                           "makes robots 1-3 collinear (degenerate formation); beta must lie in "
-                           "(0, pi)")  # fmt: skip
-        self._reject_angle(C, name, "xi", lambda a: np.abs(np.cos(a)) < tol,
-                           "puts robot 4 in the plane of robots 1-3: a flat tetrahedron, where "
-                           "eq 9's matrix is singular")  # fmt: skip
-        self._reject_angle(C, name, "xi", lambda a: np.abs(np.sin(a)) < tol,
-                           "puts robot 4 on Z_C, where its azimuth alpha (B16) is undefined "
-                           "(kinematic singularity)")  # fmt: skip
