@@ -190,7 +190,8 @@ class ClusterSim:
         """Place clusters at rest at robot poses ``R0`` ((4 n,) or (B, 4 n)) and take a sample.
 
         ``mask`` (B,) selects which clusters to reset (all if None; the first reset must reset
-        all); only their rows of ``R0`` are read. Wind filters start from their stationary
+        all); only their rows of ``R0`` are read, or ``R0`` is ``(k, 4 n)``, one row for each of
+        the ``k`` clusters reset, in row order. Wind filters start from their stationary
         distribution. The random draws are the reset clusters' alone, in row order.
 
         ``checked``: the caller guarantees that the reset rows of ``R0`` are a formation the
@@ -254,16 +255,23 @@ class ClusterSim:
     def _reset(self, R0, mask, checked) -> Measurement:
         B, n = self.batch_size, self.n
         R0 = as_array("R0", R0, (4 * n,))
-        if R0.shape not in ((4 * n,), (B, 4 * n)):
-            raise ValueError(f"R0 must have shape ({4 * n},) or ({B}, {4 * n}), got {R0.shape}")
-        R0 = np.broadcast_to(R0, (B, 4 * n)).copy()
         mask = np.ones(B, bool) if mask is None else bool_mask("mask", mask, ((B,),))
-        if self.state is None and not mask.all():
+        k = np.count_nonzero(mask)
+        if R0.shape not in ((4 * n,), (B, 4 * n), (k, 4 * n)):
+            raise ValueError(f"R0 must have shape ({4 * n},) or ({B}, {4 * n}), or ({k}, {4 * n}) "
+                             f"for the {k} clusters reset, got {R0.shape}")  # fmt: skip
+        if self.state is None and k < B:
             raise ValueError("the first reset must reset every cluster (mask all True)")
+        every = k == B
+        # The reset clusters' poses, in row order: R0's rows of them, or R0 itself.
+        if R0.ndim == 1:
+            R0 = np.broadcast_to(R0, (k, 4 * n))
+        elif not every and len(R0) == B:
+            R0 = R0[mask]
         if not checked:
-            self.kin.forward(R0[mask])  # rejects degenerate formations
-        every = self.state is None or bool(mask.all())
-        reset = R0.reshape(B, n, 4) if every else R0[mask].reshape(-1, n, 4)
+            self.kin.forward(R0)  # rejects degenerate formations
+        # Contiguous, as every state array is: the compiled period takes one memory layout.
+        reset = np.ascontiguousarray(R0).reshape(k, n, 4)
         fresh = DroneState.at_rest(reset[..., :3], wrap_angle(reset[..., 3]))
         if every:
             state, wind_state = fresh, self.wind.initial_state(self.rng, B)
@@ -274,7 +282,7 @@ class ClusterSim:
                 getattr(state, name)[mask] = getattr(fresh, name)
             # The reset clusters' draws alone (in row order), as for their sample noise below.
             wind_state = self.wind_state.copy()
-            wind_state[mask] = self.wind.initial_state(self.rng, len(reset))
+            wind_state[mask] = self.wind.initial_state(self.rng, k)
             t = np.where(mask, 0.0, self.t)
         meas = self._measure(state, t, self.measurement, sample=mask, rates=mask)
         self.state, self.wind_state, self.t, self.measurement = state, wind_state, t, meas

@@ -158,6 +158,27 @@ def test_partial_reset_leaves_other_clusters_alone():
         ClusterSim("tetrahedron", batch_size=2).reset(R0, mask=np.array([True, False]))
 
 
+def test_a_partial_reset_takes_the_reset_clusters_rows_alone():
+    # The engine passes one row per cluster it resets; the same as a full R0's rows of them.
+    def run(rows_only):
+        sim = ClusterSim("tetrahedron", "seek_static", batch_size=4, rng=3)
+        C = np.tile(sim.kin.nominal(position=(0.0, 0.0, 50.0)), (4, 1))
+        C[:, 0] = [0.0, 10.0, 20.0, 30.0]
+        R0 = sim.kin.inverse(C)
+        sim.reset(R0)
+        mission_like(sim, 12)
+        mask = np.array([False, True, False, True])
+        sim.reset(R0[mask] if rows_only else R0, mask=mask)
+        return sim
+
+    a, b = run(True), run(False)
+    for name in ("pos", "yaw", "vel", "yaw_rate"):
+        np.testing.assert_array_equal(getattr(a.state, name), getattr(b.state, name))
+    np.testing.assert_array_equal(a.measurement.reading, b.measurement.reading)
+    with pytest.raises(ValueError, match=r"or \(2, 16\) for the 2 clusters reset"):
+        a.reset(np.zeros((3, 16)), mask=np.array([False, True, False, True]))
+
+
 @pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
 def test_held_measured_pose_follows_samples_and_resets_exactly(cluster, monkeypatch):
     # Eq 8's kinematics of the measured pose are computed once per GPS sample. A batch whose

@@ -378,12 +378,8 @@ class TaskEngine:
         R0 = self.kin.inverse(C0) if k else np.zeros((0, dim))  # validates
         self.targets[rows] = C0
         self._sample_epoch += 1
-        if every:
-            self.sim.reset(R0, mask=None if self.truth is None else mask, checked=True)
-        else:  # the sim reads R0's rows of the clusters it resets alone
-            R = np.zeros((B, dim))
-            R[rows] = R0
-            self.sim.reset(R, mask=mask, checked=True)
+        # R0 has a row for each cluster reset, in row order, as the sim takes them.
+        self.sim.reset(R0, mask=None if self.truth is None else mask, checked=True)
         self._refresh_measured()
         self.steps[mask] = 0
         self.prev_action[mask] = 0.0
