@@ -180,9 +180,31 @@ def test_public_maps_give_numpys_bits_on_the_numba_backend(kin):
         same(compiled.forward(R), kin.forward(R))
 
 
-def test_the_one_pass_check_accepts_exactly_what_the_named_checks_accept(kin):
-    # _check_cluster runs its tests one by one, to name the first that fails, only when the
-    # one-pass test of them all fails: the two must agree on every pose, near every boundary.
+def _first_failed_rule(kin, row, tol=1e-6):
+    """The formation rules of paper-notes ("Rejected as degenerate"), written out here: the
+    name of the first that ``row`` fails, or None."""
+    for key in kin.length_names:
+        if not 0.0 < row[kin.index(key)] <= 1e12:
+            return key
+    theta, phi = row[kin.index("Theta_C")], row[kin.index("Phi_C")]
+    if abs(np.cos(theta)) < tol:
+        return "Theta_C"
+    if abs(np.cos(phi) * np.cos(theta)) < tol:
+        return "Phi_C"
+    if isinstance(kin, Tetrahedron):
+        beta, xi = row[kin.index("beta")], row[kin.index("xi")]
+        tests = [("beta", np.sin(beta)), ("xi", abs(np.cos(xi))), ("xi", abs(np.sin(xi)))]
+    else:
+        tests = [("zeta", np.sin(row[kin.index("zeta")]))] + [
+            (key, abs(np.cos(row[kin.index(key)])))
+            for key in ("alpha_3", "alpha_4", "alpha_5", "alpha_6", "alpha_7", "alpha_9")
+        ]
+    return next((key for key, value in tests if value < tol), None)
+
+
+def test_the_formation_check_refuses_exactly_the_poses_its_rules_name(kin):
+    # Poses near every degenerate angle and length limit: refused exactly when a rule fails,
+    # naming the first that does, one pose at a time and as a batch.
     rng = np.random.default_rng(14)
     base = random_cluster(kin, rng, batch=400)
     tol = 1e-6
@@ -199,19 +221,18 @@ def test_the_one_pass_check_accepts_exactly_what_the_named_checks_accept(kin):
     base[40:60, theta] = rng.uniform(-1.2, 1.2, 20)
     lengths = rng.choice(kin.length_index, size=40)
     base[np.arange(40), lengths] = rng.choice([-1.0, 0.0, 1e-300, 1e12, 1.0000001e12], size=40)
-    outcomes = []
-    for row in base:
-        try:
-            kin._name_failure(row, "C")
-            refused = False
-        except ValueError:
-            refused = True
-        assert kin._is_plainly_valid(row) is not refused, row
-        outcomes.append(refused)
-    assert 50 < sum(outcomes) < 390  # both kinds were made, near the boundaries
-    assert kin._is_plainly_valid(base) is not any(outcomes)
-    with pytest.raises(ValueError):
+    failed = [_first_failed_rule(kin, row) for row in base]
+    for row, key in zip(base, failed):
+        if key is None:
+            kin._check_cluster(row, "C")
+        else:
+            with pytest.raises(ValueError, match=rf"^C: (length )?{key} "):
+                kin._check_cluster(row, "C")
+    refused = sum(key is not None for key in failed)
+    assert 50 < refused < 390  # both kinds were made, near the boundaries
+    with pytest.raises(ValueError, match=r"^C: "):
         kin._check_cluster(base, "C")
+    kin._check_cluster(base[[i for i, key in enumerate(failed) if key is None]], "C")
 
 
 def test_forward_rejects_degenerate_robot_poses():

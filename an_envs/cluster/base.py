@@ -28,6 +28,15 @@ DEGENERATE_TOL = 1e-6
 MAX_LENGTH = 1e12
 
 
+#: The cluster frame's rules, before each definition's shape rules, as ``shape_rules`` gives
+#: them; Phi_C's is tested as ``|cos Phi_C cos Theta_C|`` (:meth:`_rule_values`).
+_FRAME_RULES = (
+    ("Theta_C", "|cos|", "is the roll-pitch-yaw gimbal lock of B20 (|Theta_C| = pi/2)"),
+    ("Phi_C", "|cos|", "stands Z_C horizontal, where robot headings relative to the cluster "
+     "frame (B21) are undefined"),
+)  # fmt: skip
+
+
 def angle_difference(C_a, C_b, angle_weight):
     """``C_a - C_b`` with the variables where ``angle_weight`` is 1 wrapped to ``[-pi, pi)``.
 
@@ -124,12 +133,13 @@ class ClusterKinematics(abc.ABC):
         self.angle_mask = np.isin(np.array(self.names), self.angle_names)
         self._angle_weight = self.angle_mask.astype(float)
         self.length_index = np.array([self._index[n] for n in self.length_names])
-        # _is_plainly_valid's angles: Theta_C and Phi_C (by cosine), then each shape rule's.
-        rules = (("Theta_C", "|cos|"), ("Phi_C", "|cos|"),
-                 *((key, test) for key, test, _ in self.shape_rules))  # fmt: skip
-        self._rule_index = np.array([self._index[key] for key, _ in rules])
-        self._rule_sin = np.array([test in ("sin", "|sin|") for _, test in rules])
-        self._rule_abs = np.array([test.startswith("|") for _, test in rules])
+        # _rule_values' angles and tests: the frame's two, then each shape rule's. (Phi_C's
+        # test is replaced there by its product with Theta_C's cosine.)
+        rules = (*_FRAME_RULES, *self.shape_rules)
+        self._rule_reasons = tuple((key, why) for key, _, why in rules)
+        self._rule_index = np.array([self._index[key] for key, _, _ in rules])
+        self._rule_sin = np.array([test in ("sin", "|sin|") for _, test, _ in rules])
+        self._rule_abs = np.array([test.startswith("|") for _, test, _ in rules])
 
     # --- the two equations, written once by each definition ---------------------------------
 
@@ -141,35 +151,33 @@ class ClusterKinematics(abc.ABC):
     def _inverse(self, c: list) -> list:
         """Cluster-space components to robot-space components."""
 
-    def _is_plainly_valid(self, C: np.ndarray) -> bool:
-        """Whether every test of :meth:`_check_cluster` passes, in one pass over ``C``.
+    def _rule_values(self, C: np.ndarray) -> np.ndarray:
+        """What each formation rule tests of ``C``, ``(..., rules)``: below the tolerance fails.
 
-        The same comparisons, negated, on the same sines and cosines: a reset checks its starts
-        once or three times, and the tests one at a time cost 45-100 us on one row.
+        In :attr:`_rule_reasons`' order: ``|cos Theta_C|`` (B20's gimbal lock),
+        ``|cos Phi_C cos Theta_C|`` (``Z_C``'s vertical component, which B21's inverse divides
+        by), then each of :attr:`shape_rules`, all in one pass: a reset checks its start once or
+        three times, and a test at a time cost 45-100 us on one row.
         """
-        lengths = C[..., self.length_index]
-        angles = C[..., self._rule_index]  # Theta_C, Phi_C, then each shape rule's angle
+        angles = C[..., self._rule_index]
         cos = np.cos(angles)
         value = np.where(self._rule_sin, np.sin(angles), cos)
         value = np.where(self._rule_abs, np.abs(value), value)
-        value[..., 1] = np.abs(cos[..., 1] * cos[..., 0])  # Z_C's vertical component (B21)
-        return bool(((lengths > 0.0) & (lengths <= MAX_LENGTH)).all()
-                    and (value >= DEGENERATE_TOL).all())  # fmt: skip
+        value[..., 1] = np.abs(cos[..., 1] * cos[..., 0])
+        return value
 
     def _check_cluster(self, C: np.ndarray, name: str) -> None:
         """Raise ``ValueError`` for a length outside ``(0, MAX_LENGTH]`` or a bad formation.
 
-        A bad formation is degenerate (robots collinear or coplanar, :attr:`shape_rules`) or
-        singular (gimbal lock). The tests run one by one, to name the first that fails, only if
-        they do not all pass together.
+        A bad formation is singular (gimbal lock, ``Z_C`` horizontal) or degenerate (robots
+        collinear or coplanar, :attr:`shape_rules`). The message names the first test failed.
         """
-        if not self._is_plainly_valid(C):
-            self._name_failure(C, name)
-
-    def _name_failure(self, C: np.ndarray, name: str) -> None:
-        """:meth:`_check_cluster`'s tests one by one: a ``ValueError`` naming the first failed."""
-        for key in self.length_names:
-            v = C[..., self.index(key)]
+        lengths = C[..., self.length_index]
+        degenerate = self._rule_values(C) < DEGENERATE_TOL
+        if ((lengths > 0.0) & (lengths <= MAX_LENGTH)).all() and not degenerate.any():
+            return
+        for j, key in enumerate(self.length_names):
+            v = lengths[..., j]
             if np.any(v <= 0.0):
                 raise ValueError(f"{name}: length {key} must be positive, got {float(np.min(v))!r}")
             if np.any(v > MAX_LENGTH):
@@ -177,24 +185,10 @@ class ClusterKinematics(abc.ABC):
                     f"{name}: length {key} must be at most {MAX_LENGTH:g} m, "
                     f"got {float(np.max(v))!r}"
                 )
-        phi, theta = C[..., self.index("Phi_C")], C[..., self.index("Theta_C")]
-        if np.any(np.abs(np.cos(theta)) < DEGENERATE_TOL):
-            raise ValueError(
-                f"{name}: Theta_C = {float(theta.flat[np.argmin(np.abs(np.cos(theta)))])!r} rad "
-                "is the roll-pitch-yaw gimbal lock of B20 (|Theta_C| = pi/2)"
-            )
-        # B21's inverse divides by Z_C's vertical component: a cluster frame on edge is singular.
-        if np.any(np.abs(np.cos(phi) * np.cos(theta)) < DEGENERATE_TOL):
-            raise ValueError(
-                f"{name}: Phi_C = {float(phi.flat[0])!r} rad stands Z_C horizontal, where robot "
-                "headings relative to the cluster frame (B21) are undefined"
-            )
-        tests = {"sin": np.sin, "|sin|": lambda a: np.abs(np.sin(a)),
-                 "|cos|": lambda a: np.abs(np.cos(a))}  # fmt: skip
-        for key, test, why in self.shape_rules:
-            angle = C[..., self.index(key)]
-            flags = tests[test](angle) < DEGENERATE_TOL
-            if np.any(flags):
+        for j, (key, why) in enumerate(self._rule_reasons):
+            flags = degenerate[..., j]
+            if flags.any():
+                angle = C[..., self.index(key)]
                 raise ValueError(f"{name}: {key} = {float(angle[flags].flat[0])!r} rad {why}")
 
     # --- public API ---------------------------------------------------------------------------
