@@ -375,7 +375,7 @@ class TaskEngine:
             pos, yaw = self.task.sample_start(rng, k)
             C0 = np.broadcast_to(self.nominal, (k, dim)).copy()
             C0[:, :3], C0[:, 5] = pos, yaw
-        R0 = self.kin.inverse(C0) if k else np.zeros((0, dim))  # validates
+        R0 = self.kin.inverse(C0)  # validates
         self.targets[rows] = C0
         self._sample_epoch += 1
         # R0 has a row for each cluster reset, in row order, as the sim takes them.
