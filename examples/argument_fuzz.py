@@ -92,29 +92,26 @@ def main(argv: list[str] | None = None) -> None:
     warnings.simplefilter("ignore")
     signal.signal(signal.SIGALRM, _alarm)
     counts: collections.Counter = collections.Counter()
-    if args.shapes:
-        for task in args.task:
+
+    def record(kind: str | None, case: str, show_accept: bool = True) -> None:
+        head, _, detail = (kind or "named").partition(": ")
+        counts[head] += 1
+        if kind is not None and (head != "ACCEPT" or show_accept):
+            print(f"{head} {case}" + (f": {detail[:140]}" if detail else ""))
+
+    for task in args.task:
+        if args.shapes:
             kin = TaskEngine(task, 1).kin
             for var in kin.nominal_shape:
                 for label, value in SHAPE_BAD.items():
-                    kind = outcome(task, "shape", {var: value}, name=var)
-                    head, _, detail = (kind or "named").partition(": ")
-                    counts[head] += 1
                     odd = label in SHAPE_ODD and var in kin.length_names
-                    if kind is not None and (head != "ACCEPT" or odd):
-                        print(f"{head} {task}.shape[{var}]={label}"
-                              + (f": {detail[:140]}" if detail else ""))  # fmt: skip
-        print("; ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
-        return
-    for task in args.task:
+                    record(outcome(task, "shape", {var: value}, name=var),
+                           f"{task}.shape[{var}]={label}", show_accept=odd)  # fmt: skip
+            continue
         own = [p for p in inspect.signature(TASKS[task].__init__).parameters if p != "self"]
         for arg in dict.fromkeys([*ENGINE_KWARGS, *TASK_ARGS, *own]):
             for label, value in BAD.items():
-                kind = outcome(task, arg, value)
-                head, _, detail = (kind or "named").partition(": ")
-                counts[head] += 1
-                if kind is not None:
-                    print(f"{head} {task}.{arg}={label}" + (f": {detail[:140]}" if detail else ""))
+                record(outcome(task, arg, value), f"{task}.{arg}={label}")
     print("; ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
 
 
