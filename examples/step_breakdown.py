@@ -1,7 +1,7 @@
 """Where one env step's time goes: each stage of the engine timed in context.
 
     python examples/step_breakdown.py [--backend numpy|numba] [--task SourceSeeking] [--steps N]
-                                      [--num-envs B] [--out-of-phase] [--repeats K]
+                                      [--num-envs B] [--out-of-phase] [--repeats K] [--by-sample]
 
 Each stage the engine calls per step (the simulator, the 1 Hz refresh of the measured pose and
 eq 9 gradient, the truth, the reward, the info and the observation) is wrapped with a
@@ -17,6 +17,11 @@ itself. Its clusters start together, so they take their 1 Hz samples on the same
 ``--out-of-phase`` first resets a tenth of them on each of ten steps, so that a tenth sample on
 every step, as in training once autoreset has spread them (``an_envs.bench.spread_samples``, as
 ``an-envs bench`` measures them out of phase).
+
+``--by-sample`` prints each stage twice: its mean over the steps on which the clusters take their
+1 Hz sample (GPS, compass and readings; every tenth step by default) and over the others. A
+sample's work (the field at the drones, the measured pose, eq 9, the observation rebuilt) falls
+on those steps alone, so the whole step's mean hides a step of about twice the others' cost.
 """
 
 from __future__ import annotations
@@ -48,11 +53,15 @@ def _timed(obj, name: str, totals: dict[str, float], label: str) -> None:
 
 
 def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
-              out_of_phase: bool = False, repeats: int = 1) -> dict[str, float]:  # fmt: skip
+              out_of_phase: bool = False, repeats: int = 1,
+              by_sample: bool = False) -> dict[str, float]:  # fmt: skip
     """Mean microseconds per step of each engine stage, and of the whole step.
 
     With ``repeats`` blocks of ``steps`` steps, each figure is the lowest block mean: on a
-    shared machine the slow blocks are the machine's.
+    shared machine the slow blocks are the machine's. With ``by_sample`` each label ``L`` is
+    two, ``"L, sampling steps"`` and ``"L, other steps"``: means over the steps on which the
+    clusters sampled and over the others; ``"steps, sampling steps"`` and ``"steps, other
+    steps"`` then count the steps of each kind in a block (not microseconds).
     """
     if num_envs == 1:
         env = gym.make(f"an_envs/{task}-v0", backend=backend)
@@ -78,20 +87,36 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
             raise RuntimeError("out of phase: the clusters still sample on the same steps")
     for _ in range(max(20, 500 // num_envs)):  # warm up (and compile, with numba)
         env.step(action)
+    kinds = ("sampling steps", "other steps") if by_sample else ("",)
     best: dict[str, float] = {}
     for _ in range(repeats):  # each figure is the lowest of the blocks' means
-        totals.update(dict.fromkeys(stages, 0.0))
-        tic = time.perf_counter()
+        sums = {kind: dict.fromkeys([*stages, "whole step"], 0.0) for kind in kinds}
+        counts = dict.fromkeys(kinds, 0)
         for _ in range(steps):
+            totals.update(dict.fromkeys(stages, 0.0))
+            tic = time.perf_counter()
             _, _, terminated, truncated, _ = env.step(action)
+            kind = kinds[0] if not by_sample or sim.sampled.any() else kinds[1]
             if num_envs == 1 and (terminated or truncated):
-                env.reset()
-        total = time.perf_counter() - tic
-        out = {label: 1e6 * t / steps for label, t in totals.items()}
-        outer = sum(t for label, t in totals.items() if label not in SIM_STAGES)
-        out["env checks, setpoint, wrappers"] = 1e6 * (total - outer) / steps
-        out["whole step"] = 1e6 * total / steps
+                env.reset()  # timed with the step that ended the episode, as a user's loop runs
+            toc = time.perf_counter()
+            for label, t in totals.items():
+                sums[kind][label] += t
+            sums[kind]["whole step"] += toc - tic
+            counts[kind] += 1
+        out = {}
+        for kind in kinds:
+            k = max(counts[kind], 1)
+            stage_sums = sums[kind]
+            part = {label: 1e6 * t / k for label, t in stage_sums.items() if label != "whole step"}
+            outer = sum(t for label, t in part.items() if label not in SIM_STAGES)
+            part["env checks, setpoint, wrappers"] = 1e6 * stage_sums["whole step"] / k - outer
+            part["whole step"] = 1e6 * stage_sums["whole step"] / k
+            suffix = f", {kind}" if by_sample else ""
+            out.update({label + suffix: us for label, us in part.items()})
         best = {k: min(v, best.get(k, v)) for k, v in out.items()}
+    if by_sample:  # the same in every block: the sensor clock runs from the reset
+        best.update({f"steps, {kind}": counts[kind] for kind in kinds})
     return best
 
 
@@ -110,15 +135,21 @@ def main() -> None:
                         help="blocks of --steps; each figure is the lowest block mean")  # fmt: skip
     parser.add_argument("--out-of-phase", action="store_true",
                         help="clusters sampling on different steps (a batch only)")  # fmt: skip
+    parser.add_argument("--by-sample", action="store_true",
+                        help="means over the sampling steps and the others apart")  # fmt: skip
     args = parser.parse_args()
     if args.out_of_phase and args.num_envs < bench.SPREAD_STEPS:
         parser.error("--out-of-phase needs --num-envs of at least 10")
+    if args.out_of_phase and args.by_sample:
+        parser.error("--by-sample needs clusters in phase: out of phase some sample every step")
     steps = args.steps or max(200, 20_000 // args.num_envs)
     out = breakdown(args.task, args.backend, steps, args.num_envs, args.out_of_phase,
-                    args.repeats)  # fmt: skip
-    for label, us in out.items():
-        indent = "  " if label in SIM_STAGES else ""
-        print(f"{indent + label:34s} {us:9.1f} us")
+                    args.repeats, args.by_sample)  # fmt: skip
+    for label, value in out.items():
+        stage = label.removesuffix(", sampling steps").removesuffix(", other steps")
+        indent = "  " if stage in SIM_STAGES else ""
+        unit = "" if label.startswith("steps, ") else " us"
+        print(f"{indent + label:48s} {value:9.1f}{unit}")
 
 
 if __name__ == "__main__":

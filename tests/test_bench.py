@@ -264,6 +264,13 @@ def test_step_breakdown_times_every_engine_stage():
     # Clusters out of phase: a tenth of them sample on each step.
     out = module.breakdown("SourceSeeking", "numpy", 20, 20, out_of_phase=True, repeats=2)
     assert all(out[s] > 0.0 for s in stages + list(module.SIM_STAGES))
+    # Split by sample: one step in ten samples (1 Hz against 10 Hz), and each kind of step has
+    # every stage and a whole step that holds them.
+    out = module.breakdown("SourceSeeking", "numpy", 300, 1, by_sample=True)
+    assert (out["steps, sampling steps"], out["steps, other steps"]) == (30, 270)
+    for kind in ("sampling steps", "other steps"):
+        assert all(out[f"{s}, {kind}"] > 0.0 for s in stages)
+        assert sum(out[f"{s}, {kind}"] for s in stages) < out[f"whole step, {kind}"]
 
 
 def _example(name: str):
