@@ -63,6 +63,8 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
     clusters sampled and over the others; ``"steps, sampling steps"`` and ``"steps, other
     steps"`` then count the steps of each kind in a block (not microseconds).
     """
+    if by_sample and out_of_phase:
+        raise ValueError("by_sample needs clusters in phase: out of phase some sample every step")
     if num_envs == 1:
         env = gym.make(f"an_envs/{task}-v0", backend=backend)
     else:

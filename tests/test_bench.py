@@ -271,6 +271,8 @@ def test_step_breakdown_times_every_engine_stage():
     for kind in ("sampling steps", "other steps"):
         assert all(out[f"{s}, {kind}"] > 0.0 for s in stages)
         assert sum(out[f"{s}, {kind}"] for s in stages) < out[f"whole step, {kind}"]
+    with pytest.raises(ValueError, match="in phase"):  # out of phase, every step would sample
+        module.breakdown("SourceSeeking", "numpy", 20, 20, out_of_phase=True, by_sample=True)
 
 
 def _example(name: str):
