@@ -138,8 +138,9 @@ class DroneState(RobotVectors):
 def sincos(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(cos a, sin a)`` from one ``tan(a / 2)``.
 
-    On batches of headings NumPy's tan is about 4x faster than its sin or cos, and every rotation
-    by ``F(psi)`` needs both.
+    Every rotation by ``F(psi)`` needs both, and one NumPy ``tan`` of a batch of headings costs
+    about what its ``sin`` or its ``cos`` does: with the half-angle formulas, 61 us for 4096
+    headings against 81 us for ``cos`` and ``sin`` (NumPy 2.4.6 without AVX-512, ``timeit``).
     """
     return half_angle(np.tan(0.5 * a))
 
