@@ -59,9 +59,9 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
 
     With ``repeats`` blocks of ``steps`` steps, each figure is the lowest block mean: on a
     shared machine the slow blocks are the machine's. With ``by_sample`` each label ``L`` is
-    two, ``"L, sampling steps"`` and ``"L, other steps"``: means over the steps on which the
-    clusters sampled and over the others; ``"steps, sampling steps"`` and ``"steps, other
-    steps"`` then count the steps of each kind in a block (not microseconds).
+    two, ``"L, sampling steps"`` and ``"L, other steps"``: means over the steps on which a
+    cluster sampled (any, in a batch) and over the others; ``"steps, sampling steps"`` and
+    ``"steps, other steps"`` then count the steps of each kind in a block (not microseconds).
     """
     if by_sample and out_of_phase:
         raise ValueError("by_sample needs clusters in phase: out of phase some sample every step")
