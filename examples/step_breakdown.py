@@ -61,7 +61,8 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
     shared machine the slow blocks are the machine's. With ``by_sample`` each label ``L`` is
     two, ``"L, sampling steps"`` and ``"L, other steps"``: means over the steps on which a
     cluster sampled (any, in a batch) and over the others; ``"steps, sampling steps"`` and
-    ``"steps, other steps"`` then count the steps of each kind in a block (not microseconds).
+    ``"steps, other steps"`` then count the steps of each kind in the last block (not
+    microseconds).
     """
     if by_sample and out_of_phase:
         raise ValueError("by_sample needs clusters in phase: out of phase some sample every step")
@@ -117,7 +118,7 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
             suffix = f", {kind}" if by_sample else ""
             out.update({label + suffix: us for label, us in part.items()})
         best = {k: min(v, best.get(k, v)) for k, v in out.items()}
-    if by_sample:  # the same in every block: the sensor clock runs from the reset
+    if by_sample:  # the last block's: a reset restarts the sensor clock, so blocks may differ
         best.update({f"steps, {kind}": counts[kind] for kind in kinds})
     return best
 
