@@ -143,11 +143,12 @@ def main() -> None:
     args = parser.parse_args()
     if args.out_of_phase and args.num_envs < bench.SPREAD_STEPS:
         parser.error("--out-of-phase needs --num-envs of at least 10")
-    if args.out_of_phase and args.by_sample:
-        parser.error("--by-sample needs clusters in phase: out of phase some sample every step")
     steps = args.steps or max(200, 20_000 // args.num_envs)
-    out = breakdown(args.task, args.backend, steps, args.num_envs, args.out_of_phase,
-                    args.repeats, args.by_sample)  # fmt: skip
+    try:
+        out = breakdown(args.task, args.backend, steps, args.num_envs, args.out_of_phase,
+                        args.repeats, args.by_sample)  # fmt: skip
+    except ValueError as exc:  # a bad combination of options, or of the env's arguments
+        parser.error(str(exc))
     for label, value in out.items():
         stage = label.removesuffix(", sampling steps").removesuffix(", other steps")
         indent = "  " if stage in SIM_STAGES else ""
