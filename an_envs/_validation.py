@@ -3,19 +3,47 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
+
+#: NumPy's kinds of real numbers: booleans, signed and unsigned integers, floats.
+_REAL_KINDS = "biuf"
+
+
+def real_numbers(value: object, dtype=float) -> np.ndarray:
+    """``value`` as an array of ``dtype``, if it holds real numbers only.
+
+    ``np.asarray(value, float)`` also converts what is not: complex numbers (dropping the
+    imaginary part, with only a warning), strings of digits (parsed), datetimes and timedeltas
+    (as counts of their unit). In an action, a position or a parameter each is a mistake, so
+    each is refused here, as gymnasium's ``Box.contains`` refuses it.
+
+    Raises:
+        TypeError: if ``value`` holds anything but booleans, integers and floats.
+        ValueError: if NumPy makes no array of it (a ragged sequence).
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind in _REAL_KINDS:
+        return np.asarray(value, dtype=dtype)
+    arr = np.asarray(value)
+    kind = arr.dtype.kind
+    if kind == "O" and all(isinstance(x, numbers.Real) for x in arr.flat):
+        kind = "f"  # Python or NumPy numbers held as objects: float() takes each
+    if kind not in _REAL_KINDS:
+        raise TypeError(f"not real numbers: {value!r}")
+    return np.asarray(arr, dtype=dtype)
 
 
 def as_array(name: str, value: object, last_dims: Sequence[int] = (), dtype=float) -> np.ndarray:
     """``value`` as a float array whose trailing dimensions are ``last_dims``, all finite.
 
     Raises:
-        ValueError: naming ``name`` if the shape is wrong or an entry is NaN or infinite.
+        ValueError: naming ``name`` if it is not real numbers (:func:`real_numbers`), if the
+            shape is wrong or if an entry is NaN or infinite.
     """
     try:
-        arr = np.asarray(value, dtype=dtype)
+        arr = real_numbers(value, dtype)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be numeric, got {value!r}") from exc
     want = tuple(last_dims)
@@ -48,12 +76,24 @@ def check_finite(name: str, arr: np.ndarray) -> None:
         raise ValueError(f"{name} has a non-finite entry {arr[idx].item()!r} at index {idx}")
 
 
+def _not_a_number(value: object) -> bool:
+    """True for a scalar that ``float`` would convert but that is no parameter's number.
+
+    A boolean, a string, a complex number, a NumPy datetime or timedelta.
+    """
+    return isinstance(value, bool | str | bytes | complex) or (
+        isinstance(value, np.generic) and value.dtype.kind not in "iuf"
+    )
+
+
 def real(name: str, value: object) -> float:
     """``value`` as a finite float; ``ValueError`` naming ``name`` for anything else.
 
-    Booleans and strings are rejected, not converted: ``dt=True`` or ``speed="3"`` is a mistake.
+    Booleans, strings and complex numbers are rejected, not converted: ``dt=True``,
+    ``speed="3"`` or ``speed=np.complex128(3)`` is a mistake. So are NumPy's datetimes and
+    timedeltas, which ``float`` would read as counts of their unit.
     """
-    if isinstance(value, bool | np.bool_ | str | bytes):
+    if _not_a_number(value):
         raise ValueError(f"{name} must be a real number, got {value!r}")
     try:
         v = float(value)
@@ -88,11 +128,11 @@ def non_negative(name: str, value: float) -> float:
 def count(name: str, value: object, at_most: int | None = None) -> int:
     """``value`` as an int >= 1 (and <= ``at_most``); ``ValueError`` naming ``name`` otherwise.
 
-    An integral float (``2.0``) is accepted; ``2.5``, booleans, NaN and strings are not.
+    An integral float (``2.0``) is accepted; ``2.5``, NaN and what :func:`real` refuses are not.
     """
     bound = "" if at_most is None else f" at most {at_most:,}"
     bad = ValueError(f"{name} must be a positive integer{bound}, got {value!r}")
-    if isinstance(value, bool | np.bool_ | str | bytes):
+    if _not_a_number(value):
         raise bad
     try:
         v = float(value)
@@ -125,7 +165,7 @@ def generator(name: str, value: object) -> np.random.Generator:
 
 def sign(name: str, value: object) -> float:
     """``value`` as +1.0 or -1.0 (an orbit or extremum direction); ``ValueError`` otherwise."""
-    if isinstance(value, bool | np.bool_) or np.ndim(value) != 0 or value not in (1, -1):
+    if _not_a_number(value) or np.ndim(value) != 0 or value not in (1, -1):
         raise ValueError(f"{name} must be +1 or -1, got {value!r}")
     return float(value)
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import choice, positive, wrap_angle, wrap_angle_float
+from ._validation import choice, non_negative, positive, wrap_angle, wrap_angle_float
 
 #: Table II.
 PROPELLERS = 4
@@ -78,10 +78,7 @@ class VehicleParams:
             for v in vals:
                 positive(f"VehicleParams.{name} entry", v)
         choice("VehicleParams.drag", self.drag, ("wind", "airspeed"))
-        if not (math.isfinite(self.drag_coefficient) and self.drag_coefficient >= 0.0):
-            raise ValueError(
-                f"VehicleParams.drag_coefficient must be >= 0, got {self.drag_coefficient!r}"
-            )
+        non_negative("VehicleParams.drag_coefficient", self.drag_coefficient)
 
     @property
     def max_speeds(self) -> np.ndarray:

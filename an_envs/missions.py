@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import positive, real
+from ._validation import positive, real, real_numbers
 from ._vec import columns, dot, norm
 
 LOCATE, MAP, DONE = 0, 1, 2
@@ -48,7 +48,7 @@ class MappingParams:
 
     def __post_init__(self) -> None:
         try:
-            n = np.asarray(self.n_hat, float)
+            n = real_numbers(self.n_hat)
         except (TypeError, ValueError):
             n = np.zeros(0)
         if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0.0:

@@ -13,7 +13,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from an_envs._validation import non_negative, positive, sign, wrap_angle
+from an_envs._validation import non_negative, positive, real_numbers, sign, wrap_angle
 from an_envs._vec import mean, norm
 from an_envs.dynamics import clip_unit
 from an_envs.envs.spaces import ObservationLayout
@@ -85,7 +85,7 @@ class ScriptedPolicy:
             obs = self.layout.flatten(observation)
         else:
             try:
-                obs = np.asarray(observation, dtype=float)
+                obs = real_numbers(observation)
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"observation must be numbers, got {observation!r}") from exc
         if obs.ndim not in (1, 2):

@@ -28,6 +28,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 import an_envs  # noqa: F401  (registers the ids)
+from an_envs._validation import real_numbers
 from an_envs.envs import MAX_EPISODE_STEPS
 
 #: Info keys copied into each env's SB3 info dict (arrays are per env).
@@ -96,7 +97,7 @@ class ClusterSB3VecEnv(VecEnv):
         if any(s is None for s in starts):
             raise ValueError("set_options: give every env a 'start', or none")
         try:
-            rows = np.array([np.asarray(s, float) for s in starts])
+            rows = np.array([real_numbers(s) for s in starts])
         except (TypeError, ValueError) as exc:  # ragged, or not numbers
             raise ValueError(f"set_options: the envs' starts must be rows of one length of "
                              f"numbers, got {starts}") from exc  # fmt: skip
@@ -105,7 +106,7 @@ class ClusterSB3VecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         want = (self.num_envs,) + self.action_space.shape
         try:
-            a = np.asarray(actions, dtype=np.float32)
+            a = real_numbers(actions, np.float32)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"actions must be numbers, got {actions!r}") from exc
         if a.size != int(np.prod(want)):

@@ -136,6 +136,9 @@ def test_bad_vehicle_parameters():
         VehicleParams(ku=(1.0, 2.0, 3.0))
     with pytest.raises(ValueError, match="substep"):
         VehicleModel(VehicleParams(), 0.0)
+    for bad in ("0.45", None, -1.0, np.nan):  # was math.isfinite's TypeError for the first two
+        with pytest.raises(ValueError, match="VehicleParams.drag_coefficient must be non-neg"):
+            VehicleParams(drag_coefficient=bad)
 
 
 def test_wrapping_one_float_gives_wrap_angles_bits():

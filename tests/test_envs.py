@@ -216,6 +216,52 @@ def test_non_finite_action_is_rejected_and_env_unchanged(bad, match):
     np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
 
 
+#: Values NumPy's float conversion takes but that are no real numbers: complex numbers (the
+#: imaginary part dropped with a warning), strings of digits (parsed), datetimes and timedeltas
+#: (counts of their unit).
+NOT_REAL = {
+    "complex": np.array([0.5j, 0.0, 0.0]),
+    "complex, zero imaginary part": np.array([0.5 + 0j, 0.0, 0.0]),
+    "digits": ["0.5", "0", "0"],
+    "digits array": np.array(["0.5", "0", "0"]),
+    "bytes": [b"0.5", b"0", b"0"],
+    "timedelta": np.array([1, 0, 0], "timedelta64[s]"),
+    "datetime": np.array(["2026-12-24"] * 3, "datetime64[D]"),
+}
+
+
+@pytest.mark.parametrize("label", list(NOT_REAL))
+def test_an_action_or_start_that_is_not_real_numbers_is_refused_not_converted(label):
+    bad = NOT_REAL[label]
+    env = gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=0)
+    twin = copy.deepcopy(env)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # refused, not converted with a ComplexWarning
+        with pytest.raises(ValueError, match="action must be numbers"):
+            env.step(bad)
+        with pytest.raises(ValueError, match="start must be numbers"):
+            env.reset(options={"start": bad})
+        vec = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2,
+                           vectorization_mode="vector_entry_point")  # fmt: skip
+        vec.reset(seed=0)
+        with pytest.raises(ValueError, match="action must be numbers"):
+            vec.step([bad, bad])
+    a = np.full(3, 0.5, np.float32)
+    np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])  # nothing changed
+
+
+def test_real_numbers_held_as_objects_or_booleans_are_actions():
+    # What gymnasium's Box.contains takes: NumPy casts booleans and objects holding numbers to
+    # float32 (the objects unsafely, but each is a real number).
+    env, twin = gym.make("an_envs/SourceSeeking-v0"), gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=0)
+    twin.reset(seed=0)
+    for action, same in ((np.array([0.5, 0, 1], object), [0.5, 0.0, 1.0]),
+                         (np.array([True, False, True]), [1.0, 0.0, 1.0])):  # fmt: skip
+        np.testing.assert_array_equal(env.step(action)[0], twin.step(np.array(same))[0])
+
+
 def test_rejected_reset_start_changes_nothing_not_even_the_field():
     from policies.heldout import FieldSampler
 
@@ -323,8 +369,8 @@ def _numeric_arguments():
 
 
 @pytest.mark.parametrize("task, arg", list(_numeric_arguments()))
-def test_every_numeric_argument_rejects_nan_strings_lists_and_bools_by_name(task, arg):
-    for bad in (float("nan"), "3", [1.0, 2.0], True):
+def test_every_numeric_argument_rejects_nan_strings_lists_bools_and_complex_by_name(task, arg):
+    for bad in (float("nan"), "3", [1.0, 2.0], True, np.complex128(3.0), np.timedelta64(3, "s")):
         with pytest.raises(ValueError, match=rf"\b{arg}\b"):
             gym.make(f"an_envs/{task}-v0", **{arg: bad})
 

@@ -127,6 +127,8 @@ def test_prism_angle_signs_follow_appendix_c():
         (lambda C: np.where(np.arange(16) == 10, 0.0, C), "collinear"),
         (lambda C: np.where(np.arange(16) == 0, np.nan, C), "non-finite"),
         (lambda C: np.where(np.arange(16) == 4, np.pi / 2, C), "gimbal"),
+        (lambda C: C + 0j, "C must be numeric"),  # not C's real part, with a ComplexWarning
+        (lambda C: C.astype(str), "C must be numeric"),  # not C parsed
     ],
 )
 def test_tetrahedron_rejects_bad_cluster_poses(bad, match):

@@ -72,6 +72,22 @@ def test_residual_zero_action_holds_formation_and_direct_zero_drifts_nowhere():
     assert np.abs(err).max() < 1e-6
 
 
+@pytest.mark.parametrize("arg", ["formation_weight", "consensus_weight", "max_cycles"])
+def test_the_zoo_envs_own_numbers_are_refused_by_name(arg):
+    # formation_weight=nan made every reward NaN, and inf made it -inf; max_cycles=0 or 2.5 and
+    # weights given as strings were taken.
+    bad = [np.nan, np.inf, -1.0, "2", True, 1j]
+    bad += [0, 2.5] if arg == "max_cycles" else [None]
+    for value in bad:
+        with pytest.raises(ValueError, match=rf"^{arg} must be"):
+            source_seeking_v0.parallel_env(**{arg: value})
+    for good in (0, 2.0) if arg != "max_cycles" else (1, 3.0):
+        env = source_seeking_v0.parallel_env(**{arg: good})
+        env.reset(seed=0)
+        rewards = env.step({a: np.zeros(4, np.float32) for a in env.agents})[1]
+        assert np.isfinite(list(rewards.values())).all()
+
+
 def test_bad_actions_name_the_agent():
     env = source_seeking_v0.parallel_env()
     env.reset(seed=0)
@@ -85,6 +101,9 @@ def test_bad_actions_name_the_agent():
     actions = {a: np.zeros(4, np.float32) for a in env.agents}
     with pytest.raises(ValueError, match="action for uav_3 must be 4 numbers"):
         env.step({**actions, "uav_3": "hover"})
+    for not_real in (np.array([0.5j, 0, 0, 0]), ["0.5", "0", "0", "0"]):  # not converted
+        with pytest.raises(ValueError, match="action for uav_2 must be 4 numbers"):
+            env.step({**actions, "uav_2": not_real})
     # All agents' actions are checked at once; a ragged or mis-shaped one is still named.
     with pytest.raises(ValueError, match=r"action for uav_1 must have shape \(4,\)"):
         env.step({**actions, "uav_1": np.zeros(3)})

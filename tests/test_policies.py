@@ -133,6 +133,8 @@ def test_adapter_names_a_bad_action_batch():
         venv.step(np.zeros((3, 3)))  # was NumPy's reshape error
     with pytest.raises(ValueError, match="actions must be numbers"):
         venv.step("hover")
+    with pytest.raises(ValueError, match="actions must be numbers"):
+        venv.step(np.full((2, 3), 0.5j))  # not its real part, with a ComplexWarning
 
 
 def test_ppo_runs_on_the_adapter_with_vecnormalize():

@@ -7,7 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .._validation import all_finite
+from .._validation import all_finite, real_numbers
 from ..dynamics import clip_unit
 from .engine import Observation, TaskEngine
 from .spaces import action_space, observation_space
@@ -135,7 +135,7 @@ class ClusterEnv(gym.Env):
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
         try:
-            a = np.asarray(action, dtype=float)
+            a = real_numbers(action)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"action must be numbers, got {action!r}") from exc
         if a.shape != self.action_space.shape:

@@ -12,7 +12,7 @@ from dataclasses import fields as dataclass_fields
 
 import numpy as np
 
-from .._validation import bool_mask, check_finite, choice, count, positive
+from .._validation import bool_mask, check_finite, choice, count, positive, real_numbers
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
 from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma, raw_gradient
@@ -274,7 +274,7 @@ class TaskEngine:
     def check_action(self, action, name: str = "action") -> np.ndarray:
         """``(B, A)`` actions, finite, clipped to [-1, 1]; ``ValueError`` otherwise."""
         try:
-            a = np.asarray(action, dtype=float)
+            a = real_numbers(action)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name} must be numbers, got {action!r}") from exc
         want = (self.num_envs, self.action_dim)
@@ -312,7 +312,7 @@ class TaskEngine:
         """
         dim, B = self.kin.dim, self.num_envs
         try:
-            a = np.asarray(start, float)
+            a = real_numbers(start)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"start must be numbers, got {start!r}") from exc
         row = a.shape[1:] if a.ndim == 2 and a.shape[0] == B else a.shape

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 from gymnasium import spaces
 
+from .._validation import real_numbers
 from .engine import OBS_BOUND, TaskEngine
 
 PART_DOCS = {
@@ -114,7 +115,7 @@ class ObservationLayout:
         parts = []
         for name in names:
             try:
-                part = np.asarray(obs[name], dtype=float)
+                part = real_numbers(obs[name])
             except (TypeError, ValueError) as exc:
                 raise ValueError(
                     f"observation part {name!r} must be numbers, got {obs[name]!r}"
@@ -138,7 +139,13 @@ class ObservationLayout:
         ``parts`` names the quantities wanted (all of :attr:`DECODED` if None): a policy that
         reads three of them need not pay for the other six on every step.
         """
-        o = self.flatten(obs) if isinstance(obs, Mapping) else np.asarray(obs, dtype=float)
+        if isinstance(obs, Mapping):
+            o = self.flatten(obs)
+        else:
+            try:
+                o = real_numbers(obs)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"observation must be numbers, got {obs!r}") from exc
         if o.shape[-1] != self.size:
             raise ValueError(f"observation must end in size {self.size}, got shape {o.shape}")
         if parts is None:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import non_negative, positive, sign
+from .._validation import non_negative, positive, real_numbers, sign
 from .._vec import distance, dot_of, mean
 from ..fields import D1Plume, LinePlume, SumField
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
@@ -78,7 +78,7 @@ class Task:
             if value > most:
                 raise ValueError(f"{name} must be at most {most:g}, got {value!r}")
         try:
-            ws = np.asarray(workspace, float)
+            ws = real_numbers(workspace)
         except (TypeError, ValueError):
             ws = np.zeros(0)
         if ws.shape != (3, 2) or not np.all(np.isfinite(ws)) or not np.all(ws[:, 1] > ws[:, 0]):
@@ -145,7 +145,7 @@ class SourceSeeking(Task):
         self.fixed_source = None
         if source is not None:
             try:
-                src = np.asarray(source, float)
+                src = real_numbers(source)
             except (TypeError, ValueError):
                 src = np.zeros(0)
             if src.shape != (3,) or not np.all(np.isfinite(src)):

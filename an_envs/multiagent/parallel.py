@@ -25,7 +25,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .._validation import choice
+from .._validation import choice, count, non_negative, real_numbers
 from ..envs import MAX_EPISODE_STEPS
 from ..envs.engine import OBS_BOUND, TaskEngine
 from ..envs.viewer import Renderer
@@ -63,13 +63,11 @@ class ClusterParallelEnv(ParallelEnv):
             )
         self.render_mode = render_mode
         self.control = choice("control", control, ("residual", "direct"))
-        self.formation_weight = float(formation_weight)
+        self.formation_weight = non_negative("formation_weight", formation_weight)
         if not isinstance(shared_gradient, bool):
             raise ValueError(f"shared_gradient must be True or False, got {shared_gradient!r}")
         self.shared_gradient = shared_gradient
-        self.consensus_weight = float(consensus_weight)
-        if not (np.isfinite(self.consensus_weight) and self.consensus_weight >= 0):
-            raise ValueError(f"consensus_weight must be >= 0, got {consensus_weight!r}")
+        self.consensus_weight = non_negative("consensus_weight", consensus_weight)
         if "action_mode" in kwargs:
             raise TypeError(
                 "the PettingZoo envs take per-drone actions; action_mode does not apply"
@@ -80,7 +78,9 @@ class ClusterParallelEnv(ParallelEnv):
                 "not apply"
             )
         self.engine = TaskEngine(task, 1, action_mode="robot", **kwargs)
-        self.max_cycles = MAX_EPISODE_STEPS[task] if max_cycles is None else int(max_cycles)
+        self.max_cycles = (
+            MAX_EPISODE_STEPS[task] if max_cycles is None else count("max_cycles", max_cycles)
+        )
         n = self.engine.kin.n_robots
         self.n = n
         self.possible_agents = [f"uav_{i}" for i in range(n)]
@@ -124,7 +124,7 @@ class ClusterParallelEnv(ParallelEnv):
     def check_action(self, agent: str, action) -> np.ndarray:
         """``agent``'s action as a finite ``(4,)`` float array; else ``ValueError`` naming it."""
         try:
-            a = np.asarray(action, dtype=float)
+            a = real_numbers(action)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"action for {agent} must be 4 numbers, got {action!r}") from exc
         if a.shape != (4,):
@@ -177,7 +177,7 @@ class ClusterParallelEnv(ParallelEnv):
         names the agent (``check_action``).
         """
         try:
-            stacked = np.array([actions[agent] for agent in self.agents], dtype=float)
+            stacked = real_numbers([actions[agent] for agent in self.agents])
         except (TypeError, ValueError):
             stacked = None
         if stacked is None or stacked.shape != (self.n, 4) or not np.isfinite(stacked).all():
