@@ -22,7 +22,8 @@ def real_numbers(value: object, dtype=float) -> np.ndarray:
 
     Raises:
         TypeError: if ``value`` holds anything but booleans, integers and floats.
-        ValueError: if NumPy makes no array of it (a ragged sequence).
+        ValueError: if NumPy makes no array of it (a ragged sequence), or an integer in it is
+            too large for a float (``10**400``).
     """
     if isinstance(value, np.ndarray) and value.dtype.kind in _REAL_KINDS:
         return np.asarray(value, dtype=dtype)
@@ -32,7 +33,10 @@ def real_numbers(value: object, dtype=float) -> np.ndarray:
         kind = "f"  # Python or NumPy numbers held as objects: float() takes each
     if kind not in _REAL_KINDS:
         raise TypeError(f"not real numbers: {value!r}")
-    return np.asarray(arr, dtype=dtype)
+    try:
+        return np.asarray(arr, dtype=dtype)
+    except OverflowError as exc:  # a Python integer past float's range
+        raise ValueError(f"too large for a float: {value!r}") from exc
 
 
 def as_array(name: str, value: object, last_dims: Sequence[int] = (), dtype=float) -> np.ndarray:
@@ -97,7 +101,7 @@ def real(name: str, value: object) -> float:
         raise ValueError(f"{name} must be a real number, got {value!r}")
     try:
         v = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int past 1e308
         raise ValueError(f"{name} must be a real number, got {value!r}") from exc
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value!r}")
@@ -136,7 +140,7 @@ def count(name: str, value: object, at_most: int | None = None) -> int:
         raise bad
     try:
         v = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int past 1e308
         raise bad from exc
     if not (math.isfinite(v) and v == int(v) and v >= 1) or (at_most is not None and v > at_most):
         raise bad

@@ -251,6 +251,17 @@ def test_an_action_or_start_that_is_not_real_numbers_is_refused_not_converted(la
     np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])  # nothing changed
 
 
+def test_an_integer_past_floats_range_is_a_value_error_not_an_overflow():
+    env = gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be numbers"):
+        env.step([10**400, 0, 0])
+    with pytest.raises(ValueError, match="start must be numbers"):
+        env.reset(options={"start": [10**400, 0, 0]})
+    with pytest.raises(ValueError, match="speed must be"):
+        gym.make("an_envs/SourceSeeking-v0", speed=10**400)
+
+
 def test_real_numbers_held_as_objects_or_booleans_are_actions():
     # What gymnasium's Box.contains takes: NumPy casts booleans and objects holding numbers to
     # float32 (the objects unsafely, but each is a real number).
@@ -370,7 +381,8 @@ def _numeric_arguments():
 
 @pytest.mark.parametrize("task, arg", list(_numeric_arguments()))
 def test_every_numeric_argument_rejects_nan_strings_lists_bools_and_complex_by_name(task, arg):
-    for bad in (float("nan"), "3", [1.0, 2.0], True, np.complex128(3.0), np.timedelta64(3, "s")):
+    not_floats = (np.complex128(3.0), np.timedelta64(3, "s"), 10**400)
+    for bad in (float("nan"), "3", [1.0, 2.0], True, *not_floats):
         with pytest.raises(ValueError, match=rf"\b{arg}\b"):
             gym.make(f"an_envs/{task}-v0", **{arg: bad})
 
