@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ._validation import as_array
+from ._validation import all_finite, as_array
 from ._vec import cross, cross_of
 
 # Below this normalised determinant the positions are treated as coplanar.
@@ -24,7 +24,8 @@ def estimate_gradient(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
 
     Raises:
         ValueError: if shapes disagree, an entry is non-finite, fewer than four robots are given,
-            or the robots are (nearly) coplanar, where eq 9's matrix is singular.
+            the robots are (nearly) coplanar, where eq 9's matrix is singular, or the fit
+            overflows (readings near 1e308, whose sum is infinite).
     """
     pos = as_array("pos", pos)
     readings = as_array("readings", readings)
@@ -34,7 +35,14 @@ def estimate_gradient(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
         )
     if pos.shape[-2] < 4:
         raise ValueError(f"a 3D gradient needs at least 4 robots, got {pos.shape[-2]}")
-    return gradient_unchecked(pos, readings)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is the error below
+        g = gradient_unchecked(pos, readings)
+    if not all_finite(g):
+        raise ValueError(
+            "eq 9's fit overflowed: readings or positions too large for floats "
+            f"(largest reading {float(np.max(np.abs(readings)))!r})"
+        )
+    return g
 
 
 def centred(pos: np.ndarray, readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

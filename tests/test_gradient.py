@@ -47,6 +47,18 @@ def test_flat_formation_is_rejected():
                 estimate_gradient(np.zeros((batch, 4, 3)), np.zeros((batch, 4)))
 
 
+def test_readings_whose_fit_overflows_are_an_error_not_a_nan_gradient():
+    # Four finite readings of 1e308 sum to inf: the centred readings, and the gradient, were NaN.
+    pos = np.array([[0, 0, 0], [30, 0, 0], [0, 30, 0], [0, 0, 30]], float)
+    for batch in ((), (1,), (2,)):
+        p, r = np.broadcast_to(pos, batch + (4, 3)), np.full(batch + (4,), 1e308)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            with pytest.raises(ValueError, match=r"fit overflowed.*largest reading 1e\+308"):
+                estimate_gradient(p, r)
+    np.testing.assert_allclose(estimate_gradient(pos, np.full(4, 1e300)), 0.0)  # finite: fine
+
+
 def test_shape_errors():
     with pytest.raises(ValueError, match="readings"):
         estimate_gradient(np.zeros((4, 3)), np.zeros(3))
