@@ -16,6 +16,7 @@ import numpy as np
 from an_envs._validation import non_negative, positive, real_numbers, sign, wrap_angle
 from an_envs._vec import mean, norm
 from an_envs.dynamics import clip_unit
+from an_envs.envs.engine import OBS_BOUND
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.missions import MappingParams, MappingTracker, plume_prominence
 
@@ -95,6 +96,14 @@ class ScriptedPolicy:
         if obs.shape[-1] != self.layout.size:  # before any memory is resized for the batch
             raise ValueError(
                 f"observation must end in size {self.layout.size}, got shape {obs.shape}"
+            )
+        # The env's observations lie in its box; a NaN read as no signal (zero actions), and an
+        # infinity or 1e308 gave NaN actions. (NaN fails the comparison too.)
+        if not np.maximum.reduce(np.abs(obs), axis=None) <= OBS_BOUND:
+            idx = tuple(int(i) for i in np.argwhere(~(np.abs(obs) <= OBS_BOUND))[0])
+            raise ValueError(
+                f"observation has the entry {obs[idx].item()!r} at index {idx}, outside the "
+                f"observation space's [-{OBS_BOUND:g}, {OBS_BOUND:g}]"
             )
         return (obs[None], True) if obs.ndim == 1 else (obs, False)
 

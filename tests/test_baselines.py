@@ -555,6 +555,9 @@ def test_predict_rejects_bad_observations_and_keeps_its_memory():
         ("obs", "observation must be numbers"),
         (batch[None], r"observation must be one \(O,\) or a batch \(N, O\)"),
         (batch[:, :5], "observation must end in size"),
+        (np.where(np.arange(obs.size) == 4, np.nan, batch), r"entry nan at index \(0, 4\)"),
+        (np.where(np.arange(obs.size) == 2, np.inf, batch), r"entry inf at index \(0, 2\)"),
+        (np.where(np.arange(obs.size) == 7, -1e6, batch), r"-1000000\.0 at index \(0, 7\), out"),
     ]:
         with pytest.raises(ValueError, match=match):
             pol.predict(bad)
