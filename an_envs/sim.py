@@ -498,7 +498,8 @@ class ClusterSim:
 
     def _batched(self, name: str, value: np.ndarray, dim: int) -> np.ndarray:
         want = (self.batch_size, dim)
-        if isinstance(value, np.ndarray) and value.shape == want and value.dtype == np.float64:
+        # Exactly an ndarray: a subclass (a masked array, whose tolist() holds None) converts.
+        if type(value) is np.ndarray and value.shape == want and value.dtype == np.float64:
             check_finite(name, value)  # already (B, dim) float64: no conversion needed
             return value
         return _per_cluster(name, value, want)

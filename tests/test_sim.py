@@ -311,6 +311,18 @@ def test_rejected_step_raises_and_changes_nothing(kwargs, match):
     assert_same(before, snapshot(sim))
 
 
+def test_a_masked_setpoint_is_taken_as_its_numbers():
+    # What np.asarray makes of it, as every other input: the fast path for a (B, 4 n) float64
+    # array read its tolist(), whose masked entries are None, and raised a TypeError.
+    runs = []
+    for masked in (False, True):
+        sim = ClusterSim("tetrahedron", "seek_static", batch_size=2, rng=0)
+        C = np.tile(sim.kin.nominal(position=(5.0, 0.0, 100.0)), (2, 1))
+        sim.reset(sim.kin.inverse(sim.kin.nominal()))
+        runs.append(sim.step(ClusterSetpoint(np.ma.masked_array(C, mask=True) if masked else C)))
+    np.testing.assert_array_equal(runs[0].pos, runs[1].pos)
+
+
 def test_construction_and_reset_errors():
     with pytest.raises(ValueError, match="dt must be positive"):
         ClusterSim("tetrahedron", dt=0.0)
