@@ -123,6 +123,115 @@ def test_vector_env_autoresets_on_the_next_step():
     np.testing.assert_array_equal(info["sim_time"], 0.0)
 
 
+def _disabled_pair(num_envs=3, max_episode_steps=4):
+    # No randomness but the start, which is fixed: the native env and SyncVectorEnv's envs
+    # then fly the same episodes, whatever generators they draw from.
+    kwargs = dict(wind="off", noise="off", start=(-150.0, 80.0, 200.0, 0.3),
+                  max_episode_steps=max_episode_steps)  # fmt: skip
+    native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=num_envs,
+                          vectorization_mode="vector_entry_point",
+                          autoreset_mode=gym.vector.AutoresetMode.DISABLED, **kwargs)  # fmt: skip
+    sync = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=num_envs, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": gym.vector.AutoresetMode.DISABLED},
+                        **kwargs)  # fmt: skip
+    return native, sync
+
+
+def test_vector_env_with_autoreset_disabled_resets_by_mask_as_sync_vector_env_does():
+    native, sync = _disabled_pair()
+    assert native.metadata["autoreset_mode"] == gym.vector.AutoresetMode.DISABLED
+    for env in (native, sync):
+        env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    # Env 1 restarts mid-episode at step 2; envs 0 and 2 end at step 4, env 1 at step 6.
+    masks = {2: [False, True, False], 4: [True, False, True], 6: [False, True, False]}
+    for k in range(1, 9):
+        action = rng.uniform(-1, 1, (3, 3)).astype(np.float32)
+        on, rn, tn, un, _ = native.step(action)
+        os_, rs, ts, us, _ = sync.step(action)
+        np.testing.assert_allclose(on, os_, atol=1e-5)
+        np.testing.assert_allclose(rn, rs, atol=1e-9)
+        np.testing.assert_array_equal(tn | un, ts | us)
+        if k in masks:
+            mask = np.array(masks[k])
+            assert not (un & ~mask).any()  # nothing ended that is not reset
+            before = on.copy()
+            on, info = native.reset(options={"reset_mask": mask})
+            os_, _ = sync.reset(options={"reset_mask": mask.copy()})  # it pops the option
+            np.testing.assert_allclose(on, os_, atol=1e-5)
+            np.testing.assert_array_equal(on[~mask], before[~mask])  # the others fly on
+            np.testing.assert_array_equal(info["_sim_time"], mask)
+            np.testing.assert_array_equal(info["sim_time"][mask], 0.0)
+
+
+def test_vector_env_with_autoreset_disabled_refuses_to_step_an_env_that_ended():
+    native, _ = _disabled_pair(max_episode_steps=2)
+    native.reset(seed=0)
+    zero = np.zeros((3, 3), np.float32)
+    for _ in range(2):
+        *_, truncated, _ = native.step(zero)
+    assert truncated.all()
+    engine = native.unwrapped.engine
+    steps = engine.steps.copy()
+    with pytest.raises(RuntimeError, match=r"env\(s\) \[0, 1, 2\] ended; with autoreset_mode "):
+        native.step(zero)
+    np.testing.assert_array_equal(engine.steps, steps)  # not stepped
+    native.reset(options={"reset_mask": np.array([True, False, True])})
+    with pytest.raises(RuntimeError, match=r"env\(s\) \[1\] ended"):
+        native.step(zero)
+    native.reset(options={"reset_mask": np.array([False, True, False])})
+    assert not native.step(zero)[3].any()
+
+
+def test_reset_mask_clears_a_pending_autoreset_and_is_checked():
+    env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, max_episode_steps=3,
+                       vectorization_mode="vector_entry_point")  # fmt: skip
+    zero = np.zeros((2, 3), np.float32)
+    with pytest.raises(ValueError, match="the first reset must reset every env"):
+        env.reset(seed=0, options={"reset_mask": np.array([True, False])})
+    env.reset(seed=0, options={"reset_mask": np.array([True, True])})  # every env: a reset
+    for _ in range(3):
+        *_, truncated, _ = env.step(zero)
+    assert truncated.all()
+    env.reset(options={"reset_mask": np.array([True, False])})
+    _, reward, _, _, info = env.step(zero)  # env 0 steps; env 1 is reset by the autoreset
+    assert reward[0] != 0.0 and reward[1] == 0.0
+    np.testing.assert_allclose(info["sim_time"], [0.1, 0.0])
+    for bad, match in [(np.zeros(2, bool), "must reset at least one env"),
+                       (np.ones(3, bool), r"must have shape \(2,\)"),
+                       ("all", "must be booleans")]:  # fmt: skip
+        twin = copy.deepcopy(env)
+        with pytest.raises(ValueError, match=rf"options\['reset_mask'\] {match}"):
+            env.reset(seed=5, options={"reset_mask": bad})
+        np.testing.assert_array_equal(env.step(zero)[0], twin.step(zero)[0])
+
+
+@pytest.mark.parametrize("front", ["gym", "vector", "pettingzoo"])
+def test_a_rejected_reset_with_a_seed_keeps_the_generator(front):
+    # The seed was taken before the start was checked: the rejected reset left a generator
+    # seeded with it, and every later draw came from that.
+    from an_envs.multiagent import source_seeking_v0
+
+    env = {
+        "gym": lambda: gym.make("an_envs/SourceSeeking-v0"),
+        "vector": lambda: gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2,
+                                       vectorization_mode="vector_entry_point"),
+        "pettingzoo": source_seeking_v0.parallel_env,
+    }[front]()  # fmt: skip
+    env.reset(seed=0)
+    twin = copy.deepcopy(env)
+    bad_options = [{"start": (0.0, np.nan, 0.0)}, {"start": "here"}]
+    if front != "pettingzoo":  # which takes any other option (parallel_api_test's)
+        bad_options.append({"bogus": 1})
+    for options in bad_options:
+        with pytest.raises(ValueError):
+            env.reset(seed=7, options=options)
+    first = env.reset()[0], twin.reset()[0]
+    if front == "pettingzoo":
+        first = first[0]["uav_0"], first[1]["uav_0"]
+    np.testing.assert_array_equal(*first)
+
+
 def test_pickle_and_deepcopy_round_trip():
     env = gym.make("an_envs/IsosurfaceMapping-v0")
     env.reset(seed=2)

@@ -121,12 +121,13 @@ class ClusterEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[Observation, dict[str, Any]]:
-        super().reset(seed=seed)
         options = dict(options or {})
         start = options.pop("start", None)
         if options:
             raise ValueError(f"unknown reset option(s) {sorted(options)}; known: ['start']")
-        obs = self.engine.reset(self.np_random, start=start)
+        start = self.engine.parse_start(start)  # before the reseed: a rejected reset keeps it
+        super().reset(seed=seed)
+        obs = self.engine.reset(self.np_random, start=start, start_checked=True)
         self._ready = True
         self._renderer.on_reset(self.engine)
         return _first(obs), _first(self.engine.reset_info())

@@ -349,14 +349,29 @@ class TaskEngine:
         """
         self.kin.forward(self.kin.inverse(C))
 
+    def parse_start(self, start) -> np.ndarray | None:
+        """``start`` checked as :meth:`reset` checks it (None stays None), for ``start_checked``.
+
+        A front checks a reset's start with it before it reseeds its generator, so that a
+        rejected reset leaves the generator as it was.
+        """
+        return None if start is None else self._parse_start(start)
+
     def reset(
-        self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None
-    ) -> Observation:
-        """Reset the clusters in ``mask`` (all if None); returns observations (B, ...)."""
+        self, rng: np.random.Generator, mask: np.ndarray | None = None, start=None, *,
+        start_checked: bool = False,
+    ) -> Observation:  # fmt: skip
+        """Reset the clusters in ``mask`` (all if None); returns observations (B, ...).
+
+        ``start_checked``: ``start`` is :meth:`parse_start`'s, and is not checked again.
+        """
         B = self.num_envs
         mask = np.ones(B, bool) if mask is None else bool_mask("mask", mask, ((B,),))
         # Checked first: a rejected start must not have drawn a field or swapped the generator.
-        chosen = self._start if start is None else self._parse_start(start)
+        if start is None:
+            chosen = self._start
+        else:
+            chosen = start if start_checked else self._parse_start(start)
         self.sim.rng = rng
         if self.field_sampler is not None:  # domain randomisation: a new field every episode
             self.field = as_field(self.field_sampler(rng))

@@ -10,7 +10,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._validation import count
+from .._validation import bool_mask, count
 from .engine import Observation, StepResult, TaskEngine
 from .spaces import action_space, observation_space
 from .viewer import VectorRenderer
@@ -36,6 +36,15 @@ class ClusterVectorEnv(VectorEnv):
       observation; the last one is ``info["final_obs"]`` and the last info
       ``info["final_info"]``, batched (``(N, ...)`` arrays valid where ``info["_final_obs"]``).
       This is what SB3's ``VecEnv`` contract needs (``policies.ClusterSB3VecEnv``).
+    - ``DISABLED``: no env is reset by ``step``; once an env ends, the caller resets it with
+      ``reset(options={"reset_mask": mask})`` before the next ``step``, which otherwise raises
+      ``RuntimeError`` naming it.
+
+    ``reset(options={"reset_mask": mask})`` (any mode, as Gymnasium's ``SyncVectorEnv`` takes it)
+    resets only the envs where the boolean ``(N,)`` mask is True: the others keep their episode,
+    and their rows of the returned observation are the ones they have now. The info's ``_key``
+    masks are then the reset mask. A ``seed`` with it reseeds the batch's one generator, from
+    which the envs reset draw.
     """
 
     metadata = {
@@ -56,12 +65,12 @@ class ClusterVectorEnv(VectorEnv):
                 f"render_mode must be one of {self.metadata['render_modes']} or None for the "
                 f'native vector env ("human" is a single env\'s), got {render_mode!r}'
             )
-        modes = {m.value: m for m in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)}
+        modes = {m.value: m for m in AutoresetMode}
         mode = autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
         if mode not in modes:
             raise ValueError(
-                f"autoreset_mode must be one of {list(modes)} (AutoresetMode.NEXT_STEP or "
-                f"SAME_STEP), got {autoreset_mode!r}"
+                f"autoreset_mode must be one of {list(modes)} (AutoresetMode.NEXT_STEP, "
+                f"SAME_STEP or DISABLED), got {autoreset_mode!r}"
             )
         self.autoreset_mode = modes[mode]
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
@@ -82,27 +91,51 @@ class ClusterVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[Observation, dict[str, Any]]:
-        if seed is not None or self._np_random is None:
-            self._np_random, self._np_random_seed = seeding.np_random(seed)
         options = dict(options or {})
         start = options.pop("start", None)
+        mask = options.pop("reset_mask", None)
         if options:
-            raise ValueError(f"unknown reset option(s) {sorted(options)}; known: ['start']")
-        obs = self.engine.reset(self.np_random, start=start)
-        self._autoreset[:] = False
+            raise ValueError(
+                f"unknown reset option(s) {sorted(options)}; known: ['reset_mask', 'start']"
+            )
+        if mask is not None:
+            mask = bool_mask("options['reset_mask']", mask, ((self.num_envs,),))
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must reset at least one env, got none")
+            if mask.all():
+                mask = None  # a reset of every env, as without the option
+            elif not self._ready:
+                raise ValueError("the first reset must reset every env: reset_mask all True")
+        start = self.engine.parse_start(start)
+        # Reseeded once the options are checked: a rejected reset keeps the generator.
+        if seed is not None or self._np_random is None:
+            self._np_random, self._np_random_seed = seeding.np_random(seed)
+        obs = self.engine.reset(self.np_random, mask=mask, start=start, start_checked=True)
+        if mask is None:
+            self._autoreset[:] = False
+        else:
+            self._autoreset[mask] = False
         self._ready = True
-        self._renderer.on_reset(self.engine)
-        return obs, _with_masks(self.engine.reset_info())
+        self._renderer.on_reset(self.engine, mask)
+        return obs, _with_masks(self.engine.reset_info(), mask)
 
     def step(self, actions: np.ndarray) -> StepResult:
         if not self._ready:
             raise RuntimeError("call reset() before step()")
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():
+            raise RuntimeError(
+                f"env(s) {np.flatnonzero(self._autoreset).tolist()} ended; with autoreset_mode "
+                "DISABLED, reset them (reset(options={'reset_mask': mask})) before step()"
+            )
         obs, reward, terminated, truncated, info = self.engine.step(actions)
         self._renderer.on_step(self.engine)
         if self.max_episode_steps is not None:
             truncated = truncated | ((self.engine.steps >= self.max_episode_steps) & ~terminated)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._reset_done_now(obs, reward, terminated, truncated, info)
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            self._autoreset = terminated | truncated  # to be reset by the caller
+            return obs, reward.astype(np.float64), terminated, truncated, _with_masks(info)
         done_before = self._autoreset
         if done_before.any():
             obs, info = self._reset_rows(done_before, info)
@@ -142,10 +175,11 @@ def _col(mask, v):
     return mask.reshape((-1,) + (1,) * (np.ndim(v) - 1))
 
 
-def _with_masks(info: dict) -> dict:
+def _with_masks(info: dict, mask: np.ndarray | None = None) -> dict:
+    """``info`` with Gymnasium's ``_key`` masks: every env's entries valid, or those in ``mask``."""
     out = dict(info)
     for k in info:
-        out[f"_{k}"] = np.ones(len(np.atleast_1d(info[k])), bool)
+        out[f"_{k}"] = np.ones(len(np.atleast_1d(info[k])), bool) if mask is None else mask.copy()
     return out
 
 

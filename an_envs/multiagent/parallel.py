@@ -109,12 +109,12 @@ class ClusterParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        if seed is not None or self._np_random is None:
-            self._np_random, _ = seeding.np_random(seed)
         # Other options are ignored, not refused: PettingZoo's parallel_api_test resets with
         # options={"options": 1} to check that any options dict is taken.
-        start = (options or {}).get("start")
-        self.engine.reset(self._np_random, start=start)
+        start = self.engine.parse_start((options or {}).get("start"))  # before the reseed
+        if seed is not None or self._np_random is None:
+            self._np_random, _ = seeding.np_random(seed)
+        self.engine.reset(self._np_random, start=start, start_checked=True)
         self.agents = list(self.possible_agents)
         self.cycles = 0
         self._renderer.on_reset(self.engine)
