@@ -115,6 +115,22 @@ def test_a_rendering_env_copies_and_pickles():
     assert len(copy.deepcopy(native).render()) == 2
 
 
+def test_render_before_reset_is_named_on_every_front():
+    # The vector env's was NumPy's "need at least one array to stack", the PettingZoo env's an
+    # AttributeError; a single env's OrderEnforcing raises ResetNeeded.
+    from an_envs.multiagent import source_seeking_v0
+
+    for mode in (None, "rgb_array"):
+        vec = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode=mode,
+                           vectorization_mode="vector_entry_point")  # fmt: skip
+        with pytest.raises(RuntimeError, match=r"reset\(\) before render\(\)"):
+            vec.render()
+        with pytest.raises(RuntimeError, match=r"render\(\) called before reset\(\)"):
+            source_seeking_v0.parallel_env(render_mode=mode).render()
+        with pytest.raises(gym.error.ResetNeeded):
+            gym.make("an_envs/SourceSeeking-v0", render_mode=mode).render()
+
+
 def test_render_mode_is_checked_at_construction():
     with pytest.raises(ValueError, match="render_mode"):
         gym.make("an_envs/SourceSeeking-v0", render_mode="ascii")

@@ -166,6 +166,8 @@ class ClusterVectorEnv(VectorEnv):
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One ``(H, W, 3)`` uint8 frame per cluster with ``render_mode="rgb_array"``, else None."""
+        if not self._ready:  # nothing to draw yet (a single env's OrderEnforcing says so too)
+            raise RuntimeError("call reset() before render()")
         if self.render_mode is None:
             logger.warn("render() called without a render_mode; set one at construction")
         return self._renderer.render()
