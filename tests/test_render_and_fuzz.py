@@ -115,7 +115,7 @@ def test_a_rendering_env_copies_and_pickles():
     assert len(copy.deepcopy(native).render()) == 2
 
 
-def test_render_before_reset_is_named_on_every_front():
+def test_render_and_state_before_reset_are_named_on_every_front():
     # The vector env's was NumPy's "need at least one array to stack", the PettingZoo env's an
     # AttributeError; a single env's OrderEnforcing raises ResetNeeded.
     from an_envs.multiagent import source_seeking_v0
@@ -127,6 +127,8 @@ def test_render_before_reset_is_named_on_every_front():
             vec.render()
         with pytest.raises(RuntimeError, match=r"render\(\) called before reset\(\)"):
             source_seeking_v0.parallel_env(render_mode=mode).render()
+    with pytest.raises(RuntimeError, match=r"state\(\) called before reset\(\)"):
+        source_seeking_v0.parallel_env().state()  # was an AttributeError too
         with pytest.raises(gym.error.ResetNeeded):
             gym.make("an_envs/SourceSeeking-v0", render_mode=mode).render()
 

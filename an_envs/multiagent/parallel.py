@@ -237,6 +237,8 @@ class ClusterParallelEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         """Global state: true positions (normalised), headings over pi, true readings, time."""
         eng = self.engine
+        if eng.truth is None:
+            raise RuntimeError("state() called before reset()")
         centre, half = eng.task.centre, eng.task.half_size
         st = eng.sim.state
         vec = np.concatenate([
