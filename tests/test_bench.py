@@ -474,6 +474,21 @@ def test_argument_fuzz_judges_a_shape_variable_by_its_own_name():
         signal.signal(signal.SIGALRM, previous)
 
 
+def test_method_fuzz_finds_every_public_call_answering_bad_arrays_by_name(capsys):
+    """examples/method_fuzz.py: each call's bad arrays are refused with a ValueError, or give
+    finite results; at 97c3a85 it printed 21 CRASHes, 3 NONFINITEs and 39 ACCEPTs."""
+    module = _example("method_fuzz")
+    counts = module.main()
+    out = capsys.readouterr().out
+    assert not (counts["CRASH"] or counts["NONFINITE"] or counts["ACCEPT"]), out
+    assert counts["ok"] > 500 and counts["KNOWN"] == len(module.KNOWN)
+    # Its judge: a TypeError is a crash, a NaN returned is non-finite, a complex taken wrong.
+    assert module.outcome(lambda: None + 1).startswith("CRASH: TypeError")
+    assert module.outcome(lambda: np.array([np.nan])) == "NONFINITE"
+    assert module.outcome(lambda: np.zeros(3), refuse=True) == "ACCEPT"
+    assert module.outcome(lambda: int("x")) is None  # a ValueError is the answer wanted
+
+
 def _shape_outcomes(module) -> None:
     assert module.outcome("SourceSeeking", "shape", {"LB4": 1e150}, name="LB4") is None
     assert module.outcome("SourceSeeking", "shape", {"LB4": np.nan}, name="LB4") is None
