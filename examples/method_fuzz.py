@@ -2,10 +2,10 @@
 
     python examples/method_fuzz.py
 
-:func:`argument_fuzz.py <argument_fuzz>` gives the constructors bad arguments; this gives the
-calls made while flying bad arrays: the three fronts' ``step`` and ``reset(options={"start":
-...})``, the seeds, ``ClusterSim.step`` and ``reset``, the kinematics' maps and Jacobians, a
-field's value and gradient, eq 9's ``estimate_gradient`` and a scripted policy's ``predict``.
+``argument_fuzz.py`` gives the constructors bad arguments; this gives bad arrays to the calls
+made in flight: the three fronts' ``step`` and ``reset`` (its ``start`` and ``reset_mask``), the
+seeds, ``ClusterSim.step`` and ``reset``, the kinematics' maps and Jacobians, a field's value and
+gradient, eq 9's ``estimate_gradient`` and a scripted policy's ``predict``.
 Each takes, in turn, each value of :func:`bad_values` shaped for it (NaN, inf, 1e308, a
 denormal, other dtypes, None, a string, a ragged list, a masked array, a read-only view, ...),
 on a copy of an env or simulator that has been reset. Each case prints as one of:
