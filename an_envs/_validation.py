@@ -39,6 +39,18 @@ def real_numbers(value: object, dtype=float) -> np.ndarray:
         raise ValueError(f"too large for a float: {value!r}") from exc
 
 
+def as_numbers(name: str, value: object, dtype=float, what: str = "numbers") -> np.ndarray:
+    """:func:`real_numbers` of ``value``; ``ValueError`` "``name`` must be ``what``" otherwise.
+
+    For the shape and finiteness checks a caller words itself (an action, a start, an
+    observation); :func:`as_array` makes all three.
+    """
+    try:
+        return real_numbers(value, dtype)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be {what}, got {value!r}") from exc
+
+
 def as_array(name: str, value: object, last_dims: Sequence[int] = (), dtype=float) -> np.ndarray:
     """``value`` as a float array whose trailing dimensions are ``last_dims``, all finite.
 

@@ -13,7 +13,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from an_envs._validation import non_negative, positive, real_numbers, sign, wrap_angle
+from an_envs._validation import as_numbers, non_negative, positive, sign, wrap_angle
 from an_envs._vec import mean, norm
 from an_envs.dynamics import clip_unit
 from an_envs.envs.engine import OBS_BOUND
@@ -85,10 +85,7 @@ class ScriptedPolicy:
         if isinstance(observation, Mapping):
             obs = self.layout.flatten(observation)
         else:
-            try:
-                obs = real_numbers(observation)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"observation must be numbers, got {observation!r}") from exc
+            obs = as_numbers("observation", observation)
         if obs.ndim not in (1, 2):
             raise ValueError(
                 f"observation must be one (O,) or a batch (N, O), got shape {obs.shape}"

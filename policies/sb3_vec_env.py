@@ -28,7 +28,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 import an_envs  # noqa: F401  (registers the ids)
-from an_envs._validation import real_numbers
+from an_envs._validation import as_numbers, real_numbers
 from an_envs.envs import MAX_EPISODE_STEPS
 
 #: Info keys copied into each env's SB3 info dict (arrays are per env).
@@ -105,10 +105,7 @@ class ClusterSB3VecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         want = (self.num_envs,) + self.action_space.shape
-        try:
-            a = real_numbers(actions, np.float32)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"actions must be numbers, got {actions!r}") from exc
+        a = as_numbers("actions", actions, np.float32)
         if a.size != int(np.prod(want)):
             raise ValueError(f"actions must have shape {want}, got {a.shape}")
         self._actions = a.reshape(want)

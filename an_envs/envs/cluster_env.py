@@ -7,7 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .._validation import all_finite, real_numbers
+from .._validation import all_finite, as_numbers
 from ..dynamics import clip_unit
 from .engine import Observation, TaskEngine
 from .spaces import action_space, observation_space
@@ -135,10 +135,7 @@ class ClusterEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
-        try:
-            a = real_numbers(action)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action must be numbers, got {action!r}") from exc
+        a = as_numbers("action", action)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         bad = () if all_finite(a) else np.flatnonzero(~np.isfinite(a))

@@ -12,7 +12,7 @@ from dataclasses import fields as dataclass_fields
 
 import numpy as np
 
-from .._validation import bool_mask, check_finite, choice, count, positive, real_numbers
+from .._validation import as_numbers, bool_mask, check_finite, choice, count, positive
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
 from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma, raw_gradient
@@ -273,10 +273,7 @@ class TaskEngine:
 
     def check_action(self, action, name: str = "action") -> np.ndarray:
         """``(B, A)`` actions, finite, clipped to [-1, 1]; ``ValueError`` otherwise."""
-        try:
-            a = real_numbers(action)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be numbers, got {action!r}") from exc
+        a = as_numbers(name, action)
         want = (self.num_envs, self.action_dim)
         if a.shape != want:
             raise ValueError(f"{name} must have shape {want}, got {a.shape}")
@@ -311,10 +308,7 @@ class TaskEngine:
         or one of those per cluster, ``(B, 3)``, ``(B, 4)`` or ``(B, 4 n)``.
         """
         dim, B = self.kin.dim, self.num_envs
-        try:
-            a = real_numbers(start)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"start must be numbers, got {start!r}") from exc
+        a = as_numbers("start", start)
         row = a.shape[1:] if a.ndim == 2 and a.shape[0] == B else a.shape
         if row not in ((3,), (4,), (dim,)):
             raise ValueError(

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 from gymnasium import spaces
 
-from .._validation import real_numbers
+from .._validation import as_numbers
 from .engine import OBS_BOUND, TaskEngine
 
 PART_DOCS = {
@@ -114,12 +114,7 @@ class ObservationLayout:
                              f"unknown {unknown}")  # fmt: skip
         parts = []
         for name in names:
-            try:
-                part = real_numbers(obs[name])
-            except (TypeError, ValueError) as exc:
-                raise ValueError(
-                    f"observation part {name!r} must be numbers, got {obs[name]!r}"
-                ) from exc
+            part = as_numbers(f"observation part {name!r}", obs[name])
             size = self.slices[name].stop - self.slices[name].start
             if part.ndim == 0 or part.shape[-1] != size:
                 raise ValueError(
@@ -139,13 +134,7 @@ class ObservationLayout:
         ``parts`` names the quantities wanted (all of :attr:`DECODED` if None): a policy that
         reads three of them need not pay for the other six on every step.
         """
-        if isinstance(obs, Mapping):
-            o = self.flatten(obs)
-        else:
-            try:
-                o = real_numbers(obs)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"observation must be numbers, got {obs!r}") from exc
+        o = self.flatten(obs) if isinstance(obs, Mapping) else as_numbers("observation", obs)
         if o.shape[-1] != self.size:
             raise ValueError(f"observation must end in size {self.size}, got shape {o.shape}")
         if parts is None:

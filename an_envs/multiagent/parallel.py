@@ -25,7 +25,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .._validation import choice, count, non_negative, real_numbers
+from .._validation import as_numbers, choice, count, non_negative, real_numbers
 from ..envs import MAX_EPISODE_STEPS
 from ..envs.engine import OBS_BOUND, TaskEngine
 from ..envs.viewer import Renderer
@@ -123,10 +123,7 @@ class ClusterParallelEnv(ParallelEnv):
 
     def check_action(self, agent: str, action) -> np.ndarray:
         """``agent``'s action as a finite ``(4,)`` float array; else ``ValueError`` naming it."""
-        try:
-            a = real_numbers(action)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action for {agent} must be 4 numbers, got {action!r}") from exc
+        a = as_numbers(f"action for {agent}", action, what="4 numbers")
         if a.shape != (4,):
             raise ValueError(f"action for {agent} must have shape (4,), got {a.shape}")
         if not np.all(np.isfinite(a)):
