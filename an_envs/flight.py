@@ -2,24 +2,27 @@
 
 One control period composes, per cluster: the measured pose and rates through the forward
 kinematics and their Jacobian (eqs 6-7), eq 8's rates (:func:`~an_envs.controller.eq8_rates`),
-``J^-1`` (the inverse kinematics' tangent), the body-frame command
-(:func:`~an_envs.dynamics.to_body`), the autopilot's saturation, the gusts at every drone
-(:func:`~an_envs.wind.gust_velocity`), the substeps of eq 2
+``J^-1`` (the inverse kinematics' tangent), the body-frame command (the rotation of
+:func:`~an_envs.dynamics.to_body`, :func:`~an_envs.dynamics.yaw_to_body`), the autopilot's
+saturation, the gusts at every drone (:func:`~an_envs.wind.gust_velocity`), the substeps of eq 2
 (:func:`~an_envs.dynamics.substep_drones`), the wrap of the headings and the true cluster pose
 (the first call); then, from the period's normals, the gust filters' update
 (:func:`~an_envs.wind.filter_step`) and the onboard rate estimates
-(:func:`~an_envs.sensors.rate_estimates`) (the second). With
-NumPy, :class:`~an_envs.sim.ClusterSim` calls these one by one, each a handful of array
-operations; at a batch of one, the per-call overhead of those operations is most of a step.
+(:func:`~an_envs.sensors.rate_estimates`) (the second). With NumPy,
+:class:`~an_envs.sim.ClusterSim` calls these one by one, each a handful of array operations; at a
+batch of one, the per-call overhead of those operations is most of a step.
 
 Here numba compiles the *same* functions from their own source text, and only the code that
-chains them is written here: the physics keeps one definition. The generated kinematics are the
-backend's already-compiled loops, imported by their module names. The random normals are drawn
-between the two calls, from the simulator's generator, in the order the NumPy path draws them:
-after the new state is known to be finite, so that a rejected step has drawn nothing. A batch of
-``PARALLEL_MIN`` clusters or more runs each call in chunks of ``CHUNK`` clusters on numba's
-threads (:mod:`an_envs.cluster._numba`), each chunk the serial call on slices of the batch: the
-same bits on one thread or two. Compiled modules are cached on disk like the kinematics.
+chains them is written here: the physics keeps one definition. The element-wise ones run drone
+by drone on numbers, so two one-line compositions are written out in the loop: ``to_body``'s
+(rotate the first two components, keep the others) and ``rate_estimates``' (the true rate plus
+its noise). The generated kinematics are the backend's already-compiled loops, imported by their
+module names. The random normals are drawn between the two calls, from the simulator's
+generator, in the order the NumPy path draws them: after the new state is known to be finite, so
+that a rejected step has drawn nothing. A batch of ``PARALLEL_MIN`` clusters or more runs each
+call in chunks of ``CHUNK`` clusters on numba's threads (:mod:`an_envs.cluster._numba`), each
+chunk the serial call on slices of the batch: the same bits on one thread or two. Compiled
+modules are cached on disk like the kinematics.
 """
 
 from __future__ import annotations
@@ -37,17 +40,19 @@ from .cluster import base as cluster_base
 #: The element-wise definitions the compiled period calls, compiled from their own source.
 SHARED = (
     _validation.wrap_angle, cluster_base.angle_difference, controller.eq8_rates,
-    dynamics.half_angle, dynamics.sincos, dynamics.yaw_to_body, dynamics.to_body,
-    dynamics.clip_unit,
+    dynamics.half_angle, dynamics.sincos, dynamics.yaw_to_body, dynamics.clip_unit,
     dynamics.substep_channels, dynamics.substep_drones, wind.filter_step, wind.gust_velocity,
-    sensors.rate_estimates,
 )  # fmt: skip
 
 _PERIOD_LOOP = """
 @njit(cache=True)
 def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, saturate, drones,
                    substeps, k, gusts, out):
-    # Whole-batch stages, as NumPy runs them: a few large temporaries, not a few per cluster.
+    # Element-wise stages run drone by drone on numbers, through the same definitions: numba's
+    # code for an array expression over these small, strided arrays is thousands of
+    # instructions of broadcasting and allocation each, and a batch of one spent more in it,
+    # and in fetching it after the step's Python, than in the arithmetic (docs/performance.md).
+    # The matrix products (eq 8's rates, the gusts) stay whole-batch.
     pos_m, yaw_m, vel_m, rate_m = measured
     c_des, c_dot_des, mask = setpoint
     angle_weight, kp, kv = gains
@@ -67,34 +72,45 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
                 X[b, dim + 4 * i + 3] = rate_m[b, i]
         CJ = np.empty((B, 2 * dim))
         forward_jvp(X, CJ)  # C_act, C_dot_act
+        pos_err, vel_err = np.empty((B, dim)), np.empty((B, dim))
+        for b in range(B):
+            for j in range(dim):
+                pos_err[b, j] = angle_difference(c_des[b, j], CJ[b, j], angle_weight[j])
+                vel_err[b, j] = c_dot_des[b, j] - CJ[b, dim + j]
         if mask.shape[0] != B:  # one mask for every cluster
             mask = np.repeat(mask, B).reshape((dim, B)).T.copy()
-        pos_err = angle_difference(c_des, CJ[:, :dim], angle_weight)
-        com = eq8_rates(pos_err, c_dot_des - CJ[:, dim:], mask, kp, kv)
+        com = eq8_rates(pos_err, vel_err, mask, kp, kv)
         X[:, :dim] = CJ[:, :dim]
         X[:, dim:] = com
         T = np.empty((B, dim))
         inverse_tangent(X, T)  # R_dot_com = J^-1 C_dot_com
         command = T.reshape((B, n, 4))
         if has_extra:
-            command = extra + command
+            for b in range(B):
+                for i in range(n):
+                    for j in range(4):
+                        command[b, i, j] = extra[b, i, j] + command[b, i, j]
     else:
-        command = extra.copy()
-    u = to_body(command, yaw_m)
-    if saturate:
-        u = clip_unit(u)
-    u_out[:] = u
+        command = extra
+    for b in range(B):  # to_body, drone by drone, then the autopilot's saturation
+        for i in range(n):
+            c, s = sincos(yaw_m[b, i])
+            ux, uy = yaw_to_body(c, s, command[b, i, 0], command[b, i, 1])
+            uz, ur = command[b, i, 2], command[b, i, 3]
+            if saturate:
+                ux, uy, uz, ur = clip_unit(ux), clip_unit(uy), clip_unit(uz), clip_unit(ur)
+            u_out[b, i, 0], u_out[b, i, 1], u_out[b, i, 2], u_out[b, i, 3] = ux, uy, uz, ur
     if gusty:
         wind[:] = gust_velocity(wind_state, to_gusts, wind_mean)
     else:
         for b in range(B):
             for i in range(n):
                 wind[b, i] = wind_mean
-    substep_drones(pos, yaw, vel, rate, u, wind, k, substeps, new_pos, new_yaw, new_vel,
+    substep_drones(pos, yaw, vel, rate, u_out, wind, k, substeps, new_pos, new_yaw, new_vel,
                    new_rate)
-    new_yaw[:] = wrap_angle(new_yaw)
     for b in range(B):  # the true pose after the period, for the truth the task judges
         for i in range(n):
+            new_yaw[b, i] = wrap_angle(new_yaw[b, i])
             for j in range(3):
                 X[b, 4 * i + j] = new_pos[b, i, j]
             X[b, 4 * i + 3] = new_yaw[b, i]
@@ -118,12 +134,16 @@ def period_draws(normals, gust_start, rate_start, gusty, wind_state, Ad_T, noise
         z = normals[gust_start:gust_start + B * n1 * m]
         new_wind[:] = filter_step(wind_state.reshape((B * n1, m)), z.reshape((B * n1, m)),
                                   Ad_T, noise_T).reshape((B, n1, m))
-    if noisy:  # Sensors.rate_noise: the normals times each channel's sigma
-        z = normals[rate_start:rate_start + B * (n1 - 1) * 4]
-        noise = z.reshape((B, n1 - 1, 4)) * rate_sigma
-    else:
-        noise = np.zeros((B, n1 - 1, 4))
-    vel_out[:], rate_out[:] = rate_estimates(vel, rate, noise)
+    # Sensors.rate_noise (the normals times each channel's sigma, or none) and
+    # sensors.rate_estimates (the true rates plus it), channel by channel.
+    for b in range(B):
+        for i in range(n1 - 1):
+            at = rate_start + 4 * (b * (n1 - 1) + i)
+            for j in range(3):
+                noise = normals[at + j] * rate_sigma[j] if noisy else 0.0
+                vel_out[b, i, j] = vel[b, i, j] + noise
+            noise = normals[at + 3] * rate_sigma[3] if noisy else 0.0
+            rate_out[b, i] = rate[b, i] + noise
 
 
 # The same two calls for a large batch: chunks of `chunk` clusters on numba's threads. Each

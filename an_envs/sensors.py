@@ -93,7 +93,8 @@ class Measurement(RobotVectors):
 def rate_estimates(vel, yaw_rate, noise):
     """The onboard estimates ``(vel, yaw_rate)``: the true rates plus :meth:`Sensors.rate_noise`.
 
-    On NumPy arrays and, compiled, in the numba backend's control period (:mod:`an_envs.flight`).
+    On NumPy arrays; the numba backend's control period (:mod:`an_envs.flight`) adds the same
+    noise channel by channel.
     """
     return vel + noise[..., :3], yaw_rate + noise[..., 3]
 

@@ -9,7 +9,10 @@ eq 9 gradient, the truth, the reward, the info and the observation) is wrapped w
 what is left is the env's own checks, the setpoint and the wrappers. With NumPy the simulator's
 own stages are timed too (they are part of its row): eq 8 with ``J`` and ``J^-1``, the substeps
 of eq 2, the gust filters' normals and update, and the sensors. The numba backend runs them as
-two compiled calls around one draw. The figures are means in microseconds per step.
+two compiled calls around one draw, and its own stages are those: the first compiled call (eq 8
+to eq 2, numba's unboxing of its arguments included), the period's draws (the normals and the
+second call), the field at the drones and the sensors. The figures are means in microseconds per
+step.
 
 ``--num-envs 1`` (default) is one env through ``gym.make``; more is the native vector env
 (``gym.make_vec``, ``vectorization_mode="vector_entry_point"``), which resets finished clusters
@@ -34,9 +37,13 @@ import numpy as np
 
 import an_envs  # noqa: F401  (registers the envs)
 from an_envs import bench
+from an_envs.cluster import _numba
 
-#: The simulator's own stages, timed inside its row (NumPy backend only).
+#: The simulator's own stages, timed inside its row, with NumPy and with numba.
 SIM_STAGES = ("eq 8, J and J^-1", "substeps of eq 2", "gusts: normals and filters", "sensors")
+NUMBA_SIM_STAGES = ("compiled period, eq 8 to eq 2", "normals, filters and rates",
+                    "field at the drones", "sensors")  # fmt: skip
+_INNER = frozenset(SIM_STAGES + NUMBA_SIM_STAGES)
 
 
 def _timed(obj, name: str, totals: dict[str, float], label: str) -> None:
@@ -81,6 +88,12 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
     if backend == "numpy":
         stages.update(zip(SIM_STAGES, ((sim, "_vehicle_input"), (sim.vehicle, "advance"),
                                        (sim.wind, "step"), (sim, "_measure"))))  # fmt: skip
+    else:  # the first compiled call, serial or in chunks (an_envs.cluster._numba.for_batch)
+        period = sim._period
+        big = num_envs >= _numba.PARALLEL_MIN
+        stages.update(zip(NUMBA_SIM_STAGES, ((period, "_chunks_fn" if big else "_fn"),
+                                             (period, "draws"), (sim, "_field_values"),
+                                             (sim, "_measure"))))  # fmt: skip
     totals = dict.fromkeys(stages, 0.0)
     for label, (obj, name) in stages.items():
         _timed(obj, name, totals, label)
@@ -112,7 +125,7 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
             k = max(counts[kind], 1)
             stage_sums = sums[kind]
             part = {label: 1e6 * t / k for label, t in stage_sums.items() if label != "whole step"}
-            outer = sum(t for label, t in part.items() if label not in SIM_STAGES)
+            outer = sum(t for label, t in part.items() if label not in _INNER)
             part["env checks, setpoint, wrappers"] = 1e6 * stage_sums["whole step"] / k - outer
             part["whole step"] = 1e6 * stage_sums["whole step"] / k
             suffix = f", {kind}" if by_sample else ""
@@ -151,7 +164,7 @@ def main() -> None:
         parser.error(str(exc))
     for label, value in out.items():
         stage = label.removesuffix(", sampling steps").removesuffix(", other steps")
-        indent = "  " if stage in SIM_STAGES else ""
+        indent = "  " if stage in _INNER else ""
         unit = "" if label.startswith("steps, ") else " us"
         print(f"{indent + label:48s} {value:9.1f}{unit}")
 

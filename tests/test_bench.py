@@ -275,6 +275,19 @@ def test_step_breakdown_times_every_engine_stage():
         module.breakdown("SourceSeeking", "numpy", 20, 20, out_of_phase=True, by_sample=True)
 
 
+def test_step_breakdown_times_the_numba_periods_own_stages():
+    """With numba the simulator's row holds its compiled period, serial for one env and in
+    chunks on numba's threads for a batch of PARALLEL_MIN: a renamed call would fail here."""
+    pytest.importorskip("numba")
+    from an_envs.cluster import _numba
+
+    module = _example("step_breakdown")
+    for num_envs in (1, _numba.PARALLEL_MIN):
+        out = module.breakdown("SourceSeeking", "numba", 100, num_envs)
+        assert all(out[s] > 0.0 for s in module.NUMBA_SIM_STAGES)
+        assert sum(out[s] for s in module.NUMBA_SIM_STAGES) < out["simulator"]
+
+
 def _example(name: str):
     from pathlib import Path
 
