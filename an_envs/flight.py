@@ -234,7 +234,7 @@ def _plain(a, dtype=np.float64) -> np.ndarray:
     """``a`` as a writable C-contiguous array of ``dtype``, copied only if it is not one already.
 
     numba compiles a function anew for every new combination of its arguments' dtypes, layouts
-    and read-only flags, and a control period takes 20-60 s to compile: a broadcast command
+    and read-only flags, and a control period takes 15-25 s to compile: a broadcast command
     (read-only, not contiguous) or a slice of a setpoint would each cost another compile, in
     every process with a cold cache. Passing plain arrays keeps one compiled signature.
     """
