@@ -266,6 +266,9 @@ class TaskEngine:
             self._action_columns = slice(first, last + 1) if consecutive else self.action_vars
             # Zero but where the actions write: velocity-controlled variables only.
             self._velocity = np.zeros((self.num_envs, kin.dim))
+            # Consecutive, the scaled actions are written into their columns by the product
+            # itself: a third of the product and the assignment at a batch of one.
+            self._action_view = self._velocity[:, self._action_columns] if consecutive else None
             self._setpoint = ClusterSetpoint(self.targets, self._velocity, self.velocity_mask)
         else:
             self.action_scale = np.tile([task.speed] * 3 + [task.rot_speed], kin.n_robots)
@@ -286,10 +289,13 @@ class TaskEngine:
         The setpoint is the engine's own, rewritten every step: the simulator reads it within
         the step and keeps none of it.
         """
-        scaled = action * self.action_scale
         if self.action_vars is None:
+            scaled = action * self.action_scale
             return None, scaled.reshape(self.num_envs, self.kin.n_robots, 4)
-        self._velocity[:, self._action_columns] = scaled
+        if self._action_view is not None:
+            np.multiply(action, self.action_scale, out=self._action_view)
+        else:
+            self._velocity[:, self._action_columns] = action * self.action_scale
         return self._setpoint, None
 
     def step_clipped(self, action: np.ndarray) -> StepResult:
