@@ -52,7 +52,7 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
     # code for an array expression over these small, strided arrays is thousands of
     # instructions of broadcasting and allocation each, and a batch of one spent more in it,
     # and in fetching it after the step's Python, than in the arithmetic (docs/performance.md).
-    # The matrix products (eq 8's rates, the gusts) stay whole-batch.
+    # eq 8's gain selection (eq8_rates, a where) and the matrix products stay whole-batch.
     pos_m, yaw_m, vel_m, rate_m = measured
     c_des, c_dot_des, mask = setpoint
     angle_weight, kp, kv = gains
@@ -234,7 +234,7 @@ def _plain(a, dtype=np.float64) -> np.ndarray:
     """``a`` as a writable C-contiguous array of ``dtype``, copied only if it is not one already.
 
     numba compiles a function anew for every new combination of its arguments' dtypes, layouts
-    and read-only flags, and a control period takes 15-25 s to compile: a broadcast command
+    and read-only flags, and a control period takes 10-25 s to compile: a broadcast command
     (read-only, not contiguous) or a slice of a setpoint would each cost another compile, in
     every process with a cold cache. Passing plain arrays keeps one compiled signature.
     """

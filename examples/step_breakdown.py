@@ -11,8 +11,8 @@ own stages are timed too (they are part of its row): eq 8 with ``J`` and ``J^-1`
 of eq 2, the gust filters' normals and update, and the sensors. The numba backend runs them as
 two compiled calls around one draw, and its own stages are those: the first compiled call (eq 8
 to eq 2, numba's unboxing of its arguments included), the period's draws (the normals and the
-second call), the field at the drones and the sensors. The figures are means in microseconds per
-step.
+second call) and the sensors (the field at the drones, at a sample, is the truth's on the other
+steps, so it has no row of its own here). The figures are means in microseconds per step.
 
 ``--num-envs 1`` (default) is one env through ``gym.make``; more is the native vector env
 (``gym.make_vec``, ``vectorization_mode="vector_entry_point"``), which resets finished clusters
@@ -41,8 +41,7 @@ from an_envs.cluster import _numba
 
 #: The simulator's own stages, timed inside its row, with NumPy and with numba.
 SIM_STAGES = ("eq 8, J and J^-1", "substeps of eq 2", "gusts: normals and filters", "sensors")
-NUMBA_SIM_STAGES = ("compiled period, eq 8 to eq 2", "normals, filters and rates",
-                    "field at the drones", "sensors")  # fmt: skip
+NUMBA_SIM_STAGES = ("compiled period, eq 8 to eq 2", "normals, filters and rates", "sensors")
 _INNER = frozenset(SIM_STAGES + NUMBA_SIM_STAGES)
 
 
@@ -92,8 +91,7 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
         period = sim._period
         big = num_envs >= _numba.PARALLEL_MIN
         stages.update(zip(NUMBA_SIM_STAGES, ((period, "_chunks_fn" if big else "_fn"),
-                                             (period, "draws"), (sim, "_field_values"),
-                                             (sim, "_measure"))))  # fmt: skip
+                                             (period, "draws"), (sim, "_measure"))))  # fmt: skip
     totals = dict.fromkeys(stages, 0.0)
     for label, (obj, name) in stages.items():
         _timed(obj, name, totals, label)

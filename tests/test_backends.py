@@ -136,7 +136,7 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
         )
         assert np.all((fast.state.yaw >= -np.pi) & (fast.state.yaw < np.pi))
     # Every kind of command and weather, and every test before this one, ran one compiled
-    # signature of each of the period's two calls: a second costs another 15-25 s of compile
+    # signature of each of the period's two calls: a second costs another 10-25 s of compile
     # time in each process with a cold cache.
     period = sims[1]._period
     assert len(period._fn.signatures) == 1
