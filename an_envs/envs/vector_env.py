@@ -133,9 +133,8 @@ class ClusterVectorEnv(VectorEnv):
             truncated = truncated | ((self.engine.steps >= self.max_episode_steps) & ~terminated)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._reset_done_now(obs, reward, terminated, truncated, info)
-        if self.autoreset_mode == AutoresetMode.DISABLED:
-            self._autoreset = terminated | truncated  # to be reset by the caller
-            return obs, reward.astype(np.float64), terminated, truncated, _with_masks(info)
+        # NEXT_STEP resets now what ended on the last step. With DISABLED none is left to
+        # reset here (the check above), and what ends now waits for the caller's reset.
         done_before = self._autoreset
         if done_before.any():
             obs, info = self._reset_rows(done_before, info)
