@@ -259,14 +259,13 @@ class TaskEngine:
             self.velocity_mask = np.zeros(kin.dim, bool)
             self.velocity_mask[self.action_vars] = True
             self.action_dim = len(self.action_vars)
-            # Zero but where the actions write: velocity-controlled variables only.
-            self._velocity = np.zeros((self.num_envs, kin.dim))
-            # Where the commanded variables are consecutive, the product writes the scaled
-            # actions into a view of their columns: a third of a product and an index-array
-            # assignment at a batch of one.
+            # The variables the actions command, as a slice where they are consecutive: a
+            # slice assignment costs a third of an index-array one at a batch of one.
             first, last = int(self.action_vars[0]), int(self.action_vars[-1])
             consecutive = np.array_equal(self.action_vars, np.arange(first, last + 1))
-            self._action_view = self._velocity[:, first : last + 1] if consecutive else None
+            self._action_columns = slice(first, last + 1) if consecutive else self.action_vars
+            # Zero but where the actions write: velocity-controlled variables only.
+            self._velocity = np.zeros((self.num_envs, kin.dim))
             self._setpoint = ClusterSetpoint(self.targets, self._velocity, self.velocity_mask)
         else:
             self.action_scale = np.tile([task.speed] * 3 + [task.rot_speed], kin.n_robots)
@@ -287,13 +286,10 @@ class TaskEngine:
         The setpoint is the engine's own, rewritten every step: the simulator reads it within
         the step and keeps none of it.
         """
+        scaled = action * self.action_scale
         if self.action_vars is None:
-            scaled = action * self.action_scale
             return None, scaled.reshape(self.num_envs, self.kin.n_robots, 4)
-        if self._action_view is not None:
-            np.multiply(action, self.action_scale, out=self._action_view)
-        else:
-            self._velocity[:, self.action_vars] = action * self.action_scale
+        self._velocity[:, self._action_columns] = scaled
         return self._setpoint, None
 
     def step_clipped(self, action: np.ndarray) -> StepResult:
