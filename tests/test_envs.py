@@ -233,13 +233,20 @@ def test_a_rejected_reset_with_a_seed_keeps_the_generator(front):
 
 
 def test_pickle_and_deepcopy_round_trip():
+    """A pickled or deep-copied env flies on as the original does, from its own state alone
+    (not from arrays it shares with the original, which a copy would split apart)."""
     env = gym.make("an_envs/IsosurfaceMapping-v0")
     env.reset(seed=2)
     for _ in range(5):
         env.step(env.action_space.sample())
-    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
-        a = np.full(3, 0.3, np.float32)
-        np.testing.assert_array_equal(clone.step(a)[0], copy.deepcopy(env).step(a)[0])
+    clones = (pickle.loads(pickle.dumps(env)), copy.deepcopy(env))
+    for a in (np.full(3, 0.3, np.float32), np.array([-0.5, 0.2, 0.1], np.float32)):
+        for _ in range(6):  # across a 1 Hz sample, after which the observation shows the state
+            obs, _, _, _, info = env.step(a)
+            for clone in clones:
+                c_obs, _, _, _, c_info = clone.step(a)
+                np.testing.assert_array_equal(c_obs, obs)
+                np.testing.assert_array_equal(c_info["true_cluster"], info["true_cluster"])
 
 
 def test_success_terminates_and_reports_is_success():
