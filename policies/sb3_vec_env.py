@@ -138,7 +138,7 @@ class ClusterSB3VecEnv(VecEnv):
         self.venv.close()
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self, attr_name) for _ in self._indices(indices)]
+        return [getattr(self, attr_name) for _ in _slots(indices, self.num_envs)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         raise AttributeError(
@@ -147,23 +147,27 @@ class ClusterSB3VecEnv(VecEnv):
 
     def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
         fn = getattr(self, method_name)
-        return [fn(*args, **kwargs) for _ in self._indices(indices)]
+        return [fn(*args, **kwargs) for _ in _slots(indices, self.num_envs)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
+        return [False for _ in _slots(indices, self.num_envs)]
 
-    def _indices(self, indices) -> Sequence[int]:
-        if indices is None:
-            return range(self.num_envs)
-        return [indices] if isinstance(indices, int) else list(indices)
+
+def _slots(indices, num_envs: int) -> Sequence[int]:
+    """SB3's ``indices`` argument (None, an int or a sequence) as the env indices it names."""
+    if indices is None:
+        return range(num_envs)
+    return [indices] if isinstance(indices, int) else list(indices)
 
 
 class SeedablePerDroneVecEnv(VecEnvWrapper):
-    """SuperSuit's SB3 ``VecEnv`` (one slot per drone) with a working ``seed``.
+    """SuperSuit's SB3 ``VecEnv`` (one slot per drone) with a working ``seed`` and ``get_attr``.
 
     SuperSuit's wrapper cannot ``seed`` (SB3 calls it when a model is built with a seed). This
     hands the seed to its ``ConcatVecEnv``, which seeds copy ``i`` with ``seed + i`` at the next
-    reset; later resets continue from those generators.
+    reset; later resets continue from those generators. ``get_attr`` and ``env_method`` reach
+    the PettingZoo env of each slot's cluster; ``set_attr`` is refused, as the drones of a
+    cluster share that env.
     """
 
     def __init__(self, venv: VecEnv) -> None:
@@ -183,3 +187,33 @@ class SeedablePerDroneVecEnv(VecEnvWrapper):
 
     def step_wait(self) -> VecEnvStepReturn:
         return self.venv.step_wait()
+
+    # SuperSuit's wrapper forwards get_attr to its ConcatVecEnv, which has none (SuperSuit 3.11),
+    # so SB3's own call for ``render_mode`` at construction warned and every later call raised.
+    # A slot's env is the ParallelEnv of its copy: slots [k c, k c + k) are copy c's k drones.
+
+    def _copies(self, indices) -> list[tuple[Any, list[int]]]:
+        """The ParallelEnvs behind slots ``indices``, each with its slots among them, in order."""
+        concat = self.venv.venv
+        per_copy = concat.vec_envs[0].num_envs
+        copies: dict[int, list[int]] = {}
+        for i in _slots(indices, self.num_envs):
+            copies.setdefault(i // per_copy, []).append(i)
+        return [(concat.vec_envs[c].par_env, slots) for c, slots in copies.items()]
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(env, attr_name) for env, slots in self._copies(indices) for _ in slots]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        raise AttributeError(
+            f"set_attr({attr_name!r}): the drones of a cluster share one env; set it at "
+            "construction"
+        )
+
+    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
+        # Once per cluster, not once per drone: its drones share the env.
+        out = []
+        for env, slots in self._copies(indices):
+            result = getattr(env, method_name)(*args, **kwargs)
+            out += [result] * len(slots)
+        return out

@@ -343,7 +343,9 @@ def test_policies_act_only_on_observations():
 
 def test_source_seeking_baseline_with_sb3_evaluate_policy():
     evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
-    env = gym.make("an_envs/SourceSeeking-v0")
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(gym.make("an_envs/SourceSeeking-v0"))  # SB3's episode statistics
     pol = baselines.for_env(env)
     rewards, lengths = evaluation.evaluate_policy(pol, env, n_eval_episodes=2,
                                                   return_episode_rewards=True)  # fmt: skip
@@ -388,14 +390,14 @@ def test_for_env_finds_the_task_behind_vector_envs_and_sb3_wrappers():
         assert policy.layout.size == alone.layout.size
         env.close()
     evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
-    short = vec_env.DummyVecEnv([partial(make, max_episode_steps=30)] * 2)
+    short = vec_env.VecMonitor(vec_env.DummyVecEnv([partial(make, max_episode_steps=30)] * 2))
     policy = baselines.for_env(short)
     rewards, lengths = evaluation.evaluate_policy(
         policy, short, n_eval_episodes=2, return_episode_rewards=True
     )
     assert lengths == [30, 30] and all(np.isfinite(rewards))
     with pytest.raises(ValueError, match="act on raw observations"):
-        baselines.for_env(vec_env.VecNormalize(vec_env.VecMonitor(short)))
+        baselines.for_env(vec_env.VecNormalize(short))
     with pytest.raises(ValueError, match="for_env needs an an_envs env"):
         baselines.for_env(vec_env.DummyVecEnv([lambda: gym.make("CartPole-v1")]))
 

@@ -359,6 +359,33 @@ def test_randomized_per_drone_training_env_draws_a_field_per_cluster():
     assert len(widths) == 3
 
 
+def test_per_drone_training_env_answers_sb3s_attribute_calls_per_drone():
+    # SuperSuit's SB3 wrapper asks its ConcatVecEnv for get_attr, which it lacks: SB3's own
+    # get_attr("render_mode") at construction warned, and every later call raised.
+    pytest.importorskip("supersuit")
+    import warnings
+
+    from policies.train import make_training_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        venv = make_training_env("SourceSeeking", 2, 0, per_drone=True, max_episode_steps=5)
+    assert venv.num_envs == 8 and venv.render_mode is None
+    assert venv.get_attr("max_cycles") == [5] * 8
+    copies = [v.par_env for v in venv.venv.venv.venv.vec_envs]
+    assert venv.get_attr("engine", indices=[3, 4]) == [copies[0].engine, copies[1].engine]
+    assert venv.get_attr("possible_agents", indices=7) == [copies[1].possible_agents]
+    # A method runs once per cluster, its result given to each of that cluster's drones asked.
+    calls = []
+    copies[0].count_call = lambda: calls.append(0) or "c0"
+    copies[1].count_call = lambda: calls.append(1) or "c1"
+    assert venv.env_method("count_call", indices=[2, 3, 5]) == ["c0", "c0", "c1"]
+    assert calls == [0, 1]
+    with pytest.raises(AttributeError, match="share one env"):
+        venv.set_attr("max_cycles", 9)
+    assert venv.get_attr("max_cycles") == [5] * 8
+
+
 def test_adapter_takes_sb3s_per_env_starts_as_one_row_per_cluster():
     venv = ClusterSB3VecEnv("SourceSeeking", 3, max_episode_steps=5, **QUIET)
     starts = [(0.0, 0.0, 300.0), (50.0, 0.0, 300.0), (100.0, -20.0, 250.0)]

@@ -33,7 +33,7 @@ def test_rgb_array_frame_keeps_every_line_inside_a_cubic_view(env_id):
 def test_record_video_writes_a_file(tmp_path):
     pytest.importorskip("moviepy")
     env = gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array", max_episode_steps=20)
-    env = gym.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True,
+    env = gym.wrappers.RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: True,
                                    disable_logger=True)  # fmt: skip
     env.reset(seed=0)
     done = False
@@ -41,7 +41,7 @@ def test_record_video_writes_a_file(tmp_path):
         _, _, term, trunc, _ = env.step(env.action_space.sample())
         done = term or trunc
     env.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list((tmp_path / "videos").glob("*.mp4"))
 
 
 @pytest.mark.parametrize("autoreset", ["NextStep", "SameStep"])
@@ -92,12 +92,13 @@ def test_vector_record_video_records_the_native_vector_env(tmp_path):
     env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, max_episode_steps=5,
                        render_mode="rgb_array",
                        vectorization_mode="vector_entry_point")  # fmt: skip
-    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    env = RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: True,
+                      disable_logger=True)  # fmt: skip
     env.reset(seed=0)
     for _ in range(6):
         env.step(env.action_space.sample())
     env.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list((tmp_path / "videos").glob("*.mp4"))
 
 
 def test_a_rendering_env_copies_and_pickles():
@@ -134,7 +135,8 @@ def test_render_and_state_before_reset_are_named_on_every_front():
 
 
 def test_render_mode_is_checked_at_construction():
-    with pytest.raises(ValueError, match="render_mode"):
+    # Gymnasium's make warns of a mode outside the metadata's; the env itself refuses it.
+    with pytest.raises(ValueError, match="render_mode"), pytest.warns(UserWarning, match="ascii"):
         gym.make("an_envs/SourceSeeking-v0", render_mode="ascii")
 
 

@@ -39,15 +39,16 @@ def test_checkpoint_loads_and_runs_three_episodes(entry):
 
 def test_a_shipped_policy_takes_sb3s_evaluate_policy_on_the_raw_env():
     # LearnedPolicy.predict applies the training normalisation itself: evaluate_policy takes the
-    # env as it is, as it does a scripted baseline.
+    # env as it is (SB3's Monitor only counts episodes), as it does a scripted baseline.
     import gymnasium as gym
     import numpy as np
     from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
 
     from policies import LearnedPolicy
 
     policy = LearnedPolicy(ZOO / "SourceSeeking-ppo")
-    env = gym.make("an_envs/SourceSeeking-v0")
+    env = Monitor(gym.make("an_envs/SourceSeeking-v0"))
     rewards, lengths = evaluate_policy(policy, env, n_eval_episodes=2, return_episode_rewards=True)
     assert all(r > 100.0 for r in rewards)  # reached the source: progress plus the bonus
     obs, _ = env.reset(seed=1)
