@@ -2,7 +2,14 @@
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test, seed_test
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    seed_test,
+)
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from an_envs.envs.engine import OBS_BOUND
@@ -21,6 +28,17 @@ MODULES = [source_seeking_v0, moving_source_seeking_v0, isosurface_navigation_v0
 @pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__.split(".")[-1])
 def test_parallel_api(module):
     parallel_api_test(module.parallel_env(max_cycles=60), num_cycles=100)
+
+
+@pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__.split(".")[-1])
+def test_pettingzoos_own_tests_of_the_aec_env_seeding_cycles_and_rendering(module):
+    # PettingZoo's test suite on each env as a user builds it: its AEC API test on env() (its
+    # wrappers included), the parallel env's seeding, max_cycles as the module's parallel_env
+    # and env take it, and every render mode the metadata lists.
+    api_test(module.env(max_cycles=50), num_cycles=60)
+    parallel_seed_test(lambda: module.parallel_env(max_cycles=30), num_cycles=20)
+    max_cycles_test(module)
+    render_test(lambda render_mode=None: module.env(render_mode=render_mode, max_cycles=5))
 
 
 def test_aec_seed_test():
