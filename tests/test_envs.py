@@ -21,8 +21,8 @@ QUIET = dict(wind="off", noise="off")
 def test_gymnasium_check_env_with_warnings_as_errors(env_id):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = gym.make(env_id)
-        check_env(env.unwrapped, skip_render_check=True)
+        env = gym.make(env_id, render_mode="rgb_array")  # its render checked too
+        check_env(env.unwrapped)
         env.close()
 
 
