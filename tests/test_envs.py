@@ -256,6 +256,69 @@ def test_success_terminates_and_reports_is_success():
     assert term and info["is_success"] and reward > 5.0
 
 
+def test_source_seeking_rewards_its_documented_progress():
+    # "The decrease of the true distance from B to the source per step, over speed * dt", the
+    # source being D1's axis at z = 0, flown straight at it at full command; checked against
+    # the true cluster point the info reports, not the task's own distance. Level with the
+    # source: eq 2 caps the climb and descent at 0.88 m/s, below the task's 3 m/s.
+    env = gym.make("an_envs/SourceSeeking-v0", start=(200.0, -150.0, 0.0, 0.0), **QUIET)
+    env.reset(seed=0)
+    task = env.unwrapped.engine.task
+    source = np.append(env.unwrapped.engine.field.axis(0.0), 0.0)
+    step = task.speed * env.unwrapped.engine.dt
+    d_prev = np.linalg.norm(np.array((200.0, -150.0, 0.0)) - source)
+    for _ in range(150):
+        heading = (source - env.unwrapped.engine.truth.point[0]) / d_prev
+        _, reward, term, trunc, info = env.step(heading.astype(np.float32))
+        d = np.linalg.norm(info["true_cluster"][:3] - source)
+        assert info["distance_to_source"] == pytest.approx(d, abs=1e-9)
+        assert info["reward_progress"] == pytest.approx((d_prev - d) / step, abs=1e-9)
+        assert reward == info["reward_progress"] and not (term or trunc)
+        d_prev = d
+
+
+def test_moving_source_seeking_succeeds_after_hold_time_seconds_near_it():
+    # Hovering on a fixed source from the first step, the hold counts sim seconds, and success
+    # (terminated, with the bonus) comes on the step that completes hold_time, not before.
+    env = gym.make("an_envs/MovingSourceSeeking-v0", source=(0.0, 0.0, 300.0), hold_time=2.0,
+                   start=(0.0, 0.0, 300.0, 0.0), **QUIET)  # fmt: skip
+    env.reset(seed=0)
+    for k in range(1, 21):
+        _, reward, term, _, info = env.step(np.zeros(3, np.float32))
+        assert info["time_near_source"] == pytest.approx(0.1 * k)
+        assert term == info["is_success"] == (k == 20), k
+    assert reward > 9.0 and info["phase"] == 2
+
+
+def test_max_time_truncates_on_the_step_that_reaches_it():
+    env = gym.make("an_envs/SourceSeeking-v0", max_time=1.0, **QUIET)
+    env.reset(seed=0)
+    for k in range(1, 11):
+        _, _, term, trunc, info = env.step(np.zeros(3, np.float32))
+        assert not term and trunc == (k == 10), k
+    assert info["sim_time"] == pytest.approx(1.0)
+
+
+def test_isosurface_navigation_rewards_its_documented_terms():
+    # "Decrease of the true surface error |s_des - mean reading| over s_des, +0.05 per step on
+    # the surface": from the true readings the info reports.
+    env = gym.make("an_envs/IsosurfaceNavigation-v0", s_threshold=5.3, **QUIET)
+    env.reset(seed=0)
+    s_des = env.unwrapped.engine.task.s_des
+    e_prev = abs(s_des - env.unwrapped.engine.truth.readings[0].mean())
+    on_seen = set()
+    for _ in range(200):  # toward the surface, which the cluster reaches within 10 s
+        _, reward, _, _, info = env.step(np.array([1.0, 0.0, 0.0], np.float32))
+        e = abs(s_des - info["true_readings"].mean())
+        on = e < 5.3
+        on_seen.add(on)
+        assert info["surface_error"] == pytest.approx(e, abs=1e-12)
+        assert info["on_surface"] == on
+        assert reward == pytest.approx((e_prev - e) / s_des + 0.05 * on, abs=1e-12)
+        e_prev = e
+    assert on_seen == {False, True}  # both terms were checked
+
+
 def test_leaving_the_workspace_terminates_with_penalty():
     env = gym.make("an_envs/SourceSeeking-v0", start=(399.0, 0.0, 300.0, 0.0), **QUIET)
     env.reset(seed=0)

@@ -177,7 +177,8 @@ SourceSeekingEnv = _task_class(
     "    | ``source`` | None | the maximum's (x, y, z) for fields that are not one D1 plume |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        Progress: the decrease of the true distance from B to the source per step, over "
-    "``speed * dt`` (1 per step at full speed straight at it); +10 on success.",
+    "``speed * dt`` (1 per step at ``speed`` straight at it; a full command flies at 84% of it "
+    "in the paper's command chain, docs/paper-notes.md); +10 on success.",
     start_doc="        B uniform in x, y in [-300, 300], z in [150, 450] m; cluster yaw uniform; "
     "Table V shape, level. Workspace x, y in [-400, 400], z in [-100, 700]. The source maximum is "
     "the plume axis at z = 0.",
