@@ -110,6 +110,19 @@ def test_native_vector_equals_sync_vector_without_noise_and_wind():
         np.testing.assert_array_equal(un, us)
 
 
+def test_vector_env_truncates_by_step_count_as_time_limit_does():
+    # A success on the last step: gym.make's TimeLimit reports it terminated and truncated both,
+    # and so must the native env's max_episode_steps, as a SyncVectorEnv of single envs does.
+    kw = dict(start=(0.0, 0.0, 10.0, 0.0), max_episode_steps=1, **QUIET)
+    ends = []
+    for mode in ("sync", "vector_entry_point"):
+        env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, vectorization_mode=mode, **kw)
+        env.reset(seed=0)
+        _, _, terminated, truncated, _ = env.step(np.zeros((2, 3), np.float32))
+        ends.append((terminated.tolist(), truncated.tolist()))
+    assert ends[0] == ends[1] == ([True, True], [True, True])
+
+
 def test_vector_env_autoresets_on_the_next_step():
     env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2,
                        vectorization_mode="vector_entry_point", max_episode_steps=5)  # fmt: skip
@@ -317,6 +330,78 @@ def test_isosurface_navigation_rewards_its_documented_terms():
         assert reward == pytest.approx((e_prev - e) / s_des + 0.05 * on, abs=1e-12)
         e_prev = e
     assert on_seen == {False, True}  # both terms were checked
+
+
+def test_isosurface_mapping_rewards_its_documented_surface_error_term():
+    # "-0.01 x surface error over s_des per step (that ratio capped at 10)": near the plume's
+    # core the mean reading is about three times s_des, so the ratio passes 1; no slice or
+    # surface event comes on these steps, so the term is the whole reward.
+    env = gym.make("an_envs/IsosurfaceMapping-v0", start=(0.0, 0.0, 100.0, 0.0), **QUIET)
+    env.reset(seed=0)
+    s_des = env.unwrapped.engine.task.s_des
+    ratios = []
+    for _ in range(30):
+        _, reward, _, _, info = env.step(np.zeros(3, np.float32))
+        err = abs(s_des - info["true_readings"].mean())
+        assert info["surface_error"] == pytest.approx(err, abs=1e-12)
+        assert reward == pytest.approx(-0.01 * min(err / s_des, 10.0), abs=1e-15)
+        ratios.append(err / s_des)
+    assert min(ratios) > 1.5 and info["slices_completed"] == 0
+
+
+def test_isosurface_mapping_rewards_reaching_the_surface_once():
+    # "+0.2 on reaching the surface": on the step its phase leaves 0, and on no other.
+    env = gym.make("an_envs/IsosurfaceMapping-v0", start=(-200.0, 0.0, 640.0, 0.0), **QUIET)
+    env.reset(seed=0)
+    s_des, reached = env.unwrapped.engine.task.s_des, []
+    for k in range(300):
+        _, reward, _, _, info = env.step(np.array([1.0, 0.0, 0.0], np.float32))
+        bonus = reward + 0.01 * min(info["surface_error"] / s_des, 10.0)
+        assert bonus == pytest.approx(0.2 if info["phase"] and not reached else 0.0, abs=1e-12)
+        if info["phase"]:
+            reached.append(k)
+    assert reached and info["slices_completed"] == 0
+
+
+def test_plume_following_rewards_its_documented_terms():
+    # Before acquisition, the decrease of robot 1's distance to the axis over speed * dt; +2 on
+    # the step that acquires; after it, the outward progress over speed * dt while robot 1
+    # straddles the plume and -0.1 while it does not (flown off sideways here), all from the
+    # terms the info reports.
+    import baselines
+
+    env = gym.make("an_envs/PlumeFollowing-v0", **QUIET)
+    obs, _ = env.reset(seed=0)
+    policy = baselines.for_env(env)
+    task = env.unwrapped.engine.task
+    step = task.speed * env.unwrapped.engine.dt
+    obs, _, _, _, info = env.step(policy.predict(obs)[0])
+    r_prev, progress_prev, kinds = info["distance_to_axis"], 0.0, set()
+    for k in range(1500):
+        acquired_before = bool(info["acquired"])
+        action = (
+            np.array([1, 0, 0, 0, 0], np.float32) if acquired_before else policy.predict(obs)[0]
+        )
+        obs, reward, term, _, info = env.step(action)
+        r, progress = info["distance_to_axis"], info["outward_progress"]
+        straddling = r < task.centre_tolerance and info["prominence"] > 0
+        if not info["acquired"]:
+            kinds.add("seeking")
+            assert reward == pytest.approx((r_prev - r) / step, abs=1e-9)
+        elif not acquired_before:
+            kinds.add("acquiring")
+            assert straddling and reward == pytest.approx((progress - progress_prev) / step + 2.0)
+        elif straddling:
+            kinds.add("following")
+            assert reward == pytest.approx((progress - progress_prev) / step, abs=1e-9)
+        else:
+            kinds.add("off the plume")
+            assert reward == -0.1 and progress == progress_prev
+        assert not term, k
+        if "off the plume" in kinds and k > 600:
+            break
+        r_prev, progress_prev = r, progress
+    assert kinds == {"seeking", "acquiring", "following", "off the plume"}
 
 
 def test_leaving_the_workspace_terminates_with_penalty():

@@ -156,6 +156,29 @@ def test_formation_term_is_per_agent():
     assert len(set(np.round(list(rewards.values()), 12))) > 1
 
 
+def test_formation_term_is_minus_the_mean_error_of_each_drones_lengths():
+    # "Minus the weight times the mean normalised true error of the formation lengths that drone
+    # belongs to": L12 joins drones 1 and 2, L13 drones 1 and 3, and LB4 (drone 4 over the
+    # centroid of 1-3) all four. The team's reward is the same env's without the term.
+    weighted = source_seeking_v0.parallel_env(formation_weight=2.0)
+    plain = source_seeking_v0.parallel_env()
+    weighted.reset(seed=3)
+    plain.reset(seed=3)
+    eng = weighted.unwrapped.engine
+    idx = eng.kin.length_index
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        actions = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in weighted.agents}
+        _, rewards, _, _, infos = weighted.step(actions)
+        _, team, _, _, _ = plain.step(actions)
+        C = infos["uav_0"]["true_cluster"]
+        e12, e13, eb4 = np.abs(C[idx] - eng.targets[0, idx]) / eng.nominal[idx]
+        want = [(e12 + e13 + eb4) / 3, (e12 + eb4) / 2, (e13 + eb4) / 2, eb4]
+        got = [rewards[a] - team[a] for a in weighted.possible_agents]
+        np.testing.assert_allclose(got, -2.0 * np.array(want), rtol=1e-9, atol=1e-12)
+    assert min(e12, e13, eb4) > 0  # every length was off, so every mean was tested
+
+
 def test_supersuit_to_sb3_vec_env():
     ss = pytest.importorskip("supersuit")
     venv = ss.pettingzoo_env_to_vec_env_v1(source_seeking_v0.parallel_env(max_cycles=30))

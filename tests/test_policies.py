@@ -36,6 +36,21 @@ def test_adapter_shapes_and_types():
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
 
 
+def test_adapter_marks_time_limit_truncation_only_where_the_env_did_not_terminate():
+    # SB3 bootstraps from the terminal observation where "TimeLimit.truncated": not on a success
+    # that falls on the last step (terminated and truncated both), only on a time-out.
+    for start, truncated_by_time in (
+        ((0.0, 0.0, 10.0, 0.0), False),
+        ((0.0, 0.0, 300.0, 0.0), True),
+    ):
+        venv = ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=1, start=start, **QUIET)
+        venv.reset()
+        _, _, dones, infos = venv.step(np.zeros((2,) + venv.action_space.shape))
+        assert dones.tolist() == [True, True]
+        assert [i["TimeLimit.truncated"] for i in infos] == [truncated_by_time] * 2
+        assert [bool(i["is_success"]) for i in infos] == [not truncated_by_time] * 2
+
+
 def test_adapter_renders_every_cluster_for_sb3s_video_recorder(tmp_path):
     # SB3's VecEnv.render tiles get_images(); its VecVideoRecorder records that.
     pytest.importorskip("moviepy")

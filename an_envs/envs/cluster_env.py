@@ -228,7 +228,7 @@ IsosurfaceMappingEnv = _task_class(
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        +1 per completed slice (Transition B, judged on ground truth by "
     "``an_envs.missions.MappingTracker``), +0.2 on reaching the surface, -0.01 x surface error "
-    "over s_des per step, +10 on Transition C. ``info`` carries ``slices_completed`` and "
+    "over s_des per step (that ratio capped at 10), +10 on Transition C. ``info`` carries ``slices_completed`` and "
     "``n_des``.",
     start_doc="        B uniform in x in [-250, -150], y in [-50, 50], z in [630, 650] m, beside the "
     "s = 8 dome near its top (Scenario A arrives at 650 m); speed 4 m/s. Workspace x, y in "
@@ -247,10 +247,12 @@ PlumeFollowingEnv = _task_class(
     "true axis, after moving this far outward along it since acquisition |\n",
     cluster_action="the cluster's velocity (X_C, Y_C, Z_C) and its pitch and yaw rates, 5 entries "
     "(Q' of Sec. VI.B)",
-    rewards="        Before the plume is acquired (prominence > s_prom, eq 27): decrease of the "
-    "horizontal distance to the true plume axis over ``speed * dt``. After: the cluster point's "
-    "displacement along the axis's outward tangent over ``speed * dt`` while the prominence is "
-    "positive, -0.1 per step while it is not; +2 on acquisition, +10 on success.",
+    rewards="        Before the plume is acquired (robot 1 within ``centre_tolerance`` of the "
+    "true axis with prominence > s_prom, eq 27): decrease of robot 1's distance to the axis "
+    "(``info['distance_to_axis']``, perpendicular to it) over ``speed * dt``. After: the "
+    "cluster point's displacement along the axis's outward tangent over ``speed * dt`` while "
+    "robot 1 straddles the plume (within ``centre_tolerance``, prominence positive), -0.1 per "
+    "step while it does not; +2 on acquisition, +10 on success.",
     start_doc="        Robot 1 uniform in x, y in [-150, 150], z in [30, 90] m; yaw uniform; Table X "
     "shape. Workspace x in [-2000, 2000], y in [-2000, 4000], z in [-100, 1500].",
 )

@@ -129,8 +129,8 @@ class ClusterVectorEnv(VectorEnv):
             )
         obs, reward, terminated, truncated, info = self.engine.step(actions)
         self._renderer.on_step(self.engine)
-        if self.max_episode_steps is not None:
-            truncated = truncated | ((self.engine.steps >= self.max_episode_steps) & ~terminated)
+        if self.max_episode_steps is not None:  # as TimeLimit: truncated, terminated or not
+            truncated = truncated | (self.engine.steps >= self.max_episode_steps)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._reset_done_now(obs, reward, terminated, truncated, info)
         # NEXT_STEP resets now what ended on the last step. With DISABLED none is left to
