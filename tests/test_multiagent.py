@@ -179,6 +179,16 @@ def test_formation_term_is_minus_the_mean_error_of_each_drones_lengths():
     assert min(e12, e13, eb4) > 0  # every length was off, so every mean was tested
 
 
+def test_max_cycles_truncates_a_success_on_its_last_cycle_too():
+    # As gym.make's TimeLimit does the single env's last step (tests/test_envs.py).
+    env = source_seeking_v0.parallel_env(max_cycles=1, start=(0.0, 0.0, 10.0, 0.0), noise="off",
+                                         wind="off")  # fmt: skip
+    env.reset(seed=0)
+    _, _, terms, truncs, infos = env.step({a: np.zeros(4, np.float32) for a in env.agents})
+    assert all(terms.values()) and all(truncs.values()) and infos["uav_0"]["is_success"]
+    assert env.agents == []
+
+
 def test_supersuit_to_sb3_vec_env():
     ss = pytest.importorskip("supersuit")
     venv = ss.pettingzoo_env_to_vec_env_v1(source_seeking_v0.parallel_env(max_cycles=30))

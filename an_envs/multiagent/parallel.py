@@ -156,7 +156,9 @@ class ClusterParallelEnv(ParallelEnv):
         team = float(reward[0])
         per_agent = self._formation_terms() + self._consensus_terms(stacked)
         done = bool(terminated[0])
-        timeout = bool(truncated[0]) or (self.cycles >= self.max_cycles and not done)
+        # max_cycles truncates as gym.make's TimeLimit and PettingZoo's own envs do: terminated
+        # or not.
+        timeout = bool(truncated[0]) or self.cycles >= self.max_cycles
         info0 = {k: np.asarray(v)[0] for k, v in info.items()}
         obs = self._observations()
         rewards = {a: team + per_agent[i] for i, a in enumerate(self.agents)}
