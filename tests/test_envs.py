@@ -310,6 +310,11 @@ def test_max_time_truncates_on_the_step_that_reaches_it():
         _, _, term, trunc, info = env.step(np.zeros(3, np.float32))
         assert not term and trunc == (k == 10), k
     assert info["sim_time"] == pytest.approx(1.0)
+    # A success on that step is truncated too, as TimeLimit has it.
+    env = gym.make("an_envs/SourceSeeking-v0", max_time=0.1, start=(0.0, 0.0, 10.0, 0.0), **QUIET)
+    env.reset(seed=0)
+    _, _, term, trunc, info = env.step(np.zeros(3, np.float32))
+    assert term and trunc and info["is_success"]
 
 
 def test_isosurface_navigation_rewards_its_documented_terms():

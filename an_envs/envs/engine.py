@@ -433,10 +433,12 @@ class TaskEngine:
         reward = reward + self._penalty * out
         terminated = success | out
         self.steps = self.steps + self._one  # a new array: in place costs twice as much here
+        # max_time truncates as TimeLimit does, terminated or not.
         truncated = (
-            np.zeros(self.num_envs, bool) if self.max_steps is None
-            else (self.steps >= self.max_steps) & ~terminated
-        )  # fmt: skip
+            np.zeros(self.num_envs, bool)
+            if self.max_steps is None
+            else self.steps >= self.max_steps
+        )
         self.truth = truth
         self.prev_action = action
         info = self.info(success, phase, reward_info, out)
