@@ -663,6 +663,46 @@ def test_bad_num_envs_is_rejected(num_envs):
                      vectorization_mode="vector_entry_point")  # fmt: skip
 
 
+def test_flat_observation_is_its_documented_layout_of_the_latest_sample():
+    # The Observation Space table of the tetrahedron, slot by slot, computed here from the
+    # sensors' latest sample (GPS, compass, readings) with the core's own maps.
+    from an_envs.gradient import estimate_gradient
+
+    env = gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=4)
+    eng = env.unwrapped.engine
+    kin, task = eng.kin, eng.task
+    for k in range(25):  # three samples, and steps between them
+        action = np.array([0.5, -0.3, 0.2], np.float32) * (1 if k % 2 else -1)
+        obs, _, _, _, _ = env.step(action)
+        meas = eng.sim.measurement
+        C = kin.forward_of_drones(meas.pos, meas.yaw)[0]
+        point, L, S = C[:3], max(eng.nominal[kin.length_index]), eng.reading_scale
+        shape = kin.difference(C[None], eng.targets)[0, 6:12]
+        scale = np.where(kin.angle_mask[6:12], np.pi, eng.nominal[6:12])
+        gradient = estimate_gradient(meas.pos, meas.reading)[0] * L / S
+        want = np.concatenate([
+            (point - task.centre) / task.half_size, C[3:6] / np.pi,
+            ((meas.pos[0] - point) / L).ravel(), meas.reading[0] / S, gradient, shape / scale,
+            [task.s_des / S, *task.n_hat], action,
+        ])  # fmt: skip
+        np.testing.assert_allclose(obs, want.astype(np.float32), rtol=1e-6, atol=1e-6)
+    assert np.abs(obs[3:6]).max() > 0.01 and np.abs(obs[25:31]).max() > 1e-4  # not all zero
+
+
+def test_random_starts_cover_the_documented_box_and_every_heading():
+    # "B uniform in x, y in [-300, 300], z in [150, 450] m; cluster yaw uniform".
+    env = gym.make("an_envs/SourceSeeking-v0", **QUIET)
+    starts = []
+    for seed in range(300):
+        env.reset(seed=seed)
+        starts.append(env.unwrapped.engine.truth.cluster[0, [0, 1, 2, 5]])
+    x, y, z, yaw = np.array(starts).T
+    for v, lo, hi in ((x, -300, 300), (y, -300, 300), (z, 150, 450), (yaw, -np.pi, np.pi)):
+        assert lo <= v.min() < lo + 0.05 * (hi - lo) and hi - 0.05 * (hi - lo) < v.max() <= hi
+        assert abs(v.mean() - (lo + hi) / 2) < 0.1 * (hi - lo)
+
+
 def test_observation_carries_no_ground_truth():
     env = gym.make("an_envs/SourceSeeking-v0", start=(0.0, 0.0, 200.0, 0.0))
     obs, info = env.reset(seed=0)
