@@ -303,6 +303,38 @@ def test_moving_source_seeking_succeeds_after_hold_time_seconds_near_it():
     assert reward > 9.0 and info["phase"] == 2
 
 
+def test_isosurface_navigation_succeeds_after_hold_time_on_the_surface_without_a_break():
+    # On the surface for 2 s, off it, then back: success on the step that completes 5 s of
+    # consecutive steps on it, the first 2 s not counted.
+    env = gym.make("an_envs/IsosurfaceNavigation-v0", s_threshold=5.3, hold_time=5.0, **QUIET)
+    env.reset(seed=0)
+    run, runs = 0, []
+    for k, x in enumerate([1.0] * 140 + [-1.0] * 60 + [1.0] * 300):
+        _, _, term, _, info = env.step(np.array([x, 0.0, 0.0], np.float32))
+        run = run + 1 if info["on_surface"] else 0
+        if run == 1:
+            runs.append(k)
+        assert term == info["is_success"] == (run == 50), k
+        if term:
+            break
+    assert term and len(runs) == 2 and runs[1] - runs[0] > 50  # it left the surface between
+
+
+def test_moving_source_seeking_hold_restarts_when_the_cluster_leaves_the_radius():
+    # "Time (s) to stay within it": flown out of the 40 m radius and back, the hold counts only
+    # the steps inside since the cluster came back.
+    env = gym.make("an_envs/MovingSourceSeeking-v0", source=(0.0, 0.0, 300.0), hold_time=30.0,
+                   start=(0.0, 0.0, 300.0, 0.0), **QUIET)  # fmt: skip
+    env.reset(seed=0)
+    inside, left = 0, False
+    for x in [1.0] * 200 + [-1.0] * 150:
+        _, _, term, _, info = env.step(np.array([x, 0.0, 0.0], np.float32))
+        inside = inside + 1 if info["distance_to_source"] < 40.0 else 0
+        left |= inside == 0
+        assert info["time_near_source"] == pytest.approx(0.1 * inside) and not term
+    assert left and inside > 20  # out, and back in for a while
+
+
 def test_max_time_truncates_on_the_step_that_reaches_it():
     env = gym.make("an_envs/SourceSeeking-v0", max_time=1.0, **QUIET)
     env.reset(seed=0)

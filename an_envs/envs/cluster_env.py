@@ -207,7 +207,7 @@ IsosurfaceNavigationEnv = _task_class(
     task_args="    | ``s_des``, ``n_hat`` | 7.0, (0, 0, 1) | isosurface value, reference vector |\n"
     "    | ``d_orbit``, ``K_surf`` | 1, 30.0 | eq 12 parameters (for scripted policies) |\n"
     "    | ``s_threshold`` | 0.5 | on-surface tolerance on the mean true reading |\n"
-    "    | ``hold_time`` | 60.0 | time (s) on the surface for success |\n",
+    "    | ``hold_time`` | 60.0 | time (s) on the surface without a break, for success |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        Decrease of the true surface error |s_des - mean reading| over s_des, +0.05 per "
     "step on the surface, +10 on success.",
