@@ -189,6 +189,29 @@ def _fake_report():
     return {"vmas": vmas, "mpe2": mpe2}
 
 
+def test_targets_judge_at_least_and_at_most_and_scale_short_runs_to_their_length():
+    # Throughput is met at or above its threshold; the mission's wall time and the memory's
+    # growth at or below theirs, each scaled from a shorter run to 600 s and 1e6 cluster-steps.
+    def judged(native, mission_wall_s, growth_mb):
+        report = {
+            "vector": [{"drones": 4, "num_envs": 1024, "native_steps_per_s": native, "ratio": 25}],
+            "single_env": [], "vmas": None,
+            "mission": {"wall_s": mission_wall_s, "sim_seconds": 20.0},
+            "memory": {"growth_mb": growth_mb, "cluster_steps": 20_000},
+        }  # fmt: skip
+        return {t["key"]: (t["value"], t["met"]) for t in bench.targets(report)}
+
+    fast = judged(300_000.0, 0.06, 0.05)  # 1.8 s over 600 s, 2.5 MB over 1e6 steps
+    assert fast["native_4_b1024"] == (300_000.0, True) and fast["sync_ratio_1024"] == (25, True)
+    assert fast["mission_wall_s"] == (pytest.approx(1.8), True)
+    assert fast["rss_growth_mb"] == (pytest.approx(2.5), True)
+    slow = judged(299_999.0, 0.07, 0.2)  # 2.1 s, 10 MB
+    assert slow["native_4_b1024"] == (299_999.0, False)
+    assert slow["mission_wall_s"] == (pytest.approx(2.1), False)
+    assert slow["rss_growth_mb"] == (pytest.approx(10.0), False)
+    assert slow["gym_make_4"] == (None, None)  # not measured: no verdict
+
+
 def test_readings_scale_each_target_by_its_peer_in_the_issue():
     rows = {(r["key"], r["peer"]): r for r in bench.readings(_fake_report())}
     vmas4 = rows[("native_4_b1024", "VMAS navigation, 4 agents, B=1024")]
