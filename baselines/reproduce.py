@@ -237,8 +237,8 @@ def build_checks(results: dict[str, list[dict]]) -> list[Check]:
         if name in results:
             runs = results[name]
             done, gaps = _slice_outcomes(runs)
-            spaced = all(len(g) > 0 and np.allclose(g, spacing) for g in gaps)
-            ok = spaced and min(done) >= 2
+            # Two completed slices or more, every run (so at least one gap each), all spaced.
+            ok = min(done) >= 2 and all(np.allclose(g, spacing) for g in gaps)
             checks.append(Check("V.D", f"scenario {tag}: slices completed {spacing:+.0f} m apart",
                                 "slices at the stated spacing", f"{done} slices",
                                 "at least 2, spaced exactly delta_n", ok,

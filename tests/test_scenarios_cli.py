@@ -262,6 +262,46 @@ def test_report_checks_fail_honestly():
     assert not checks["L12 RMS error (m)"].passed and checks["L13 RMS error (m)"].passed
 
 
+def test_a_check_passes_only_if_every_run_passes_it():
+    # "Every run must lie inside a check's tolerance, so more seeds can only fail more checks"
+    # (README): one run outside fails the check, whichever runs lie inside.
+    from baselines.reproduce import build_checks
+
+    def run(time_to_source):
+        rms = {"L12": 2.0, "L13": 2.0, "LB4": 1.0}
+        return {"success": True, "heading_error_rms_rad": 0.3, "formation_rms_m": rms,
+                "time_to_source_s": time_to_source}  # fmt: skip
+
+    time = "trial IV time to source (s)"
+    assert {c.quantity: c for c in build_checks({"seek-static-4": [run(530.0)]})}[time].passed
+    for runs in ([run(530.0), run(800.0)], [run(800.0), run(530.0)], [run(530.0), run(None)]):
+        assert not {c.quantity: c for c in build_checks({"seek-static-4": runs})}[time].passed
+
+    def mapping(slices, terminated_by="C"):
+        return {"slices": [{"completed": True, "n_des": 600.0 - 110.0 * k} for k in range(slices)],
+                "terminated_by": terminated_by, "formation_rms_m": {"L12": 2.0, "L13": 2.0,
+                                                                    "LB4": 1.0}}  # fmt: skip
+
+    def mapping_checks(*runs):
+        return {c.quantity: c.passed for c in build_checks({"iso-map-A": list(runs)})}
+
+    spaced = "scenario A: slices completed -110 m apart"
+    ends = "scenario A: mapping ends by Transition C"
+    assert mapping_checks(mapping(3), mapping(2)) == {**mapping_checks(mapping(3)), spaced: True}
+    assert not mapping_checks(mapping(3), mapping(1))[spaced]  # at least two slices, every run
+    assert not mapping_checks(mapping(3), mapping(0))[spaced]  # none at all is not spaced
+    unfinished = mapping(2)
+    unfinished["slices"][1]["completed"] = False  # its second slice begun, not completed
+    assert not mapping_checks(mapping(3), unfinished)[spaced]
+    wide = mapping(3)
+    wide["slices"][2]["n_des"] -= 5.0
+    assert not mapping_checks(mapping(3), wide)[spaced]  # exactly delta_n apart
+    assert (
+        mapping_checks(mapping(3))[ends]
+        and not mapping_checks(mapping(3), mapping(3, "time"))[ends]
+    )
+
+
 def test_every_cause_the_report_gives_is_an_entry_of_the_paper_notes():
     from baselines.reproduce import CAUSES
 
