@@ -531,3 +531,15 @@ def _shape_outcomes(module) -> None:
     assert module.outcome("SourceSeeking", "shape", {"LB4": 1e-12}, name="LB4") == "ACCEPT"
     # A message that names another variable is not the answer wanted.
     assert module.outcome("SourceSeeking", "shape", {"LB4": -1.0}, name="L12").startswith("UNNAMED")
+
+
+def test_every_hand_made_mutant_still_applies_to_the_code():
+    # examples/mutants.py rewrites each line it names; a line that changed since would make its
+    # mutant a no-op that "survives" or fails to apply, so the list must follow the code.
+    module = _example("mutants")
+    assert module.stale() == []
+    files = {path for path, _, _, _ in module.MUTANTS}
+    tests = {t for _, _, _, names in module.MUTANTS for t in names.split()}
+    root = module.ROOT
+    assert all((root / f).is_file() for f in files | tests)
+    assert all(old != new for _, old, new, _ in module.MUTANTS)
