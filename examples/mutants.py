@@ -79,7 +79,7 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "(r_prev - r) / step) + 2.0 * acquired", ENVS),
     ("an_envs/envs/tasks.py",
      "        success = counted & (prom < self.s_term) & (progress >= self.min_follow)",
-     "        success = counted & (prom < self.s_term)", ENVS),
+     "        success = counted & (prom < self.s_term)", f"{ENVS} tests/test_missions.py"),
     ("an_envs/envs/tasks.py", "        yaw = rng.uniform(-np.pi, np.pi, size=count)",
      "        yaw = rng.uniform(0.0, np.pi, size=count)", ENVS),
     ("an_envs/multiagent/parallel.py",

@@ -52,6 +52,20 @@ def test_velocity_estimate_noise():
     assert np.stack(err).std() == pytest.approx(0.1, rel=0.05)
 
 
+def test_gyro_and_compass_noise():
+    # The yaw rate estimate refreshes every step with yaw_rate_sigma; the compass heading comes
+    # with the GPS, on the sensor clock, with yaw_sigma.
+    sim = hovering_sim(yaw_rate_sigma=0.01, yaw_sigma=0.02)
+    rate_err, heading_err = [], []
+    for _ in range(400):
+        meas = sim.step()
+        rate_err.append(meas.yaw_rate - sim.state.yaw_rate)
+        if np.all(meas.sample_time == sim.t):
+            heading_err.append(meas.yaw - sim.state.yaw)
+    assert np.stack(rate_err).std() == pytest.approx(0.01, rel=0.03)
+    assert np.stack(heading_err).std() == pytest.approx(0.02, rel=0.05)
+
+
 def test_sensor_period_must_divide_into_control_steps():
     with pytest.raises(ValueError, match="rate_hz=3"):
         ClusterSim("tetrahedron", "seek_static", sensors=SensorConfig(rate_hz=3.0))
