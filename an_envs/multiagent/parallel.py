@@ -156,8 +156,9 @@ class ClusterParallelEnv(ParallelEnv):
         team = float(reward[0])
         per_agent = self._formation_terms() + self._consensus_terms(stacked)
         done = bool(terminated[0])
-        # max_cycles truncates as gym.make's TimeLimit and PettingZoo's own envs do: terminated
-        # or not.
+        # max_cycles truncates as gym.make's TimeLimit does, terminated or not, so that every
+        # front ends a task alike (PettingZoo's butterfly envs do the same; MPE2 lets a success
+        # on the last cycle terminate only).
         timeout = bool(truncated[0]) or self.cycles >= self.max_cycles
         info0 = {k: np.asarray(v)[0] for k, v in info.items()}
         obs = self._observations()
