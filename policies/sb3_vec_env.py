@@ -146,8 +146,10 @@ class ClusterSB3VecEnv(VecEnv):
         )
 
     def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
-        fn = getattr(self, method_name)
-        return [fn(*args, **kwargs) for _ in _slots(indices, self.num_envs)]
+        # Once, not once per cluster: the clusters share this one batched env (as the drones of
+        # a cluster share theirs in SeedablePerDroneVecEnv).
+        result = getattr(self, method_name)(*args, **kwargs)
+        return [result for _ in _slots(indices, self.num_envs)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in _slots(indices, self.num_envs)]

@@ -33,6 +33,9 @@ def test_adapter_shapes_and_types():
     assert dones.shape == (3,) and dones.dtype == bool and not dones.any()
     assert len(infos) == 3 and all("is_success" in i for i in infos)
     assert venv.get_attr("task") == ["SourceSeeking"] * 3
+    calls = []
+    venv.count_call = lambda: calls.append(1) or "once"
+    assert venv.env_method("count_call", indices=[0, 2]) == ["once", "once"] and calls == [1]
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
 
 
