@@ -175,8 +175,9 @@ def main() -> None:
             path, old, new, tests = MUTANTS[i]
             print(f"{i:2d} {path}: {old.strip()!r} -> {new.strip()!r} ({tests})")
         return
-    if stale():
-        sys.exit(f"mutants {stale()} no longer apply to the code: update MUTANTS")
+    gone = stale()
+    if gone:
+        sys.exit(f"mutants {gone} no longer apply to the code: update MUTANTS")
     paths = sorted({MUTANTS[i][0] for i in chosen})
     dirty = subprocess.run(["git", "status", "--porcelain", "--", *paths], cwd=ROOT,
                            capture_output=True, text=True).stdout.strip()  # fmt: skip

@@ -704,7 +704,7 @@ def test_flat_observation_is_its_documented_layout_of_the_latest_sample():
     env.reset(seed=4)
     eng = env.unwrapped.engine
     kin, task = eng.kin, eng.task
-    for k in range(25):  # three samples, and steps between them
+    for k in range(25):  # two samples after the reset's, and the steps between them
         action = np.array([0.5, -0.3, 0.2], np.float32) * (1 if k % 2 else -1)
         obs, _, _, _, _ = env.step(action)
         meas = eng.sim.measurement

@@ -228,8 +228,8 @@ IsosurfaceMappingEnv = _task_class(
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        +1 per completed slice (Transition B, judged on ground truth by "
     "``an_envs.missions.MappingTracker``), +0.2 on reaching the surface, -0.01 x surface error "
-    "over s_des per step (that ratio capped at 10), +10 on Transition C. ``info`` carries ``slices_completed`` and "
-    "``n_des``.",
+    "over s_des per step (that ratio capped at 10), +10 on Transition C. ``info`` carries "
+    "``slices_completed`` and ``n_des``.",
     start_doc="        B uniform in x in [-250, -150], y in [-50, 50], z in [630, 650] m, beside the "
     "s = 8 dome near its top (Scenario A arrives at 650 m); speed 4 m/s. Workspace x, y in "
     "[-500, 500], z in [-200, 800].",
