@@ -132,6 +132,21 @@ def test_plume_differential_signs_follow_eq_23():
     assert P.plume_rotation(s)[0, 2] > 0
 
 
+def test_plume_differentials_are_a_linear_fields_change_across_the_prism():
+    # Eq 29 on Table X's nominal prism in a linear field s = g . p: front minus back (35 m
+    # apart), +Y_C minus -Y_C and +Z_C minus -Z_C (70 m apart each).
+    from an_envs.sim import make_cluster
+
+    kin = make_cluster("prism")
+    pos = kin.inverse(kin.nominal()[None]).reshape(9, 4)[:, :3]  # level, at the origin
+    for g in ([0.3, 0.0, 0.0], [0.0, -0.2, 0.0], [0.0, 0.0, 0.5], [0.1, 0.2, -0.4]):
+        s = (pos @ np.array(g))[None]
+        np.testing.assert_allclose(P.plume_differentials(s)[0], np.array(g) * [35.0, 70.0, 70.0],
+                                   atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(P.plume_differentials(np.repeat(s, 2, axis=0))[1],
+                                   np.array(g) * [35.0, 70.0, 70.0], atol=1e-12)  # fmt: skip
+
+
 def fly(env, seed, steps, record=None):
     """Run the env's scripted baseline; returns the last info (and records ``record(info)``)."""
     obs, _ = env.reset(seed=seed)
@@ -171,7 +186,13 @@ def test_plume_state_machine_transitions_on_crafted_readings():
     assert step(centred) == PlumeState.FOLLOW_OUTWARD  # A1
     lost = ring.copy()
     lost[0] = 40.0
-    assert step(lost) == PlumeState.REACQUIRE  # C1: s1 <= max(s2, s4, s6, s8)
+    assert step(lost, yaw=0.2) == PlumeState.REACQUIRE  # C1: s1 <= max(s2, s4, s6, s8)
+    task = env.unwrapped.engine.task
+    turned = obs.copy()
+    turned[layout.slices["readings"]] = lost / layout.reading_scale
+    turned[layout.slices["attitude"]] = np.array([0.0, 0.0, 0.3]) / np.pi
+    a, _ = pol.predict(turned)  # eq 28: State 3 holds the attitude it had when it lost the plume
+    assert a[4] == pytest.approx(0.5 * (0.2 - 0.3) / task.rot_speed, rel=1e-4)
     assert step(centred) == PlumeState.FOLLOW_OUTWARD  # C2
     off_centre = ring.copy()
     off_centre[[1, 2]] = 70.0  # +Y side 20 above -Y: eq 29's differentials exceed 10
@@ -187,7 +208,11 @@ def test_plume_state_machine_transitions_on_crafted_readings():
     moved[layout.slices["position"]] += 10.0 / layout.half
     moved[layout.slices["attitude"]] = np.array([0.0, 0.1, -0.1]) / np.pi
     a, _ = pol.predict(moved)
-    assert np.all(a[:3] < 0) and a[3] < 0 and a[4] > 0  # back to the position and attitude at B
+    # Back to the position and attitude at B: K_pos_hold = 0.2 /s times the error over the
+    # task's speed, K_rot_hold = 0.5 /s times it over rot_speed (what the env scales back).
+    np.testing.assert_allclose(a, [-0.2 * 10.0 / task.speed] * 3
+                               + [0.5 * -0.1 / task.rot_speed, 0.5 * 0.1 / task.rot_speed],
+                               rtol=1e-4)  # fmt: skip
     causes = [rec.cause.split(":")[0] for rec in pol.machine.log]
     assert causes == ["A1", "C1", "C2", "B"]
 
@@ -669,10 +694,35 @@ def test_plume_policy_stops_pitching_at_its_pitch_limit():
 
     assert pitch_rate(-30.0) < 0
     assert pitch_rate(-65.0) == 0.0  # beyond the 60 degree limit: no further
+    assert pitch_rate(65.0) < 0  # ... but back toward level
+    s[5], s[7] = 40.0, 60.0  # the other way round: eq 24 pitches +
+    obs[lay.slices["readings"]] = s / lay.reading_scale
+    assert pitch_rate(30.0) > 0 and pitch_rate(65.0) == 0.0 and pitch_rate(-65.0) > 0
+    s[5], s[7] = 60.0, 40.0
+    obs[lay.slices["readings"]] = s / lay.reading_scale
     unlimited = baselines.for_env(env, policy_kwargs={"pitch_limit": None})
     o = obs.copy()
     o[lay.slices["attitude"]] = np.array([0.0, np.deg2rad(-65.0), 0.0]) / np.pi
     assert unlimited.predict(o)[0][3] < 0
+
+
+def test_mapping_holds_by_k_pos_hold_times_the_error_over_the_speed_after_c():
+    env = gym.make("an_envs/IsosurfaceMapping-v0")
+    pol = baselines.for_env(env)
+    lay = pol.layout
+    crafted = np.zeros(lay.size, np.float32)  # readings and gradients that fire A, then C
+    crafted[lay.slices["readings"]] = 8.0 / lay.reading_scale
+    per_metre = lay.length_scale / lay.reading_scale
+    crafted[lay.slices["gradient"]] = np.array([1.0, 0.0, 0.0]) * per_metre
+    pol.predict(crafted)
+    crafted[lay.slices["gradient"]] = np.array([0.0, 0.0, 1.0]) * per_metre
+    pol.predict(crafted)
+    assert pol.machine.state[0] == MappingState.DONE
+    moved = crafted.copy()
+    off = np.array([10.0, -5.0, 2.0])
+    moved[lay.slices["position"]] += off / lay.half
+    a, _ = pol.predict(moved)  # K_pos_hold = 0.2 /s; the env multiplies by its speed
+    np.testing.assert_allclose(a, -0.2 * off / env.unwrapped.engine.task.speed, rtol=1e-3)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])

@@ -42,13 +42,90 @@ def test_transition_b_needs_a_full_revolution_back_near_the_start():
     assert tr.slices[0] == 1 and tr.n_des[0] == pytest.approx(650.0 - 110.0)
 
 
-def test_no_slice_while_off_the_plane_or_off_the_surface():
+def update(tracker, p, s=8.0, gradient=(1.0, 0.0, 0.0)):
+    return tracker.update(np.array([p], float), np.array([s]), np.array([gradient]))
+
+
+@pytest.mark.parametrize("s, reached", [(7.76, True), (8.24, True), (7.74, False), (8.26, False)])
+def test_transition_a_takes_a_mean_reading_within_s_threshold_of_s_des(s, reached):
+    tr = MappingTracker(PARAMS, 1)  # eq 17: |s_des - s_cluster| < 0.25, on either side
+    assert update(tr, (0.0, 0.0, 650.0), s)["surface_reached"][0] == reached
+    assert tr.phase[0] == (MAP if reached else LOCATE)
+
+
+def test_a_slice_starts_only_on_the_surface_and_within_n_threshold_of_its_plane():
+    # Eqs 17-18. Transition A sets n_des to the arrival's projection, so the first slice starts
+    # on arrival; after it, n_des = 540 m and the next waits for the surface and that plane.
     tr = MappingTracker(PARAMS, 1)
-    tr.update(np.array([[80.0, 0, 650.0]]), np.array([8.0]), np.zeros((1, 3)))
-    off_plane = orbit(tr, 700.0)  # 50 m from n_des = 650: eq 18 fails, the slice never starts
-    assert not any(e["slice_started"][0] for e in off_plane)
-    off_surface = orbit(tr, 650.0, s=9.0)  # eq 17 fails
-    assert not any(e["slice_started"][0] for e in off_surface)
+    assert update(tr, (80.0, 0.0, 650.0))["slice_started"][0]
+    rest = orbit(tr, 650.0, steps=200)
+    assert tr.slices[0] == 1 and not tr.started[0] and tr.n_des[0] == pytest.approx(540.0)
+    assert not any(e["slice_started"][0] for e in rest)
+    off_plane = orbit(tr, 540.0 + 15.0, steps=50, turns=0.25)  # 15 m off: eq 18 fails
+    off_surface = orbit(tr, 540.0 + 5.0, steps=50, turns=0.25, s=8.3)  # eq 17 fails
+    assert not any(e["slice_started"][0] for e in off_plane + off_surface)
+    assert update(tr, (80.0, 0.0, 545.0))["slice_started"][0]  # 5 m off, on the surface
+
+
+def drifting_circle(tracker, drift, steps=400, turns=1.0):
+    # A circle of 80 m whose centre moves ``drift`` m along x per revolution, from (80, 0, 650).
+    events = []
+    for k in range(int(steps * turns) + 1):
+        a = 2 * np.pi * k / steps
+        p = (80.0 * np.cos(a) + drift * a / (2 * np.pi), 80.0 * np.sin(a), 650.0)
+        events.append(update(tracker, p))
+    return events
+
+
+def test_transition_b_needs_the_revolution_to_end_within_delta_threshold_of_its_start():
+    # Eq 19: a full revolution 70 m from where the slice started is no slice; 30 m from it is.
+    far = MappingTracker(PARAMS, 1)
+    assert not any(e["slice_completed"][0] for e in drifting_circle(far, 70.0, turns=1.05))
+    assert abs(far.turned[0]) >= 2 * np.pi - PARAMS.rho_threshold  # it did turn a full turn
+    near = MappingTracker(PARAMS, 1)
+    assert sum(e["slice_completed"][0] for e in drifting_circle(near, 30.0, turns=1.05)) == 1
+
+
+def test_a_u_turn_back_to_the_start_is_no_revolution():
+    # Eq 20: out 200 m, a half circle, and back beside the start: the direction turned by pi.
+    tr = MappingTracker(PARAMS, 1)
+    path = [(x, 0.0, 650.0) for x in np.arange(0.0, 200.0, 2.0)]
+    path += [(200.0 + 20.0 * np.sin(a), 20.0 - 20.0 * np.cos(a), 650.0)
+             for a in np.linspace(0.0, np.pi, 40)]  # fmt: skip
+    path += [(x, 40.0, 650.0) for x in np.arange(200.0, -1.0, -2.0)]
+    events = [update(tr, p) for p in path]
+    assert abs(tr.turned[0]) == pytest.approx(np.pi, abs=0.2)
+    assert not any(e["slice_completed"][0] for e in events)
+
+
+def test_turns_either_way_cancel_a_figure_of_eight_is_no_revolution():
+    # Eq 20 counts the signed turn about n_hat. From the top of one loop of a figure of eight,
+    # half that loop anticlockwise, the other loop clockwise, and the first loop's other half
+    # back to the start: the direction turned +pi, -2 pi and +pi, so by zero, though it
+    # turned through 4 pi.
+    tr = MappingTracker(PARAMS, 1)
+    upper = [(80.0 * np.cos(a), 80.0 + 80.0 * np.sin(a), 650.0)
+             for a in np.linspace(np.pi / 2, 3 * np.pi / 2, 60)]  # fmt: skip
+    lower = [(80.0 * np.cos(b), -80.0 + 80.0 * np.sin(b), 650.0)
+             for b in np.linspace(np.pi / 2, -3 * np.pi / 2, 120)]  # fmt: skip
+    back = [(80.0 * np.cos(a), 80.0 + 80.0 * np.sin(a), 650.0)
+            for a in np.linspace(-np.pi / 2, np.pi / 2, 60)]  # fmt: skip
+    events = [update(tr, p) for p in upper + lower + back]
+    assert abs(tr.turned[0]) < 0.2
+    assert not any(e["slice_completed"][0] for e in events)
+
+
+def test_reset_forgets_every_slice_and_the_plane():
+    tr = MappingTracker(PARAMS, 2)
+    for k in range(401):  # both clusters fly one slice of an 80 m circle
+        a = 2 * np.pi * k / 400
+        p = np.array([[80.0 * np.cos(a), 80.0 * np.sin(a), 650.0]] * 2)
+        tr.update(p, np.array([8.0, 8.0]), np.tile([1.0, 0.0, 0.0], (2, 1)))
+    assert list(tr.slices) == [1, 1]
+    tr.reset(np.array([True, False]))
+    assert tr.slices[0] == 0 and tr.phase[0] == LOCATE and tr.n_des[0] == 0.0
+    assert not tr.started[0] and tr.turned[0] == 0.0
+    assert tr.slices[1] == 1 and tr.phase[1] == MAP  # the other cluster's mission goes on
 
 
 def test_transition_c_when_gradient_aligns_with_n_hat():
@@ -61,6 +138,15 @@ def test_transition_c_when_gradient_aligns_with_n_hat():
     ev = tr.update(p, s, g)
     np.testing.assert_array_equal(ev["mapping_complete"], [True, False])
     np.testing.assert_array_equal(tr.phase, [DONE, MAP])
+
+
+def test_transition_c_needs_the_gradient_along_n_hat_not_against_it():
+    # Eq 22: the angle between the gradient and n_hat below gamma_threshold; against n_hat the
+    # angle is 180 degrees.
+    tr = MappingTracker(PARAMS, 1)
+    update(tr, (0.0, 0.0, 20.0))
+    assert not update(tr, (0.0, 0.0, 20.0), gradient=(0.0, 0.0, -1.0))["mapping_complete"][0]
+    assert update(tr, (0.0, 0.0, 20.0), gradient=(0.0, 0.0, 1.0))["mapping_complete"][0]
 
 
 def test_noisy_positions_do_not_fake_or_spoil_revolutions():
