@@ -7,10 +7,13 @@ same episodes with the same speed cap (the task's ``speed``): by default the reg
 reset seeds ``seed, seed + 1, ...``; with ``heldout=True`` the fixed set of
 :mod:`policies.heldout`.
 
-The JSON report (``--json``) has the keys ``task``, ``policy``, ``heldout``, ``episodes``,
-``success_rate``, ``time_to_goal_s`` (mean, sd, n over successes), ``return`` (mean, sd),
-``formation_rms_m`` (mean, sd over episodes of the RMS length error) and ``per_episode`` (a list
-of ``seed``, ``success``, ``time_to_goal_s``, ``return``, ``formation_rms_m``, ``steps``).
+The JSON report (``--json``) has the keys ``task``, ``policy``, ``policy_kwargs``, ``heldout``,
+``episodes``, ``success_rate``, ``time_to_goal_s`` (mean, sd, n over successes), ``return``
+(mean, sd), ``formation_rms_m`` (mean, sd over episodes of the RMS length error) and
+``per_episode`` (a list of ``seed``, ``success``, ``time_to_goal_s``, ``return``,
+``formation_rms_m``, ``steps``).
+Each ``sd`` is the sample standard deviation (over n - 1; 0 for one value). A per-drone
+episode's return sums, over its steps, the mean of the drones' rewards.
 """
 
 from __future__ import annotations

@@ -207,7 +207,27 @@ def test_per_drone_training_writes_a_run_that_evaluates(tmp_path):
           hyper={"n_steps": 32, "batch_size": 64, "n_epochs": 1})  # fmt: skip
     assert json.loads((out / "config.json").read_text())["per_drone"] is True
     report = evaluate("SourceSeeking", str(out), episodes=1, max_episode_steps=20)
-    assert report["per_episode"][0]["steps"] == 20
+    row = report["per_episode"][0]
+    assert row["steps"] == 20
+    # The policy acts on raw observations as SB3's model on VecNormalize's, and the episode's
+    # return is the mean over the drones of each step's rewards, summed over the steps.
+    from an_envs.multiagent.parallel import ClusterParallelEnv
+    from policies.evaluate import LearnedPolicy
+
+    policy = LearnedPolicy(out)
+    env = ClusterParallelEnv(task="SourceSeeking", max_cycles=20, **policy.config["env_kwargs"])
+    obs, _ = env.reset(seed=row["seed"])
+    ret = 0.0
+    while env.agents:
+        raw = np.stack([obs[a] for a in env.agents])
+        actions = policy.act(raw)
+        sb3, _ = policy.model.predict(policy._norm.normalize_obs(raw).astype(np.float32),
+                                      deterministic=True)  # fmt: skip
+        np.testing.assert_array_equal(actions, sb3)
+        obs, rewards, _, _, _ = env.step(dict(zip(env.agents, actions)))
+        ret += np.mean(list(rewards.values()))
+    assert row["return"] == pytest.approx(ret, rel=1e-12)
+    assert ret != 0.0  # so that a sum over the drones would differ from their mean
 
 
 def test_training_leaves_nothing_in_the_temp_dir(tmp_path, monkeypatch):
@@ -301,6 +321,82 @@ def test_evaluate_json_schema(capsys):
     assert set(report["per_episode"][0]) == {"seed", "success", "time_to_goal_s", "return",
                                              "formation_rms_m", "steps"}  # fmt: skip
     assert report["per_episode"][0]["seed"] == HELDOUT_SEED
+
+
+def _replayed(task, seed, steps, env_kwargs):
+    """The random policy's episode as a user's own loop flies it: its metrics from its infos."""
+    env = gym.make(f"an_envs/{task}-v0", max_episode_steps=steps, **env_kwargs)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    engine = env.unwrapped.engine
+    lengths = engine.kin.length_index
+    targets = engine.targets[0, lengths].copy()
+    ret, errors, n = 0.0, [], 0
+    while True:
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        ret, n = ret + reward, n + 1
+        errors.extend(info["true_cluster"][lengths] - targets)
+        if terminated or truncated:
+            return {"seed": seed, "success": bool(info["is_success"]),
+                    "time_to_goal_s": float(info["sim_time"]) if info["is_success"] else None,
+                    "return": ret, "formation_rms_m": float(np.sqrt(np.mean(np.square(errors)))),
+                    "steps": n}  # fmt: skip
+
+
+def test_evaluate_reports_what_each_episodes_own_steps_give():
+    # Four episodes from seed 4, one of which starts within a 300 m arrival radius: every
+    # per-episode figure is the replayed episode's, and the summary is over them (the sd the
+    # sample one, over n - 1).
+    kwargs = {"arrival_radius": 300.0}
+    report = evaluate("SourceSeeking", "random", episodes=4, seed=4, max_episode_steps=20,
+                      env_kwargs=kwargs)  # fmt: skip
+    rows = report["per_episode"]
+    assert [r["seed"] for r in rows] == [4, 5, 6, 7]
+    for row in rows:
+        want = _replayed("SourceSeeking", row["seed"], 20, kwargs)
+        assert row.keys() == want.keys()
+        for key, value in want.items():
+            assert row[key] == pytest.approx(value, rel=1e-12), (row["seed"], key)
+    successes = [r["success"] for r in rows]
+    assert 0 < sum(successes) < len(rows)
+    assert report["success_rate"] == sum(successes) / len(rows)
+    times = [r["time_to_goal_s"] for r in rows if r["success"]]
+    assert report["time_to_goal_s"] == {"mean": pytest.approx(np.mean(times)),
+                                        "sd": pytest.approx(np.std(times, ddof=1)) if len(times) > 1
+                                        else 0.0, "n": len(times)}  # fmt: skip
+    returns = [r["return"] for r in rows]
+    assert report["return"]["mean"] == pytest.approx(np.mean(returns))
+    assert report["return"]["sd"] == pytest.approx(np.std(returns, ddof=1))
+    rms = [r["formation_rms_m"] for r in rows]
+    assert report["formation_rms_m"]["sd"] == pytest.approx(np.std(rms, ddof=1))
+
+
+@pytest.mark.parametrize("task", ["SourceSeeking", "MovingSourceSeeking", "IsosurfaceNavigation",
+                                  "IsosurfaceMapping", "PlumeFollowing"])  # fmt: skip
+def test_heldout_set_spans_the_documented_ranges(task):
+    # policies/heldout.py's table: each perturbation over its whole range, starts in the task's
+    # start box with every heading.
+    from an_envs.envs.engine import split_task_kwargs
+    from an_envs.fields import Profile, paper_field
+
+    ranges = {"SourceSeeking": ("seek_static", (0.5, 2.0), (0.6, 1.6)),
+              "MovingSourceSeeking": ("seek_moving", (0.5, 2.0), (0.6, 1.6)),
+              "IsosurfaceNavigation": ("iso_symmetric", (0.8, 1.25), (0.8, 1.25)),
+              "IsosurfaceMapping": ("iso_symmetric", (0.8, 1.25), (0.8, 1.25)),
+              "PlumeFollowing": ("plume_1", (0.7, 1.4), (0.8, 1.25))}  # fmt: skip
+    name, amp, width = ranges[task]
+    base = paper_field(name)
+    episodes = heldout_episodes(task, 300)
+    a = np.array([Profile.of(e.field.p1).offset / Profile.of(base.p1).offset for e in episodes])
+    w = np.array([e.field.p4 / base.p4 for e in episodes])
+    for values, (lo, hi) in ((a, amp), (w, width)):
+        span = hi - lo
+        assert lo <= values.min() < lo + 0.05 * span and hi - 0.05 * span < values.max() <= hi
+    start = np.array([e.start for e in episodes])
+    box = split_task_kwargs(task, {})[0].start_box()
+    assert np.all((start[:, :3] >= box[:, 0]) & (start[:, :3] <= box[:, 1]))
+    yaw = start[:, 3]
+    assert -np.pi <= yaw.min() < -0.9 * np.pi and 0.9 * np.pi < yaw.max() < np.pi
 
 
 def test_evaluate_flies_the_scripted_policy_with_its_options(capsys):
