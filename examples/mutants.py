@@ -31,6 +31,7 @@ ZOO = "tests/test_multiagent.py"
 MISSIONS = "tests/test_missions.py tests/test_baselines.py"
 BASELINES = "tests/test_baselines.py"
 POLICIES = "tests/test_policies.py"
+SCENARIOS = "tests/test_scenarios_cli.py"
 
 #: ``(file, the text it has, the text the mutant puts there, the tests that should notice)``.
 MUTANTS: tuple[tuple[str, str, str, str], ...] = (
@@ -217,6 +218,32 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "p4=base.p4 * rng.uniform(0.6, 1.6), p2", POLICIES),
     ("policies/heldout.py", "        yaw = rng.uniform(-np.pi, np.pi)\n",
      "        yaw = 0.0 * rng.uniform(-np.pi, np.pi)\n", POLICIES),
+    # The metrics reproduce puts beside the paper's figures (baselines/runner.py).
+    ("baselines/runner.py", "        arrived = len(t) if success_t is None else len(t) - 1\n",
+     "        arrived = len(t)\n", SCENARIOS),
+    ("baselines/runner.py",
+     'out["heading_error_rms_rad"] = float(np.sqrt(np.nanmean(err**2))) if arrived',
+     'out["heading_error_rms_rad"] = float(np.nanmean(np.abs(err))) if arrived', SCENARIOS),
+    ("baselines/runner.py", "float(np.sqrt(np.mean(error[on[0] :] ** 2))) if on.size",
+     "float(np.sqrt(np.mean(error ** 2))) if on.size", SCENARIOS),
+    ("baselines/runner.py", 'out["time_to_surface_s"] = float(t[on[0]]) if on.size',
+     'out["time_to_surface_s"] = float(t[on[-1]]) if on.size', SCENARIOS),
+    ("baselines/runner.py",
+     "    steps = state != MISSION_END[task] if task in MISSION_END else np.ones(len(state), bool)",
+     "    steps = np.ones(len(state), bool)", SCENARIOS),
+    ("baselines/runner.py", '"completed": bool(k < len(t)),', '"completed": True,', SCENARIOS),
+    ("baselines/runner.py", '"duration_s": float(t[k - 1] - t[start]),',
+     '"duration_s": float(t[k - 1]),', SCENARIOS),
+    ("baselines/runner.py", "out[k] = float(np.sum(moved[state[1:] == k]))",
+     "out[k] = float(np.sum(moved[state[:-1] == k]))", SCENARIOS),
+    ("baselines/runner.py",
+     'out["reacquisitions"] = sum(1 for r in log if r.target == "REACQUIRE")',
+     'out["reacquisitions"] = sum(1 for r in log if r.source == "REACQUIRE")', SCENARIOS),
+    ("baselines/runner.py", '            PlumeState(k).name: float(_rms(err[state == k]).mean())',
+     '            PlumeState(k).name: float(_rms(err).mean())', SCENARIOS),
+    # The simulator's clocks.
+    ("an_envs/sim.py", "        due = since >= period\n", "        due = since > period\n",
+     "tests/test_sim.py tests/test_sensors.py"),
     # The numbers the project reports about itself.
     ("an_envs/bench.py", "value <= threshold if key in _AT_MOST else value >= threshold",
      "value >= threshold", "tests/test_bench.py"),

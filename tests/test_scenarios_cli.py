@@ -418,8 +418,83 @@ def test_mapping_metrics_end_at_transition_c():
     info = {"is_success": False, "sim_time": float(k), "out_of_bounds": False}
     out = _metrics(scenario, engine, 0, info, traj, 1.0, False, None)
     assert [s["duration_s"] for s in out["slices"]] == [1.0, 1.0]  # steps 2-3, then 4-5
+    assert [s["completed"] for s in out["slices"]] == [True, False]  # C came mid-slice
     assert [s["surface_error_rms"] for s in out["slices"]] == [0.0, 0.0]
     assert list(out["formation_rms_m"].values()) == pytest.approx([1.0] * 3)
+
+
+def _crafted_metrics(name, traj, success, agent=None, **info):
+    from baselines.runner import _metrics
+
+    scenario = load_scenario(name)
+    env = gym.make(scenario.env_id, **scenario.env_kwargs)
+    env.reset(seed=0)
+    engine = env.unwrapped.engine
+    k = len(traj["t"])
+    setpoints = engine.targets[0, engine.kin.length_index]
+    error = traj.pop("length_error", 0.0)  # (k, 1) or (k, n), from the formation's setpoints
+    traj = {"state": np.ones(k, int), "lengths": setpoints + np.zeros((k, 1)) + error, **traj}
+    info = {"is_success": success, "sim_time": float(traj["t"][-1]), "out_of_bounds": False,
+            **info}  # fmt: skip
+    return _metrics(scenario, engine, 0, info, traj, 1.0, success, agent), setpoints
+
+
+def test_seeking_heading_error_is_the_rms_angle_to_the_gradient_before_arrival():
+    # Sec. IV.D's heading error: the angle between the cluster's velocity and the gradient,
+    # RMS over the steps before the one that arrives (all of them if it never arrives).
+    velocity = np.array([[1.0, 0, 0]] * 4 + [[0.0, 1.0, 0]])  # the arriving step turned 90 deg
+    gradient = np.array([[1.0, 0, 0], [1.0, 1.0, 0], [1.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]])
+    traj = {"t": np.arange(1, 6) * 0.1, "velocity": velocity, "gradient": gradient}
+    out, _ = _crafted_metrics("seek-static-1", traj, True, distance_to_source=20.0)
+    assert out["heading_error_rms_rad"] == pytest.approx(np.sqrt((np.pi / 4) ** 2 / 4))
+    assert out["time_to_source_s"] == pytest.approx(0.5)
+    out, _ = _crafted_metrics("seek-static-1", traj, False, distance_to_source=90.0)
+    assert out["heading_error_rms_rad"] == pytest.approx(
+        np.sqrt(((np.pi / 4) ** 2 + (np.pi / 2) ** 2) / 5)
+    )
+    assert out["time_to_source_s"] is None and out["final_distance_m"] == 90.0
+
+
+def test_surface_metrics_start_at_the_first_step_on_the_surface():
+    # Sec. V's surface error, |s_des - mean true reading|, RMS from the first step within
+    # s_threshold (0.5) to the end, whatever it does after.
+    scenario = load_scenario("iso-nav-A")
+    s_des = gym.make(scenario.env_id, **scenario.env_kwargs).unwrapped.engine.task.s_des
+    offsets = np.array([3.0, 1.0, 0.2, -0.3, 0.1, 0.6])
+    traj = {"t": np.arange(1, 7) * 0.1, "true_readings": np.tile((s_des + offsets)[:, None], 4)}
+    out, _ = _crafted_metrics("iso-nav-A", traj, False)
+    assert out["time_to_surface_s"] == pytest.approx(0.3)
+    assert out["surface_error_rms"] == pytest.approx(np.sqrt(np.mean(offsets[2:] ** 2)))
+
+
+def test_plume_metrics_count_each_loss_and_each_states_formation_error():
+    from types import SimpleNamespace
+
+    from an_envs.fields import paper_field
+    from baselines import PlumeState
+    from baselines.state_machine import TransitionRecord
+
+    log = [TransitionRecord(0, 10.0, "LOCATE_PLUME", "FOLLOW_OUTWARD", "A1"),
+           TransitionRecord(0, 20.0, "FOLLOW_OUTWARD", "REACQUIRE", "C1"),
+           TransitionRecord(0, 25.0, "REACQUIRE", "FOLLOW_OUTWARD", "C2"),
+           TransitionRecord(0, 30.0, "FOLLOW_OUTWARD", "REACQUIRE", "C1")]  # fmt: skip
+    agent = SimpleNamespace(machine=SimpleNamespace(log=log))
+    state = np.array([1, 2, 2, 3, 3, 3])
+    field = paper_field("plume_1")
+    z = np.linspace(40.0, 60.0, 6)
+    traj = {"t": np.arange(1, 7) * 0.1, "state": state,
+            "point": np.column_stack([field.axis(z, 0.0), z])}  # fmt: skip
+    error = np.array([1.0, 2.0, 2.0, 3.0, 3.0, 3.0])[:, None]  # each state its own
+    out, _ = _crafted_metrics("plume-1-1", {**traj, "length_error": error}, False, agent,
+                              outward_progress=5.0)  # fmt: skip
+    assert out["reacquisitions"] == 2 and out["time_plume_acquired_s"] == 10.0
+    assert out["time_plume_end_s"] is None
+    assert out["formation_rms_by_state_m"] == {
+        PlumeState.LOCATE_PLUME.name: pytest.approx(1.0),
+        PlumeState.FOLLOW_OUTWARD.name: pytest.approx(2.0),
+        PlumeState.REACQUIRE.name: pytest.approx(3.0),
+    }
+    assert out["outward_progress_m"] == 5.0
 
 
 def test_reproduce_flies_plume_missions_to_their_own_transition_b(monkeypatch, tmp_path):
