@@ -136,6 +136,26 @@ def test_vector_env_autoresets_on_the_next_step():
     np.testing.assert_array_equal(info["sim_time"], 0.0)
 
 
+def test_vector_env_reports_a_cluster_that_left_the_workspace_reset_on_the_next_step():
+    # Cluster 1 starts 0.1 m inside the workspace's edge and flies out: it terminates, and the
+    # next step resets it, with no reward and no end, though its old episode would still be
+    # outside (the batch steps every cluster before it resets the ones that ended).
+    env = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2,
+                       vectorization_mode="vector_entry_point")  # fmt: skip
+    env.reset(seed=1, options={"start": np.array([[0.0, 0.0, 300.0], [399.9, 0.0, 300.0]])})
+    out = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], np.float32)
+    ended = []
+    for _ in range(10):
+        _, reward, term, trunc, info = env.step(out)
+        ended.append(bool(term[1]))
+        if term[1]:
+            break
+    assert ended[-1] and info["out_of_bounds"][1] and reward[1] < -9.0
+    _, reward, term, trunc, info = env.step(out)
+    assert not term.any() and not trunc.any() and reward[1] == 0.0
+    assert info["sim_time"][1] == 0.0 and not info["out_of_bounds"][1]
+
+
 def _disabled_pair(num_envs=3, max_episode_steps=4):
     # No randomness but the start, which is fixed: the native env and SyncVectorEnv's envs
     # then fly the same episodes, whatever generators they draw from.

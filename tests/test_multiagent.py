@@ -81,13 +81,34 @@ def test_spaces_are_cached_objects():
 
 
 def test_residual_zero_action_holds_formation_and_direct_zero_drifts_nowhere():
-    held = source_seeking_v0.parallel_env(wind="off", noise="off")
-    held.reset(seed=0)
-    for _ in range(50):
-        held.step({a: np.zeros(4, np.float32) for a in held.agents})
-    eng = held.engine
-    err = eng.kin.difference(eng.truth.cluster, eng.targets)[0, 6:12]
-    assert np.abs(err).max() < 1e-6
+    for control in ("residual", "direct"):
+        env = source_seeking_v0.parallel_env(wind="off", noise="off", control=control)
+        env.reset(seed=0)
+        start = env.engine.sim.state.pos.copy()
+        for _ in range(50):
+            env.step({a: np.zeros(4, np.float32) for a in env.agents})
+        eng = env.engine
+        err = eng.kin.difference(eng.truth.cluster, eng.targets)[0, 6:12]
+        assert np.abs(err).max() < 1e-6, control
+        assert np.abs(eng.sim.state.pos - start).max() < 1e-6, control
+
+
+def test_direct_control_flies_each_drone_alone_and_residual_keeps_the_formation():
+    # uav_0 commands +x, the others nothing, for 10 s without wind or noise. Directly, uav_0
+    # flies off and the others stay where they were; as residuals, eq 8 pulls the formation
+    # back together, so the others follow and uav_0 gets less far.
+    moved = {}
+    for control in ("direct", "residual"):
+        env = source_seeking_v0.parallel_env(wind="off", noise="off", control=control)
+        env.reset(seed=0)
+        start = env.engine.sim.state.pos[0].copy()
+        act = {a: np.zeros(4, np.float32) for a in env.agents}
+        act["uav_0"] = np.array([1.0, 0.0, 0.0, 0.0], np.float32)
+        for _ in range(100):
+            env.step(act)
+        moved[control] = np.linalg.norm(env.engine.sim.state.pos[0] - start, axis=-1)
+    assert moved["direct"][0] > 15.0 and moved["direct"][1:].max() < 1e-9
+    assert moved["residual"][1:].min() > 1.0 and moved["residual"][0] < 0.8 * moved["direct"][0]
 
 
 @pytest.mark.parametrize("arg", ["formation_weight", "consensus_weight", "max_cycles"])
@@ -179,6 +200,20 @@ def test_formation_term_is_minus_the_mean_error_of_each_drones_lengths():
     assert min(e12, e13, eb4) > 0  # every length was off, so every mean was tested
 
 
+def test_state_is_the_true_positions_headings_readings_and_time():
+    env = plume_following_v0.parallel_env()
+    env.reset(seed=2)
+    for _ in range(7):
+        env.step({a: np.full(4, 0.3, np.float32) for a in env.agents})
+    eng = env.engine
+    st, task = eng.sim.state, eng.task
+    want = np.concatenate([((st.pos[0] - task.centre) / task.half_size).ravel(),
+                           st.yaw[0] / np.pi, eng.truth.readings[0] / eng.reading_scale,
+                           [0.7 / 1000.0]])  # fmt: skip
+    np.testing.assert_allclose(env.state(), want.astype(np.float32), rtol=1e-6)
+    assert env.state_space.contains(env.state())
+
+
 def test_max_cycles_truncates_a_success_on_its_last_cycle_too():
     # As gym.make's TimeLimit does the single env's last step (tests/test_envs.py).
     env = source_seeking_v0.parallel_env(max_cycles=1, start=(0.0, 0.0, 10.0, 0.0), noise="off",
@@ -237,6 +272,10 @@ def test_consensus_term_penalises_only_the_drones_that_act_differently():
     odd["uav_0"] = np.array([-0.5, 0.0, 0.0, 0.0], np.float32)
     _, r_odd, *_ = env.step(odd)
     assert r_odd["uav_0"] < r_odd["uav_1"] == r_odd["uav_2"] == r_odd["uav_3"]
+    # Minus the weight times the mean over the four components of (a - team mean)^2: the team's
+    # mean x is 0.25, so uav_0 is 0.75 off in x and the others 0.25.
+    team_penalty = r_odd["uav_1"] - (-2.0 * 0.25**2 / 4)
+    assert r_odd["uav_0"] == pytest.approx(team_penalty - 2.0 * 0.75**2 / 4, abs=1e-12)
     with pytest.raises(ValueError, match="consensus_weight"):
         source_seeking_v0.parallel_env(consensus_weight=-1.0)
 

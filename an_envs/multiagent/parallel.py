@@ -235,7 +235,11 @@ class ClusterParallelEnv(ParallelEnv):
         return {agent: rows[i] for i, agent in enumerate(self.possible_agents)}
 
     def state(self) -> np.ndarray:
-        """Global state: true positions (normalised), headings over pi, true readings, time."""
+        """Global state: true positions, headings, readings and the sim time.
+
+        Positions normalised to the workspace, headings over pi, readings over the reading
+        scale, the time over 1000 s.
+        """
         eng = self.engine
         if eng.truth is None:
             raise RuntimeError("state() called before reset()")
