@@ -32,6 +32,7 @@ MISSIONS = "tests/test_missions.py tests/test_baselines.py"
 BASELINES = "tests/test_baselines.py"
 POLICIES = "tests/test_policies.py"
 SCENARIOS = "tests/test_scenarios_cli.py"
+FIELDS = "tests/test_fields.py"
 
 #: ``(file, the text it has, the text the mutant puts there, the tests that should notice)``.
 MUTANTS: tuple[tuple[str, str, str, str], ...] = (
@@ -268,6 +269,34 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("policies/sb3_vec_env.py",
      '        infos = self._split(info.get("final_info", info) if dones.any() else info)',
      "        infos = self._split(info)", POLICIES),
+    # The rest of the physics: eq D1, the gust spectra and coherence, App. A, App. B.
+    ("an_envs/fields.py", "    return np.exp(-0.002 * np.maximum(z, 0.0))",
+     "    return np.exp(-0.002 * np.abs(z))", FIELDS),
+    ("an_envs/fields.py", "    width = p4 * (0.1 * z + 1.0)", "    width = p4 * (0.01 * z + 1.0)",
+     FIELDS),
+    ("an_envs/fields.py", "    return amp * decay / (q + 1.0)",
+     "    return amp * decay / (q + 2.0)", FIELDS),
+    ("an_envs/fields.py", "return _at(xp, t) + _at(p2, z), _at(yp, t) + _at(p3, z)",
+     "return _at(xp, t) + _at(p2, z), _at(yp, t)", FIELDS),
+    ("an_envs/fields.py", "            return min(max(z, self.z_min), self.z_max)",
+     "            return max(z, self.z_min)", FIELDS),
+    ("an_envs/wind.py", "[0.1987 * T**2, 1.357 * T, 1.0]", "[0.1987 * T**2, 2.357 * T, 1.0]",
+     "tests/test_wind.py"),
+    ("an_envs/wind.py", "[0.3398 * T**2, 2.7478 * T, 1.0]", "[0.3398 * T**2, 1.7478 * T, 1.0]",
+     "tests/test_wind.py"),
+    ("an_envs/wind.py", "    return [math.sqrt(3.0) * T, 1.0], [T**2, 2.0 * T, 1.0]",
+     "    return [math.sqrt(2.0) * T, 1.0], [T**2, 2.0 * T, 1.0]", "tests/test_wind.py"),
+    ("an_envs/wind.py", "coherence = np.exp(-config.spacing / self.scale_length)",
+     "coherence = np.exp(-config.spacing / (2.0 * self.scale_length))", "tests/test_wind.py"),
+    ("an_envs/dynamics.py", "    kv: tuple[float, float, float, float] = (1.43, 0.84, 7.56, 0.54)",
+     "    kv: tuple[float, float, float, float] = (1.43, 0.84, 3.78, 0.54)",
+     "tests/test_dynamics.py tests/test_sim.py"),
+    ("an_envs/dynamics.py", "    mass: float = 0.42\n", "    mass: float = 0.84\n",
+     "tests/test_dynamics.py tests/test_sim.py"),
+    ("an_envs/cluster/tetrahedron.py", '    "LB4": 24.5,', '    "LB4": 25.4,',
+     "tests/test_kinematics.py"),
+    ("an_envs/cluster/tetrahedron.py", "        x_axis = d.normalize(d.sub(p[0], b))",
+     "        x_axis = d.normalize(d.sub(p[1], b))", "tests/test_kinematics.py"),
     # The numbers the project reports about itself.
     ("an_envs/bench.py", "value <= threshold if key in _AT_MOST else value >= threshold",
      "value >= threshold", "tests/test_bench.py"),

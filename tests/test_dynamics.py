@@ -31,6 +31,15 @@ def test_steady_speed_under_constant_command_matches_the_model():
     np.testing.assert_allclose(s.vel[0, 0], expected, rtol=1e-9)
 
 
+def test_a_drone_with_no_command_drifts_downwind_at_d_over_m_kv():
+    # Eqs 2-3 with Sec. II's M = 0.42 kg, App. A's Kv and Table II's ram drag: in a steady wind
+    # V with u = 0 (heading 0, so body and world axes agree), Kv v = D / M once settled.
+    wind = np.array([[[2.0, -1.0, 0.5]]])
+    s = run(VehicleParams(), np.zeros((1, 1, 4)), wind, 0.1, 2000, yaw0=0.0)
+    expected = ram_drag_coefficient() * wind[0, 0] / (0.42 * np.array([1.43, 0.84, 7.56]))
+    np.testing.assert_allclose(s.vel[0, 0], expected, rtol=1e-9)
+
+
 def test_yaw_rate_settles_at_ku_over_kv():
     p = VehicleParams()
     s = run(p, np.array([[[0.0, 0.0, 0.0, 0.2]]]), np.zeros((1, 1, 3)), 0.1, 400)

@@ -49,6 +49,28 @@ def test_long_run_sigmas_within_5_percent_of_stationary(model):
     np.testing.assert_allclose(wind.stationary_sigma, wind.sigma, rtol=1e-9)
 
 
+@pytest.mark.parametrize("model", ["von_karman", "dryden"])
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_shaping_filters_have_the_spectra_of_mil_f_8785c(model, axis):
+    # The spectra's shapes in x = L omega / V (each filter is scaled to its sigma elsewhere):
+    # Dryden's are rational and realised exactly; Von Karman's, with their 5/6 and 11/6 powers,
+    # by the standard rational fits, within 5% over four decades.
+    T = 52.0  # L / V in s: 260 m at 5 m/s
+    omega = np.logspace(-3.0, 1.0, 200) / T
+    x = omega * T
+    num, den = shaping_filter(model, axis, T)
+    fit = np.abs(np.polyval(num, 1j * omega) / np.polyval(den, 1j * omega)) ** 2
+    if model == "dryden":
+        spec = 1.0 / (1.0 + x**2) if axis == 0 else (1.0 + 3.0 * x**2) / (1.0 + x**2) ** 2
+        tol = 1e-9
+    else:
+        a = (1.339 * x) ** 2
+        spec = (1.0 + a) ** (-5 / 6) if axis == 0 else (1.0 + 8 / 3 * a) / (1.0 + a) ** (11 / 6)
+        tol = 0.05
+    ratio = (fit / fit[0]) / (spec / spec[0])
+    np.testing.assert_allclose(ratio, 1.0, rtol=tol)
+
+
 def test_van_loan_matches_brute_force_integral():
     A = np.array([[0.0, 1.0], [-2.0, -0.7]])
     B = np.array([[0.0], [1.3]])
