@@ -33,6 +33,7 @@ BASELINES = "tests/test_baselines.py"
 POLICIES = "tests/test_policies.py"
 SCENARIOS = "tests/test_scenarios_cli.py"
 FIELDS = "tests/test_fields.py"
+DATA = "an_envs/scenarios/data"  # the shipped scenarios
 
 #: ``(file, the text it has, the text the mutant puts there, the tests that should notice)``.
 MUTANTS: tuple[tuple[str, str, str, str], ...] = (
@@ -297,6 +298,16 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "tests/test_kinematics.py"),
     ("an_envs/cluster/tetrahedron.py", "        x_axis = d.normalize(d.sub(p[0], b))",
      "        x_axis = d.normalize(d.sub(p[1], b))", "tests/test_kinematics.py"),
+    # The paper's scenarios as shipped: their tables' numbers (Tables V-VII, X-XIII, Sec. II).
+    (f"{DATA}/iso-map-B.toml", "s_threshold = 0.5\n", "s_threshold = 0.25\n", SCENARIOS),
+    (f"{DATA}/iso-map-B.toml", "delta_n = -100.0\n", "delta_n = -110.0\n", SCENARIOS),
+    (f"{DATA}/iso-map-A.toml", "gamma_threshold_deg = 10.0\n", "gamma_threshold_deg = 15.0\n",
+     SCENARIOS),
+    (f"{DATA}/plume-1-3.toml", "L_C6 = 35.0\n", "L_C6 = 25.0\n", SCENARIOS),
+    (f"{DATA}/plume-1-2.toml", "delta_threshold = 10.0\n", "delta_threshold = 15.0\n", SCENARIOS),
+    (f"{DATA}/plume-1-4.toml", "rot_speed_deg = 5.0\n", "rot_speed_deg = 10.0\n", SCENARIOS),
+    (f"{DATA}/plume-2.toml", "s_term = 3.0\n", "s_term = 2.0\n", SCENARIOS),
+    (f"{DATA}/seek-static-3.toml", "gps_sigma = 1.8\n", "gps_sigma = 1.0\n", SCENARIOS),
     # The numbers the project reports about itself.
     ("an_envs/bench.py", "value <= threshold if key in _AT_MOST else value >= threshold",
      "value >= threshold", "tests/test_bench.py"),

@@ -27,18 +27,61 @@ def test_every_paper_scenario_ships_and_builds_its_env():
         np.testing.assert_allclose(env.unwrapped.engine.targets[0, :3], start[:3])
 
 
-def test_table_vi_and_xi_parameters_reach_the_task():
-    a = load_scenario("iso-map-A")
-    env = gym.make(a.env_id, **a.env_kwargs)
-    p = env.unwrapped.engine.task.params
-    assert (p.s_des, p.delta_n, p.s_threshold, p.n_threshold, p.delta_threshold) == (
-        8.0, -110.0, 0.25, 10.0, 50.0)  # fmt: skip
-    assert p.rho_threshold == pytest.approx(np.deg2rad(10.0))
-    plume = load_scenario("plume-2")
-    env = gym.make(plume.env_id, **plume.env_kwargs)
-    task = env.unwrapped.engine.task
-    assert (task.s_prom, task.s_term, task.delta_threshold) == (20.0, 3.0, 15.0)
-    assert env.unwrapped.engine.nominal[env.unwrapped.engine.kin.index("L_C2")] == 25.0
+#: Table V's tetrahedron and Tables X and XII's prisms (lengths in m, angles in degrees).
+TABLE_V = {"L12": 30.0, "L13": 30.0, "LB4": 24.5, "alpha": 10.0, "beta": 60.0, "xi": 20.0}
+
+
+def _prism(link):
+    lengths = dict.fromkeys(("L_C2", "L_23", "L_C4", "L_45", "L_C6", "L_67", "L_C8", "L_89"), link)
+    angles = {f"{a}_{i}": 0.0 for a in ("alpha", "beta") for i in (3, 4, 5, 6, 7, 9)}
+    return {**lengths, "zeta": 90.0, **angles}
+
+
+#: What the paper's tables say each shipped paper scenario flies: the formation, the speeds, and
+#: Tables VI-VII's mapping or Tables XI and XIII's plume parameters (angles in degrees).
+MAPPING = ("s_des", "n_hat", "delta_n", "s_threshold", "n_threshold", "delta_threshold",
+           "rho_threshold", "gamma_threshold")  # fmt: skip
+PLUME = ("s_prom", "delta_threshold", "psi_threshold", "s_term")
+PAPER_TABLES = {
+    "iso-map-A": (TABLE_V, 4.0, None, dict(zip(MAPPING, (8.0, (0, 0, 1), -110.0, 0.25, 10.0,
+                                                         50.0, 10.0, 10.0)))),  # Table VI
+    "iso-map-B": (TABLE_V, 5.0, None, dict(zip(MAPPING, (7.0, (1, 0, 0), -100.0, 0.5, 10.0,
+                                                         50.0, 10.0, 10.0)))),  # Table VII
+    **{f"plume-1-{k}": (_prism(35.0), 5.0, 5.0, dict(zip(PLUME, (20.0, 10.0, 15.0, 2.0))))
+       for k in (1, 2, 3, 4)},  # Tables X and XI
+    "plume-2": (_prism(25.0), 5.0, 5.0, dict(zip(PLUME, (20.0, 15.0, 15.0, 3.0)))),  # XII, XIII
+    **{name: (TABLE_V, None, None, {}) for name in ("seek-static-1", "seek-static-2",
+       "seek-static-3", "seek-static-4", "seek-moving", "iso-nav-A", "iso-nav-B")},
+}  # fmt: skip
+ANGLES = {"alpha", "beta", "xi", "zeta", "rho_threshold", "gamma_threshold", "psi_threshold"}
+
+
+@pytest.mark.parametrize("name", sorted(PAPER_TABLES))
+def test_each_paper_scenario_flies_the_papers_tables(name):
+    from baselines import for_env
+
+    shape, speed, rot_speed_deg, params = PAPER_TABLES[name]
+    scenario = load_scenario(name)
+    env = gym.make(scenario.env_id, **scenario.env_kwargs)
+    engine = env.unwrapped.engine
+    task, kin = engine.task, engine.kin
+    for var, value in shape.items():
+        value = np.deg2rad(value) if var.split("_")[0] in ANGLES else value
+        assert engine.nominal[kin.index(var)] == pytest.approx(value, abs=1e-12), var
+    if speed is not None:
+        assert task.speed == speed
+    if rot_speed_deg is not None:
+        assert task.rot_speed == pytest.approx(np.deg2rad(rot_speed_deg))
+    source = task.params if scenario.task == "IsosurfaceMapping" else task
+    for key, value in params.items():
+        value = np.deg2rad(value) if key in ANGLES else value
+        got = getattr(source, key)
+        assert np.allclose(got, value, rtol=1e-12, atol=0), (key, got, value)
+    if scenario.task == "IsosurfaceMapping":
+        assert for_env(env, policy_kwargs=scenario.policy).d_orbit == 1.0  # d_orbit = +1
+    # Sec. II and Fig. 1: 1.8 m GPS noise and a Von Karman wind of 5 m/s.
+    assert engine.sim.sensors.config.gps_sigma == 1.8
+    assert engine.sim.wind.config.model == "von_karman" and engine.sim.wind.config.w20 == 5.0
 
 
 def write(tmp_path, text, name="mission.toml"):
