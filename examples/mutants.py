@@ -3,17 +3,18 @@
     python examples/mutants.py [--only 0,3,7] [--list]
 
 A test suite that passes says nothing about the behaviour no test looks at. Each entry of
-:data:`MUTANTS` changes one line of the package the way a plausible slip would (a reward term
-dropped or rescaled, ``>=`` for ``>``, a count that is not reset, a check of every run made a
-check of any), and names the test files that should notice. For each, this writes the change
-into the working tree, runs ``pytest -x`` on those files, puts the file back (also on Ctrl-C) and
-prints ``KILLED`` (a test failed) or ``SURVIVED`` (none did: a gap in the tests, or a change
-that computes the same thing). The last line counts both.
+:data:`MUTANTS` changes one line of the package (or of a shipped scenario file) the way a
+plausible slip would (a reward term dropped or rescaled, ``>=`` for ``>``, a count that is not
+reset, a check of every run made a check of any, a sign flipped, a table's number changed), and
+names the test files that should notice. For each, this writes the change into the working
+tree, runs ``pytest -x`` on those files, puts the file back (also on Ctrl-C) and prints
+``KILLED`` (a test failed) or ``SURVIVED`` (none did: a gap in the tests, or a change that
+computes the same thing). The last line counts both.
 
 It edits tracked files in place, so it refuses to start if any file it would mutate has
 uncommitted changes: ``git checkout`` then always restores it. ``tests/test_bench.py`` checks
 that every mutant still applies to the code as it is (its text occurs exactly once), so the
-list cannot drift silently. A full run takes about 15 minutes here.
+list cannot drift silently. A full run takes about 30 minutes here.
 """
 
 from __future__ import annotations

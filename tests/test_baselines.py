@@ -706,11 +706,12 @@ def test_plume_policy_stops_pitching_at_its_pitch_limit():
     assert unlimited.predict(o)[0][3] < 0
 
 
-def test_mapping_holds_by_k_pos_hold_times_the_error_over_the_speed_after_c():
-    env = gym.make("an_envs/IsosurfaceMapping-v0")
+def _map_to_transition_c(env, obs):
+    """The env's mapping policy, brought to Transition C at ``obs``'s position by crafted
+    readings and gradients (A, then C); returns it and the last crafted observation."""
     pol = baselines.for_env(env)
     lay = pol.layout
-    crafted = np.zeros(lay.size, np.float32)  # readings and gradients that fire A, then C
+    crafted = obs.copy()
     crafted[lay.slices["readings"]] = 8.0 / lay.reading_scale
     per_metre = lay.length_scale / lay.reading_scale
     crafted[lay.slices["gradient"]] = np.array([1.0, 0.0, 0.0]) * per_metre
@@ -718,6 +719,13 @@ def test_mapping_holds_by_k_pos_hold_times_the_error_over_the_speed_after_c():
     crafted[lay.slices["gradient"]] = np.array([0.0, 0.0, 1.0]) * per_metre
     pol.predict(crafted)
     assert pol.machine.state[0] == MappingState.DONE
+    return pol, crafted
+
+
+def test_mapping_holds_by_k_pos_hold_times_the_error_over_the_speed_after_c():
+    env = gym.make("an_envs/IsosurfaceMapping-v0")
+    pol, crafted = _map_to_transition_c(env, np.zeros(env.observation_space.shape, np.float32))
+    lay = pol.layout
     moved = crafted.copy()
     off = np.array([10.0, -5.0, 2.0])
     moved[lay.slices["position"]] += off / lay.half
@@ -733,16 +741,7 @@ def test_mapping_holds_its_position_after_transition_c(seed):
     twin = gym.make("an_envs/IsosurfaceMapping-v0", max_episode_steps=10_000)
     obs, _ = env.reset(seed=seed)
     twin.reset(seed=seed)
-    pol = baselines.for_env(env)
-    lay = pol.layout
-    crafted = obs.copy()  # the real position; readings and gradient that fire A, then C
-    crafted[lay.slices["readings"]] = 8.0 / lay.reading_scale
-    per_metre = lay.length_scale / lay.reading_scale
-    crafted[lay.slices["gradient"]] = np.array([1.0, 0.0, 0.0]) * per_metre
-    pol.predict(crafted)
-    crafted[lay.slices["gradient"]] = np.array([0.0, 0.0, 1.0]) * per_metre
-    pol.predict(crafted)
-    assert pol.machine.state[0] == MappingState.DONE
+    pol, _ = _map_to_transition_c(env, obs)  # at the real position
     engine, twin_engine = env.unwrapped.engine, twin.unwrapped.engine
     start = engine.truth.point[0].copy()
     held = drifted = 0.0
