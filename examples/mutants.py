@@ -357,7 +357,15 @@ def main() -> None:
     parser.add_argument("--only", help="comma-separated mutant indices (default: all)")
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
     args = parser.parse_args()
-    chosen = range(len(MUTANTS)) if args.only is None else [int(i) for i in args.only.split(",")]
+    chosen = range(len(MUTANTS))
+    if args.only is not None:
+        try:
+            chosen = [int(i) for i in args.only.split(",")]
+        except ValueError:
+            parser.error(f"--only takes comma-separated mutant indices, got {args.only!r}")
+        bad = [i for i in chosen if not 0 <= i < len(MUTANTS)]
+        if bad:
+            parser.error(f"--only: no mutant {bad} (there are {len(MUTANTS)}, from 0)")
     if args.list:
         for i in chosen:
             path, old, new, tests = MUTANTS[i]
