@@ -356,7 +356,10 @@ def test_evaluate_reports_what_each_episodes_own_steps_give():
         want = _replayed("SourceSeeking", row["seed"], 20, kwargs)
         assert row.keys() == want.keys()
         for key, value in want.items():
-            assert row[key] == pytest.approx(value, rel=1e-12), (row["seed"], key)
+            if isinstance(value, float):
+                assert row[key] == pytest.approx(value, rel=1e-12), (row["seed"], key)
+            else:  # the seed, the success, the step count, a None time to goal
+                assert row[key] == value, (row["seed"], key)
     successes = [r["success"] for r in rows]
     assert 0 < sum(successes) < len(rows)
     assert report["success_rate"] == sum(successes) / len(rows)
