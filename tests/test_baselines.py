@@ -433,6 +433,22 @@ def test_mapping_params_come_from_the_env():
     assert pol.params == MappingParams(s_des=7.0, n_hat=(1, 0, 0), delta_n=-100.0)
 
 
+@pytest.mark.parametrize("env_id, kwargs", [
+    ("an_envs/IsosurfaceNavigation-v0", {"d_orbit": -1.0, "K_surf": 12.0}),
+    ("an_envs/IsosurfaceMapping-v0", {"d_orbit": -1.0, "K_surf": 12.0, "K_n": 0.2,
+                                      "speed": 5.0}),
+    ("an_envs/PlumeFollowing-v0", {"s_prom": 25.0, "s_term": 3.0, "delta_threshold": 15.0,
+                                   "psi_threshold": 0.3, "K_rot_hold": 0.7, "speed": 4.0,
+                                   "rot_speed": 0.1}),
+])  # fmt: skip
+def test_the_scripted_policy_takes_every_option_the_env_was_given(env_id, kwargs):
+    # Eqs 12, 14 (d_orbit, K_surf, K_n), Tables XI-XIII (the plume's thresholds), the speeds the
+    # holds divide by: set on the env, they reach the policy that for_env builds for it.
+    pol = baselines.for_env(gym.make(env_id, **kwargs))
+    for key, value in kwargs.items():
+        assert getattr(pol, key) == pytest.approx(value), key
+
+
 def gaussian(centre, peak=100.0, width=120.0):
     c = np.asarray(centre, float)
 
