@@ -144,13 +144,11 @@ def test_vector_env_reports_a_cluster_that_left_the_workspace_reset_on_the_next_
                        vectorization_mode="vector_entry_point")  # fmt: skip
     env.reset(seed=1, options={"start": np.array([[0.0, 0.0, 300.0], [399.9, 0.0, 300.0]])})
     out = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], np.float32)
-    ended = []
     for _ in range(10):
         _, reward, term, trunc, info = env.step(out)
-        ended.append(bool(term[1]))
         if term[1]:
             break
-    assert ended[-1] and info["out_of_bounds"][1] and reward[1] < -9.0
+    assert term[1] and info["out_of_bounds"][1] and reward[1] < -9.0
     _, reward, term, trunc, info = env.step(out)
     assert not term.any() and not trunc.any() and reward[1] == 0.0
     assert info["sim_time"][1] == 0.0 and not info["out_of_bounds"][1]

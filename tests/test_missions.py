@@ -13,13 +13,19 @@ from an_envs.missions import DONE, LOCATE, MAP, MappingParams, MappingTracker, p
 PARAMS = MappingParams(s_des=8.0, n_hat=(0, 0, 1), delta_n=-110.0)
 
 
+def update(tracker, p, s=8.0, gradient=(1.0, 0.0, 0.0)):
+    return tracker.update(np.array([p], float), np.array([s]), np.array([gradient]))
+
+
 def orbit(tracker, z, radius=80.0, steps=400, s=8.0, turns=1.0, gradient=(1.0, 0.0, 0.0),
-          start=0.0):  # fmt: skip
+          start=0.0, drift=0.0):  # fmt: skip
+    # ``turns`` of a circle about the z axis at altitude z, in ``steps`` steps from angle
+    # ``start``; its centre moves ``drift`` m along x per revolution.
     events = []
     for k in range(steps + 1):
-        a = start + 2 * np.pi * turns * k / steps
-        p = np.array([[radius * np.cos(a), radius * np.sin(a), z]])
-        events.append(tracker.update(p, np.array([s]), np.array([gradient])))
+        a = 2 * np.pi * turns * k / steps
+        p = (radius * np.cos(start + a) + drift * a / (2 * np.pi), radius * np.sin(start + a), z)
+        events.append(update(tracker, p, s, gradient))
     return events
 
 
@@ -40,10 +46,6 @@ def test_transition_b_needs_a_full_revolution_back_near_the_start():
     done = [e["slice_completed"][0] for e in half + rest]
     assert sum(done) == 1
     assert tr.slices[0] == 1 and tr.n_des[0] == pytest.approx(650.0 - 110.0)
-
-
-def update(tracker, p, s=8.0, gradient=(1.0, 0.0, 0.0)):
-    return tracker.update(np.array([p], float), np.array([s]), np.array([gradient]))
 
 
 @pytest.mark.parametrize("s, reached", [(7.76, True), (8.24, True), (7.74, False), (8.26, False)])
@@ -67,23 +69,15 @@ def test_a_slice_starts_only_on_the_surface_and_within_n_threshold_of_its_plane(
     assert update(tr, (80.0, 0.0, 545.0))["slice_started"][0]  # 5 m off, on the surface
 
 
-def drifting_circle(tracker, drift, steps=400, turns=1.0):
-    # A circle of 80 m whose centre moves ``drift`` m along x per revolution, from (80, 0, 650).
-    events = []
-    for k in range(int(steps * turns) + 1):
-        a = 2 * np.pi * k / steps
-        p = (80.0 * np.cos(a) + drift * a / (2 * np.pi), 80.0 * np.sin(a), 650.0)
-        events.append(update(tracker, p))
-    return events
-
-
 def test_transition_b_needs_the_revolution_to_end_within_delta_threshold_of_its_start():
     # Eq 19: a full revolution 70 m from where the slice started is no slice; 30 m from it is.
     far = MappingTracker(PARAMS, 1)
-    assert not any(e["slice_completed"][0] for e in drifting_circle(far, 70.0, turns=1.05))
+    events = orbit(far, 650.0, steps=420, turns=1.05, drift=70.0)
+    assert not any(e["slice_completed"][0] for e in events)
     assert abs(far.turned[0]) >= 2 * np.pi - PARAMS.rho_threshold  # it did turn a full turn
     near = MappingTracker(PARAMS, 1)
-    assert sum(e["slice_completed"][0] for e in drifting_circle(near, 30.0, turns=1.05)) == 1
+    events = orbit(near, 650.0, steps=420, turns=1.05, drift=30.0)
+    assert sum(e["slice_completed"][0] for e in events) == 1
 
 
 def test_a_u_turn_back_to_the_start_is_no_revolution():

@@ -441,32 +441,9 @@ def test_plume_formation_rms_ends_at_transition_b():
     assert formation_rms("IsosurfaceMapping", lengths, setpoint, mapping) == pytest.approx(expected)
 
 
-def test_mapping_metrics_end_at_transition_c():
-    """The last slice and the formation error stop at C: the hold after it is not mapping."""
-    from baselines.runner import _metrics
-
-    scenario = load_scenario("iso-map-A")
-    env = gym.make(scenario.env_id, **scenario.env_kwargs)
-    env.reset(seed=0)
-    engine = env.unwrapped.engine
-    k, s_des = 8, engine.task.s_des
-    setpoints = engine.targets[0, engine.kin.length_index]
-    state = np.array([1, 2, 2, 2, 2, 3, 3, 3])  # Transition C at step 5
-    traj = {
-        "t": np.arange(1.0, k + 1), "state": state, "phase": np.array([0, 1, 1, 1, 1, 1, 1, 1]),
-        "n_des": np.full(k, 600.0), "slices": np.array([0, 0, 0, 1, 1, 1, 1, 1], float),
-        "true_readings": np.full((k, 4), s_des) + np.where(state == 3, 5.0, 0.0)[:, None],
-        "lengths": setpoints + np.where(state == 3, 30.0, 1.0)[:, None],
-    }  # fmt: skip
-    info = {"is_success": False, "sim_time": float(k), "out_of_bounds": False}
-    out = _metrics(scenario, engine, 0, info, traj, 1.0, False, None)
-    assert [s["duration_s"] for s in out["slices"]] == [1.0, 1.0]  # steps 2-3, then 4-5
-    assert [s["completed"] for s in out["slices"]] == [True, False]  # C came mid-slice
-    assert [s["surface_error_rms"] for s in out["slices"]] == [0.0, 0.0]
-    assert list(out["formation_rms_m"].values()) == pytest.approx([1.0] * 3)
-
-
 def _crafted_metrics(name, traj, success, agent=None, **info):
+    """``_metrics`` of scenario ``name`` on a crafted trajectory: the formation holds its
+    setpoints but for ``traj["length_error"]``, every step in state 1 unless ``traj`` says."""
     from baselines.runner import _metrics
 
     scenario = load_scenario(name)
@@ -475,11 +452,29 @@ def _crafted_metrics(name, traj, success, agent=None, **info):
     engine = env.unwrapped.engine
     k = len(traj["t"])
     setpoints = engine.targets[0, engine.kin.length_index]
+    traj = dict(traj)
     error = traj.pop("length_error", 0.0)  # (k, 1) or (k, n), from the formation's setpoints
     traj = {"state": np.ones(k, int), "lengths": setpoints + np.zeros((k, 1)) + error, **traj}
     info = {"is_success": success, "sim_time": float(traj["t"][-1]), "out_of_bounds": False,
             **info}  # fmt: skip
-    return _metrics(scenario, engine, 0, info, traj, 1.0, success, agent), setpoints
+    return _metrics(scenario, engine, 0, info, traj, 1.0, success, agent)
+
+
+def test_mapping_metrics_end_at_transition_c():
+    """The last slice and the formation error stop at C: the hold after it is not mapping."""
+    k, s_des = 8, 8.0  # iso-map-A's (Table VI)
+    state = np.array([1, 2, 2, 2, 2, 3, 3, 3])  # Transition C at step 5
+    traj = {
+        "t": np.arange(1.0, k + 1), "state": state, "phase": np.array([0, 1, 1, 1, 1, 1, 1, 1]),
+        "n_des": np.full(k, 600.0), "slices": np.array([0, 0, 0, 1, 1, 1, 1, 1], float),
+        "true_readings": np.full((k, 4), s_des) + np.where(state == 3, 5.0, 0.0)[:, None],
+        "length_error": np.where(state == 3, 30.0, 1.0)[:, None],
+    }  # fmt: skip
+    out = _crafted_metrics("iso-map-A", traj, False)
+    assert [s["duration_s"] for s in out["slices"]] == [1.0, 1.0]  # steps 2-3, then 4-5
+    assert [s["completed"] for s in out["slices"]] == [True, False]  # C came mid-slice
+    assert [s["surface_error_rms"] for s in out["slices"]] == [0.0, 0.0]
+    assert list(out["formation_rms_m"].values()) == pytest.approx([1.0] * 3)
 
 
 def test_seeking_heading_error_is_the_rms_angle_to_the_gradient_before_arrival():
@@ -488,10 +483,10 @@ def test_seeking_heading_error_is_the_rms_angle_to_the_gradient_before_arrival()
     velocity = np.array([[1.0, 0, 0]] * 4 + [[0.0, 1.0, 0]])  # the arriving step turned 90 deg
     gradient = np.array([[1.0, 0, 0], [1.0, 1.0, 0], [1.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]])
     traj = {"t": np.arange(1, 6) * 0.1, "velocity": velocity, "gradient": gradient}
-    out, _ = _crafted_metrics("seek-static-1", traj, True, distance_to_source=20.0)
+    out = _crafted_metrics("seek-static-1", traj, True, distance_to_source=20.0)
     assert out["heading_error_rms_rad"] == pytest.approx(np.sqrt((np.pi / 4) ** 2 / 4))
     assert out["time_to_source_s"] == pytest.approx(0.5)
-    out, _ = _crafted_metrics("seek-static-1", traj, False, distance_to_source=90.0)
+    out = _crafted_metrics("seek-static-1", traj, False, distance_to_source=90.0)
     assert out["heading_error_rms_rad"] == pytest.approx(
         np.sqrt(((np.pi / 4) ** 2 + (np.pi / 2) ** 2) / 5)
     )
@@ -505,7 +500,7 @@ def test_surface_metrics_start_at_the_first_step_on_the_surface():
     s_des = gym.make(scenario.env_id, **scenario.env_kwargs).unwrapped.engine.task.s_des
     offsets = np.array([3.0, 1.0, 0.2, -0.3, 0.1, 0.6])
     traj = {"t": np.arange(1, 7) * 0.1, "true_readings": np.tile((s_des + offsets)[:, None], 4)}
-    out, _ = _crafted_metrics("iso-nav-A", traj, False)
+    out = _crafted_metrics("iso-nav-A", traj, False)
     assert out["time_to_surface_s"] == pytest.approx(0.3)
     assert out["surface_error_rms"] == pytest.approx(np.sqrt(np.mean(offsets[2:] ** 2)))
 
@@ -528,8 +523,8 @@ def test_plume_metrics_count_each_loss_and_each_states_formation_error():
     traj = {"t": np.arange(1, 7) * 0.1, "state": state,
             "point": np.column_stack([field.axis(z, 0.0), z])}  # fmt: skip
     error = np.array([1.0, 2.0, 2.0, 3.0, 3.0, 3.0])[:, None]  # each state its own
-    out, _ = _crafted_metrics("plume-1-1", {**traj, "length_error": error}, False, agent,
-                              outward_progress=5.0)  # fmt: skip
+    out = _crafted_metrics("plume-1-1", {**traj, "length_error": error}, False, agent,
+                           outward_progress=5.0)  # fmt: skip
     assert out["reacquisitions"] == 2 and out["time_plume_acquired_s"] == 10.0
     assert out["time_plume_end_s"] is None
     assert out["formation_rms_by_state_m"] == {
