@@ -345,13 +345,13 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("baselines/reproduce.py",
      "    return all(x is not None and abs(x - target) <= tol for x in values)",
      "    return any(x is not None and abs(x - target) <= tol for x in values)",
-     "tests/test_scenarios_cli.py"),
+     SCENARIOS),
     ("baselines/reproduce.py", "            ok = min(done) >= 2 and all(",
-     "            ok = all(", "tests/test_scenarios_cli.py"),
+     "            ok = all(", SCENARIOS),
     ("baselines/reproduce.py", "all(BAND[0] <= v <= BAND[1] for v in vals),",
-     "all(v <= BAND[1] for v in vals),", "tests/test_scenarios_cli.py"),
+     "all(v <= BAND[1] for v in vals),", SCENARIOS),
     ("baselines/reproduce.py", 'all(r["terminated_by"] == "C" for r in runs),',
-     'any(r["terminated_by"] == "C" for r in runs),', "tests/test_scenarios_cli.py"),
+     'any(r["terminated_by"] == "C" for r in runs),', SCENARIOS),
 )  # fmt: skip
 
 
