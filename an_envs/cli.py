@@ -190,6 +190,7 @@ def _evaluate(args) -> int:
     t, ret, rms = report["time_to_goal_s"], report["return"], report["formation_rms_m"]
     time_text = "n/a" if t["mean"] is None else f"{t['mean']:.1f} s (sd {t['sd']:.1f}, n {t['n']})"
     who = args.policy + (f" {json.dumps(policy_kwargs)}" if policy_kwargs else "")
+    who += " (per drone)" if report["per_drone"] else ""  # its return sums per-agent terms too
     print(f"{task} / {who} / {'held-out' if args.heldout else 'training distribution'}: "
           f"success {report['success_rate']:.0%} of {report['episodes']}, time to goal "
           f"{time_text}, return {ret['mean']:.1f}, formation RMS {rms['mean']:.2f} m")  # fmt: skip

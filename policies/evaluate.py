@@ -7,11 +7,11 @@ same episodes with the same speed cap (the task's ``speed``): by default the reg
 reset seeds ``seed, seed + 1, ...``; with ``heldout=True`` the fixed set of
 :mod:`policies.heldout`.
 
-The JSON report (``--json``) has the keys ``task``, ``policy``, ``policy_kwargs``, ``heldout``,
-``episodes``, ``success_rate``, ``time_to_goal_s`` (mean, sd, n over successes), ``return``
-(mean, sd), ``formation_rms_m`` (mean, sd over episodes of the RMS length error) and
-``per_episode`` (a list of ``seed``, ``success``, ``time_to_goal_s``, ``return``,
-``formation_rms_m``, ``steps``).
+The JSON report (``--json``) has the keys ``task``, ``policy``, ``policy_kwargs``, ``per_drone``
+(whether the policy flew one agent per drone, on the PettingZoo env), ``heldout``, ``episodes``,
+``success_rate``, ``time_to_goal_s`` (mean, sd, n over successes), ``return`` (mean, sd),
+``formation_rms_m`` (mean, sd over episodes of the RMS length error) and ``per_episode`` (a
+list of ``seed``, ``success``, ``time_to_goal_s``, ``return``, ``formation_rms_m``, ``steps``).
 Each ``sd`` is the sample standard deviation (over n - 1; 0 for one value). A per-drone
 episode's return sums, over its steps, the mean of the drones' rewards.
 """
@@ -217,8 +217,10 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     if int(workers) != workers or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    per_drone = False
     if policy not in ("scripted", "random"):
         learned = LearnedPolicy(policy)
+        per_drone = learned.per_drone
         if learned.task != task:
             raise ValueError(f"{policy} was trained on {learned.task}, not {task}")
         _LOADED[policy] = learned
@@ -246,7 +248,7 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
             rows = list(pool.map(_run_one, *zip(*jobs)))
     return {
         "task": task, "policy": str(policy), "policy_kwargs": policy_kwargs or {},
-        "heldout": bool(heldout), "episodes": len(rows),
+        "per_drone": per_drone, "heldout": bool(heldout), "episodes": len(rows),
         "success_rate": float(np.mean([r["success"] for r in rows])),
         "time_to_goal_s": _summary([r["time_to_goal_s"] for r in rows if r["success"]]),
         "return": _summary([r["return"] for r in rows]),

@@ -80,6 +80,24 @@ def test_spaces_are_cached_objects():
     assert env.action_space("uav_0") is env.action_space("uav_0")
 
 
+def test_a_space_of_an_unknown_agent_names_it_and_the_agents():
+    from an_envs.multiagent import UnknownAgentError
+
+    env = source_seeking_v0.parallel_env()
+    aec = source_seeking_v0.env()
+    for space in (env.action_space, env.observation_space, aec.action_space,
+                  aec.observation_space):  # fmt: skip
+        for bad in ("uav_4", "bogus", 0, ["uav_0"]):
+            # Both: a KeyError as PettingZoo's dicts of spaces raise, a ValueError as we do.
+            for kind in (KeyError, ValueError):
+                with pytest.raises(kind) as caught:
+                    space(bad)
+                assert isinstance(caught.value, UnknownAgentError)
+                assert str(caught.value) == (
+                    f"unknown agent {bad!r}; the agents: ['uav_0', 'uav_1', 'uav_2', 'uav_3']"
+                )
+
+
 def test_residual_zero_action_holds_formation_and_direct_zero_drifts_nowhere():
     for control in ("residual", "direct"):
         env = source_seeking_v0.parallel_env(wind="off", noise="off", control=control)

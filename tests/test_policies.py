@@ -207,6 +207,7 @@ def test_per_drone_training_writes_a_run_that_evaluates(tmp_path):
           hyper={"n_steps": 32, "batch_size": 64, "n_epochs": 1})  # fmt: skip
     assert json.loads((out / "config.json").read_text())["per_drone"] is True
     report = evaluate("SourceSeeking", str(out), episodes=1, max_episode_steps=20)
+    assert report["per_drone"] is True  # its return is not a cluster-level one: the report says so
     row = report["per_episode"][0]
     assert row["steps"] == 20
     # The policy acts on raw observations as SB3's model on VecNormalize's, and the episode's
@@ -228,6 +229,24 @@ def test_per_drone_training_writes_a_run_that_evaluates(tmp_path):
         ret += np.mean(list(rewards.values()))
     assert row["return"] == pytest.approx(ret, rel=1e-12)
     assert ret != 0.0  # so that a sum over the drones would differ from their mean
+
+
+def test_evaluate_says_a_per_drone_policy_is_one(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "pd"
+    train("SourceSeeking", timesteps=64, n_envs=1, seed=0, out=out, per_drone=True,
+          max_episode_steps=16, env_kwargs=QUIET, progress_bar=False,
+          hyper={"n_steps": 16, "batch_size": 64, "n_epochs": 1})  # fmt: skip
+    import policies.evaluate
+
+    # The command's own arguments, flown 20 steps (a whole episode of a per-drone policy that
+    # has not learnt to finish takes seconds): what it prints is of the report evaluate gives.
+    whole = policies.evaluate.evaluate
+    monkeypatch.setattr(policies.evaluate, "evaluate",
+                        lambda *a, **kw: whole(*a, **kw, max_episode_steps=20))  # fmt: skip
+    for policy, said in ((str(out), f"{out} (per drone)"), ("random", "random")):
+        assert main(["evaluate", "SourceSeeking", "--policy", policy, "--episodes", "1",
+                     "--workers", "1"]) == 0  # fmt: skip
+        assert f"SourceSeeking / {said} / training distribution: " in capsys.readouterr().out
 
 
 def test_training_leaves_nothing_in_the_temp_dir(tmp_path, monkeypatch):
@@ -313,10 +332,10 @@ def test_evaluate_json_schema(capsys):
     assert main(["evaluate", "SourceSeeking", "--policy", "random", "--episodes", "2",
                  "--heldout", "--json"]) == 0  # fmt: skip
     report = json.loads(capsys.readouterr().out)
-    assert set(report) == {"task", "policy", "policy_kwargs", "heldout", "episodes",
+    assert set(report) == {"task", "policy", "policy_kwargs", "per_drone", "heldout", "episodes",
                            "success_rate", "return", "time_to_goal_s", "formation_rms_m",
                            "per_episode"}  # fmt: skip
-    assert report["heldout"] is True and report["episodes"] == 2
+    assert report["heldout"] is True and report["episodes"] == 2 and report["per_drone"] is False
     assert set(report["time_to_goal_s"]) == {"mean", "sd", "n"}
     assert set(report["per_episode"][0]) == {"seed", "success", "time_to_goal_s", "return",
                                              "formation_rms_m", "steps"}  # fmt: skip

@@ -7,9 +7,9 @@ from . import (
     plume_following_v0,
     source_seeking_v0,
 )
-from .parallel import ClusterParallelEnv
+from .parallel import ClusterParallelEnv, UnknownAgentError
 
 __all__ = [
     "ClusterParallelEnv", "isosurface_mapping_v0", "isosurface_navigation_v0",
-    "moving_source_seeking_v0", "plume_following_v0", "source_seeking_v0",
+    "moving_source_seeking_v0", "plume_following_v0", "source_seeking_v0", "UnknownAgentError",
 ]  # fmt: skip

@@ -37,6 +37,22 @@ LENGTH_MEMBERS = {
 }
 
 
+class UnknownAgentError(KeyError, ValueError):
+    """A space asked for an agent the env does not have.
+
+    A ``KeyError``, as PettingZoo's own envs raise from their dicts of spaces, and a
+    ``ValueError``, as every other bad argument here is; its message names the agent and the
+    env's agents, where a bare ``KeyError`` printed the name alone.
+    """
+
+    def __init__(self, agent: Any, agents: list[str]) -> None:
+        super().__init__(agent)
+        self.message = f"unknown agent {agent!r}; the agents: {agents}"
+
+    def __str__(self) -> str:  # KeyError's own would print the message in quotes
+        return self.message
+
+
 class ClusterParallelEnv(ParallelEnv):
     """A cluster task with one agent per drone (PettingZoo Parallel API)."""
 
@@ -101,10 +117,16 @@ class ClusterParallelEnv(ParallelEnv):
         self._renderer = Renderer(self.engine, render_mode)
 
     def observation_space(self, agent: str) -> spaces.Box:
-        return self._obs_space[agent]
+        try:
+            return self._obs_space[agent]
+        except (KeyError, TypeError):  # TypeError: an unhashable name, a list say
+            raise UnknownAgentError(agent, self.possible_agents) from None
 
     def action_space(self, agent: str) -> spaces.Box:
-        return self._act_space[agent]
+        try:
+            return self._act_space[agent]
+        except (KeyError, TypeError):
+            raise UnknownAgentError(agent, self.possible_agents) from None
 
     def reset(
         self, seed: int | None = None, options: dict | None = None
