@@ -352,6 +352,16 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "all(v <= BAND[1] for v in vals),", SCENARIOS),
     ("baselines/reproduce.py", 'all(r["terminated_by"] == "C" for r in runs),',
      'any(r["terminated_by"] == "C" for r in runs),', SCENARIOS),
+    # What a report says of who flew, and an unknown agent's space (appended, so that the
+    # indices above keep naming the mutants they named).
+    ("policies/evaluate.py", "        per_drone = learned.per_drone\n", "", POLICIES),
+    ("an_envs/cli.py", 'who += " (per drone)" if report["per_drone"] else ""',
+     'who += " (per drone)" if report["per_drone"] is not None else ""', POLICIES),
+    ("an_envs/multiagent/parallel.py",
+     "            return self._obs_space[agent]\n        except (KeyError, TypeError):",
+     "            return self._obs_space[agent]\n        except KeyError:", ZOO),
+    ("an_envs/multiagent/parallel.py", '        self.message = f"unknown agent {agent!r}; the agents',
+     '        self.message = f"unknown agent; the agents', ZOO),
 )  # fmt: skip
 
 
