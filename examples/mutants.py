@@ -1,6 +1,6 @@
 """Hand-made mutants of what users rely on: does some test fail for each?
 
-    python examples/mutants.py [--only 0,3,7] [--list]
+    python examples/mutants.py [--only 0,3,7-9] [--list]
 
 A test suite that passes says nothing about the behaviour no test looks at. Each entry of
 :data:`MUTANTS` changes one line of the package (or of a shipped scenario file) the way a
@@ -385,17 +385,30 @@ def run(index: int) -> bool:
     return result.returncode != 0
 
 
+def _indices(text: str) -> list[int]:
+    """``"0,3,7-9"`` as ``[0, 3, 7, 8, 9]``; a ``ValueError`` for anything else."""
+    chosen = []
+    for part in text.split(","):
+        first, dash, last = part.partition("-")
+        if dash and int(last) < int(first):
+            raise ValueError(part)
+        chosen += range(int(first), int(last) + 1) if dash else [int(first)]
+    return chosen
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--only", help="comma-separated mutant indices (default: all)")
+    parser.add_argument("--only", help="comma-separated mutant indices or ranges A-B, both ends "
+                        "included (default: all)")
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
     args = parser.parse_args()
     chosen = range(len(MUTANTS))
     if args.only is not None:
         try:
-            chosen = [int(i) for i in args.only.split(",")]
+            chosen = _indices(args.only)
         except ValueError:
-            parser.error(f"--only takes comma-separated mutant indices, got {args.only!r}")
+            parser.error(f"--only takes comma-separated mutant indices or ranges A-B, got "
+                         f"{args.only!r}")
         bad = [i for i in chosen if not 0 <= i < len(MUTANTS)]
         if bad:
             parser.error(f"--only: no mutant {bad} (there are {len(MUTANTS)}, from 0)")

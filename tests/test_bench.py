@@ -543,3 +543,12 @@ def test_every_hand_made_mutant_still_applies_to_the_code():
     root = module.ROOT
     assert all((root / f).is_file() for f in files | tests)
     assert all(old != new for _, old, new, _ in module.MUTANTS)
+
+
+def test_mutants_only_takes_indices_and_ranges():
+    indices = _example("mutants")._indices
+    assert indices("0,3,7-9") == [0, 3, 7, 8, 9]
+    assert indices("5-5") == [5]
+    for bad in ("5-2", "1-x", "-3", "", "1,,2"):
+        with pytest.raises(ValueError):
+            indices(bad)
