@@ -35,6 +35,7 @@ POLICIES = "tests/test_policies.py"
 SCENARIOS = "tests/test_scenarios_cli.py"
 FIELDS = "tests/test_fields.py"
 DATA = "an_envs/scenarios/data"  # the shipped scenarios
+BENCH = "tests/test_bench.py"
 
 #: ``(file, the text it has, the text the mutant puts there, the tests that should notice)``.
 MUTANTS: tuple[tuple[str, str, str, str], ...] = (
@@ -362,6 +363,50 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "            return self._obs_space[agent]\n        except KeyError:", ZOO),
     ("an_envs/multiagent/parallel.py", '        self.message = f"unknown agent {agent!r}; the agents',
      '        self.message = f"unknown agent; the agents', ZOO),
+    # The bench's arithmetic: what it times, and how it turns times into the issue's figures.
+    ("an_envs/bench.py", '{"per_s": statistics.median(r), "runs": r}',
+     '{"per_s": max(r), "runs": r}', BENCH),
+    ("an_envs/bench.py", "runs[name].append(units * calls[name] / (time.perf_counter() - tic))",
+     "runs[name].append(calls[name] / (time.perf_counter() - tic))", BENCH),
+    ("an_envs/bench.py", "            if prepare is not None:\n                prepare()\n"
+     "            tic = time.perf_counter()", "            tic = time.perf_counter()", BENCH),
+    ("an_envs/bench.py", 'f"{other}_steps_per_s": b, "ratio": b / a}',
+     'f"{other}_steps_per_s": b, "ratio": a / b}', BENCH),
+    ("an_envs/bench.py", '"ratio": rates["native"]["per_s"] / rates["vmas"]["per_s"],',
+     '"ratio": rates["vmas"]["per_s"] / rates["native"]["per_s"],', BENCH),
+    ("an_envs/bench.py", '"vmas_agent_steps_per_s": rates["vmas"]["per_s"] * agents,',
+     '"vmas_agent_steps_per_s": rates["vmas"]["per_s"],', BENCH),
+    ("an_envs/bench.py", '"gym_make_steps_per_s": ours, "ratio": ours / peer,',
+     '"gym_make_steps_per_s": ours, "ratio": peer / ours,', BENCH),
+    ("an_envs/bench.py", '"drone_steps_per_s": r["per_s"] * N_DRONES[cluster]',
+     '"drone_steps_per_s": r["per_s"]', BENCH),
+    ("an_envs/bench.py", "value <= threshold if key in _AT_MOST else value >= threshold",
+     "value >= threshold", BENCH),
+    ("an_envs/bench.py", 'report["mission"]["wall_s"] * 600.0 / report["mission"]["sim_seconds"]',
+     'report["mission"]["wall_s"]', BENCH),
+    ("an_envs/bench.py", 'report["memory"]["growth_mb"] * 1e6 / report["memory"]["cluster_steps"]',
+     'report["memory"]["growth_mb"]', BENCH),
+    ("an_envs/bench.py", '"sync_ratio_1024": get(vec, (4, 1024), "ratio"),',
+     '"sync_ratio_1024": get(vec, (9, 1024), "ratio"),', BENCH),
+    ("an_envs/bench.py", "        value = ratio * issue_figure\n",
+     "        value = ratio * peer_here\n", BENCH),
+    ("an_envs/bench.py", '"machine_speed": peer_here / issue_figure,',
+     '"machine_speed": issue_figure / peer_here,', BENCH),
+    ("an_envs/bench.py", "        if r[\"batch\"] == 1024:  # 4 agents",
+     "        if r[\"batch\"] == 64:  # 4 agents", BENCH),
+    ("an_envs/bench.py", '"rss_after_mb": after, "growth_mb": after - before}',
+     '"rss_after_mb": after, "growth_mb": before - after}', BENCH),
+    ("an_envs/bench.py", "    steps = round(sim_seconds / scenario.dt)\n",
+     "    steps = round(sim_seconds)\n", BENCH),
+    ("an_envs/bench.py", '"wall_s": statistics.median(walls), "runs": walls}',
+     '"wall_s": min(walls), "runs": walls}', BENCH),
+    ("an_envs/bench.py", "                    return int(line.split()[1]) / 1024.0",
+     "                    return int(line.split()[1]) / 1000.0", BENCH),
+    ("an_envs/bench.py", "    return max(2, int(seconds / per_call))",
+     "    return max(2, int(seconds / per_call / 4))", BENCH),
+    ("an_envs/bench.py", "    a[..., 0] = 0.3\n", "", BENCH),
+    ("an_envs/bench.py", '(r["ratio"], r["mpe2_steps_per_s"])',
+     '(r["ratio"], r["gym_make_steps_per_s"])', BENCH),
 )  # fmt: skip
 
 
