@@ -45,6 +45,10 @@ class ClusterVectorEnv(VectorEnv):
     and their rows of the returned observation are the ones they have now. The info's ``_key``
     masks are then the reset mask. A ``seed`` with it reseeds the batch's one generator, from
     which the envs reset draw.
+
+    The batch draws from that one generator (``reset(seed=s)`` seeds it): the same seed gives
+    the same batch, bit for bit, but env ``i`` does not fly the single env's episode of seed
+    ``s + i``, as a ``SyncVectorEnv`` seeded with ``s`` would.
     """
 
     metadata = {
