@@ -61,9 +61,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      'infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])',
      'infos[i]["TimeLimit.truncated"] = bool(truncated[i])', "tests/test_policies.py"),
     ("an_envs/multiagent/parallel.py",
-     "        timeout = bool(truncated[0]) or self.cycles >= self.max_cycles\n",
-     "        timeout = bool(truncated[0]) or (self.cycles >= self.max_cycles and not done)\n",
-     ZOO),
+     "        timeout = truncated or self.cycles >= self.max_cycles\n",
+     "        timeout = truncated or (self.cycles >= self.max_cycles and not terminated)\n", ZOO),
     # The rewards and successes each task documents.
     ("an_envs/envs/tasks.py", "self.hold = np.where(arrived, self.hold + dt, 0.0)",
      "self.hold = np.where(arrived, self.hold + 2 * dt, 0.0)", ENVS),
@@ -361,7 +360,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/multiagent/parallel.py",
      "            return self._obs_space[agent]\n        except (KeyError, TypeError):",
      "            return self._obs_space[agent]\n        except KeyError:", ZOO),
-    ("an_envs/multiagent/parallel.py", '        self.message = f"unknown agent {agent!r}; the agents',
+    ("an_envs/multiagent/parallel.py",
+     '        self.message = f"unknown agent {agent!r}; the agents',
      '        self.message = f"unknown agent; the agents', ZOO),
     # The bench's arithmetic: what it times, and how it turns times into the issue's figures.
     ("an_envs/bench.py", '{"per_s": statistics.median(r), "runs": r}',
@@ -407,6 +407,29 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/bench.py", "    a[..., 0] = 0.3\n", "", BENCH),
     ("an_envs/bench.py", '(r["ratio"], r["mpe2_steps_per_s"])',
      '(r["ratio"], r["gym_make_steps_per_s"])', BENCH),
+    # One cluster's step on numbers (TaskEngine._advance_one: the single env and PettingZoo).
+    ("an_envs/envs/engine.py", "reward = float(reward[0]) + OUT_OF_BOUNDS_PENALTY * out",
+     "reward = float(reward[0])", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", "return obs, reward, bool(success) or out, truncated, info",
+     "return obs, reward, bool(success), truncated, info", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", "and bool(self.steps[0] >= self.max_steps)",
+     "and bool(self.steps[0] > self.max_steps)", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", "        self.prev_action = action\n        info = self.info_row(",
+     "        info = self.info_row(", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", '"out_of_bounds": np.bool_(out), "sim_time"',
+     '"out_of_bounds": np.bool_(False), "sim_time"', f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", '"true_readings": truth.readings[0],',
+     '"true_readings": truth.readings[0] * 0.0,', f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py",
+     "        for key, value in reward_info.items():\n            info[key] = value[0]\n", "",
+     f"{ENVS} {ZOO}"),
+    ("an_envs/multiagent/parallel.py", "rewards = {a: reward + per_agent[i] for i, a in",
+     "rewards = {a: per_agent[i] for i, a in", ZOO),
+    ("an_envs/multiagent/parallel.py", "terms = {a: terminated for a in self.agents}",
+     "terms = {a: False for a in self.agents}", ZOO),
+    ("an_envs/multiagent/parallel.py",
+     "        if terminated or timeout:\n            self.agents = []",
+     "        if timeout:\n            self.agents = []", ZOO),
 )  # fmt: skip
 
 
@@ -443,8 +466,10 @@ def _indices(text: str) -> list[int]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--only", help="comma-separated mutant indices or ranges A-B, both ends "
-                        "included (default: all)")
+    parser.add_argument(
+        "--only",
+        help="comma-separated mutant indices or ranges A-B, both ends included (default: all)",
+    )
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
     args = parser.parse_args()
     chosen = range(len(MUTANTS))
@@ -452,8 +477,9 @@ def main() -> None:
         try:
             chosen = _indices(args.only)
         except ValueError:
-            parser.error(f"--only takes comma-separated mutant indices or ranges A-B, got "
-                         f"{args.only!r}")
+            parser.error(
+                f"--only takes comma-separated mutant indices or ranges A-B, got {args.only!r}"
+            )
         bad = [i for i in chosen if not 0 <= i < len(MUTANTS)]
         if bad:
             parser.error(f"--only: no mutant {bad} (there are {len(MUTANTS)}, from 0)")

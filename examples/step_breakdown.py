@@ -83,7 +83,8 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
     action = np.zeros(env.action_space.shape, env.action_space.dtype)
     stages = {"simulator": (sim, "step"), "refresh": (engine, "_refresh_measured"),
               "truth": (engine, "_truth"), "reward": (engine.task, "evaluate"),
-              "info": (engine, "info"), "observation": (engine, "observe")}  # fmt: skip
+              "info": (engine, "info_row" if num_envs == 1 else "info"),
+              "observation": (engine, "observe")}  # fmt: skip
     if backend == "numpy":
         stages.update(zip(SIM_STAGES, ((sim, "_vehicle_input"), (sim.vehicle, "advance"),
                                        (sim.wind, "step"), (sim, "_measure"))))  # fmt: skip

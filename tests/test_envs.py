@@ -947,3 +947,73 @@ def test_the_native_vector_env_starts_each_cluster_where_told():
     for task, key in (("SourceSeeking", "LB4"), ("PlumeFollowing", "L_C2")):
         with pytest.raises(ValueError, match=rf"length {key} must be at most 1e\+12 m"):
             gym.make(f"an_envs/{task}-v0", shape={key: 1e150})
+
+
+def _single_and_batch_of_one(env_id, **kwargs):
+    """The unwrapped single env and a native vector env of one cluster, built and seeded alike."""
+    single = gym.make(env_id, **kwargs).unwrapped
+    batch = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point",
+                         autoreset_mode=gym.vector.AutoresetMode.DISABLED, **kwargs)  # fmt: skip
+    return single, batch
+
+
+def _assert_same_step(one, row):
+    """A single env's step equals a batch of one's row of it: values, bits and types."""
+    obs, reward, terminated, truncated, info = one
+    b_obs, b_reward, b_terminated, b_truncated, b_info = row
+    if isinstance(obs, dict):
+        assert obs.keys() == b_obs.keys()
+        for k in obs:
+            np.testing.assert_array_equal(obs[k], b_obs[k][0])
+    else:
+        np.testing.assert_array_equal(obs, b_obs[0])
+    assert type(reward) is float and np.float64(reward).tobytes() == b_reward[:1].tobytes()
+    assert (type(terminated), type(truncated)) == (bool, bool)
+    assert (terminated, truncated) == (bool(b_terminated[0]), bool(b_truncated[0]))
+    assert set(info) == {k for k in b_info if not k.startswith("_")}
+    for k, v in info.items():
+        expected = b_info[k][0]
+        assert type(v) is type(expected), k
+        np.testing.assert_array_equal(v, expected)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("obs_mode", ["flat", "dict"])
+def test_a_single_env_steps_as_its_row_of_a_batch_of_one(env_id, obs_mode):
+    # The single env takes its step's end, reward and info on numbers (TaskEngine.step_one);
+    # the batch on arrays. Random actions over each task, seeded alike: the same steps.
+    single, batch = _single_and_batch_of_one(env_id, obs_mode=obs_mode)
+    single.reset(seed=3)
+    batch.reset(seed=3)
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        action = rng.uniform(-1.2, 1.2, single.action_space.shape)  # some entries clipped
+        _assert_same_step(single.step(action.astype(np.float32)),
+                          batch.step(action[None].astype(np.float32)))  # fmt: skip
+
+
+@pytest.mark.parametrize("case", ["success", "out_of_bounds", "max_time"])
+def test_a_single_env_ends_its_episode_as_its_row_of_a_batch_of_one(case):
+    # Each way an episode ends, on the step it ends: the success bonus, the out-of-bounds
+    # penalty and the max_time truncation, each in the reward and flags as the batch has them.
+    kwargs = {
+        "success": dict(arrival_radius=400.0),  # within it from the first step
+        "out_of_bounds": dict(start=(395.0, 0.0, 300.0)),  # 5 m from the workspace's +x wall
+        "max_time": dict(max_time=1.0),  # 10 steps
+    }[case]
+    single, batch = _single_and_batch_of_one("an_envs/SourceSeeking-v0", **QUIET, **kwargs)
+    single.reset(seed=0)
+    batch.reset(seed=0)
+    action = np.array([1.0, 0.0, 0.0], np.float32)
+    for _ in range(100):
+        one = single.step(action)
+        _assert_same_step(one, batch.step(action[None]))
+        if one[2] or one[3]:
+            break
+    _, reward, terminated, truncated, info = one
+    if case == "success":
+        assert terminated and info["is_success"] and reward > 9.0  # the bonus of 10
+    elif case == "out_of_bounds":
+        assert terminated and info["out_of_bounds"] and not info["is_success"] and reward < -9.0
+    else:
+        assert truncated and not terminated and info["sim_time"] == pytest.approx(1.0)

@@ -143,9 +143,9 @@ class ClusterEnv(gym.Env):
             raise ValueError(
                 f"action has a non-finite entry {a[bad[0]].item()!r} at index {bad[0]}"
             )
-        obs, reward, terminated, truncated, info = self.engine.step_clipped(clip_unit(a[None]))
+        step = self.engine.step_one(clip_unit(a))
         self._renderer.on_step(self.engine)
-        return _first(obs), float(reward[0]), bool(terminated[0]), bool(truncated[0]), _first(info)
+        return step
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

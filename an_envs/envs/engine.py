@@ -20,7 +20,7 @@ from ..gradient import gradient_unchecked
 from ..sensors import SensorConfig
 from ..sim import ClusterSetpoint, ClusterSim, make_cluster
 from ..wind import WindConfig
-from .tasks import OUT_OF_BOUNDS_PENALTY, TASKS, Task, Truth
+from .tasks import OUT_OF_BOUNDS_PENALTY, TASKS, Evaluation, Task, Truth
 
 ACTION_MODES = ("cluster", "cluster_full", "robot")
 OBS_MODES = ("flat", "dict")
@@ -403,17 +403,22 @@ class TaskEngine:
         """One step for all clusters: ``(obs, reward, terminated, truncated, info)``, batched."""
         return self.step_clipped(self.check_action(action))
 
-    def step_robots(self, action: np.ndarray, residual: bool) -> StepResult:
-        """Per-drone actions (B, n, 4) in [-1, 1], scaled like ``action_mode="robot"``.
+    def step_robots_one(self, action: np.ndarray, residual: bool) -> tuple[float, bool, bool, dict]:
+        """One cluster's per-drone actions ``(n, 4)`` in [-1, 1], scaled as ``action_mode="robot"``.
 
         With ``residual`` they are added to the cluster controller's command for each drone while
         it holds the formation (zero translational velocity); otherwise they are used alone.
+        Returns ``(reward, terminated, truncated, info)``, unbatched as :meth:`step_one`'s: the
+        PettingZoo env builds its agents' observations itself (``ClusterParallelEnv``), so the
+        cluster's is not built.
         """
         if self.truth is None:
             raise RuntimeError("step() called before reset()")
-        if self.action_vars is not None:
-            raise RuntimeError("step_robots() needs an engine built with action_mode='robot'")
-        a = self.check_action(np.reshape(action, (self.num_envs, -1)))
+        if self.action_vars is not None or self.num_envs != 1:
+            raise RuntimeError(
+                "step_robots_one() needs an engine of one cluster built with action_mode='robot'"
+            )
+        a = self.check_action(np.reshape(action, (1, -1)))
         velocity = a.reshape(self.num_envs, self.kin.n_robots, 4) * self.action_scale.reshape(
             self.kin.n_robots, 4
         )
@@ -422,13 +427,52 @@ class TaskEngine:
             mask = np.zeros(self.kin.dim, bool)
             mask[list(self.task.velocity_variables)] = True
             setpoint = ClusterSetpoint(self.targets, np.zeros_like(self.targets), mask)
-        return self._advance(setpoint, velocity, a)
+        return self._advance_one(setpoint, velocity, a, observe=False)[1:]
 
-    def _advance(self, setpoint, robot_velocity, action):
+    def step_one(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict]:
+        """:meth:`step_clipped` of the one cluster of a single env: its row of each, unbatched.
+
+        ``action`` is ``(A,)``, checked finite and clipped.
+        """
+        if self.truth is None:
+            raise RuntimeError("step() called before reset()")
+        row = action[None]
+        return self._advance_one(*self.setpoint(row), row)
+
+    def _advance_one(self, setpoint, robot_velocity, action, observe: bool = True):
+        """:meth:`_advance` of a batch of one: the first row of each of its results, unbatched.
+
+        The physics, the judge and the observation are the batch's; the episode's end, the
+        reward's penalty and the info are taken on numbers, with the same values (and types) as
+        the batch's first row, where the batch's calls on ``(1,)`` arrays, and picking the row
+        out of each after, cost more than their arithmetic (``docs/performance.md``, "A single
+        env's glue on numbers"). Without ``observe`` the observation is None.
+        """
+        truth, (reward, reward_info, success, phase) = self._judged(setpoint, robot_velocity)
+        out = not truth.inside[0]
+        # The batch's penalty times a bool, so that a reward of -0.0 keeps its sign as there.
+        reward = float(reward[0]) + OUT_OF_BOUNDS_PENALTY * out
+        success = success[0]
+        self.steps = self.steps + self._one
+        truncated = self.max_steps is not None and bool(self.steps[0] >= self.max_steps)
+        self.truth = truth
+        self.prev_action = action
+        info = self.info_row(success, phase[0], reward_info, out)
+        obs = None
+        if observe:
+            obs = self.observe()
+            obs = {k: v[0] for k, v in obs.items()} if self.obs_mode == "dict" else obs[0]
+        return obs, reward, bool(success) or out, truncated, info
+
+    def _judged(self, setpoint, robot_velocity) -> tuple[Truth, Evaluation]:
+        """The step's physics and the task's judgement of it: ``(truth, task.evaluate(...))``."""
         self.sim.step(setpoint, robot_velocity, checked=True)
         self._refresh_measured()
-        prev, truth = self.truth, self._truth()
-        reward, reward_info, success, phase = self.task.evaluate(truth, prev, self.dt)
+        truth = self._truth()
+        return truth, self.task.evaluate(truth, self.truth, self.dt)
+
+    def _advance(self, setpoint, robot_velocity, action):
+        truth, (reward, reward_info, success, phase) = self._judged(setpoint, robot_velocity)
         out = ~truth.inside
         reward = reward + self._penalty * out
         terminated = success | out
@@ -582,6 +626,17 @@ class TaskEngine:
             "true_readings": truth.readings,
         }
         info.update(reward_info)
+        return info
+
+    def info_row(self, success, phase, reward_info, out: bool) -> dict:
+        """:meth:`info`'s first row, for :meth:`step_one`: ``success`` and ``phase`` that row's."""
+        truth = self.truth
+        info = {
+            "is_success": np.bool_(success), "out_of_bounds": np.bool_(out), "sim_time": truth.t[0],
+            "phase": phase, "true_cluster": truth.cluster[0], "true_readings": truth.readings[0],
+        }  # fmt: skip
+        for key, value in reward_info.items():
+            info[key] = value[0]
         return info
 
     def reset_info(self) -> dict[str, np.ndarray]:

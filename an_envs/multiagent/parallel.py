@@ -170,25 +170,22 @@ class ClusterParallelEnv(ParallelEnv):
         if unknown:  # a misspelt agent's action would otherwise be dropped without a word
             raise ValueError(f"actions for unknown agent(s) {unknown}; the agents: {self.agents}")
         stacked = self._checked_actions(actions)
-        _, reward, terminated, truncated, info = self.engine.step_robots(
-            stacked[None], residual=self.control == "residual"
+        reward, terminated, truncated, info = self.engine.step_robots_one(
+            stacked, residual=self.control == "residual"
         )
         self.cycles += 1
         self._renderer.on_step(self.engine)
-        team = float(reward[0])
         per_agent = self._formation_terms() + self._consensus_terms(stacked)
-        done = bool(terminated[0])
         # max_cycles truncates as gym.make's TimeLimit does, terminated or not, so that every
         # front ends a task alike (PettingZoo's butterfly envs do the same; MPE2 lets a success
         # on the last cycle terminate only).
-        timeout = bool(truncated[0]) or self.cycles >= self.max_cycles
-        info0 = {k: np.asarray(v)[0] for k, v in info.items()}
+        timeout = truncated or self.cycles >= self.max_cycles
         obs = self._observations()
-        rewards = {a: team + per_agent[i] for i, a in enumerate(self.agents)}
-        terms = {a: done for a in self.agents}
+        rewards = {a: reward + per_agent[i] for i, a in enumerate(self.agents)}
+        terms = {a: terminated for a in self.agents}
         truncs = {a: timeout for a in self.agents}
-        infos = {a: dict(info0) for a in self.agents}
-        if done or timeout:
+        infos = {a: dict(info) for a in self.agents}
+        if terminated or timeout:
             self.agents = []
         return obs, rewards, terms, truncs, infos
 
