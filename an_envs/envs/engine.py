@@ -446,7 +446,8 @@ class TaskEngine:
         reward's penalty and the info are taken on numbers, with the same values (and types) as
         the batch's first row, where the batch's calls on ``(1,)`` arrays, and picking the row
         out of each after, cost more than their arithmetic (``docs/performance.md``, "A single
-        env's glue on numbers"). Without ``observe`` the observation is None.
+        env's glue on numbers"; ``tests/test_envs.py`` holds it to a native batch of one, step by
+        step). Without ``observe`` the observation is None.
         """
         truth, (reward, reward_info, success, phase) = self._judged(setpoint, robot_velocity)
         out = not truth.inside[0]
@@ -454,6 +455,7 @@ class TaskEngine:
         reward = float(reward[0]) + OUT_OF_BOUNDS_PENALTY * out
         success = success[0]
         self.steps = self.steps + self._one
+        # max_time truncates as TimeLimit does, terminated or not, as in _advance.
         truncated = self.max_steps is not None and bool(self.steps[0] >= self.max_steps)
         self.truth = truth
         self.prev_action = action
