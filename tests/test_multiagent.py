@@ -349,3 +349,42 @@ def test_the_cluster_envs_observation_and_action_modes_are_refused_by_name(optio
     # Each drone acts and observes on its own here: a cluster-level mode would be ignored.
     with pytest.raises(TypeError, match=f"{option} does not apply"):
         source_seeking_v0.parallel_env(**{option: value})
+
+
+def test_each_agent_is_paid_the_tasks_reward_and_every_agent_leaves_when_it_ends():
+    # With no per-agent terms, each drone's reward is SourceSeeking's own: the progress toward
+    # the source over speed * dt (its docstring), plus the success bonus or the out-of-bounds
+    # penalty on the step that ends the episode, which ends it for every agent.
+    quiet = dict(wind="off", noise="off")
+    speed_dt = 3.0 * 0.1
+    env = source_seeking_v0.parallel_env(**quiet)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        d_prev = env.engine.task.distance(env.engine.truth)[0]  # the true distance now
+        actions = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents}
+        _, rewards, _, _, infos = env.step(actions)
+        progress = (d_prev - infos["uav_0"]["distance_to_source"]) / speed_dt
+        assert progress != 0.0
+        for r in rewards.values():
+            assert r == pytest.approx(progress, rel=1e-12)
+    for kwargs, action, ended in (
+        (dict(arrival_radius=400.0), np.zeros(4), "is_success"),  # within it at once
+        (dict(start=(395.0, 0.0, 300.0), control="direct"), np.array([1.0, 0, 0, 0]),
+         "out_of_bounds"),  # 5 m from the +x wall, flown into it
+    ):  # fmt: skip
+        env = source_seeking_v0.parallel_env(**quiet, **kwargs)
+        env.reset(seed=0)
+        for _ in range(100):
+            d_prev = env.engine.task.distance(env.engine.truth)[0]
+            _, rewards, terms, truncs, infos = env.step({a: action for a in env.agents})
+            if any(terms.values()):
+                break
+        assert all(terms.values()) and not any(truncs.values()) and env.agents == []
+        assert all(info[ended] for info in infos.values())
+        d = infos["uav_0"]["distance_to_source"]
+        term = 10.0 if ended == "is_success" else -10.0
+        for r in rewards.values():
+            assert r == pytest.approx((d_prev - d) / speed_dt + term, rel=1e-12)
+        with pytest.raises(RuntimeError, match="after the episode ended"):
+            env.step({a: action for a in env.possible_agents})
