@@ -270,6 +270,11 @@ class TaskEngine:
         else:
             self.action_scale = np.tile([task.speed] * 3 + [task.rot_speed], kin.n_robots)
             self.action_dim = 4 * kin.n_robots
+            # Residual control's setpoint, built once: the targets (which a reset writes in
+            # place) held at zero velocity in the task's velocity-controlled variables.
+            mask = np.zeros(kin.dim, bool)
+            mask[list(task.velocity_variables)] = True
+            self._hold_setpoint = ClusterSetpoint(self.targets, np.zeros_like(self.targets), mask)
 
     def check_action(self, action, name: str = "action") -> np.ndarray:
         """``(B, A)`` actions, finite, clipped to [-1, 1]; ``ValueError`` otherwise."""
@@ -422,11 +427,7 @@ class TaskEngine:
         velocity = a.reshape(self.num_envs, self.kin.n_robots, 4) * self.action_scale.reshape(
             self.kin.n_robots, 4
         )
-        setpoint = None
-        if residual:
-            mask = np.zeros(self.kin.dim, bool)
-            mask[list(self.task.velocity_variables)] = True
-            setpoint = ClusterSetpoint(self.targets, np.zeros_like(self.targets), mask)
+        setpoint = self._hold_setpoint if residual else None
         return self._advance_one(setpoint, velocity, a, observe=False)[1:]
 
     def step_one(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict]:
@@ -467,7 +468,10 @@ class TaskEngine:
         return obs, reward, bool(success) or out, truncated, info
 
     def _judged(self, setpoint, robot_velocity) -> tuple[Truth, Evaluation]:
-        """The step's physics and the task's judgement of it: ``(truth, task.evaluate(...))``."""
+        """The step's physics and the task's judgement of it against the last step's truth.
+
+        Returns ``(truth, task.evaluate(truth, previous truth, dt))``; the caller stores the truth.
+        """
         self.sim.step(setpoint, robot_velocity, checked=True)
         self._refresh_measured()
         truth = self._truth()
