@@ -12,7 +12,9 @@ in turn to compare them (docs/performance.md, "A batch of one, a fourth time").
 
 ``--matrices`` also times what holding ``J`` and ``J^-1`` as matrices would cost a batch, which
 is not shipped: the generated entries (``_trace._jacobian_entries``) as batched ufunc code, and
-a stacked ``np.matmul`` by them. This needs this tree.
+a stacked ``np.matmul`` by them; and the same for ``J^-1`` alone (its entries scattered into a
+``(B, 4n, 4n)`` matrix, against the inverse map's own held nodes and held product, with the
+forward map left as held nodes). This needs this tree.
 """
 
 from __future__ import annotations
@@ -59,6 +61,72 @@ def matrices_for_a_batch(kin, pos, yaw, calls: int) -> tuple[float, float]:
     return per_call(build, max(1, calls // 100)), 2 * per_call(lambda: np.matmul(J, v), calls // 10)
 
 
+def inverse_matrix_calls(kin, pos, yaw) -> tuple[dict[str, int], dict[str, object]]:
+    """The four calls :func:`inverse_matrix_for_a_batch` times, for the pose ``(pos, yaw)``.
+
+    Returns ``(counts, calls)``: how many NumPy calls the per-sample code of the first two makes
+    (one generated statement each) and how many entries of ``J^-1`` are not always zero, and
+    the calls by name.
+
+    ``"held nodes"`` and ``"entries"`` run once per sample: the inverse map's held nodes
+    (``CompiledMap.hold``), and its generated entries of ``J^-1`` scattered into ``(B, 4n, 4n)``
+    (returned). ``"held product"`` and ``"matmul"`` run every step, on one fixed ``C_dot``:
+    the held nodes' ``J^-1 C_dot``, ``(B, 4n)``, and a stacked ``np.matmul`` by the
+    entries' matrices, ``(B, 4n, 1)``.
+    """
+    from an_envs.cluster._trace import _emit_into, _jacobian_entries
+
+    B = yaw.shape[0]
+    cm = kin._compiled("inverse")
+    C_cols = np.ascontiguousarray(kin.forward_of_drones(pos, yaw).T)
+    held, _ = cm.hold(C_cols)
+    C_dot = np.random.default_rng(1).normal(size=(B, kin.dim))
+    C_dot_cols = np.ascontiguousarray(C_dot.T)
+    graph, _, tangents, _ = cm._graph_parts
+    pairs, entries = _jacobian_entries(graph, tangents, cm.n)
+    source, registers = _emit_into(graph, entries, cm.n, "entries")
+    namespace = {"np": np}
+    exec(source, namespace)
+    regs = list(np.empty((registers, B)))
+    where = [row * cm.n + k for row, k in pairs]
+    flat = np.zeros((B, cm.m * cm.n))
+
+    def build():
+        for k, column in zip(where, namespace["entries"](*C_cols, regs)):
+            flat[:, k] = column  # a constant entry broadcasts
+        return flat.reshape(B, cm.m, cm.n)
+
+    J_inv = build()
+    hold_source = cm.held_source.split("\ndef ")[0]  # the hold, then the held product
+    counts = {"held nodes": _ufunc_calls(hold_source), "entries": _ufunc_calls(source),
+              "nonzero entries": len(pairs)}  # fmt: skip
+    return counts, {
+        "held nodes": lambda: cm.hold(C_cols),
+        "entries": build,
+        "held product": lambda: cm.tangent_held(held, C_dot_cols),
+        "matmul": lambda: np.matmul(J_inv, C_dot[..., None]),
+    }
+
+
+def _ufunc_calls(source: str) -> int:
+    """How many NumPy calls a generated function's source makes: one statement each."""
+    return sum(line.lstrip().startswith("np.") for line in source.splitlines())
+
+
+def inverse_matrix_for_a_batch(kin, pos, yaw, calls: int) -> tuple[dict, dict[str, float]]:
+    """``J^-1`` alone as a batch's matrices against its held nodes: ufunc calls and us per call.
+
+    Per sample (``calls // 100`` calls): the held nodes against the entries; per step
+    (``calls // 10``): the held product against the stacked one (:func:`inverse_matrix_calls`).
+    """
+    counts, fns = inverse_matrix_calls(kin, pos, yaw)
+    per_sample = max(1, calls // 100)
+    return counts, {
+        name: per_call(fn, per_sample if name in ("held nodes", "entries") else calls // 10)
+        for name, fn in fns.items()
+    }
+
+
 def held_pose_costs(kin, batch: int, calls: int, rng) -> dict[str, float]:
     """Microseconds per call of holding the pose and of eq 8's two products at it."""
     n = kin.n_robots
@@ -93,6 +161,14 @@ def main() -> None:
         if args.matrices:
             build, products = matrices_for_a_batch(kin, pos, yaw, calls)
             print(f"  as matrices: entries {build:.1f} us, two stacked products {products:.1f} us")
+            counts, inv = inverse_matrix_for_a_batch(kin, pos, yaw, calls)
+            print(
+                f"  J^-1 alone: per sample, held nodes {inv['held nodes']:.1f} us, entries "
+                f"{inv['entries']:.1f} us; per step, held product {inv['held product']:.1f} us, "
+                f"stacked product {inv['matmul']:.1f} us (ufunc calls: held nodes "
+                f"{counts['held nodes']}, entries {counts['entries']} for "
+                f"{counts['nonzero entries']} nonzero)"
+            )
 
 
 if __name__ == "__main__":

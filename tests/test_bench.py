@@ -552,3 +552,24 @@ def test_mutants_only_takes_indices_and_ranges():
     for bad in ("5-2", "1-x", "-3", "", "1,,2"):
         with pytest.raises(ValueError):
             indices(bad)
+
+
+@pytest.mark.parametrize("cluster", ["Tetrahedron", "Prism"])
+def test_held_pose_cost_times_a_stacked_product_equal_to_the_held_one(cluster):
+    """examples/held_pose_cost.py --matrices: the J^-1 matrices it times a stacked product by,
+    built from the generated entries, give the held nodes' J^-1 C_dot to rounding, so the two
+    per-step timings it prints are of the same product."""
+    from an_envs import cluster as clusters
+
+    module = _example("held_pose_cost")
+    kin = getattr(clusters, cluster)()
+    rng = np.random.default_rng(3)
+    C = kin.nominal(position=(1.0, 2.0, 60.0)) + rng.normal(0.0, 0.01, (5, kin.dim))
+    R = kin.inverse(C).reshape(5, kin.n_robots, 4)
+    counts, calls = module.inverse_matrix_calls(kin, R[..., :3].copy(), R[..., 3].copy())
+    assert counts["entries"] > counts["held nodes"] > 0
+    held = calls["held product"]()
+    stacked = calls["matmul"]()
+    assert stacked.shape == (5, kin.dim, 1)
+    np.testing.assert_allclose(stacked[..., 0], held, rtol=1e-10, atol=1e-10)
+    assert np.count_nonzero(calls["entries"]()[0]) < kin.dim * kin.dim  # J^-1 is sparse
