@@ -35,22 +35,32 @@ def per_call(fn, calls: int) -> float:
     return (time.perf_counter() - tic) / calls * 1e6
 
 
+def batched_entries(cm, batch: int, with_values: bool) -> tuple:
+    """A map's nonzero Jacobian entries as generated batched ufunc code (not shipped).
+
+    Returns ``(fn, registers, pairs, source)``: ``fn(*columns, registers)`` gives the map's
+    values first if ``with_values``, then the entries at ``pairs`` (``(row, column)``, from
+    ``_trace._jacobian_entries``), each a ``(batch,)`` column or a constant.
+    """
+    from an_envs.cluster._trace import _emit_into, _jacobian_entries
+
+    graph, outputs, tangents, _ = cm._graph_parts
+    pairs, entries = _jacobian_entries(graph, tangents, cm.n)
+    nodes = (list(outputs) if with_values else []) + entries
+    source, registers = _emit_into(graph, nodes, cm.n, "entries")
+    namespace = {"np": np}
+    exec(source, namespace)
+    return namespace["entries"], list(np.empty((registers, batch))), pairs, source
+
+
 def matrices_for_a_batch(kin, pos, yaw, calls: int) -> tuple[float, float]:
     """``(building J and J^-1's entries, two stacked products)``, us, on the batched code."""
-    from an_envs.cluster._trace import _emit_into, _jacobian_entries
     from an_envs.cluster.base import robot_columns
 
     B = yaw.shape[0]
-    builds = []
-    for which in ("forward", "inverse"):
-        cm = kin._compiled(which)
-        graph, outputs, tangents, _ = cm._graph_parts
-        _, entries = _jacobian_entries(graph, tangents, cm.n)
-        source, registers = _emit_into(graph, list(outputs) + entries, cm.n, "entries")
-        namespace = {"np": np}
-        exec(source, namespace)
-        builds.append((namespace["entries"], list(np.empty((registers, B))), len(outputs)))
-    (fwd, fwd_regs, m), (inv, inv_regs, _) = builds
+    fwd, fwd_regs, _, _ = batched_entries(kin._compiled("forward"), B, with_values=True)
+    inv, inv_regs, _, _ = batched_entries(kin._compiled("inverse"), B, with_values=True)
+    m = kin._compiled("forward").m
 
     def build():
         out = fwd(*robot_columns((pos, yaw)), fwd_regs)
@@ -74,25 +84,18 @@ def inverse_matrix_calls(kin, pos, yaw) -> tuple[dict[str, int], dict[str, objec
     the held nodes' ``J^-1 C_dot``, ``(B, 4n)``, and a stacked ``np.matmul`` by the
     entries' matrices, ``(B, 4n, 1)``.
     """
-    from an_envs.cluster._trace import _emit_into, _jacobian_entries
-
     B = yaw.shape[0]
     cm = kin._compiled("inverse")
     C_cols = np.ascontiguousarray(kin.forward_of_drones(pos, yaw).T)
     held, _ = cm.hold(C_cols)
     C_dot = np.random.default_rng(1).normal(size=(B, kin.dim))
     C_dot_cols = np.ascontiguousarray(C_dot.T)
-    graph, _, tangents, _ = cm._graph_parts
-    pairs, entries = _jacobian_entries(graph, tangents, cm.n)
-    source, registers = _emit_into(graph, entries, cm.n, "entries")
-    namespace = {"np": np}
-    exec(source, namespace)
-    regs = list(np.empty((registers, B)))
+    entries, regs, pairs, source = batched_entries(cm, B, with_values=False)
     where = [row * cm.n + k for row, k in pairs]
     flat = np.zeros((B, cm.m * cm.n))
 
     def build():
-        for k, column in zip(where, namespace["entries"](*C_cols, regs)):
+        for k, column in zip(where, entries(*C_cols, regs)):
             flat[:, k] = column  # a constant entry broadcasts
         return flat.reshape(B, cm.m, cm.n)
 
