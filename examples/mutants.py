@@ -36,6 +36,9 @@ SCENARIOS = "tests/test_scenarios_cli.py"
 FIELDS = "tests/test_fields.py"
 DATA = "an_envs/scenarios/data"  # the shipped scenarios
 BENCH = "tests/test_bench.py"
+BACKENDS = "tests/test_backends.py"
+DRAWS = "tests/test_draw_ahead.py"
+KINEMATICS = "tests/test_kinematics.py"
 
 #: ``(file, the text it has, the text the mutant puts there, the tests that should notice)``.
 MUTANTS: tuple[tuple[str, str, str, str], ...] = (
@@ -430,6 +433,46 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/multiagent/parallel.py",
      "        if terminated or timeout:\n            self.agents = []",
      "        if timeout:\n            self.agents = []", ZOO),
+    # The [perf] issue's equalities: the numba backend computes what NumPy does, a batch in
+    # chunks on numba's threads what one thread does, and the draws ahead keep the stream.
+    ("an_envs/flight.py", "vel_err[b, j] = c_dot_des[b, j] - CJ[b, dim + j]",
+     "vel_err[b, j] = c_dot_des[b, j]", BACKENDS),
+    ("an_envs/flight.py", "command[b, i, j] = extra[b, i, j] + command[b, i, j]",
+     "command[b, i, j] = command[b, i, j]", BACKENDS),
+    ("an_envs/flight.py", "                wind[b, i] = wind_mean\n",
+     "                wind[b, i] = 0.0 * wind_mean\n", BACKENDS),
+    ("an_envs/flight.py", "new_yaw[b, i] = wrap_angle(new_yaw[b, i])",
+     "new_yaw[b, i] = new_yaw[b, i]", BACKENDS),
+    ("an_envs/flight.py", "clip_unit(ux), clip_unit(uy), clip_unit(uz), clip_unit(ur)",
+     "clip_unit(ux), clip_unit(uy), clip_unit(uz), ur", BACKENDS),
+    ("an_envs/flight.py", "            rate_out[b, i] = rate[b, i] + noise\n",
+     "            rate_out[b, i] = rate[b, i]\n", BACKENDS),
+    ("an_envs/flight.py", "period_draws(normals, gust_start + lo * n1 * m,",
+     "period_draws(normals, gust_start + lo * m,", BACKENDS),
+    ("an_envs/field_kernel.py", "z = min(max(pos[b, i, 2], c[Z_MIN]), c[Z_MAX])",
+     "z = pos[b, i, 2]", BACKENDS),
+    ("an_envs/field_kernel.py", "total = total + c[SCALE] * d1_value(amp, decay, q)",
+     "total = total + d1_value(amp, decay, q)", BACKENDS),
+    ("an_envs/field_kernel.py", "d1_sum(pos[lo:hi], t[lo:hi], plumes, out[lo:hi])",
+     "d1_sum(pos[lo:hi], t, plumes, out[lo:hi])", BACKENDS),
+    ("an_envs/gradient_kernel.py", "out[b, 0], out[b, 1], out[b, 2] = g0 / det, g1 / det, g2 / det",
+     "out[b, 0], out[b, 1], out[b, 2] = g0 / det, g2 / det, g1 / det", BACKENDS),
+    ("an_envs/gradient_kernel.py", "            return b\n", "            continue\n",
+     BACKENDS),
+    ("an_envs/draw_ahead.py", "        self._rng.bit_generator.state = self._state\n", "",
+     DRAWS),
+    ("an_envs/draw_ahead.py", "        if self._taken != self._flat.size:",
+     "        if self._taken > self._flat.size:", DRAWS),
+    ("an_envs/draw_ahead.py", "MIN_BATCH = 512", "MIN_BATCH = 10**9", DRAWS),
+    ("an_envs/_blas.py", "                c.set_num_threads(before)\n", "", DRAWS),
+    ("an_envs/cluster/_trace.py", "            if len(self._registers) >= 8:\n"
+     "                self._registers.clear()\n", "", KINEMATICS),
+    ("an_envs/sim.py", "if cached is not None and cached[0] is self.state and cached[1] is self.t:",
+     "if cached is not None:", ENVS),
+    ("an_envs/_vec.py", "return np.array([length_of(x - u, y - v, z - w)])",
+     "return np.array([length_of(x - u, y - v, 0.0)])", ENVS),
+    ("an_envs/envs/tasks.py", "x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1",
+     "x0 <= x <= x1 and y0 <= y <= y1", ENVS),
 )  # fmt: skip
 
 
