@@ -76,27 +76,30 @@ def test_numba_substep_is_the_same_definition_compiled(drag, batch):
 
 @pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
 @pytest.mark.parametrize("batch", [1, 4, 70])
-@pytest.mark.parametrize("weather", ["paper", "calm"])
+@pytest.mark.parametrize("weather", ["paper", "calm", "steady"])
 def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, weather):
     """numba's period (eq 8, J^-1, the gusts, eq 2, the wrap, the rate sensors) against NumPy's
     stage-by-stage step, for every kind of command an env sends: cluster setpoints (one mask
     for all or one per cluster), per-drone commands alone, and both (the residual mode); with
-    the paper's wind and noise, and with neither (no gust filter, no draws); all through one
-    compiled signature. A batch of 70 runs in chunks on numba's threads (the last one short)."""
+    the paper's wind and noise, with neither (no gust filter, no draws), and with a steady mean
+    wind alone (no gusts); all through one compiled signature. The cluster heads near pi, so
+    that the drones' headings cross it and the period must wrap them. A batch of 70 runs in
+    chunks on numba's threads (the last one short)."""
     from an_envs.sensors import SensorConfig
     from an_envs.wind import WindConfig
 
-    calm = weather == "calm"
+    wind = {"paper": None, "calm": WindConfig.off(),
+            "steady": WindConfig(model="off", mean=(3.0, -2.0, 0.5))}[weather]  # fmt: skip
     rng = np.random.default_rng(11)
     sims = [
-        ClusterSim(cluster, "plume_1", batch_size=batch, rng=4, backend=b,
-                   wind=WindConfig.off() if calm else None,
-                   sensors=SensorConfig.noiseless() if calm else None)
+        ClusterSim(cluster, "plume_1", batch_size=batch, rng=4, backend=b, wind=wind,
+                   sensors=SensorConfig.noiseless() if weather == "calm" else None)
         for b in ("numpy", "numba")
     ]  # fmt: skip
     assert sims[0]._period is None and sims[1]._period is not None
     kin = sims[0].kin
-    C0 = kin.nominal(position=(0.0, 0.0, 60.0), attitude=(0.0, 0.2, 0.5))
+    C0 = kin.nominal(position=(0.0, 0.0, 60.0), attitude=(0.0, 0.2, np.pi - 0.05))
+    headings = []
     for sim in sims:
         sim.reset(kin.inverse(C0))
     n, dim = kin.n_robots, kin.dim
@@ -135,6 +138,10 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
             fast.true_cluster(), fast.kin.forward_unchecked(fast.state.robot_space)
         )
         assert np.all((fast.state.yaw >= -np.pi) & (fast.state.yaw < np.pi))
+        headings.append(ref.state.yaw.copy())
+    # Some drone's heading crossed pi (a jump of about 2 pi from one step to the next): the
+    # wrap was needed, not only checked.
+    assert np.abs(np.diff(np.array(headings), axis=0)).max() > np.pi
     # Every kind of command and weather, and every test before this one, ran one compiled
     # signature of each of the period's two calls: a second costs another 10-25 s of compile
     # time in each process with a cold cache.
