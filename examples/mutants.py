@@ -39,6 +39,11 @@ BENCH = "tests/test_bench.py"
 BACKENDS = "tests/test_backends.py"
 DRAWS = "tests/test_draw_ahead.py"
 KINEMATICS = "tests/test_kinematics.py"
+CONTROLLER = "tests/test_controller.py"
+GRADIENT = "tests/test_gradient.py"
+SIM = "tests/test_sim.py"
+SENSORS = "tests/test_sensors.py"
+WIND = "tests/test_wind.py"
 
 #: ``(file, the text it has, the text the mutant puts there, the tests that should notice)``.
 MUTANTS: tuple[tuple[str, str, str, str], ...] = (
@@ -473,6 +478,40 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "return np.array([length_of(x - u, y - v, 0.0)])", ENVS),
     ("an_envs/envs/tasks.py", "x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1",
      "x0 <= x <= x1 and y0 <= y <= y1", ENVS),
+    # The physics core: eq 8's gains and commands, eq 9's fit, the frames of B20-B21, the
+    # nominal shapes of Tables V and X, the gusts, the sensors and their 1 Hz clock.
+    ("an_envs/controller.py", "np.array([table.get(name, table[k]) for name, k in",
+     "np.array([table[k] for name, k in", f"{CONTROLLER} {KINEMATICS}"),
+    ("an_envs/controller.py", "self._kc * (v_ref - v_est)", "self._kc * (v_est - v_ref)",
+     CONTROLLER),
+    ("an_envs/controller.py", "np.where(velocity_mask, C_dot_des, self.position_gains * pos_err)",
+     "np.where(velocity_mask, C_dot_des, pos_err)", CONTROLLER),
+    ("an_envs/controller.py", "yaw_to_body(c[:, None], s[:, None], rows[:, 0], rows[:, 1])",
+     "yaw_to_body(c[:, None], -s[:, None], rows[:, 0], rows[:, 1])",
+     f"{CONTROLLER} {SIM} {ENVS}"),
+    ("an_envs/gradient.py", "_SINGULAR_TOL = 1e-9", "_SINGULAR_TOL = 1e-2", f"{GRADIENT} {ENVS}"),
+    ("an_envs/gradient.py", "det = (m00 * c0[0] + m02 * c0[2]) + m01 * c0[1]",
+     "det = (m00 * c0[0] + m01 * c0[2]) + m02 * c0[1]", GRADIENT),
+    ("an_envs/cluster/frames.py", "phi = d.atan2(y_axis[2], z_axis[2])",
+     "phi = d.atan2(-y_axis[2], z_axis[2])", KINEMATICS),
+    ("an_envs/cluster/frames.py", "k = u[2] / z_axis[2]", "k = u[2] * z_axis[2]", KINEMATICS),
+    ("an_envs/cluster/tetrahedron.py", '"LB4": 24.5,', '"LB4": 25.4,', KINEMATICS),
+    ("an_envs/cluster/prism.py", "TABLE_X = _shape_table(35.0)", "TABLE_X = _shape_table(30.0)",
+     KINEMATICS),
+    ("an_envs/wind.py", "sigma_w = 0.1 * w20", "sigma_w = 0.15 * w20", WIND),
+    ("an_envs/wind.py", "coherence = np.exp(-config.spacing / self.scale_length)",
+     "coherence = np.exp(-config.spacing / (2.0 * self.scale_length))", WIND),
+    ("an_envs/wind.py", "0.1987 * T**2, 1.357 * T, 1.0]", "0.1987 * T**2, 1.375 * T, 1.0]",
+     WIND),
+    ("an_envs/sensors.py", "np.array([c.gps_sigma] * 3 + [c.yaw_sigma, self.scalar_sigma])",
+     "np.array([c.gps_sigma] * 2 + [0.0, c.yaw_sigma, self.scalar_sigma])",
+     f"{SENSORS} {SIM}"),
+    ("an_envs/sensors.py", "velocity_sigma: float = 0.1", "velocity_sigma: float = 0.2",
+     SENSORS),
+    ("an_envs/sim.py", "due = since >= period", "due = since > period", f"{SIM} {SENSORS}"),
+    ("an_envs/sim.py", "            self._pose_stale |= due\n", "", f"{SIM} {CONTROLLER}"),
+    ("an_envs/envs/cluster_env.py", "if a.shape != self.action_space.shape:",
+     "if a.size != self.action_space.shape[0]:", f"{ENVS} tests/test_render_and_fuzz.py"),
 )  # fmt: skip
 
 
