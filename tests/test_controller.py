@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from an_envs.cluster import Tetrahedron
-from an_envs.controller import VELOCITY_GAINS, ControllerConfig
+from an_envs.controller import (
+    VELOCITY_GAINS,
+    ClusterController,
+    ControllerConfig,
+    variable_kinds,
+)
+from an_envs.dynamics import VehicleParams
 from an_envs.sensors import SensorConfig
 from an_envs.sim import ClusterSetpoint, ClusterSim
 from an_envs.wind import WindConfig
@@ -86,6 +92,41 @@ def test_paper_chain_tracks_velocity_with_the_p_loop_ratio():
 
 def test_velocity_tracking_mode_reaches_the_commanded_velocity():
     assert velocity_run("velocity_tracking") == pytest.approx(1.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_default_gains_are_the_documented_ones(cluster):
+    # docs/paper-notes.md, Controller: by kind 0.15 for the position, the attitude and the shape
+    # angles, 0.1 for lengths, 0.5 for relative yaws; the tetrahedron's LB4 0.5 by name;
+    # 0.6 for every velocity-controlled variable.
+    kin = ClusterSim(cluster).kin
+    ctl = ClusterController(kin, ControllerConfig(), VehicleParams())
+    by_kind = {"position": 0.15, "attitude": 0.15, "angle": 0.15, "length": 0.1, "yaw": 0.5}
+    expected = [by_kind[k] for k in variable_kinds(kin)]
+    if cluster == "tetrahedron":
+        expected[kin.names.index("LB4")] = 0.5
+    np.testing.assert_array_equal(ctl.position_gains, expected)
+    np.testing.assert_array_equal(ctl.velocity_gains, np.full(kin.dim, 0.6))
+
+
+@pytest.mark.parametrize("mode", ["paper", "velocity_tracking"])
+def test_cluster_rates_are_eq8_in_the_paper_chain_and_feed_forward_in_velocity_tracking(mode):
+    # paper: Kp [Q (C_des - C_act) + Q' (C_dot_des - C_dot_act)], a gain per selector;
+    # velocity_tracking: Q Kp (C_des - C_act) + Q' C_dot_des, the rate fed forward.
+    kin = Tetrahedron()
+    rng = np.random.default_rng(3)
+    kp, kv = rng.uniform(0.1, 2.0, kin.dim), rng.uniform(0.1, 2.0, kin.dim)
+    config = ControllerConfig(position_gains=tuple(kp), velocity_gains=tuple(kv), mode=mode)
+    ctl = ClusterController(kin, config, VehicleParams())
+    C_act = kin.nominal(position=(1.0, 2.0, 50.0)) + rng.normal(0, 0.05, (5, kin.dim))
+    C_des = kin.nominal(position=(4.0, -1.0, 55.0)) + rng.normal(0, 0.05, (5, kin.dim))
+    C_dot_act, C_dot_des = rng.normal(0, 1, (5, kin.dim)), rng.normal(0, 1, (5, kin.dim))
+    mask = translational_mask(kin)
+    got = ctl.cluster_rates(C_act, C_dot_act, C_des, C_dot_des, mask)
+    pos_err = kin.difference(C_des, C_act)
+    velocity_term = kv * (C_dot_des - C_dot_act) if mode == "paper" else C_dot_des
+    np.testing.assert_allclose(got[:, 3:], (kp * pos_err)[:, 3:], rtol=1e-15)
+    np.testing.assert_allclose(got[:, :3], velocity_term[:, :3], rtol=1e-15)
 
 
 def test_angle_errors_are_wrapped():

@@ -627,6 +627,12 @@ def test_wrong_action_shape_and_step_before_reset():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must have shape"):
         env.step(np.zeros(4, np.float32))
+    # The right number of entries in the wrong shape is refused too, before anything moves.
+    t = env.unwrapped.engine.sim.t.copy()
+    for wrong in (np.zeros((1, 3), np.float32), np.zeros((3, 1), np.float32)):
+        with pytest.raises(ValueError, match=r"action must have shape \(3,\), got \(\d, \d\)"):
+            env.step(wrong)
+    np.testing.assert_array_equal(env.unwrapped.engine.sim.t, t)
     with pytest.raises(ValueError, match="action must be numbers, got 'up'"):
         env.step("up")
 

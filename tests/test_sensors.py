@@ -47,7 +47,7 @@ def test_samples_are_synchronised_and_held():
 
 
 def test_velocity_estimate_noise():
-    sim = hovering_sim(velocity_sigma=0.1)
+    sim = hovering_sim()  # the default: 0.1 m/s per axis (docs/paper-notes.md, Sensors)
     err = [sim.step().vel - sim.state.vel for _ in range(100)]
     assert np.stack(err).std() == pytest.approx(0.1, rel=0.05)
 
@@ -55,7 +55,7 @@ def test_velocity_estimate_noise():
 def test_gyro_and_compass_noise():
     # The yaw rate estimate refreshes every step with yaw_rate_sigma; the compass heading comes
     # with the GPS, on the sensor clock, with yaw_sigma.
-    sim = hovering_sim(yaw_rate_sigma=0.01, yaw_sigma=0.02)
+    sim = hovering_sim()  # the defaults: 0.01 rad/s and 0.02 rad (docs/paper-notes.md, Sensors)
     rate_err, heading_err = [], []
     for _ in range(400):
         meas = sim.step()
