@@ -512,6 +512,13 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/sim.py", "            self._pose_stale |= due\n", "", f"{SIM} {CONTROLLER}"),
     ("an_envs/envs/cluster_env.py", "if a.shape != self.action_space.shape:",
      "if a.size != self.action_space.shape[0]:", f"{ENVS} tests/test_render_and_fuzz.py"),
+    # The observation's decoder, which the scripted baselines read their observations through.
+    ("an_envs/envs/spaces.py", 'return o[..., self.slices["gradient"]] * S / L',
+     'return o[..., self.slices["gradient"]] * L / S', f"{BASELINES} {ENVS}"),
+    ("an_envs/envs/spaces.py", "return o[..., mission.start + 1 : mission.start + 4]",
+     "return o[..., mission.start : mission.start + 3]", f"{BASELINES} {ENVS}"),
+    ("an_envs/envs/spaces.py", 'return o[..., self.slices["position"]] * self.half + self.centre',
+     'return o[..., self.slices["position"]] * self.half', f"{BASELINES} {ENVS}"),
 )  # fmt: skip
 
 
