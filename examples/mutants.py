@@ -7,7 +7,7 @@ A test suite that passes says nothing about the behaviour no test looks at. Each
 plausible slip would (a reward term dropped or rescaled, ``>=`` for ``>``, a count that is not
 reset, a check of every run made a check of any, a sign flipped, a table's number changed), and
 names the test files that should notice. For each, this writes the change into the working
-tree, runs ``pytest -x`` on those files, puts the file back (also on Ctrl-C) and prints
+tree, runs ``pytest -x`` on those files, puts the file back (also on Ctrl-C or SIGTERM) and prints
 ``KILLED`` (a test failed) or ``SURVIVED`` (none did: a gap in the tests, or a change that
 computes the same thing). The last line counts both.
 
@@ -20,6 +20,7 @@ list cannot drift silently. A full run takes about 30 minutes here.
 from __future__ import annotations
 
 import argparse
+import signal
 import subprocess
 import sys
 import time
@@ -585,6 +586,9 @@ def main() -> None:
                            capture_output=True, text=True).stdout.strip()  # fmt: skip
     if dirty:
         sys.exit(f"commit or stash these first, which the mutants edit in place:\n{dirty}")
+    # A terminated run (kill, a CI job cancelled) must put the mutated file back as Ctrl-C does:
+    # as SystemExit, SIGTERM unwinds through run()'s finally.
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     counts = {"KILLED": 0, "SURVIVED": 0}
     for i in chosen:
         tic = time.perf_counter()
