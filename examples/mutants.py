@@ -520,6 +520,21 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "return o[..., mission.start : mission.start + 3]", f"{BASELINES} {ENVS}"),
     ("an_envs/envs/spaces.py", 'return o[..., self.slices["position"]] * self.half + self.centre',
      'return o[..., self.slices["position"]] * self.half', f"{BASELINES} {ENVS}"),
+    # Training's guards and the native vector env's autoreset, which training steps through.
+    ("policies/train.py", "if not 0 <= int(seed) < HELDOUT_SEED:", "if not 0 <= int(seed):",
+     POLICIES),
+    ("policies/train.py", "venv.training, venv.norm_reward = True, True",
+     "venv.training, venv.norm_reward = False, True", POLICIES),
+    ("policies/train.py", "        if parent.get(key) != value:", "        if False:", POLICIES),
+    ("policies/train.py", "save_freq=max(1, checkpoint_every // venv.num_envs)",
+     "save_freq=max(1, checkpoint_every)", POLICIES),
+    ("an_envs/envs/vector_env.py", "            terminated = terminated & ~done_before\n", "",
+     f"{ENVS} {POLICIES}"),
+    ("an_envs/envs/vector_env.py", "            self._autoreset[mask] = False\n", "", ENVS),
+    ("an_envs/envs/vector_env.py", 'info["final_info"], info["_final_info"] = final_info, done',
+     'info["final_info"], info["_final_info"] = info, done', ENVS),
+    ("baselines/state_machine.py", "self.state[mask] = int(self.initial)",
+     "self.state[:] = int(self.initial)", MISSIONS),
 )  # fmt: skip
 
 
