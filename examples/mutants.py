@@ -532,7 +532,7 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      f"{ENVS} {POLICIES}"),
     ("an_envs/envs/vector_env.py", "            self._autoreset[mask] = False\n", "", ENVS),
     ("an_envs/envs/vector_env.py", 'info["final_info"], info["_final_info"] = final_info, done',
-     'info["final_info"], info["_final_info"] = info, done', ENVS),
+     'info["final_info"], info["_final_info"] = info, done', f"{ENVS} {POLICIES}"),
     ("baselines/state_machine.py", "self.state[mask] = int(self.initial)",
      "self.state[:] = int(self.initial)", MISSIONS),
 )  # fmt: skip

@@ -308,15 +308,20 @@ def test_batched_predict_keeps_per_env_memory_and_episode_start_clears_it():
     lay = pol.layout
     obs = np.zeros((3, lay.size), np.float32)
     obs[:, lay.slices["gradient"]] = 0.1
-    obs[0, lay.slices["readings"]] = 8.0 / lay.reading_scale  # only env 0 is on the surface
+    obs[:2, lay.slices["readings"]] = 8.0 / lay.reading_scale  # envs 0 and 1 are on the surface
     actions, _ = pol.predict(obs)
     assert actions.shape == (3, 3) and actions.dtype == np.float32
-    np.testing.assert_array_equal(pol.machine.state, [2, 1, 1])
+    np.testing.assert_array_equal(pol.machine.state, [2, 2, 1])
+    obs[1, lay.slices["readings"]] = 0.0  # env 1 leaves it, and maps on
     pol.predict(obs, episode_start=np.array([True, False, False]))
     assert pol.machine.state[0] == MappingState.MAP_SLICES  # cleared, then on the surface again
     obs[0, lay.slices["readings"]] = 0.0
     pol.predict(obs, episode_start=np.array([True, False, False]))
     assert pol.machine.state[0] == MappingState.LOCATE_SURFACE
+    # A new episode of env 0 leaves the others' missions where they were.
+    np.testing.assert_array_equal(
+        pol.machine.state[1:], [MappingState.MAP_SLICES, MappingState.LOCATE_SURFACE]
+    )
 
 
 @pytest.mark.parametrize("env_id, kwargs", [

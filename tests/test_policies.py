@@ -271,6 +271,16 @@ def test_training_leaves_nothing_in_the_temp_dir(tmp_path, monkeypatch):
     assert (tmp_path / "run" / "model.zip").is_file()
 
 
+def test_checkpoints_come_every_checkpoint_every_env_steps_whatever_the_env_count(tmp_path):
+    # SB3's CheckpointCallback counts its calls, one per step of all n_envs clusters; the
+    # argument counts env steps, as timesteps does.
+    train("SourceSeeking", timesteps=256, n_envs=4, seed=0, out=tmp_path / "run",
+          max_episode_steps=32, env_kwargs=QUIET, progress_bar=False, checkpoint_every=128,
+          hyper={"n_steps": 32, "batch_size": 128, "n_epochs": 1})  # fmt: skip
+    saved = sorted(p.name for p in (tmp_path / "run" / "checkpoints").glob("ppo_*_steps.zip"))
+    assert saved == ["ppo_128_steps.zip", "ppo_256_steps.zip"]
+
+
 def test_a_curriculum_stage_continues_the_earlier_run(tmp_path):
     hyper = {"n_steps": 32, "batch_size": 64, "n_epochs": 1}
     tiny = dict(n_envs=2, seed=0, per_drone=True, max_episode_steps=64, progress_bar=False,
