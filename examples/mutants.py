@@ -535,6 +535,15 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      'info["final_info"], info["_final_info"] = info, done', f"{ENVS} {POLICIES}"),
     ("baselines/state_machine.py", "self.state[mask] = int(self.initial)",
      "self.state[:] = int(self.initial)", MISSIONS),
+    # The held-out set: drawn from its own seeds, from the distribution its docstring gives.
+    ("policies/heldout.py", "rng = np.random.default_rng(HELDOUT_SEED + k)",
+     "rng = np.random.default_rng(k)", POLICIES),
+    ("policies/heldout.py", "x_p=rng.uniform(-150, 150), y_p=rng.uniform(-150, 150))",
+     "x_p=rng.uniform(-150, 150), y_p=rng.uniform(-15, 15))", POLICIES),
+    ("policies/heldout.py", "p4=base.p4 * rng.uniform(0.8, 1.25),\n"
+     "                       x_p=rng.uniform(-30, 30)",
+     "p4=base.p4 * rng.uniform(0.8, 1.5),\n                       x_p=rng.uniform(-30, 30)",
+     POLICIES),
 )  # fmt: skip
 
 
