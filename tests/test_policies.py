@@ -338,6 +338,45 @@ def test_heldout_set_is_fixed_and_disjoint_from_training():
             assert np.all(np.isfinite(obs))
 
 
+def test_no_heldout_episode_has_a_field_a_training_env_draws():
+    # Training with randomize_fields draws from the held-out distribution, with the env's
+    # seeded generator: the held-out set stays unseen only if its seeds are its own.
+    from policies.heldout import FieldSampler
+
+    for task in ("SourceSeeking", "PlumeFollowing"):
+        env = gym.make(f"an_envs/{task}-v0", field_sampler=FieldSampler(task))
+        trained = set()
+        for seed in range(20):
+            env.reset(seed=seed)
+            trained.add(repr(env.unwrapped.engine.field))
+        heldout = {repr(e.field) for e in heldout_episodes(task, 20)}
+        assert len(trained) == len(heldout) == 20
+        assert not trained & heldout
+
+
+@pytest.mark.parametrize("task, base, x_p, y_p, p4", [
+    ("SourceSeeking", "seek_static", 150.0, 150.0, (0.6, 1.6)),
+    ("MovingSourceSeeking", "seek_moving", 100.0, 0.0, (0.6, 1.6)),
+    ("IsosurfaceNavigation", "iso_symmetric", 30.0, 30.0, (0.8, 1.25)),
+    ("PlumeFollowing", "plume_1", 20.0, 20.0, (0.8, 1.25)),
+])  # fmt: skip
+def test_heldout_fields_span_the_documented_ranges(task, base, x_p, y_p, p4):
+    # policies/heldout.py's table: the source offset U(-x, x) (and U(-y, y)), the width p4 times
+    # U(lo, hi). 200 draws cover at least 90% of each range and never leave it.
+    from an_envs.fields import Profile, paper_field
+
+    ref = paper_field(base)
+    fields = [e.field for e in heldout_episodes(task, 200)]
+    for name, half in (("x_p", x_p), ("y_p", y_p)):
+        centre = Profile.of(getattr(ref, name)).offset
+        shift = np.array([Profile.of(getattr(f, name)).offset - centre for f in fields])
+        assert np.all(np.abs(shift) <= half)
+        assert shift.max() - shift.min() >= 0.9 * 2.0 * half
+    ratio = np.array([f.p4 / ref.p4 for f in fields])
+    assert np.all((ratio >= p4[0]) & (ratio <= p4[1]))
+    assert ratio.max() - ratio.min() >= 0.9 * (p4[1] - p4[0])
+
+
 def test_evaluate_json_schema(capsys):
     assert main(["evaluate", "SourceSeeking", "--policy", "random", "--episodes", "2",
                  "--heldout", "--json"]) == 0  # fmt: skip
