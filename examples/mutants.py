@@ -544,6 +544,22 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "                       x_p=rng.uniform(-30, 30)",
      "p4=base.p4 * rng.uniform(0.8, 1.5),\n                       x_p=rng.uniform(-30, 30)",
      POLICIES),
+    # The AEC env's own check of each action, and the command line's arguments reaching train.
+    ("an_envs/multiagent/_make.py",
+     "        if not (self.terminations.get(agent) or self.truncations.get(agent)):\n",
+     "        if True:\n", ZOO),
+    ("an_envs/multiagent/_make.py", "            self._parallel.check_action(agent, action)\n",
+     "            pass\n", ZOO),
+    ("an_envs/cli.py",
+     'unknown = sum(not c["passed"] and not c["cause"] for c in report["checks"])',
+     "unknown = 0", SCENARIOS),
+    ("an_envs/cli.py", '    kind += "-randomized" if args.randomize_fields else ""\n', "",
+     POLICIES),
+    ("an_envs/cli.py", "randomize_fields=args.randomize_fields,", "randomize_fields=False,",
+     POLICIES),
+    ("an_envs/cli.py", "checkpoint_every=args.checkpoint_every,", "checkpoint_every=0,",
+     POLICIES),
+    ("an_envs/cli.py", "init_from=args.init_from)", "init_from=None)", POLICIES),
 )  # fmt: skip
 
 
