@@ -1,6 +1,7 @@
 """Learned comparators: the SB3 VecEnv adapter, training, evaluation and the held-out set."""
 
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -269,6 +270,53 @@ def test_training_leaves_nothing_in_the_temp_dir(tmp_path, monkeypatch):
           hyper={"n_steps": 32, "batch_size": 64, "n_epochs": 1})  # fmt: skip
     assert list(temp.glob("SB3-*")) == []
     assert (tmp_path / "run" / "model.zip").is_file()
+
+
+def test_the_train_command_passes_each_option_to_train(monkeypatch, capsys):
+    import policies.train
+
+    calls = []
+
+    def recorded(task, **kwargs):
+        calls.append((task, kwargs))
+        return {"timesteps": kwargs["timesteps"], "wall_time_s": 0.0}
+
+    monkeypatch.setattr(policies.train, "train", recorded)
+    assert main(["train", "an_envs/IsosurfaceNavigation-v0", "--algo", "sac",
+                 "--timesteps", "1000", "--n-envs", "3", "--seed", "7",
+                 "--max-episode-steps", "90", "--checkpoint-every", "500",
+                 "--randomize-fields", "--env-kwargs", '{"speed": 2.0}',
+                 "--hyper", '{"learning_starts": 10}', "--init-from", "runs/a",
+                 "--no-progress"]) == 0  # fmt: skip
+    assert main(["train", "SourceSeeking", "--per-drone"]) == 0
+    (task, given), (_, default) = calls
+    assert task == "IsosurfaceNavigation"
+    assert given == {
+        "algo": "sac", "timesteps": 1000, "n_envs": 3, "seed": 7,
+        "out": Path("runs/train/IsosurfaceNavigation-sac-randomized-s7"), "per_drone": False,
+        "max_episode_steps": 90, "progress_bar": False, "checkpoint_every": 500,
+        "randomize_fields": True, "env_kwargs": {"speed": 2.0},
+        "hyper": {"learning_starts": 10}, "init_from": "runs/a",
+    }  # fmt: skip
+    assert default["out"] == Path("runs/train/SourceSeeking-per-drone-ppo-s0")
+    assert (default["timesteps"], default["n_envs"], default["checkpoint_every"]) == (
+        200_000,
+        16,
+        100_000,
+    )
+    assert not default["randomize_fields"] and default["init_from"] is None
+    assert "IsosurfaceNavigation: trained sac-randomized for 1,000 steps" in capsys.readouterr().out
+
+
+def test_the_train_command_trains_and_writes_its_run_folder(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "SourceSeeking", "--timesteps", "64", "--n-envs", "2",
+                 "--max-episode-steps", "32", "--checkpoint-every", "0", "--out", str(out),
+                 "--hyper", '{"n_steps": 32, "batch_size": 64, "n_epochs": 1}',
+                 "--no-progress"]) == 0  # fmt: skip
+    assert {p.name for p in out.iterdir()} >= {"model.zip", "vecnormalize.pkl", "config.json"}
+    assert json.loads((out / "config.json").read_text())["timesteps"] == 64
+    assert f"wrote {out}" in capsys.readouterr().out
 
 
 def test_checkpoints_come_every_checkpoint_every_env_steps_whatever_the_env_count(tmp_path):
