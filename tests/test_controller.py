@@ -96,9 +96,9 @@ def test_velocity_tracking_mode_reaches_the_commanded_velocity():
 
 @pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
 def test_default_gains_are_the_documented_ones(cluster):
-    # docs/paper-notes.md, Controller: by kind 0.15 for the position, the attitude and the shape
-    # angles, 0.1 for lengths, 0.5 for relative yaws; the tetrahedron's LB4 0.5 by name;
-    # 0.6 for every velocity-controlled variable.
+    # docs/paper-notes.md, Controller (the tables of an_envs/controller.py): by kind 0.15 for the
+    # position, the attitude and the shape angles, 0.1 for lengths, 0.5 for relative yaws; the
+    # tetrahedron's LB4 0.5 by name; 0.6 for every velocity-controlled variable.
     kin = ClusterSim(cluster).kin
     ctl = ClusterController(kin, ControllerConfig(), VehicleParams())
     by_kind = {"position": 0.15, "attitude": 0.15, "angle": 0.15, "length": 0.1, "yaw": 0.5}
