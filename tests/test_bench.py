@@ -543,6 +543,11 @@ def test_every_hand_made_mutant_still_applies_to_the_code():
     root = module.ROOT
     assert all((root / f).is_file() for f in files | tests)
     assert all(old != new for _, old, new, _ in module.MUTANTS)
+    # Each is a change of its own: two that leave a file the same would count one slip twice.
+    mutated = [(path, (root / path).read_text().replace(old, new))
+               for path, old, new, _ in module.MUTANTS]  # fmt: skip
+    twice = [i for i, m in enumerate(mutated) if m in mutated[:i]]
+    assert twice == [], f"mutants {twice} repeat earlier ones"
 
 
 def test_mutants_only_takes_indices_and_ranges():
