@@ -299,11 +299,8 @@ def test_the_train_command_passes_each_option_to_train(monkeypatch, capsys):
         "hyper": {"learning_starts": 10}, "init_from": "runs/a",
     }  # fmt: skip
     assert default["out"] == Path("runs/train/SourceSeeking-per-drone-ppo-s0")
-    assert (default["timesteps"], default["n_envs"], default["checkpoint_every"]) == (
-        200_000,
-        16,
-        100_000,
-    )
+    defaults = {"timesteps": 200_000, "n_envs": 16, "checkpoint_every": 100_000}
+    assert {k: default[k] for k in defaults} == defaults
     assert not default["randomize_fields"] and default["init_from"] is None
     assert "IsosurfaceNavigation: trained sac-randomized for 1,000 steps" in capsys.readouterr().out
 
