@@ -14,7 +14,8 @@ computes the same thing). The last line counts both.
 It edits tracked files in place, so it refuses to start if any file it would mutate has
 uncommitted changes: ``git checkout`` then always restores it. ``tests/test_bench.py`` checks
 that every mutant still applies to the code as it is (its text occurs exactly once), so the
-list cannot drift silently. A full run takes about 30 minutes here.
+list cannot drift silently, and that no two leave a file the same. A full run takes about 50
+minutes here.
 """
 
 from __future__ import annotations
