@@ -475,7 +475,7 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/envs/tasks.py", "x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1",
      "x0 <= x <= x1 and y0 <= y <= y1", ENVS),
     # The physics core: eq 8's gains and commands, eq 9's fit, the frames of B20-B21, the
-    # nominal shapes of Tables V and X, the gusts, the sensors and their 1 Hz clock.
+    # nominal shape of Table X, the gusts, the sensors and their 1 Hz clock.
     ("an_envs/controller.py", "np.array([table.get(name, table[k]) for name, k in",
      "np.array([table[k] for name, k in", f"{CONTROLLER} {KINEMATICS}"),
     ("an_envs/controller.py", "self._kc * (v_ref - v_est)", "self._kc * (v_est - v_ref)",

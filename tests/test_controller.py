@@ -3,13 +3,8 @@
 import numpy as np
 import pytest
 
-from an_envs.cluster import Tetrahedron
-from an_envs.controller import (
-    VELOCITY_GAINS,
-    ClusterController,
-    ControllerConfig,
-    variable_kinds,
-)
+from an_envs.cluster import Prism, Tetrahedron
+from an_envs.controller import VELOCITY_GAINS, ClusterController, ControllerConfig
 from an_envs.dynamics import VehicleParams
 from an_envs.sensors import SensorConfig
 from an_envs.sim import ClusterSetpoint, ClusterSim
@@ -94,17 +89,15 @@ def test_velocity_tracking_mode_reaches_the_commanded_velocity():
     assert velocity_run("velocity_tracking") == pytest.approx(1.0, rel=1e-3)
 
 
-@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
-def test_default_gains_are_the_documented_ones(cluster):
-    # docs/paper-notes.md, Controller (the tables of an_envs/controller.py): by kind 0.15 for the
-    # position, the attitude and the shape angles, 0.1 for lengths, 0.5 for relative yaws; the
-    # tetrahedron's LB4 0.5 by name; 0.6 for every velocity-controlled variable.
-    kin = ClusterSim(cluster).kin
+@pytest.mark.parametrize("kin", [Tetrahedron(), Prism()], ids=["tetrahedron", "prism"])
+def test_default_gains_are_the_documented_ones(kin):
+    # docs/paper-notes.md, Controller: 0.15 for the position, the attitude and the shape angles,
+    # 0.1 for lengths, 0.5 for relative yaws (psi_1 ...); the tetrahedron's LB4 0.5 by name;
+    # 0.6 for every velocity-controlled variable. Written from the variables' names, not from
+    # the controller's own classification of them.
     ctl = ClusterController(kin, ControllerConfig(), VehicleParams())
-    by_kind = {"position": 0.15, "attitude": 0.15, "angle": 0.15, "length": 0.1, "yaw": 0.5}
-    expected = [by_kind[k] for k in variable_kinds(kin)]
-    if cluster == "tetrahedron":
-        expected[kin.names.index("LB4")] = 0.5
+    expected = [0.5 if name.startswith("psi_") or name == "LB4"
+                else 0.1 if name in kin.length_names else 0.15 for name in kin.names]  # fmt: skip
     np.testing.assert_array_equal(ctl.position_gains, expected)
     np.testing.assert_array_equal(ctl.velocity_gains, np.full(kin.dim, 0.6))
 
