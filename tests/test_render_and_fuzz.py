@@ -251,3 +251,36 @@ def test_field_context_cuts_curves_to_the_box_and_marks_the_source():
                        plane_z=100.0)  # fmt: skip
     (source,) = [c for c in ax.collections if c.get_label() == "source"]
     np.testing.assert_allclose(np.asarray(source._offsets3d, float).ravel(), [0.0, 0.0, 0.0])
+
+
+def test_field_context_draws_only_what_lies_in_the_field_and_the_box():
+    # Below z_min D1 is continued as constant in z (an_envs/fields.py), which is no plume: its
+    # axis is drawn from z_min up. An isosurface the box does not cross draws no contour (and
+    # matplotlib's "no contour levels" warning is not raised).
+    pytest.importorskip("matplotlib")
+    import warnings
+
+    from matplotlib.figure import Figure
+
+    from an_envs.envs.field_context import draw_field_context, plume_axis_points
+    from an_envs.fields import paper_field
+
+    plume = paper_field("plume_1")
+    points = plume_axis_points(plume, np.array([-50.0, -50.0, -60.0]),
+                               np.array([50.0, 50.0, 100.0]), 0.0)  # fmt: skip
+    drawn = points[np.isfinite(points).all(axis=1)]
+    assert len(drawn) and drawn[:, 2].min() == plume.z_min
+
+    env = gym.make("an_envs/IsosurfaceNavigation-v0")
+    env.reset(seed=0)
+    engine = env.unwrapped.engine
+
+    def contours(lo, hi):
+        ax = Figure().add_subplot(projection="3d")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            draw_field_context(ax, engine.task, engine.field, lo, hi, 0.0, plane_z=0.0)
+        return len(ax.collections)
+
+    assert contours([-400, -400, 0], [400, 400, 400]) > 0
+    assert contours([-1000, -1000, 2000], [1000, 1000, 4000]) == 0

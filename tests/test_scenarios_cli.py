@@ -122,6 +122,14 @@ duration = 20.0
         ("duration = 1e300\n", "more control steps than a run can count"),
         ('task = ["SourceSeeking"]\n', "task .* is not one of"),
         ("[speeds]\nrot_speed_deg = true\n", "speeds.rot_speed_deg must be a number"),
+        ("[speeds]\nrot_speed = 0.1\n", r"unknown key\(s\) \['rot_speed'\] in \[speeds\]"),
+        # An env argument's error names the key it came from, where the two differ.
+        (
+            "[speeds]\nrot_speed_deg = 1e300\n",
+            r"rot_speed must be at most 100, got .* \(key speeds\.rot_speed_deg\)",
+        ),
+        ("dt = 0.0\n", "dt must be positive"),
+        ("duration = 0.0\n", "duration must be positive"),
         ("[wind]\nw20 = [5.0]\n", "wind.w20 must be a number"),
         ("[wind]\nw20 = 1e300\n", "w20 must be at most"),
         ("[vehicle]\nku = 12.6\n", "vehicle.ku must be a list of 4 numbers"),
@@ -170,6 +178,32 @@ plumes = [
     value = f.value(np.array([0.0, 0.0, 0.0]), 10.0)
     expected = 105.0 / ((40.0 / 20.0) ** 2 + 1.0) + 50.0 / (1.0 / 100.0 + 1.0)
     assert value == pytest.approx(expected)
+
+
+def test_a_plume_table_without_p4_is_d1_with_its_default_width(tmp_path):
+    from an_envs.fields import D1Plume
+
+    text = BASE + "[mission]\nsource = [0.0, 0.0, 0.0]\n[field]\nplumes = [{ p1 = 10.0 }]\n"
+    (plume,) = load_scenario(write(tmp_path, text)).env_kwargs["field"].terms
+    assert plume.p4 == D1Plume(p1=10.0).p4 == 1.0  # docs/scenarios.md
+
+
+def test_start_yaw_is_read_in_degrees_and_steps_are_counted_to_the_nearest(tmp_path):
+    start = "[start]\nposition = [10.0, -20.0, 150.0]\nyaw_deg = 90.0\n"
+    text = BASE.replace("20.0", "0.3") + start
+    sc = load_scenario(write(tmp_path, text))
+    assert sc.env_kwargs["start"] == (10.0, -20.0, 150.0, pytest.approx(np.pi / 2))
+    # 0.3 / 0.1 is 2.9999999999999996 in floats: three control steps, not two.
+    assert sc.max_episode_steps == 3
+    env = gym.make(sc.env_id, max_episode_steps=sc.max_episode_steps, **sc.env_kwargs)
+    env.reset(seed=0)
+    engine = env.unwrapped.engine
+    assert engine.targets[0, engine.kin.index("Psi_C")] == pytest.approx(np.pi / 2)
+    steps = 0
+    for steps in range(1, 10):  # noqa: B007
+        if any(env.step(np.zeros(3))[2:4]):
+            break
+    assert steps == 3
 
 
 def test_cli_list(capsys):
@@ -308,6 +342,7 @@ def test_report_checks_fail_honestly():
 def test_a_check_passes_only_if_every_run_passes_it():
     # "Every run must lie inside a check's tolerance, so more seeds can only fail more checks"
     # (README): one run outside fails the check, whichever runs lie inside.
+    from an_envs.envs.tasks import MIN_FOLLOW
     from baselines.reproduce import build_checks
 
     def run(time_to_source):
@@ -343,6 +378,25 @@ def test_a_check_passes_only_if_every_run_passes_it():
         mapping_checks(mapping(3))[ends]
         and not mapping_checks(mapping(3), mapping(3, "time"))[ends]
     )
+
+    # The outcomes each run must reach: the source in every static trial, the surface in every
+    # trial A, the plume followed outward in every run.
+    def passed(results, quantity):
+        return next(c for c in build_checks(results) if c.quantity == quantity).passed
+
+    reached = "static-source trials reaching the source"
+    assert passed({"seek-static-1": [run(530.0)], "seek-static-2": [run(530.0)]}, reached)
+    assert not passed({"seek-static-1": [run(530.0)],
+                       "seek-static-2": [{**run(None), "success": False}]}, reached)  # fmt: skip
+    surface = {"success": True, "time_to_surface_s": 150.0, "formation_rms_m": {}}
+    trial_a = "trial A: reaches s = 7"
+    assert passed({"iso-nav-A": [surface, surface]}, trial_a)
+    assert not passed({"iso-nav-A": [surface, {**surface, "time_to_surface_s": None}]}, trial_a)
+    plume = {"time_plume_acquired_s": 99.0, "time_plume_end_s": 163.0,
+             "formation_rms_m": {"L_C2": 3.0}, "outward_following_m": MIN_FOLLOW + 1.0}  # fmt: skip
+    outward = "plume-1-3: outward along the axis in State 2 (m)"
+    assert passed({"plume-1-3": [plume, plume]}, outward)
+    assert not passed({"plume-1-3": [plume, {**plume, "outward_following_m": -80.0}]}, outward)
 
 
 def test_every_cause_the_report_gives_is_an_entry_of_the_paper_notes():
@@ -383,6 +437,26 @@ def test_report_explains_each_failing_check_or_flags_it_as_news():
     good = {**run, "success": True, "heading_error_rms_rad": 0.3, "time_to_source_s": 530.0,
             "formation_rms_m": {"L12": 3.0, "L13": 3.0, "LB4": 1.0}}  # fmt: skip
     assert "## Why" not in _markdown(build_checks({"seek-static-4": [good]}), 1, False, machine())
+
+
+def test_a_plume_end_is_put_down_to_d1_only_when_it_comes_late_or_never():
+    # The notes work out why Transition B comes later than the paper's (or not at all); one
+    # that comes early is not what they explain.
+    from baselines.reproduce import PLUME_END, build_checks
+
+    run = {"time_plume_acquired_s": 99.0, "formation_rms_m": {"L_C2": 3.0},
+           "outward_following_m": 150.0}  # fmt: skip
+    end = "plume-1-3: followed until (s)"
+
+    def cause(*ends):
+        runs = [{**run, "time_plume_end_s": t} for t in ends]
+        check = next(c for c in build_checks({"plume-1-3": runs}) if c.quantity == end)
+        assert not check.passed
+        return check.cause
+
+    assert cause(163.0, 300.0) == PLUME_END
+    assert cause(163.0, None) == PLUME_END  # one run never saw Transition B
+    assert cause(163.0, 50.0) == ""
 
 
 def test_plume_rms_parts_switches_off_what_its_variants_name():

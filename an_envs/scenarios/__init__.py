@@ -139,7 +139,7 @@ def _field(value, src):
         plume = _table(plume, where, src)
         _unknown(plume, PLUME_KEYS, where, src)
         kwargs = {k: _profile(v, f"{where}.{k}", src) for k, v in plume.items() if k != "p4"}
-        p4 = _number(plume.get("p4", 1.0), f"{where}.p4", src, positive=True)
+        p4 = _number(plume.get("p4", D1Plume.p4), f"{where}.p4", src, positive=True)
         out.append(D1Plume(p4=float(p4), **kwargs))
     return SumField(tuple(out))
 
