@@ -612,6 +612,32 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "z = np.linspace(lo[2], min(", f"{RENDER} {SCENARIOS}"),
     ("an_envs/envs/field_context.py", "            if S.min() < task.s_des < S.max():\n",
      "            if True:\n", f"{RENDER} {SCENARIOS}"),
+    # What SB3 sees through the adapters (seeds, infos, indices), the command line's arguments to
+    # run, evaluate and reproduce, and the observation's layout as documented and flattened.
+    ("policies/sb3_vec_env.py",
+     "seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else None",
+     "seed = None", POLICIES),
+    ("policies/sb3_vec_env.py", "        self._reset_seeds()\n", "", POLICIES),
+    ("policies/sb3_vec_env.py", 'INFO_KEYS = ("is_success", "out_of_bounds",',
+     'INFO_KEYS = ("out_of_bounds",', POLICIES),
+    ("policies/sb3_vec_env.py", "return [indices] if isinstance(indices, int) else",
+     "return list(range(indices)) if isinstance(indices, int) else", POLICIES),
+    ("policies/sb3_vec_env.py", "        self._pending_seed = None\n        return obs",
+     "        return obs", POLICIES),
+    ("an_envs/cli.py", "seed=args.seed, policy_kwargs=policy_kwargs)",
+     "seed=None, policy_kwargs=policy_kwargs)", SCENARIOS),
+    ("an_envs/cli.py", "episodes=args.episodes, heldout=args.heldout, seed=seed,",
+     "episodes=args.episodes, heldout=False, seed=seed,", POLICIES),
+    ("an_envs/cli.py", "report = evaluate(task, args.policy, episodes=args.episodes,",
+     "report = evaluate(task, args.policy, episodes=10,", POLICIES),
+    ("an_envs/cli.py", "report = reproduce(out, seeds=args.seeds, quick=args.quick,",
+     "report = reproduce(out, seeds=1, quick=args.quick,", SCENARIOS),
+    ("an_envs/envs/spaces.py", "        for name in names:\n            part = as_numbers(",
+     "        for name in sorted(names):\n            part = as_numbers(", f"{ENVS} {BASELINES}"),
+    ("an_envs/envs/spaces.py", 'rows.append(f"| {start}-{start + size - 1} |',
+     'rows.append(f"| {start}-{start + size} |', ENVS),
+    ("baselines/__init__.py", '        if getattr(env, "norm_obs", False):  # SB3\'s VecNormalize',
+     "        if False:", f"{BASELINES} {POLICIES}"),
 )  # fmt: skip
 
 

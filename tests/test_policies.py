@@ -399,29 +399,6 @@ def test_no_heldout_episode_has_a_field_a_training_env_draws():
         assert not trained & heldout
 
 
-@pytest.mark.parametrize("task, base, x_p, y_p, p4", [
-    ("SourceSeeking", "seek_static", 150.0, 150.0, (0.6, 1.6)),
-    ("MovingSourceSeeking", "seek_moving", 100.0, 0.0, (0.6, 1.6)),
-    ("IsosurfaceNavigation", "iso_symmetric", 30.0, 30.0, (0.8, 1.25)),
-    ("PlumeFollowing", "plume_1", 20.0, 20.0, (0.8, 1.25)),
-])  # fmt: skip
-def test_heldout_fields_span_the_documented_ranges(task, base, x_p, y_p, p4):
-    # policies/heldout.py's table: the source offset U(-x, x) (and U(-y, y)), the width p4 times
-    # U(lo, hi). 200 draws cover at least 90% of each range and never leave it.
-    from an_envs.fields import Profile, paper_field
-
-    ref = paper_field(base)
-    fields = [e.field for e in heldout_episodes(task, 200)]
-    for name, half in (("x_p", x_p), ("y_p", y_p)):
-        centre = Profile.of(getattr(ref, name)).offset
-        shift = np.array([Profile.of(getattr(f, name)).offset - centre for f in fields])
-        assert np.all(np.abs(shift) <= half)
-        assert shift.max() - shift.min() >= 0.9 * 2.0 * half
-    ratio = np.array([f.p4 / ref.p4 for f in fields])
-    assert np.all((ratio >= p4[0]) & (ratio <= p4[1]))
-    assert ratio.max() - ratio.min() >= 0.9 * (p4[1] - p4[0])
-
-
 def test_evaluate_json_schema(capsys):
     assert main(["evaluate", "SourceSeeking", "--policy", "random", "--episodes", "2",
                  "--heldout", "--json"]) == 0  # fmt: skip
@@ -490,22 +467,34 @@ def test_evaluate_reports_what_each_episodes_own_steps_give():
 @pytest.mark.parametrize("task", ["SourceSeeking", "MovingSourceSeeking", "IsosurfaceNavigation",
                                   "IsosurfaceMapping", "PlumeFollowing"])  # fmt: skip
 def test_heldout_set_spans_the_documented_ranges(task):
-    # policies/heldout.py's table: each perturbation over its whole range, starts in the task's
-    # start box with every heading.
+    # policies/heldout.py's table: each perturbation over its whole range (the amplitude and
+    # width scales, the source's offsets from the paper field's), starts in the task's start box
+    # with every heading.
     from an_envs.envs.engine import split_task_kwargs
     from an_envs.fields import Profile, paper_field
 
-    ranges = {"SourceSeeking": ("seek_static", (0.5, 2.0), (0.6, 1.6)),
-              "MovingSourceSeeking": ("seek_moving", (0.5, 2.0), (0.6, 1.6)),
-              "IsosurfaceNavigation": ("iso_symmetric", (0.8, 1.25), (0.8, 1.25)),
-              "IsosurfaceMapping": ("iso_symmetric", (0.8, 1.25), (0.8, 1.25)),
-              "PlumeFollowing": ("plume_1", (0.7, 1.4), (0.8, 1.25))}  # fmt: skip
-    name, amp, width = ranges[task]
+    ranges = {"SourceSeeking": ("seek_static", (0.5, 2.0), (0.6, 1.6), 150.0, 150.0),
+              "MovingSourceSeeking": ("seek_moving", (0.5, 2.0), (0.6, 1.6), 100.0, 0.0),
+              "IsosurfaceNavigation": ("iso_symmetric", (0.8, 1.25), (0.8, 1.25), 30.0, 30.0),
+              "IsosurfaceMapping": ("iso_symmetric", (0.8, 1.25), (0.8, 1.25), 30.0, 30.0),
+              "PlumeFollowing": ("plume_1", (0.7, 1.4), (0.8, 1.25), 20.0, 20.0)}  # fmt: skip
+    name, amp, width, x_half, y_half = ranges[task]
     base = paper_field(name)
     episodes = heldout_episodes(task, 300)
     a = np.array([Profile.of(e.field.p1).offset / Profile.of(base.p1).offset for e in episodes])
     w = np.array([e.field.p4 / base.p4 for e in episodes])
-    for values, (lo, hi) in ((a, amp), (w, width)):
+
+    def offsets(name):
+        centre = Profile.of(getattr(base, name)).offset
+        return np.array([Profile.of(getattr(e.field, name)).offset - centre for e in episodes])
+
+    x, y = offsets("x_p"), offsets("y_p")
+    spans = [(a, amp), (w, width), (x, (-x_half, x_half))]
+    if y_half:
+        spans.append((y, (-y_half, y_half)))
+    else:  # the moving source is offset in x alone
+        assert np.all(y == 0.0)
+    for values, (lo, hi) in spans:
         span = hi - lo
         assert lo <= values.min() < lo + 0.05 * span and hi - 0.05 * span < values.max() <= hi
     start = np.array([e.start for e in episodes])
