@@ -746,6 +746,24 @@ def test_flat_observation_is_its_documented_layout_of_the_latest_sample():
     assert np.abs(obs[3:6]).max() > 0.01 and np.abs(obs[25:31]).max() > 1e-4  # not all zero
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_the_docstrings_observation_table_gives_each_parts_slots(env_id):
+    # help(env)'s table, which a user indexes the flat vector by: contiguous slots from 0 to
+    # O - 1, each part as long as its obs_mode="dict" entry.
+    import re
+
+    env = gym.make(env_id).unwrapped
+    parts = gym.make(env_id, obs_mode="dict").observation_space
+    rows = re.findall(r"^\s*\| (\d+)-(\d+) \| `(\w+)` \|", type(env).__doc__, re.M)
+    assert sorted(name for *_, name in rows) == sorted(parts)
+    end = 0
+    for first, last, name in rows:
+        assert int(first) == end, name
+        end = int(last) + 1
+        assert end - int(first) == parts[name].shape[0], name
+    assert end == env.observation_space.shape[0]
+
+
 def test_random_starts_cover_the_documented_box_and_every_heading():
     # "B uniform in x, y in [-300, 300], z in [150, 450] m; cluster yaw uniform".
     env = gym.make("an_envs/SourceSeeking-v0", **QUIET)

@@ -40,6 +40,26 @@ def test_adapter_shapes_and_types():
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
 
 
+def test_both_adapters_seed_one_reset_and_let_the_next_continue_the_stream():
+    # SB3 seeds a VecEnv once (VecEnv.seed, at model construction) and resets it at each
+    # learn() and evaluate_policy(): those later resets draw new starts, as Gymnasium's
+    # reset() without a seed continues the generator, instead of replaying the seeded episode.
+    pytest.importorskip("supersuit")
+    from policies.train import make_training_env
+
+    def starts(venv, seed):
+        venv.seed(seed)
+        return venv.reset().copy(), venv.reset().copy()
+
+    per_drone = make_training_env("SourceSeeking", 2, 0, per_drone=True, max_episode_steps=5)
+    for venv in (ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=5), per_drone):
+        first, second = starts(venv, 3)
+        assert not np.allclose(first, second)
+        again, then = starts(venv, 3)
+        np.testing.assert_array_equal(again, first)
+        np.testing.assert_array_equal(then, second)
+
+
 def test_adapter_marks_time_limit_truncation_only_where_the_env_did_not_terminate():
     # SB3 bootstraps from the terminal observation where "TimeLimit.truncated": not on a success
     # that falls on the last step (terminated and truncated both), only on a time-out.

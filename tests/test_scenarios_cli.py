@@ -287,20 +287,22 @@ def test_reproduce_in_worker_processes_gives_the_same_report(tmp_path):
 
 
 def test_reproduce_flies_one_process_per_cpu_unless_told(monkeypatch, tmp_path, capsys):
-    # The main job uses the machine it is given; --workers still picks the count.
+    # The main job uses the machine it is given; --workers still picks the count, and --seeds
+    # and --quick reach the job too.
     import baselines.reproduce
     from an_envs import cli
 
     asked = []
 
     def fake(out, seeds, quick, workers):
-        asked.append(workers)
+        asked.append((out, seeds, quick, workers))
         return {"checks": [], "runs": {}}
 
     monkeypatch.setattr(baselines.reproduce, "reproduce", fake)
     assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
-    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
-    assert asked == [cli.available_cpus(), 1] and asked[0] >= 1
+    assert main(["reproduce", "--out", str(tmp_path), "--workers", "1", "--seeds", "3"]) == 0
+    assert asked == [(tmp_path, 1, True, cli.available_cpus()), (tmp_path, 3, False, 1)]
+    assert cli.available_cpus() >= 1
     out = capsys.readouterr().out.splitlines()
     assert all(line.startswith("0 of 0 checks pass; ") for line in out)
     # It says how long the job took, and with how many processes.
