@@ -46,6 +46,18 @@ def test_yaw_rate_settles_at_ku_over_kv():
     assert s.yaw_rate[0, 0] == pytest.approx(1.89 / 0.54 * 0.2, rel=1e-9)
 
 
+def test_heading_follows_its_channel_of_eq_2_in_closed_form():
+    # psi'' = Ku_psi u - Kv_psi psi' from rest: psi' = (Ku u / Kv)(1 - e^{-Kv t}) and
+    # psi = psi0 + (Ku u / Kv)(t - (1 - e^{-Kv t}) / Kv), whatever the substep.
+    p = VehicleParams()
+    ku, kv, u, T = p.ku[3], p.kv[3], 0.2, 4.0
+    s = run(p, np.array([[[0.0, 0.0, 0.0, u]]]), np.zeros((1, 1, 3)), 2.0, 2, yaw0=0.3)
+    settled = ku * u / kv
+    assert s.yaw_rate[0, 0] == pytest.approx(settled * (1 - np.exp(-kv * T)), rel=1e-12)
+    assert s.yaw[0, 0] == pytest.approx(0.3 + settled * (T - (1 - np.exp(-kv * T)) / kv),
+                                        rel=1e-12)  # fmt: skip
+
+
 def rk4_reference(params, u, wind, yaw, T, h=1e-3):
     ku, kv = np.asarray(params.ku), np.asarray(params.kv)
     c = params.drag_coefficient / params.mass
