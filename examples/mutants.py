@@ -666,6 +666,29 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      f"tests/test_dynamics.py {SIM}"),
     ("an_envs/sensors.py", "abs(k - steps) > 1e-9 * max(1.0, k)", "abs(k - steps) > 0.5",
      f"{SENSORS} {SIM}"),
+    # The judges: a moving source located afresh, the plume's acquisition and what counts as
+    # following it, the documented start boxes and phases, the JUDGE_TOLERANCE of mapping.
+    ("an_envs/envs/tasks.py",
+     "static = self.fixed_source is not None or _single_plume(field).source_is_static",
+     "static = True", ENVS),
+    ("an_envs/envs/tasks.py", "acquired = was_acquired | ((prom > self.s_prom) & centred)",
+     "acquired = was_acquired | (prom > self.s_prom)", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/tasks.py", "straddling = centred & (prom > 0)", "straddling = centred",
+     f"{ENVS} {ZOO}"),
+    ("an_envs/envs/tasks.py", "        counted = acquired & straddling",
+     "        counted = acquired", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/tasks.py", "phase = np.where(success, 2, np.where(self.hold > 0, 1, 0))",
+     "phase = np.where(success, 2, np.where(self.hold > 0, 0, 0))", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/tasks.py", "return np.array([[100.0, 300.0], [-200.0, 200.0], [100.0, 300.0]])",
+     "return np.array([[100.0, 300.0], [-200.0, 200.0], [100.0, 400.0]])", ENVS),
+    ("an_envs/envs/tasks.py", "np.array([[-450.0, -350.0], [-100.0, 100.0], [100.0, 300.0]])",
+     "np.array([[-450.0, -350.0], [-100.0, 100.0], [100.0, 200.0]])", ENVS),
+    ("an_envs/envs/tasks.py", "return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 90.0]])",
+     "return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 60.0]])", ENVS),
+    ("an_envs/envs/tasks.py", "    JUDGE_TOLERANCE = 2.0", "    JUDGE_TOLERANCE = 1.0",
+     f"{ENVS} {BASELINES}"),
+    ("an_envs/envs/tasks.py", "reward = progress + 0.05 * on + SUCCESS_BONUS * success",
+     "reward = progress + 0.5 * on + SUCCESS_BONUS * success", ENVS),
 )  # fmt: skip
 
 
