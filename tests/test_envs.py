@@ -1,6 +1,7 @@
 """Gymnasium fronts: registration, API conformance, determinism, vectorisation, strict inputs."""
 
 import copy
+import dataclasses
 import inspect
 import pickle
 import warnings
@@ -459,6 +460,59 @@ def test_plume_following_rewards_its_documented_terms():
     assert kinds == {"seeking", "acquiring", "following", "off the plume"}
 
 
+def test_plume_following_counts_progress_only_while_robot_1_straddles_the_plume():
+    # Straddling is robot 1 on the axis *and* above every ring robot (prominence > 0, eq 27):
+    # centred on plume 1's axis at z = 60 m the ring reads more than robot 1, and a step of 1 m
+    # outward there counts nothing and earns -0.1; at z = 150 m it counts 1 m and earns 1 m over
+    # speed * dt.
+    from an_envs.missions import plume_prominence
+
+    env = gym.make("an_envs/PlumeFollowing-v0", **QUIET)
+    engine = env.unwrapped.engine
+    task, field = engine.task, engine.field
+    for z, straddles in ((60.0, False), (150.0, True)):
+        x, y = field.axis(np.array([z]), np.zeros(1))[0]
+        env.reset(seed=0, options={"start": (x, y, z, 0.0)})
+        prev = engine.truth
+        r, tangent = task.axis_offset(prev.point, prev.t)
+        assert r[0] < task.centre_tolerance
+        assert (plume_prominence(prev.readings)[0] > 0) == straddles
+        task.acquired[:] = True
+        moved = dataclasses.replace(prev, point=prev.point + tangent, t=prev.t + engine.dt)
+        reward, info, _, _ = task.evaluate(moved, prev, engine.dt)
+        if straddles:
+            assert info["outward_progress"][0] == pytest.approx(1.0)
+            assert reward[0] == pytest.approx(1.0 / (task.speed * engine.dt))
+        else:
+            assert info["outward_progress"][0] == 0.0 and reward[0] == -0.1
+
+
+def test_mapping_judges_slices_with_twice_the_missions_tolerances():
+    # What help(env) says the judge credits: the mission's other thresholds as given.
+    env = gym.make("an_envs/IsosurfaceMapping-v0", delta_threshold=40.0, rho_threshold=0.2)
+    assert ("with twice the mission's ``delta_threshold`` and ``rho_threshold``"
+            in " ".join(type(env.unwrapped).__doc__.split()))  # fmt: skip
+    task = env.unwrapped.engine.task
+    judged, given = task.tracker.params, task.params
+    assert (judged.delta_threshold, judged.rho_threshold) == (80.0, 0.4)
+    assert dataclasses.replace(judged, delta_threshold=40.0, rho_threshold=0.2) == given
+
+
+def test_moving_source_distance_is_to_where_the_source_is_now():
+    # The moving source's distance, reward and success are against the source at the step's
+    # time, D1's axis at z = 0 then, not where it started.
+    env = gym.make("an_envs/MovingSourceSeeking-v0", **QUIET)
+    env.reset(seed=0)
+    field = env.unwrapped.engine.field
+    for _ in range(50):
+        *_, info = env.step(np.zeros(3, np.float32))
+    now = field.axis(np.zeros(1), np.array([info["sim_time"]]))[0]
+    assert np.linalg.norm(now - field.axis(np.zeros(1), np.zeros(1))[0]) > 10.0
+    point = info["true_cluster"][:3]
+    expected = np.linalg.norm(point - np.array([*now, 0.0]))
+    assert info["distance_to_source"] == pytest.approx(expected, rel=1e-12)
+
+
 def test_leaving_the_workspace_terminates_with_penalty():
     env = gym.make("an_envs/SourceSeeking-v0", start=(399.0, 0.0, 300.0, 0.0), **QUIET)
     env.reset(seed=0)
@@ -764,15 +818,26 @@ def test_the_docstrings_observation_table_gives_each_parts_slots(env_id):
     assert end == env.observation_space.shape[0]
 
 
-def test_random_starts_cover_the_documented_box_and_every_heading():
-    # "B uniform in x, y in [-300, 300], z in [150, 450] m; cluster yaw uniform".
-    env = gym.make("an_envs/SourceSeeking-v0", **QUIET)
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_random_starts_cover_the_documented_box_and_every_heading(env_id):
+    # Each task's "Starting State" (help(env)), e.g. "B uniform in x, y in [-300, 300], z in
+    # [150, 450] m; cluster yaw uniform": the cluster point (B, or robot 1 for the prism).
+    import re
+
+    env = gym.make(env_id, **QUIET)
+    doc = type(env.unwrapped).__doc__
+    text = doc[doc.rindex("Starting State:") :].split("Workspace")[0]
+    box = {}
+    for names, lo, hi in re.findall(r"\b(x, y|x|y|z) in \[(-?\d+), (-?\d+)\]", text):
+        box.update(dict.fromkeys(names.split(", "), (float(lo), float(hi))))
+    assert sorted(box) == ["x", "y", "z"], text
     starts = []
     for seed in range(300):
         env.reset(seed=seed)
-        starts.append(env.unwrapped.engine.truth.cluster[0, [0, 1, 2, 5]])
+        truth = env.unwrapped.engine.truth
+        starts.append([*truth.point[0], truth.cluster[0, 5]])
     x, y, z, yaw = np.array(starts).T
-    for v, lo, hi in ((x, -300, 300), (y, -300, 300), (z, 150, 450), (yaw, -np.pi, np.pi)):
+    for v, (lo, hi) in ((x, box["x"]), (y, box["y"]), (z, box["z"]), (yaw, (-np.pi, np.pi))):
         assert lo <= v.min() < lo + 0.05 * (hi - lo) and hi - 0.05 * (hi - lo) < v.max() <= hi
         assert abs(v.mean() - (lo + hi) / 2) < 0.1 * (hi - lo)
 

@@ -227,7 +227,9 @@ IsosurfaceMappingEnv = _task_class(
     "    | ``d_orbit``, ``K_surf``, ``K_n`` | 1, 30.0, 0.05 | eq 14 (for scripted policies) |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        +1 per completed slice (Transition B, judged on ground truth by "
-    "``an_envs.missions.MappingTracker``), +0.2 on reaching the surface, -0.01 x surface error "
+    "``an_envs.missions.MappingTracker`` with twice the mission's ``delta_threshold`` and "
+    "``rho_threshold``, so that a slice a policy completes on its noisy measurements, a few "
+    "degrees off the truth, is credited), +0.2 on reaching the surface, -0.01 x surface error "
     "over s_des per step (that ratio capped at 10), +10 on Transition C. ``info`` carries "
     "``slices_completed`` and ``n_des``.",
     start_doc="        B uniform in x in [-250, -150], y in [-50, 50], z in [630, 650] m, beside the "
