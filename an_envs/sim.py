@@ -48,6 +48,11 @@ MAX_DT = 10.0
 #: Most physics substeps per control period: a step costs that many substeps, so a mistyped
 #: huge count would hang the first step rather than fail.
 MAX_SUBSTEPS = 1000
+#: Largest magnitude of a caller's setpoint entry (m, m/s, rad or rad/s). Eq 8 multiplies the
+#: setpoint's errors by J^-1, whose sums overflowed past this (a setpoint of 1e308 everywhere
+#: gave a non-finite command, and the step a FloatingPointError naming no value); no workspace
+#: or speed comes within many orders of it.
+MAX_SETPOINT = 1e12
 
 
 @dataclass(frozen=True)
@@ -55,8 +60,9 @@ class ClusterSetpoint:
     """What the adaptive-navigation layer asks of the cluster controller (eq 8).
 
     Args:
-        position: ``C_des``, ``(4 n,)`` or ``(B, 4 n)``.
-        velocity: ``C_dot_des``, same shapes; None means zero.
+        position: ``C_des``, ``(4 n,)`` or ``(B, 4 n)``, each entry within ``MAX_SETPOINT``
+            (1e12) of zero.
+        velocity: ``C_dot_des``, same shapes and bound; None means zero.
         velocity_mask: the diagonal of ``Q'`` as booleans, ``(4 n,)`` or ``(B, 4 n)``; None means
             every variable is position-controlled (``Q = I``).
     """
@@ -226,8 +232,8 @@ class ClusterSim:
             The new measurement.
 
         Raises:
-            ValueError: for a bad setpoint or command, or a field value at a sample that is not
-                finite.
+            ValueError: for a bad setpoint (one with an entry beyond :data:`MAX_SETPOINT` too)
+                or command, or a field value at a sample that is not finite.
             FloatingPointError: if the new state is not finite (eq 2 overflowed).
 
             A rejected step changes nothing, the generator's stream included.
@@ -490,6 +496,8 @@ class ClusterSim:
             np.zeros((B, dim)) if setpoint.velocity is None
             else self._batched("setpoint.velocity", setpoint.velocity, dim)
         )  # fmt: skip
+        for name, value in (("setpoint.position", c_des), ("setpoint.velocity", c_dot_des)):
+            _check_bounded(name, value)
         mask = setpoint.velocity_mask
         if mask is None:
             return c_des, c_dot_des, np.zeros((B, dim), bool)
@@ -593,6 +601,15 @@ class ClusterSim:
             sample_time = np.where(sample, t, sample_time)
         return Measurement(pos=pos, yaw=yaw, reading=reading, vel=vel, yaw_rate=yaw_rate,
                            sample_time=sample_time)  # fmt: skip
+
+
+def _check_bounded(name: str, arr: np.ndarray) -> None:
+    """Raise ``ValueError`` naming the first entry of ``arr`` beyond :data:`MAX_SETPOINT`."""
+    beyond = np.abs(arr) > MAX_SETPOINT
+    if beyond.any():
+        idx = tuple(int(i) for i in np.argwhere(beyond)[0])
+        raise ValueError(f"{name} has an entry {arr[idx].item()!r} at index {idx}: setpoint "
+                         f"entries must lie within +-{MAX_SETPOINT:g}")  # fmt: skip
 
 
 def _per_cluster(name: str, value, want: tuple[int, ...]) -> np.ndarray:

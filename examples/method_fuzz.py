@@ -151,9 +151,9 @@ def _shape(name: str) -> tuple[int, ...]:
     return tuple(int(k) for k in inside.split(",") if k.strip())
 
 
-#: Known and left: a setpoint of 1e308 is finite, but eq 8's command from it is not, and the
-#: step raises the FloatingPointError ClusterSim.step documents for a state that overflows.
-KNOWN = {("sim.step setpoint position (2, 16)", "1e308")}
+#: Known and left: none. (A setpoint of 1e308 was, until ClusterSim refused setpoints beyond
+#: MAX_SETPOINT: its eq 8 command overflowed, and the step raised a FloatingPointError.)
+KNOWN: set[tuple[str, str]] = set()
 
 
 def main() -> collections.Counter:

@@ -689,6 +689,10 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      f"{ENVS} {BASELINES}"),
     ("an_envs/envs/tasks.py", "reward = progress + 0.05 * on + SUCCESS_BONUS * success",
      "reward = progress + 0.5 * on + SUCCESS_BONUS * success", ENVS),
+    # A caller's setpoint bounded, so that eq 8 cannot overflow on it (the method fuzz's last
+    # known case).
+    ("an_envs/sim.py", "            _check_bounded(name, value)\n", "            pass\n",
+     f"tests/test_validation.py {SIM}"),
 )  # fmt: skip
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from an_envs import ClusterSim
-from an_envs.sim import MAX_SUBSTEPS
+from an_envs import ClusterSetpoint, ClusterSim
+from an_envs.sim import MAX_SETPOINT, MAX_SUBSTEPS
 
 
 def _start(batch_size):
@@ -33,3 +33,26 @@ def test_a_bounded_count_takes_its_bound_and_refuses_one_more():
     with pytest.raises(ValueError, match=f"substeps must be a positive integer at most 1,000, "
                                          f"got {MAX_SUBSTEPS + 1}"):  # fmt: skip
         ClusterSim("tetrahedron", "seek_static", substeps=MAX_SUBSTEPS + 1)
+
+
+def test_a_setpoint_beyond_the_bound_is_refused_by_name_and_changes_nothing():
+    # A setpoint of 1e308 everywhere is finite, but eq 8's J^-1 sums of it overflowed into a
+    # FloatingPointError that named no value.
+    sim, R = _start(2)
+    sim.reset(R)
+    C = sim.kin.forward(R)
+    state, stream = sim.state.pos.copy(), sim.rng.bit_generator.state
+    refused = r"setpoint.position has an entry 1e\+308 at index \(0, 0\): .* within \+-1e\+12"
+    with pytest.raises(ValueError, match=refused):
+        sim.step(ClusterSetpoint(np.full_like(C, 1e308)))
+    velocity = np.zeros_like(C)
+    velocity[1, 2] = -2 * MAX_SETPOINT
+    with pytest.raises(ValueError, match=r"setpoint.velocity has an entry -2000000000000.0 at "
+                                         r"index \(1, 2\)"):  # fmt: skip
+        sim.step(ClusterSetpoint(C, velocity, np.ones(16, bool)))
+    np.testing.assert_array_equal(sim.state.pos, state)
+    assert sim.rng.bit_generator.state == stream and sim.t[0] == 0.0
+    far = C.copy()
+    far[0, 0] = MAX_SETPOINT  # the bound itself flies, saturated
+    sim.step(ClusterSetpoint(far))
+    assert np.isfinite(sim.state.pos).all()
