@@ -49,9 +49,9 @@ MAX_DT = 10.0
 #: huge count would hang the first step rather than fail.
 MAX_SUBSTEPS = 1000
 #: Largest magnitude of a caller's setpoint entry (m, m/s, rad or rad/s). Eq 8 multiplies the
-#: setpoint's errors by J^-1, whose sums overflowed past this (a setpoint of 1e308 everywhere
-#: gave a non-finite command, and the step a FloatingPointError naming no value); no workspace
-#: or speed comes within many orders of it.
+#: setpoint's errors by J^-1, whose sums overflow for entries near 1e308 (a setpoint of 1e308
+#: everywhere gave a non-finite command, and the step a FloatingPointError naming no value).
+#: The bound is the shape's ``MAX_LENGTH``: far from both that and any workspace or speed.
 MAX_SETPOINT = 1e12
 
 

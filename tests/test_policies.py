@@ -504,9 +504,9 @@ def test_heldout_set_spans_the_documented_ranges(task):
     a = np.array([Profile.of(e.field.p1).offset / Profile.of(base.p1).offset for e in episodes])
     w = np.array([e.field.p4 / base.p4 for e in episodes])
 
-    def offsets(name):
-        centre = Profile.of(getattr(base, name)).offset
-        return np.array([Profile.of(getattr(e.field, name)).offset - centre for e in episodes])
+    def offsets(source):
+        centre = Profile.of(getattr(base, source)).offset
+        return np.array([Profile.of(getattr(e.field, source)).offset - centre for e in episodes])
 
     x, y = offsets("x_p"), offsets("y_p")
     spans = [(a, amp), (w, width), (x, (-x_half, x_half))]

@@ -199,11 +199,8 @@ def test_start_yaw_is_read_in_degrees_and_steps_are_counted_to_the_nearest(tmp_p
     env.reset(seed=0)
     engine = env.unwrapped.engine
     assert engine.targets[0, engine.kin.index("Psi_C")] == pytest.approx(np.pi / 2)
-    steps = 0
-    for steps in range(1, 10):  # noqa: B007
-        if any(env.step(np.zeros(3))[2:4]):
-            break
-    assert steps == 3
+    ends = next(k for k in range(1, 10) if any(env.step(np.zeros(3, np.float32))[2:4]))
+    assert ends == 3
 
 
 def test_cli_list(capsys):
