@@ -215,9 +215,15 @@ def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend):
     C0 = sim.kin.nominal(position=(0.0, 0.0, 60.0))
     sim.reset(sim.kin.inverse(C0))
     before, stream = sim.state.pos.copy(), sim.rng.bit_generator.state
-    v, mask = np.zeros(sim.kin.dim), np.zeros(sim.kin.dim, bool)
-    v[0], mask[0] = 1e308, True  # finite, but eq 2 overflows with the saturation off
+    # A robot-space command (action_mode="robot") of 1e308 is finite, but eq 2 overflows with
+    # the saturation off. (A setpoint that large is refused before eq 8, by name.)
+    command = np.zeros((1, sim.kin.n_robots, 4))
+    command[0, 0, 0] = 1e308
     with pytest.raises(FloatingPointError, match="non-finite drone pos"):
+        sim.step(None, command)
+    v, mask = np.zeros(sim.kin.dim), np.zeros(sim.kin.dim, bool)
+    v[0], mask[0] = 1e308, True
+    with pytest.raises(ValueError, match="setpoint.velocity has an entry 1e\\+308"):
         sim.step(ClusterSetpoint(C0, v, mask))
     np.testing.assert_array_equal(sim.state.pos, before)
     assert sim.rng.bit_generator.state == stream
