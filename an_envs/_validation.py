@@ -88,8 +88,22 @@ def check_finite(name: str, arr: np.ndarray) -> None:
         return
     bad = ~np.isfinite(arr)
     if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        idx = _first(bad)
         raise ValueError(f"{name} has a non-finite entry {arr[idx].item()!r} at index {idx}")
+
+
+def check_bounded(name: str, arr: np.ndarray, bound: float) -> None:
+    """Raise ``ValueError`` naming the first entry of ``arr`` (finite) beyond ``+-bound``."""
+    beyond = np.abs(arr) > bound
+    if beyond.any():
+        idx = _first(beyond)
+        raise ValueError(f"{name} has an entry {arr[idx].item()!r} at index {idx}: its entries "
+                         f"must lie within +-{bound:g}")  # fmt: skip
+
+
+def _first(mask: np.ndarray) -> tuple[int, ...]:
+    """The index of the first True entry of ``mask``, in C order."""
+    return tuple(int(i) for i in np.argwhere(mask)[0])
 
 
 def _not_a_number(value: object) -> bool:

@@ -25,6 +25,7 @@ from ._validation import (
     all_finite,
     as_array,
     bool_mask,
+    check_bounded,
     check_finite,
     choice,
     count,
@@ -497,7 +498,7 @@ class ClusterSim:
             else self._batched("setpoint.velocity", setpoint.velocity, dim)
         )  # fmt: skip
         for name, value in (("setpoint.position", c_des), ("setpoint.velocity", c_dot_des)):
-            _check_bounded(name, value)
+            check_bounded(name, value, MAX_SETPOINT)
         mask = setpoint.velocity_mask
         if mask is None:
             return c_des, c_dot_des, np.zeros((B, dim), bool)
@@ -601,15 +602,6 @@ class ClusterSim:
             sample_time = np.where(sample, t, sample_time)
         return Measurement(pos=pos, yaw=yaw, reading=reading, vel=vel, yaw_rate=yaw_rate,
                            sample_time=sample_time)  # fmt: skip
-
-
-def _check_bounded(name: str, arr: np.ndarray) -> None:
-    """Raise ``ValueError`` naming the first entry of ``arr`` beyond :data:`MAX_SETPOINT`."""
-    beyond = np.abs(arr) > MAX_SETPOINT
-    if beyond.any():
-        idx = tuple(int(i) for i in np.argwhere(beyond)[0])
-        raise ValueError(f"{name} has an entry {arr[idx].item()!r} at index {idx}: setpoint "
-                         f"entries must lie within +-{MAX_SETPOINT:g}")  # fmt: skip
 
 
 def _per_cluster(name: str, value, want: tuple[int, ...]) -> np.ndarray:

@@ -151,11 +151,6 @@ def _shape(name: str) -> tuple[int, ...]:
     return tuple(int(k) for k in inside.split(",") if k.strip())
 
 
-#: Known and left: none. (A setpoint of 1e308 was, until ClusterSim refused setpoints beyond
-#: MAX_SETPOINT: its eq 8 command overflowed, and the step raised a FloatingPointError.)
-KNOWN: set[tuple[str, str]] = set()
-
-
 def main() -> collections.Counter:
     warnings.simplefilter("ignore")
     counts: collections.Counter = collections.Counter()
@@ -163,10 +158,8 @@ def main() -> collections.Counter:
         for label, value in bad_values(_shape(name)).items():
             kind = outcome(lambda c=call, v=value: c(v), refuse=label in MUST_REFUSE)
             head, _, detail = (kind or "ok").partition(": ")
-            if kind is not None and (name, label) in KNOWN:
-                head = "KNOWN"
             counts[head] += 1
-            if kind is not None and head != "KNOWN":
+            if kind is not None:
                 print(f"{head} {name}={label}" + (f": {detail[:140]}" if detail else ""))
     print("; ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
     return counts

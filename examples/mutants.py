@@ -545,8 +545,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     # What a user's bad input meets: the shared checks, and a scenario file's schema.
     ("an_envs/_validation.py", "    if kind not in _REAL_KINDS:\n",
      '    if kind not in _REAL_KINDS + "c":\n', CHECKS),
-    ("an_envs/_validation.py", "idx = tuple(int(i) for i in np.argwhere(bad)[0])",
-     "idx = tuple(int(i) for i in np.argwhere(bad)[-1])", CHECKS),
+    ("an_envs/_validation.py", "return tuple(int(i) for i in np.argwhere(mask)[0])",
+     "return tuple(int(i) for i in np.argwhere(mask)[-1])", CHECKS),
     ("an_envs/_validation.py", "if not (math.isfinite(v) and v == int(v) and v >= 1)",
      "if not (math.isfinite(v) and v >= 1)", CHECKS),
     ("an_envs/_validation.py", "or (at_most is not None and v > at_most):",
@@ -691,8 +691,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "reward = progress + 0.5 * on + SUCCESS_BONUS * success", ENVS),
     # A caller's setpoint bounded, so that eq 8 cannot overflow on it (the method fuzz's last
     # known case).
-    ("an_envs/sim.py", "            _check_bounded(name, value)\n", "            pass\n",
-     f"tests/test_validation.py {SIM}"),
+    ("an_envs/sim.py", "            check_bounded(name, value, MAX_SETPOINT)\n",
+     "            pass\n", f"tests/test_validation.py {SIM}"),
 )  # fmt: skip
 
 

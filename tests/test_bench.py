@@ -517,7 +517,7 @@ def test_method_fuzz_finds_every_public_call_answering_bad_arrays_by_name(capsys
     counts = module.main()
     out = capsys.readouterr().out
     assert not (counts["CRASH"] or counts["NONFINITE"] or counts["ACCEPT"]), out
-    assert counts["ok"] > 500 and counts["KNOWN"] == len(module.KNOWN)
+    assert set(counts) == {"ok"} and counts["ok"] > 500
     # Its judge: a TypeError is a crash, a NaN returned is non-finite, a complex taken wrong.
     assert module.outcome(lambda: None + 1).startswith("CRASH: TypeError")
     assert module.outcome(lambda: np.array([np.nan])) == "NONFINITE"
