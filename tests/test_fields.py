@@ -44,6 +44,42 @@ def test_gradient_matches_central_differences(name):
     np.testing.assert_allclose(g, fd, atol=1e-6 * np.abs(g).max())
 
 
+def test_a_bent_clipped_plume_of_every_profile_kind_has_its_gradient_right():
+    # The paper's fields use only some of a Profile's terms; a user's plume may use all of them:
+    # an axis that snakes (a sine in z) and drifts (a rate), an amplitude that pulses in time,
+    # and a z_max, above which the field is constant in z and so its z-gradient is zero.
+    f = D1Plume(
+        p1=Profile(offset=100.0, amplitude=10.0, period=50.0, phase=0.2),
+        p2=Profile(amplitude=20.0, period=300.0, phase=0.3), p3=Profile(rate=0.2),
+        p4=12.0, z_max=300.0,
+    )  # fmt: skip
+    rng = np.random.default_rng(1)
+    pos = rng.uniform([-60, -60, -8.5], [60, 140, 500], (400, 3))
+    t = rng.uniform(0, 100, 400)
+    h = 1e-4
+    fd = np.stack(
+        [(f.value(pos + h * e, t) - f.value(pos - h * e, t)) / (2 * h) for e in np.eye(3)], -1
+    )
+    g = f.gradient(pos, t)
+    np.testing.assert_allclose(g, fd, atol=1e-6 * np.abs(g).max())
+    assert (pos[:, 2] > 300.0).sum() > 100 and np.all(g[pos[:, 2] > 300.0, 2] == 0.0)
+    u = np.linspace(0.0, 600.0, 7)
+    for profile in (f.p1, f.p2):
+        fd = (profile(u + h) - profile(u - h)) / (2 * h)
+        np.testing.assert_allclose(profile.derivative(u), fd, rtol=1e-6, atol=1e-9)
+
+
+def test_a_source_is_static_only_if_it_moves_in_neither_x_nor_y():
+    # The seeking judge caches a static source's place; a source drifting in y alone moves too.
+    moving = Profile(rate=1.0)
+    assert D1Plume().source_is_static and paper_field("seek_static").source_is_static
+    assert not D1Plume(x_p=moving).source_is_static
+    assert not D1Plume(y_p=moving).source_is_static
+    assert not paper_field("seek_moving").source_is_static
+    # An axis bending with altitude (p2, p3) leaves the source, the axis at z = 0, in place.
+    assert paper_field("plume_2").source_is_static
+
+
 def test_seven_sets_have_the_app_d_parameters():
     assert len(fields.PAPER_FIELD_NAMES) == 7
     p = paper_field("plume_2")
@@ -155,7 +191,8 @@ def test_line_plume_is_straight_peaks_at_its_source_and_ends():
     np.testing.assert_allclose(tangent, [u, u])
 
 
-@pytest.mark.parametrize("name", ["plume_1", "plume_2"])
+# seek_moving: an axis that moves with time, so that one row's path must take its own t too.
+@pytest.mark.parametrize("name", ["plume_1", "plume_2", "seek_moving"])
 def test_d1_axis_offset_measures_from_the_axis_and_one_row_has_the_batch_bits(name):
     plume = paper_field(name)
     rng = np.random.default_rng(2)

@@ -89,6 +89,17 @@ def test_nominal_rejects_a_short_attitude_by_name():
         kin.nominal(relative_yaws=[0.0, 0.0])
 
 
+def test_nominal_takes_each_drones_relative_yaw_and_a_shape_only_as_a_dict(kin):
+    yaws = np.linspace(-0.4, 0.4, kin.n_robots)
+    C = kin.nominal(relative_yaws=yaws)
+    names = [f"psi_{i}" for i in range(1, kin.n_robots + 1)]
+    np.testing.assert_array_equal(C[[kin.index(name) for name in names]], yaws)
+    # Robot i's heading is the cluster's yaw plus its own relative yaw (B21), here with Psi_C 0.
+    np.testing.assert_allclose(kin.inverse(C)[3::4], yaws, atol=1e-12)
+    with pytest.raises(ValueError, match="shape must be a dict of shape variables by name"):
+        kin.nominal(shape=[("L12", 3.0)])
+
+
 def test_prism_nominal_geometry_matches_eq23_sides():
     kin = Prism()
     p = kin.inverse(kin.nominal()).reshape(9, 4)[:, :3]
@@ -242,6 +253,28 @@ def test_forward_rejects_degenerate_robot_poses():
     R = np.zeros(16)  # every robot on one point
     with pytest.raises(ValueError, match="degenerate"):
         kin.forward(R)
+
+
+def test_jacobians_refuse_a_degenerate_formation_by_name():
+    # J and J^-1 of every robot on one point would be numbers of no formation.
+    kin = Tetrahedron()
+    for method in (kin.jacobian, kin.inverse_jacobian):
+        with pytest.raises(ValueError, match="degenerate"):
+            method(np.zeros(16))
+
+
+def test_angle_differences_lie_in_minus_pi_to_pi_and_lengths_are_not_wrapped():
+    # [-pi, pi), as eq 8's error terms are documented: an odd multiple of pi is -pi.
+    kin = Tetrahedron()
+    a, b = kin.nominal(), kin.nominal()
+    psi, l12 = kin.index("Psi_C"), kin.index("L12")
+    for angle in (np.pi, -np.pi, 3 * np.pi, -3 * np.pi):
+        a[psi], b[psi] = angle, 0.0
+        assert kin.difference(a, b)[psi] == -np.pi
+    a[psi], b[psi] = np.pi - 1e-9, 0.0
+    assert kin.difference(a, b)[psi] == pytest.approx(np.pi - 1e-9, abs=1e-15)
+    a[l12], b[l12] = 3.0 + 2 * np.pi, 3.0
+    assert kin.difference(a, b)[l12] == pytest.approx(2 * np.pi)
 
 
 def test_nominal_rejects_unknown_shape_variable():

@@ -85,6 +85,24 @@ def test_native_vector_env_renders_each_cluster_as_its_single_env_would(autorese
                      vectorization_mode="vector_entry_point")  # fmt: skip
 
 
+@pytest.mark.parametrize("autoreset", ["NextStep", "SameStep"])
+def test_a_rendering_vector_env_keeps_only_the_running_episodes_points(autoreset):
+    # A video of a long training run must not hold every step the batch ever flew: the points
+    # kept go back only to the start of the oldest episode still running.
+    pytest.importorskip("matplotlib")
+    native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3, max_episode_steps=4,
+                          vectorization_mode="vector_entry_point", render_mode="rgb_array",
+                          autoreset_mode=autoreset)  # fmt: skip
+    native.reset(seed=0)
+    native.action_space.seed(0)
+    for _ in range(40):
+        native.step(native.action_space.sample())
+    assert len(native.unwrapped._renderer._points) <= 6
+    for viewer, frame in zip(native.unwrapped._renderer.viewers, native.render()):
+        assert 1 <= len(viewer.trail) <= 5 and frame.std() > 0
+    native.close()
+
+
 def test_vector_record_video_records_the_native_vector_env(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers.vector import RecordVideo
