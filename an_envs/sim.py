@@ -73,6 +73,18 @@ class ClusterSetpoint:
     velocity_mask: np.ndarray | None = None
 
 
+def sensor_config_for(field: object, sensors: SensorConfig) -> SensorConfig:
+    """``sensors`` with its scalar sigma resolved for ``field`` (a name, an object, a callable).
+
+    A sigma of None takes a paper field's documented default (``default_sensor_sigma``) and 0
+    for any other field, which has none.
+    """
+    if sensors.scalar_sigma is not None:
+        return sensors
+    sigma = default_sensor_sigma(field) if isinstance(field, str) else 0.0
+    return sensors.with_scalar_sigma(sigma)
+
+
 def make_cluster(spec: str | ClusterKinematics, backend: str | None = None) -> ClusterKinematics:
     """A cluster definition from ``"tetrahedron"``, ``"prism"`` or an instance.
 
@@ -149,9 +161,7 @@ class ClusterSim:
         # The gusts are sampled once per control period and held: their shortest time constant
         # (L_w / V, seconds) is far above dt, and a draw per substep doubled the step's cost.
         self.wind = WindField(self.wind_config, self.n, self.dt)
-        scalar_sigma = self.sensor_config.scalar_sigma
-        if scalar_sigma is None:
-            scalar_sigma = default_sensor_sigma(field) if isinstance(field, str) else 0.0
+        scalar_sigma = sensor_config_for(field, self.sensor_config).scalar_sigma
         self.sensors = Sensors(self.sensor_config, scalar_sigma)
         self.controller = ClusterController(self.kin, self.controller_config, self.vehicle_params)
         # The numba backend runs the control period (eq 8 to the rate sensors) as one compiled

@@ -103,6 +103,33 @@ def test_a_rendering_vector_env_keeps_only_the_running_episodes_points(autoreset
     native.close()
 
 
+def test_each_episode_draws_its_own_path_from_its_own_start():
+    # A single env's new episode, and one cluster of a vector env reset alone, start a new path;
+    # the clusters not reset keep theirs.
+    pytest.importorskip("matplotlib")
+    env = gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    env.reset()
+    env.step(env.action_space.sample())
+    env.render()
+    assert len(env.unwrapped._renderer.viewer.trail) == 2
+    native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode="rgb_array",
+                          vectorization_mode="vector_entry_point")  # fmt: skip
+    native.reset(seed=0)
+    for _ in range(3):
+        native.step(native.action_space.sample())
+    native.reset(options={"reset_mask": np.array([True, False])})
+    first = native.unwrapped.engine.truth.point[0].copy()
+    for _ in range(2):
+        native.step(native.action_space.sample())
+    native.render()
+    viewers = native.unwrapped._renderer.viewers
+    assert [len(v.trail) for v in viewers] == [3, 6]
+    np.testing.assert_array_equal(viewers[0].trail[0], first)
+
+
 def test_vector_record_video_records_the_native_vector_env(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers.vector import RecordVideo
@@ -146,10 +173,17 @@ def test_render_and_state_before_reset_are_named_on_every_front():
             vec.render()
         with pytest.raises(RuntimeError, match=r"render\(\) called before reset\(\)"):
             source_seeking_v0.parallel_env(render_mode=mode).render()
-    with pytest.raises(RuntimeError, match=r"state\(\) called before reset\(\)"):
-        source_seeking_v0.parallel_env().state()  # was an AttributeError too
         with pytest.raises(gym.error.ResetNeeded):
             gym.make("an_envs/SourceSeeking-v0", render_mode=mode).render()
+    with pytest.raises(RuntimeError, match=r"state\(\) called before reset\(\)"):
+        source_seeking_v0.parallel_env().state()  # was an AttributeError too
+
+
+def test_render_without_a_render_mode_warns_and_draws_nothing():
+    env = gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render\\(\\) called without a render_mode"):
+        assert env.render() is None
 
 
 def test_render_mode_is_checked_at_construction():

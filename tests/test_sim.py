@@ -137,6 +137,44 @@ def test_a_step_in_which_some_clusters_sample_draws_their_normals_alone(backend)
     assert partial == 3  # row 1 samples on steps 10 and 20, rows 0 and 2 on step 14
 
 
+def test_sampled_and_sample_time_name_only_the_clusters_that_sampled():
+    sim = ClusterSim("tetrahedron", "seek_static", batch_size=3, rng=6)
+    R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0)))
+    sim.reset(R0)
+    for _ in range(4):
+        sim.step()
+    mask = np.array([True, False, True])
+    sim.reset(R0, mask=mask)  # t = (0, 0.4, 0): rows 0 and 2 sample now, row 1 last did at 0
+    np.testing.assert_array_equal(sim.sampled, mask)
+    np.testing.assert_array_equal(sim.measurement.sample_time, [0.0, 0.0, 0.0])
+    for k in range(6):  # to t = (0.6, 1.0, 0.6): row 1 samples on the last of these steps
+        sim.step()
+        if k < 5:
+            assert not sim.sampled.any()
+            np.testing.assert_array_equal(sim.measurement.sample_time, [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(sim.sampled, [False, True, False])
+    np.testing.assert_allclose(sim.measurement.sample_time, [0.0, 1.0, 0.0], atol=1e-12)
+
+
+def test_a_command_or_setpoint_for_every_cluster_is_one_row_and_is_checked_as_given():
+    # (n, 4) and (1, n, 4) both mean every cluster; a (B, 4 n) float64 setpoint, which skips
+    # the conversion, is still checked.
+    sims = [ClusterSim("tetrahedron", batch_size=3, rng=2) for _ in range(2)]
+    command = np.tile([0.5, -0.2, 0.1, 0.02], (4, 1))
+    for sim, given in zip(sims, (command, command[None])):
+        sim.reset(sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 60.0))))
+        sim.step(robot_velocity=given)
+    np.testing.assert_array_equal(sims[0].robot_space, sims[1].robot_space)
+    sim = sims[0]
+    for name in ("position", "velocity"):
+        bad = np.tile(sim.kin.nominal(), (3, 1))
+        bad[1, 2] = np.nan
+        parts = {"position": np.tile(sim.kin.nominal(), (3, 1)), name: bad}
+        with pytest.raises(ValueError, match=rf"setpoint\.{name} has a non-finite entry nan "
+                                             r"at index \(1, 2\)"):  # fmt: skip
+            sim.step(ClusterSetpoint(**parts))
+
+
 def test_partial_reset_leaves_other_clusters_alone():
     sim = ClusterSim("tetrahedron", "seek_static", batch_size=3, rng=0)
     R0 = sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 50.0)))
@@ -323,6 +361,41 @@ def test_a_masked_setpoint_is_taken_as_its_numbers():
     np.testing.assert_array_equal(runs[0].pos, runs[1].pos)
 
 
+def test_the_longest_control_period_flies():
+    sim = ClusterSim("tetrahedron", dt=10.0, sensors=SensorConfig(rate_hz=0.1), rng=0)
+    sim.reset(sim.kin.inverse(sim.kin.nominal(position=(0.0, 0.0, 100.0))))
+    sim.step(ClusterSetpoint(sim.kin.nominal(position=(5.0, 0.0, 100.0))))
+    assert np.all(np.isfinite(sim.robot_space)) and sim.t[0] == 10.0
+
+
+def test_a_field_without_a_documented_sigma_is_read_without_noise_unless_one_is_given():
+    # SensorConfig.scalar_sigma None: a paper field's default, 0 for any other field.
+    from an_envs.fields import D1Plume, default_sensor_sigma
+
+    plume = D1Plume(250.0, 0.0, 0.0, 25.0)
+    for field, sigma in ((plume, 0.0), (lambda p, t: p[..., 2], 0.0),
+                         ("seek_static", default_sensor_sigma("seek_static"))):  # fmt: skip
+        sim = ClusterSim("tetrahedron", field, rng=0)
+        assert sim.sensors.scalar_sigma == sigma
+        sim.reset(sim.kin.inverse(sim.kin.nominal(position=(20.0, 10.0, 100.0))))
+        exact = np.array_equal(sim.measurement.reading, sim.true_readings())
+        assert exact == (sigma == 0.0)
+    sim = ClusterSim("tetrahedron", plume, sensors=SensorConfig(scalar_sigma=0.5), rng=0)
+    assert sim.sensors.scalar_sigma == 0.5
+
+
+def test_a_cluster_definition_takes_the_backend_asked_for():
+    from an_envs.cluster import Tetrahedron
+    from an_envs.sim import make_cluster
+
+    kin = Tetrahedron()
+    assert make_cluster(kin) is kin and make_cluster(kin, "numpy") is kin
+    other = make_cluster(kin, "numba")
+    assert type(other) is Tetrahedron and other.backend == "numba" and kin.backend == "numpy"
+    assert ClusterSim(kin, backend="numba").kin.backend == "numba"
+    assert make_cluster("prism").backend == "numpy"
+
+
 def test_construction_and_reset_errors():
     with pytest.raises(ValueError, match="dt must be positive"):
         ClusterSim("tetrahedron", dt=0.0)
@@ -338,6 +411,7 @@ def test_construction_and_reset_errors():
         ({"batch_size": 2.5}, "batch_size must be a positive integer"),
         ({"substeps": 10**9}, "substeps must be a positive integer at most 1,000"),  # would hang
         ({"dt": 1e4}, "dt must be at most"),  # the gust filters' discretisation failed
+        ({"dt": 10.5, "sensors": SensorConfig(rate_hz=1 / 10.5)}, "dt must be at most 10.0 s"),
         ({"dt": "0.1"}, "dt must be positive"),
         ({"rng": "seed"}, "rng must be a numpy Generator"),
         ({"rng": -1}, "rng must be a numpy Generator"),

@@ -15,10 +15,10 @@ import numpy as np
 from .._validation import as_numbers, bool_mask, check_finite, choice, count, positive
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
-from ..fields import PAPER_FIELD_NAMES, as_field, default_sensor_sigma, raw_gradient
+from ..fields import PAPER_FIELD_NAMES, as_field, raw_gradient
 from ..gradient import gradient_unchecked
 from ..sensors import SensorConfig
-from ..sim import ClusterSetpoint, ClusterSim, make_cluster
+from ..sim import ClusterSetpoint, ClusterSim, make_cluster, sensor_config_for
 from ..wind import WindConfig
 from .tasks import OUT_OF_BOUNDS_PENALTY, TASKS, Evaluation, Task, Truth
 
@@ -167,10 +167,7 @@ class TaskEngine:
         self.action_mode = choice("action_mode", action_mode, ACTION_MODES)
         self.obs_mode = choice("obs_mode", obs_mode, OBS_MODES)
         field_spec = self.task.default_field if field is None else field
-        sensors = sensor_config(noise)
-        if sensors.scalar_sigma is None:
-            sigma = default_sensor_sigma(field_spec) if isinstance(field_spec, str) else 0.0
-            sensors = sensors.with_scalar_sigma(sigma)
+        sensors = sensor_config_for(field_spec, sensor_config(noise))
         num_envs = count("num_envs", num_envs)
         if field_sampler is not None and (num_envs != 1 or not callable(field_sampler)):
             raise ValueError(
