@@ -836,6 +836,31 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      'if False:', f"tests/test_validation.py {SIM}"),
     ("an_envs/sim.py", '        return type(spec)(backend=backend)\n',
      '        return spec\n', f"{SIM} {BACKENDS}"),
+    # The task engine's construction and episodes: max_time's steps and bound, a start's yaw
+    # and the cluster a bad one names, the reading and length scales, the action scales of
+    # every mode, residual control's hold, a sampled field bound to the judge.
+    ("an_envs/envs/engine.py", '            self.max_steps = max(1, round(steps))',
+     '            self.max_steps = max(1, int(steps))', ENVS),
+    ("an_envs/envs/engine.py", '            if steps > 2.0**53:',
+     '            if False:', ENVS),
+    ("an_envs/envs/engine.py", '            C[..., 5] = a[..., 3] if row == (4,) else 0.0',
+     '            C[..., 5] = 0.0', ENVS),
+    ("an_envs/envs/engine.py", 'for i in range(len(C)) if C.ndim == 2 else ():',
+     'for i in ():', f"{ENVS} tests/test_validation.py"),
+    ("an_envs/envs/engine.py", "READING_SCALES[field_spec] if field_spec in PAPER_FIELD_NAMES\n",
+     "READING_SCALES[field_spec] if False\n", f"{ENVS} {BASELINES}"),
+    ("an_envs/envs/engine.py", "self.length_scale = float(max(self.nominal[self.kin.length_index",
+     "self.length_scale = float(min(self.nominal[self.kin.length_index", f"{ENVS} {BASELINES}"),
+    ("an_envs/envs/engine.py", "self.kin.angle_mask[self._shape_slice], np.pi, self.nominal",
+     "self.kin.angle_mask[self._shape_slice], 1.0, self.nominal", ENVS),
+    ("an_envs/envs/engine.py", '                    scale.append(LENGTH_RATE)\n',
+     '                    scale.append(task.speed)\n', ENVS),
+    ("an_envs/envs/engine.py", 'np.tile([task.speed] * 3 + [task.rot_speed], kin.n_robots)',
+     'np.tile([task.speed] * 4, kin.n_robots)', f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", '            mask[list(task.velocity_variables)] = True\n',
+     '', f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", '            self.task.bind(self.field, B)\n',
+     '', f"{ENVS} {POLICIES}"),
 )  # fmt: skip
 
 
