@@ -33,6 +33,23 @@ def test_stable_baselines3_check_env(env_id):
     sb3_checker.check_env(gym.make(env_id).unwrapped, warn=True)
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("obs_mode", ["flat", "dict"])
+def test_every_front_has_the_documented_float32_spaces(env_id, obs_mode):
+    # help(env): actions Box(-1, 1, (A,), float32), observations Box(-100, 100, (O,), float32);
+    # a float64 action space makes SB3 and torch policies run in float64.
+    env = gym.make(env_id, obs_mode=obs_mode)
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
+                        obs_mode=obs_mode)  # fmt: skip
+    for action, obs in ((env.action_space, env.observation_space),
+                        (venv.single_action_space, venv.single_observation_space)):  # fmt: skip
+        assert action == gym.spaces.Box(-1.0, 1.0, action.shape, np.float32)
+        parts = obs.spaces.values() if obs_mode == "dict" else [obs]
+        for part in parts:
+            assert part == gym.spaces.Box(-100.0, 100.0, part.shape, np.float32)
+    assert venv.action_space.dtype == np.float32
+
+
 def test_registration_has_vector_entry_points_and_time_limits():
     for env_id in ENV_IDS:
         spec = gym.spec(env_id)

@@ -244,6 +244,29 @@ def test_missing_matplotlib_raises_dependency_not_installed(monkeypatch):
     gym.make("an_envs/SourceSeeking-v0").reset(seed=0)  # no render mode: no matplotlib needed
 
 
+def test_a_frame_shows_the_field_around_the_cluster_at_its_altitude(monkeypatch):
+    # The view spans at least half the workspace's narrowest side, centred on the cluster, so
+    # that the field's context shows; a source-seeking field is cut at the cluster's altitude.
+    pytest.importorskip("matplotlib")
+    from an_envs.envs import viewer
+
+    cuts = []
+    draw = viewer.draw_field_context
+    monkeypatch.setattr(viewer, "draw_field_context",
+                        lambda *args, plane_z, **kw: cuts.append(plane_z) or draw(
+                            *args, plane_z=plane_z, **kw))  # fmt: skip
+    env = gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array")
+    env.reset(seed=2)
+    env.step(env.action_space.sample())
+    ax = _frame_axes(env)
+    point = env.unwrapped.engine.truth.point[0]
+    assert cuts == [point[2]]
+    ws = env.unwrapped.engine.task.workspace
+    half = 0.25 * np.min(ws[:, 1] - ws[:, 0])  # 200 m for SourceSeeking's 800 m workspace
+    for lim, centre in zip((ax.get_xlim(), ax.get_ylim(), ax.get_zlim()), point):
+        assert lim[0] <= centre - half + 1e-6 and lim[1] >= centre + half - 1e-6
+
+
 def _frame_axes(env):
     from matplotlib.figure import Figure
 
