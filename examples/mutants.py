@@ -861,6 +861,31 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '', f"{ENVS} {ZOO}"),
     ("an_envs/envs/engine.py", '            self.task.bind(self.field, B)\n',
      '', f"{ENVS} {POLICIES}"),
+    # The native vector env's reset mask and its checks, the info masks of a partial reset,
+    # DISABLED's guard, the autoreset mode in the metadata; PettingZoo's formation members and
+    # its argument and action-dict checks.
+    ("an_envs/envs/vector_env.py", '            if not mask.any():\n',
+     '            if False:\n', ENVS),
+    ("an_envs/envs/vector_env.py", '            elif not self._ready:\n',
+     '            elif False:\n', ENVS),
+    ("an_envs/envs/vector_env.py", 'bool) if mask is None else mask.copy()',
+     'bool) if True else mask.copy()', f"{ENVS} {POLICIES}"),
+    ("an_envs/envs/vector_env.py",
+     "if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():", "if False:",
+     ENVS),
+    ("an_envs/envs/vector_env.py",
+     'self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}',
+     "self.metadata = dict(self.metadata)", f"{ENVS} {POLICIES}"),
+    ("an_envs/multiagent/parallel.py", '    4: ((0, 1), (0, 2), (0, 1, 2, 3)),',
+     '    4: ((0, 1), (0, 2), (0, 3)),', ZOO),
+    ("an_envs/multiagent/parallel.py", '(0, 7), (7, 8)),',
+     '(0, 7), (0, 8)),', ZOO),
+    ("an_envs/multiagent/parallel.py", '        if not isinstance(shared_gradient, bool):',
+     '        if False:', ZOO),
+    ("an_envs/multiagent/parallel.py",
+     "        missing = [a for a in self.agents if a not in actions]", "        missing = []", ZOO),
+    ("an_envs/multiagent/parallel.py",
+     "        unknown = [a for a in actions if a not in self.agents]", "        unknown = []", ZOO),
 )  # fmt: skip
 
 
