@@ -378,6 +378,11 @@ def test_max_time_truncates_on_the_step_that_reaches_it():
         _, _, term, trunc, info = env.step(np.zeros(3, np.float32))
         assert not term and trunc == (k == 10), k
     assert info["sim_time"] == pytest.approx(1.0)
+    # 0.3 / 0.1 is 2.9999999999999996 in floats: the step that reaches 0.3 s is the third.
+    env = gym.make("an_envs/SourceSeeking-v0", max_time=0.3, **QUIET)
+    env.reset(seed=0)
+    ends = [env.step(np.zeros(3, np.float32))[3] for _ in range(3)]
+    assert ends == [False, False, True]
     # A success on that step is truncated too, as TimeLimit has it.
     env = gym.make("an_envs/SourceSeeking-v0", max_time=0.1, start=(0.0, 0.0, 10.0, 0.0), **QUIET)
     env.reset(seed=0)
