@@ -886,6 +886,28 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "        missing = [a for a in self.agents if a not in actions]", "        missing = []", ZOO),
     ("an_envs/multiagent/parallel.py",
      "        unknown = [a for a in actions if a not in self.agents]", "        unknown = []", ZOO),
+    # The mapping tracker's slice start (its turn, direction and anchor), eq 27 on NaN, the
+    # parameters' non-zero checks, the slice plane for an n_hat along x; the state machine's
+    # transition by source state, who moved, the log's times.
+    ("an_envs/missions.py", '                self.turned[start] = 0.0\n',
+     '', MISSIONS),
+    ("an_envs/missions.py", '                self.has_dir[start] = False\n',
+     '', MISSIONS),
+    ("an_envs/missions.py", '                self.anchor[start] = planar_pos[start]\n',
+     '', MISSIONS),
+    ("an_envs/missions.py",
+     "        if s2 != s2 or s4 != s4 or s6 != s6 or s8 != s8:\n            return math.nan\n", "",
+     f"{MISSIONS} {ENVS}"),
+    ("an_envs/missions.py", '            if value == 0.0:\n',
+     '            if False:\n', MISSIONS),
+    ("an_envs/missions.py", "helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else",
+     "helper = np.array([1.0, 0.0, 0.0]) if True else", MISSIONS),
+    ("baselines/state_machine.py", '            hit = mask & (self.state == int(source))',
+     '            hit = mask', MISSIONS),
+    ("baselines/state_machine.py", '            moved |= hit',
+     '            moved = hit', MISSIONS),
+    ("baselines/state_machine.py", 'TransitionRecord(int(env), float(t[env]), source.name',
+     'TransitionRecord(int(env), float(t[0]), source.name', MISSIONS),
 )  # fmt: skip
 
 
