@@ -52,10 +52,13 @@ class StateMachine:
         # wrapper costs more than the test on one env).
         if not np.count_nonzero(mask):
             return moved
+        # Each env moves at most once, from the state it was in: with (A, c) -> B and (B, c) -> C
+        # in the table, an env in A goes to B, not on to C within the same fire.
+        current = self.state.copy()
         for (source, c), target in self.table.items():
             if c != cause:
                 continue
-            hit = mask & (self.state == int(source))
+            hit = mask & (current == int(source))
             if not np.count_nonzero(hit):  # the cause holds, but no env is in its source state
                 continue
             for env in np.flatnonzero(hit):

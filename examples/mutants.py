@@ -902,7 +902,7 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '            if False:\n', MISSIONS),
     ("an_envs/missions.py", "helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else",
      "helper = np.array([1.0, 0.0, 0.0]) if True else", MISSIONS),
-    ("baselines/state_machine.py", '            hit = mask & (self.state == int(source))',
+    ("baselines/state_machine.py", '            hit = mask & (current == int(source))',
      '            hit = mask', MISSIONS),
     ("baselines/state_machine.py", '            moved |= hit',
      '            moved = hit', MISSIONS),

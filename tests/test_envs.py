@@ -13,6 +13,7 @@ from conftest import assert_judged_alone_as_in_batch
 from gymnasium.utils.env_checker import check_env
 
 import an_envs  # noqa: F401  (registers the ids)
+from an_envs import fields
 from an_envs.envs import ENV_IDS, MAX_EPISODE_STEPS
 
 QUIET = dict(wind="off", noise="off")
@@ -822,6 +823,26 @@ def test_flat_observation_is_its_documented_layout_of_the_latest_sample():
     assert np.abs(obs[3:6]).max() > 0.01 and np.abs(obs[25:31]).max() > 1e-4  # not all zero
 
 
+@pytest.mark.parametrize("name", fields.PAPER_FIELD_NAMES)
+def test_readings_are_observed_over_the_named_fields_amplitude(name):
+    # help(env): a paper field's reading_scale is its plumes' amplitudes p1 at t = 0, summed,
+    # whichever task flies it; another field takes the task's own.
+    from an_envs.envs.spaces import ObservationLayout
+    from an_envs.fields import SumField, paper_field
+
+    field = paper_field(name)
+    plumes = field.terms if isinstance(field, SumField) else (field,)
+    amplitude = sum(float(np.reshape(plume._p[0](0.0), -1)[0]) for plume in plumes)
+    env = gym.make("an_envs/SourceSeeking-v0", field=name, source=(0.0, 0.0, 0.0), **QUIET)
+    obs, _ = env.reset(seed=1)
+    eng = env.unwrapped.engine
+    assert eng.reading_scale == amplitude
+    readings = ObservationLayout(eng).decode(obs, ("readings",))["readings"]
+    np.testing.assert_allclose(readings, eng.sim.measurement.reading[0], rtol=1e-6, atol=1e-6)
+    other = gym.make("an_envs/SourceSeeking-v0", field=paper_field(name), source=(0, 0, 0))
+    assert other.unwrapped.engine.reading_scale == other.unwrapped.engine.task.reading_scale
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_the_docstrings_observation_table_gives_each_parts_slots(env_id):
     # help(env)'s table, which a user indexes the flat vector by: contiguous slots from 0 to
@@ -955,6 +976,27 @@ def test_action_modes(mode, size):
     assert env.action_space.shape == (size,)
     env.reset(seed=0)
     env.step(env.action_space.sample())
+
+
+@pytest.mark.parametrize("task", ["SourceSeeking", "PlumeFollowing"])
+def test_each_action_mode_scales_a_full_action_as_documented(task):
+    # help(env): "Scaled by speed (translation), rot_speed (rotation) and 2 m/s (shape
+    # lengths)"; in "robot" mode each drone's (vx, vy, vz) by speed and its yaw rate by rot_speed.
+    for mode in ("cluster", "cluster_full", "robot"):
+        env = gym.make(f"an_envs/{task}-v0", action_mode=mode, speed=4.0, rot_speed=0.05)
+        eng = env.unwrapped.engine
+        setpoint, robot = eng.setpoint(np.ones((1, eng.action_dim)))
+        kin = eng.kin
+        if mode == "robot":
+            np.testing.assert_array_equal(
+                robot[0], np.tile([4.0, 4.0, 4.0, 0.05], (kin.n_robots, 1))
+            )
+            continue
+        want = np.where(np.arange(kin.dim) < 3, 4.0, 0.05)
+        want[kin.length_index] = 2.0
+        got = setpoint.velocity[0]
+        np.testing.assert_array_equal(got[eng.action_vars], want[eng.action_vars])
+        assert np.count_nonzero(got) == eng.action_dim
 
 
 def test_dict_observations():

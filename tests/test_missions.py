@@ -48,6 +48,35 @@ def test_transition_b_needs_a_full_revolution_back_near_the_start():
     assert tr.slices[0] == 1 and tr.n_des[0] == pytest.approx(650.0 - 110.0)
 
 
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_a_slice_about_any_coordinate_axis_completes_after_one_revolution(axis):
+    # iso-map-C slices along Y, and a user's n_hat may be X: each slice plane needs a basis.
+    n_hat = np.eye(3)[axis]
+    tr = MappingTracker(MappingParams(s_des=8.0, n_hat=tuple(n_hat), delta_n=-110.0), 1)
+    u, v = np.eye(3)[(axis + 1) % 3], np.eye(3)[(axis + 2) % 3]
+    done = []
+    for k in range(401):
+        a = 2 * np.pi * k / 400
+        p = 300.0 * n_hat + 80.0 * (np.cos(a) * u + np.sin(a) * v)
+        done.append(update(tr, p, 8.0, gradient=tuple(u))["slice_completed"][0])
+    assert sum(done) == 1 and done.index(True) >= 389
+    assert np.isfinite(tr.turned).all() and tr.n_des[0] == pytest.approx(300.0 - 110.0)
+
+
+def test_each_slice_counts_its_own_revolution_from_its_own_start():
+    # The next slice (eq 21's plane, 110 m lower) starts afresh: its turn, its first chord and
+    # its direction owe nothing to the slice before, so it completes as a tracker that has
+    # flown nothing else would, on the same orbit.
+    tr = MappingTracker(PARAMS, 1)
+    assert sum(e["slice_completed"][0] for e in orbit(tr, 650.0)) == 1
+    second = [e["slice_completed"][0] for e in orbit(tr, 540.0, start=np.pi / 2)]
+    fresh = MappingTracker(PARAMS, 1)
+    alone = [e["slice_completed"][0] for e in orbit(fresh, 540.0, start=np.pi / 2)]
+    assert second == alone and sum(second) == 1 and tr.slices[0] == 2
+    # Not before the path has turned 2 pi - rho_threshold (350 degrees: step 389 of 400).
+    assert second.index(True) >= 389
+
+
 @pytest.mark.parametrize("s, reached", [(7.76, True), (8.24, True), (7.74, False), (8.26, False)])
 def test_transition_a_takes_a_mean_reading_within_s_threshold_of_s_des(s, reached):
     tr = MappingTracker(PARAMS, 1)  # eq 17: |s_des - s_cluster| < 0.25, on either side
@@ -331,3 +360,26 @@ def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(field):
     seen = assert_judged_alone_as_in_batch(batch, alone, truths, steps, dt,
                                            state=("progress", "acquired"))  # fmt: skip
     assert seen == {0, 1, 2}  # locating, following and success all judged
+
+
+def test_a_fire_moves_each_env_once_from_the_state_it_was_in_and_says_who_moved():
+    # fire(cause, mask, t): every env in mask whose current state has an entry for cause moves
+    # along it, once, and is logged at its own time; what fire returns is every env that moved.
+    from enum import IntEnum
+
+    from baselines.state_machine import StateMachine, TransitionRecord
+
+    class S(IntEnum):
+        A = 0
+        B = 1
+        C = 2
+        D = 3
+
+    table = {(S.A, "go"): S.B, (S.B, "go"): S.C, (S.C, "stop"): S.D}
+    machine = StateMachine(S, table, S.A, 4)
+    machine.state[:] = [S.A, S.B, S.C, S.A]
+    moved = machine.fire("go", np.array([True, True, True, False]), np.array([1.0, 2.0, 3.0, 4.0]))
+    np.testing.assert_array_equal(moved, [True, True, False, False])
+    np.testing.assert_array_equal(machine.state, [S.B, S.C, S.C, S.A])
+    assert machine.log == [TransitionRecord(0, 1.0, "A", "B", "go"),
+                           TransitionRecord(1, 2.0, "B", "C", "go")]  # fmt: skip

@@ -111,6 +111,23 @@ def test_residual_zero_action_holds_formation_and_direct_zero_drifts_nowhere():
         assert np.abs(eng.sim.state.pos - start).max() < 1e-6, control
 
 
+def test_residual_control_holds_the_cluster_still_where_the_drones_took_it():
+    # Residual control holds the formation at zero translational velocity, not at its start:
+    # pushed 12 m along x by every drone at once, the cluster stays there when the pushes stop
+    # (as a position hold, eq 8 would fly it back toward the start).
+    env = source_seeking_v0.parallel_env(wind="off", noise="off")
+    env.reset(seed=0)
+    engine = env.unwrapped.engine
+    start = engine.truth.point[0, 0]
+    push, rest = np.array([1.0, 0.0, 0.0, 0.0], np.float32), np.zeros(4, np.float32)
+    for _ in range(30):
+        env.step({a: push for a in env.agents})
+    pushed = engine.truth.point[0, 0] - start
+    for _ in range(80):
+        env.step({a: rest for a in env.agents})
+    assert engine.truth.point[0, 0] - start >= pushed > 10.0
+
+
 def test_direct_control_flies_each_drone_alone_and_residual_keeps_the_formation():
     # uav_0 commands +x, the others nothing, for 10 s without wind or noise. Directly, uav_0
     # flies off and the others stay where they were; as residuals, eq 8 pulls the formation
@@ -216,6 +233,21 @@ def test_formation_term_is_minus_the_mean_error_of_each_drones_lengths():
         got = [rewards[a] - team[a] for a in weighted.possible_agents]
         np.testing.assert_allclose(got, -2.0 * np.array(want), rtol=1e-9, atol=1e-12)
     assert min(e12, e13, eb4) > 0  # every length was off, so every mean was tested
+
+
+@pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
+def test_each_formation_length_belongs_to_the_drones_whose_positions_set_it(cluster):
+    # The formation term's members, read off eq 7's J: the drones whose x, y, z move the length.
+    from an_envs.multiagent.parallel import LENGTH_MEMBERS
+    from an_envs.sim import make_cluster
+
+    kin = make_cluster(cluster)
+    J = kin.jacobian(kin.inverse(kin.nominal(attitude=(0.1, -0.2, 0.3))))
+    members = []
+    for i in kin.length_index:
+        moves = np.abs(J[i].reshape(kin.n_robots, 4)[:, :3]).max(axis=1) > 1e-9
+        members.append(tuple(np.flatnonzero(moves).tolist()))
+    assert tuple(members) == LENGTH_MEMBERS[kin.n_robots]
 
 
 def test_state_is_the_true_positions_headings_readings_and_time():

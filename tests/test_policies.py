@@ -555,6 +555,16 @@ def test_field_sampler_draws_a_field_per_episode_from_the_env_generator():
         env.reset(seed=seed)
         widths.append(env.unwrapped.engine.field.p4)
     assert widths[0] == widths[2] != widths[1]  # same seed, same field
+    # The judge reads each episode's own field: the progress toward its source.
+    eng = env.unwrapped.engine
+    for seed in (3, 4):
+        env.reset(seed=seed)
+        source = np.append(eng.field.axis(0.0), 0.0)
+        assert np.linalg.norm(source) > 1.0  # held out from the default's source at the origin
+        before = np.linalg.norm(eng.truth.point[0] - source)
+        _, reward, _, _, _ = env.step(np.full(3, 0.5, np.float32))
+        after = np.linalg.norm(eng.truth.point[0] - source)
+        assert reward == pytest.approx((before - after) / (eng.task.speed * eng.dt), abs=1e-9)
     with pytest.raises(ValueError, match="field_sampler"):
         gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, field_sampler=FieldSampler("x"),
                      vectorization_mode="vector_entry_point")  # fmt: skip

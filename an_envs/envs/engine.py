@@ -33,7 +33,8 @@ StepResult = tuple[Observation, np.ndarray, np.ndarray, np.ndarray, dict[str, np
 #: Shape-variable velocity scale in ``cluster_full`` mode (m/s for lengths).
 LENGTH_RATE = 2.0
 
-#: Peak reading of each paper field, used to normalise readings in observations.
+#: Peak reading of each paper field, used to normalise readings in observations: its plumes'
+#: amplitudes p1 at t = 0, summed (iso_overlapping's two 15s, though their sum peaks near 15).
 READING_SCALES = {
     "seek_static": 250.0, "seek_moving": 250.0, "iso_symmetric": 30.0, "iso_asymmetric": 300.0,
     "iso_overlapping": 30.0, "plume_1": 300.0, "plume_2": 1000.0,
