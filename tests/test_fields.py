@@ -32,16 +32,19 @@ def test_paper_field_values_match_hand_computed_d1(name, pos, t, expected):
 
 @pytest.mark.parametrize("name", fields.PAPER_FIELD_NAMES)
 def test_gradient_matches_central_differences(name):
-    f = paper_field(name)
     rng = np.random.default_rng(0)
     pos = rng.uniform([-300, -300, -8.5], [300, 300, 600], (300, 3))
-    t = rng.uniform(0, 600, 300)
-    h = 1e-4
+    assert_gradient_is_central_differences(paper_field(name), pos, rng.uniform(0, 600, 300))
+
+
+def assert_gradient_is_central_differences(f, pos, t=0.0, h=1e-4) -> np.ndarray:
+    """``f.gradient`` at ``pos``, ``t`` against central differences of ``f.value``; returns it."""
     fd = np.stack(
         [(f.value(pos + h * e, t) - f.value(pos - h * e, t)) / (2 * h) for e in np.eye(3)], -1
     )
     g = f.gradient(pos, t)
     np.testing.assert_allclose(g, fd, atol=1e-6 * np.abs(g).max())
+    return g
 
 
 def test_a_bent_clipped_plume_of_every_profile_kind_has_its_gradient_right():
@@ -55,15 +58,9 @@ def test_a_bent_clipped_plume_of_every_profile_kind_has_its_gradient_right():
     )  # fmt: skip
     rng = np.random.default_rng(1)
     pos = rng.uniform([-60, -60, -8.5], [60, 140, 500], (400, 3))
-    t = rng.uniform(0, 100, 400)
-    h = 1e-4
-    fd = np.stack(
-        [(f.value(pos + h * e, t) - f.value(pos - h * e, t)) / (2 * h) for e in np.eye(3)], -1
-    )
-    g = f.gradient(pos, t)
-    np.testing.assert_allclose(g, fd, atol=1e-6 * np.abs(g).max())
+    g = assert_gradient_is_central_differences(f, pos, rng.uniform(0, 100, 400))
     assert (pos[:, 2] > 300.0).sum() > 100 and np.all(g[pos[:, 2] > 300.0, 2] == 0.0)
-    u = np.linspace(0.0, 600.0, 7)
+    u, h = np.linspace(0.0, 600.0, 7), 1e-4
     for profile in (f.p1, f.p2):
         fd = (profile(u + h) - profile(u - h)) / (2 * h)
         np.testing.assert_allclose(profile.derivative(u), fd, rtol=1e-6, atol=1e-9)
@@ -276,11 +273,7 @@ def test_line_plume_gradient_matches_central_differences():
                              taper=150.0)  # fmt: skip
     rng = np.random.default_rng(1)
     pos = rng.uniform([-60, -80, 0], [420, 280, 160], (300, 3))
-    h = 1e-5
-    fd = np.stack(
-        [(plume.value(pos + h * e) - plume.value(pos - h * e)) / (2 * h) for e in np.eye(3)], -1
-    )
-    np.testing.assert_allclose(plume.gradient(pos), fd, atol=1e-6 * np.abs(fd).max())
+    assert_gradient_is_central_differences(plume, pos, h=1e-5)
 
 
 def test_line_plume_rejects_bad_shapes():
