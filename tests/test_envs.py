@@ -828,11 +828,11 @@ def test_readings_are_observed_over_the_named_fields_amplitude(name):
     # help(env): a paper field's reading_scale is its plumes' amplitudes p1 at t = 0, summed,
     # whichever task flies it; another field takes the task's own.
     from an_envs.envs.spaces import ObservationLayout
-    from an_envs.fields import SumField, paper_field
+    from an_envs.fields import Profile, SumField, paper_field
 
     field = paper_field(name)
     plumes = field.terms if isinstance(field, SumField) else (field,)
-    amplitude = sum(float(np.reshape(plume._p[0](0.0), -1)[0]) for plume in plumes)
+    amplitude = sum(float(Profile.of(plume.p1)(0.0)) for plume in plumes)
     env = gym.make("an_envs/SourceSeeking-v0", field=name, source=(0.0, 0.0, 0.0), **QUIET)
     obs, _ = env.reset(seed=1)
     eng = env.unwrapped.engine
