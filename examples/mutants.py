@@ -908,6 +908,18 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '            moved = hit', MISSIONS),
     ("baselines/state_machine.py", 'TransitionRecord(int(env), float(t[env]), source.name',
      'TransitionRecord(int(env), float(t[0]), source.name', MISSIONS),
+    # One pair's cross product's shape; the draws ahead of a noiseless sample; eq 9's
+    # robot count, one cluster's singular check and the fit's overflow check.
+    ("an_envs/_vec.py", '        shape = a.shape if a.ndim >= b.ndim else b.shape',
+     '        shape = a.shape', f"{GRADIENT} {FIELDS} {MISSIONS}"),
+    ("an_envs/sensors.py", 'return shape[0] * shape[1] * 5 if self._sample_noisy else 0',
+     'return shape[0] * shape[1] * 5 if True else 0', f"{DRAWS} {SENSORS} {SIM}"),
+    ("an_envs/gradient.py", '    if pos.shape[-2] < 4:',
+     '    if pos.shape[-2] < 3:', GRADIENT),
+    ("an_envs/gradient.py", '    if not abs(det) > _SINGULAR_TOL * scale:',
+     '    if False:', GRADIENT),
+    ("an_envs/gradient.py", '    if not all_finite(g):',
+     '    if False:', GRADIENT),
 )  # fmt: skip
 
 
