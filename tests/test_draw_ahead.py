@@ -9,6 +9,7 @@ from test_sim import assert_same, mission_like, snapshot
 from threadpoolctl import ThreadpoolController
 
 from an_envs import draw_ahead
+from an_envs.sensors import SensorConfig
 from an_envs.sim import ClusterSim
 
 # draw_ahead.MIN_BATCH clusters draw ahead; 8 do not.
@@ -37,17 +38,23 @@ def flight(sim, steps, partial_reset_at):
     return trace + mission_like(sim, steps - partial_reset_at), sim.rng.bit_generator.state
 
 
-def test_a_batch_flies_the_same_bits_with_its_normals_drawn_ahead_or_not(monkeypatch):
+# Noiseless samples (GPS, compass and scalar sigma 0) draw no sample normals; the rates and the
+# gusts still draw, ahead.
+@pytest.mark.parametrize("sensors", [None, SensorConfig(gps_sigma=0.0, yaw_sigma=0.0,
+                                                        scalar_sigma=0.0)])  # fmt: skip
+def test_a_batch_flies_the_same_bits_with_its_normals_drawn_ahead_or_not(monkeypatch, sensors):
     started = counting_draws_ahead(monkeypatch)
-    ahead = flight(ClusterSim("tetrahedron", "plume_1", batch_size=BIG, rng=3), 24, 13)
+    ahead = flight(ClusterSim("tetrahedron", "plume_1", batch_size=BIG, rng=3, sensors=sensors),
+                   24, 13)  # fmt: skip
     steps_ahead = len(started)
     monkeypatch.setenv("AN_ENVS_DRAW_THREAD", "0")
-    here = ClusterSim("tetrahedron", "plume_1", batch_size=BIG, rng=3)
+    here = ClusterSim("tetrahedron", "plume_1", batch_size=BIG, rng=3, sensors=sensors)
     assert not here._draws_ahead
     here_flight = flight(here, 24, 13)
     assert steps_ahead == 24 and len(started) == 24  # every step drew ahead, then none did
-    # In phase, then out of phase (the partial reset): the counts differ by the sampling rows.
-    assert len(set(started)) >= 3
+    # In phase, then out of phase (the partial reset): the counts differ by the sampling rows,
+    # which draw nothing when the samples are noiseless.
+    assert len(set(started)) >= (3 if sensors is None else 1)
     for a, b in zip(ahead[0], here_flight[0]):
         for x, y in zip(a, b):
             np.testing.assert_array_equal(x, y)
