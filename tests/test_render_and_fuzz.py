@@ -109,6 +109,7 @@ def test_each_episode_draws_its_own_path_from_its_own_start():
     pytest.importorskip("matplotlib")
     env = gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array")
     env.reset(seed=0)
+    env.action_space.seed(0)
     for _ in range(3):
         env.step(env.action_space.sample())
     env.reset()
@@ -118,6 +119,7 @@ def test_each_episode_draws_its_own_path_from_its_own_start():
     native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode="rgb_array",
                           vectorization_mode="vector_entry_point")  # fmt: skip
     native.reset(seed=0)
+    native.action_space.seed(0)
     for _ in range(3):
         native.step(native.action_space.sample())
     native.reset(options={"reset_mask": np.array([True, False])})
@@ -257,6 +259,7 @@ def test_a_frame_shows_the_field_around_the_cluster_at_its_altitude(monkeypatch)
                             *args, plane_z=plane_z, **kw))  # fmt: skip
     env = gym.make("an_envs/SourceSeeking-v0", render_mode="rgb_array")
     env.reset(seed=2)
+    env.action_space.seed(2)
     env.step(env.action_space.sample())
     ax = _frame_axes(env)
     point = env.unwrapped.engine.truth.point[0]
