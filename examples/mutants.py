@@ -1,6 +1,6 @@
 """Hand-made mutants of what users rely on: does some test fail for each?
 
-    python examples/mutants.py [--only 0,3,7-9] [--list]
+    python examples/mutants.py [--only 0,3,7-9] [--list] [--killers examples/mutant_killers.json]
 
 A test suite that passes says nothing about the behaviour no test looks at. Each entry of
 :data:`MUTANTS` changes one line of the package (or of a shipped scenario file) the way a
@@ -11,16 +11,25 @@ tree, runs ``pytest -x`` on those files, puts the file back (also on Ctrl-C or S
 ``KILLED`` (a test failed) or ``SURVIVED`` (none did: a gap in the tests, or a change that
 computes the same thing). The last line counts both.
 
+With ``--killers FILE``, the run records in ``FILE`` (JSON) the first test that failed under
+each mutant, and on a later run with the same file runs that one test first: if it still
+fails, the mutant is killed without running the rest of its files, which is most of a run's
+time; if it passes, its files run in full, as without the option, and the new killer is
+recorded. Before any mutant, the recorded tests run once on the code as it is, and the run
+stops if one fails there: a test that fails anyway would kill every mutant it is first for.
+An entry counts only for the mutant it was recorded for (its file and both texts), so the
+list can change under a file. ``examples/mutant_killers.json`` is the last full run's.
+
 It edits tracked files in place, so it refuses to start if any file it would mutate has
 uncommitted changes: ``git checkout`` then always restores it. ``tests/test_bench.py`` checks
 that every mutant still applies to the code as it is (its text occurs exactly once), so the
-list cannot drift silently, and that no two leave a file the same. A full run takes about 50
-minutes here.
+list cannot drift silently, and that no two leave a file the same.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import subprocess
 import sys
@@ -929,18 +938,57 @@ def stale() -> list[int]:
             if (ROOT / path).read_text().count(old) != 1]  # fmt: skip
 
 
-def run(index: int) -> bool:
-    """Apply mutant ``index``, run its tests, restore the file: True if a test failed."""
+def _pytest(tests: list[str]) -> tuple[bool, str | None]:
+    """Run ``pytest -q -x`` on ``tests``: ``(a test failed, the first failed test's node id)``.
+
+    The node id is None if pytest failed before any test did (the mutant broke an import, say).
+    """
+    result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
+                             *tests], cwd=ROOT, capture_output=True, text=True)  # fmt: skip
+    failed = [line.split(" ", 1)[1].split(" - ", 1)[0] for line in result.stdout.splitlines()
+              if line.startswith(("FAILED ", "ERROR "))]  # fmt: skip
+    return result.returncode != 0, failed[0] if failed else None
+
+
+def run(index: int, first: str | None = None) -> tuple[bool, str | None]:
+    """Apply mutant ``index``, run its tests, restore the file: ``(a test failed, which)``.
+
+    ``first``, a test's node id, runs alone before the mutant's files; if it fails, they do not.
+    """
     path, old, new, tests = MUTANTS[index]
     file = ROOT / path
     source = file.read_text()
     file.write_text(source.replace(old, new))
     try:
-        result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", *tests.split()],
-                                cwd=ROOT, capture_output=True, text=True)  # fmt: skip
+        if first is not None:
+            killed, killer = _pytest([first])
+            if killed:
+                return True, killer or first
+        return _pytest(tests.split())
     finally:
         file.write_text(source)
-    return result.returncode != 0
+
+
+def _key(index: int) -> list[str]:
+    """What a killer file records a mutant by: its index, file and both texts."""
+    path, old, new, _ = MUTANTS[index]
+    return [str(index), path, old, new]
+
+
+def read_killers(path: Path) -> dict[int, str]:
+    """The killers recorded in ``path`` (empty if there is none) for the mutants as they are."""
+    if not path.is_file():
+        return {}
+    current = {tuple(_key(i)): i for i in range(len(MUTANTS))}
+    entries = json.loads(path.read_text())
+    return {current[tuple(e["mutant"])]: e["test"] for e in entries
+            if tuple(e["mutant"]) in current}  # fmt: skip
+
+
+def write_killers(path: Path, killers: dict[int, str]) -> None:
+    """Write ``killers`` (mutant index to a test's node id) to ``path``, in index order."""
+    entries = [{"mutant": _key(i), "test": killers[i]} for i in sorted(killers)]
+    path.write_text(json.dumps(entries, indent=1) + "\n")
 
 
 def _indices(text: str) -> list[int]:
@@ -961,6 +1009,11 @@ def main() -> None:
         help="comma-separated mutant indices or ranges A-B, both ends included (default: all)",
     )
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
+    parser.add_argument(
+        "--killers",
+        type=Path,
+        help="JSON file of each mutant's first failing test: run it first, record new ones",
+    )
     args = parser.parse_args()
     chosen = range(len(MUTANTS))
     if args.only is not None:
@@ -990,13 +1043,31 @@ def main() -> None:
     # as SystemExit, SIGTERM unwinds through run()'s finally.
     signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     counts = {"KILLED": 0, "SURVIVED": 0}
+    killers = read_killers(args.killers) if args.killers else {}
+    first = sorted({killers[i] for i in chosen if i in killers})
+    if first:
+        # A recorded test that fails on the code as it is would "kill" every mutant it is
+        # first for: each must pass unmutated, once, before it may judge a mutant alone.
+        failed, which = _pytest(first)
+        if failed:
+            sys.exit(f"a recorded killer fails on the code as it is ({which}): rerun without "
+                     "--killers, or delete its entry")  # fmt: skip
+        print(f"{len(first)} recorded killers pass on the code as it is", flush=True)
     for i in chosen:
         tic = time.perf_counter()
-        verdict = "KILLED" if run(i) else "SURVIVED"
+        killed, killer = run(i, killers.get(i))
+        verdict = "KILLED" if killed else "SURVIVED"
         counts[verdict] += 1
+        if args.killers:
+            if killer is not None:
+                killers[i] = killer
+            else:
+                killers.pop(i, None)
+            write_killers(args.killers, killers)
         path, old, new, _ = MUTANTS[i]
         print(f"{i:2d} {verdict:8s} {time.perf_counter() - tic:4.0f} s  {path}: "
-              f"{old.strip()[:50]!r} -> {new.strip()[:40]!r}", flush=True)  # fmt: skip
+              f"{old.strip()[:50]!r} -> {new.strip()[:40]!r}"
+              + (f"  by {killer}" if killer else ""), flush=True)  # fmt: skip
     print(f"KILLED: {counts['KILLED']}; SURVIVED: {counts['SURVIVED']}")
 
 

@@ -578,3 +578,24 @@ def test_held_pose_cost_times_a_stacked_product_equal_to_the_held_one(cluster):
     assert stacked.shape == (5, kin.dim, 1)
     np.testing.assert_allclose(stacked[..., 0], held, rtol=1e-10, atol=1e-10)
     assert np.count_nonzero(calls["entries"]()[0]) < kin.dim * kin.dim  # J^-1 is sparse
+
+
+def test_mutants_killers_are_recorded_per_mutant_and_parsed_from_pytest(tmp_path):
+    """examples/mutants.py --killers: an entry is read back only for the mutant it was written
+    for (index, file and both texts), and the first failing test's node id is what pytest names."""
+    module = _example("mutants")
+    path = tmp_path / "killers.json"
+    assert module.read_killers(path) == {}
+    module.write_killers(path, {0: "tests/test_envs.py::test_a", 5: "tests/test_envs.py::test_b"})
+    assert module.read_killers(path) == {0: "tests/test_envs.py::test_a",
+                                         5: "tests/test_envs.py::test_b"}  # fmt: skip
+    # An entry of a mutant whose text has changed since is not that mutant's any more.
+    entries = json.loads(path.read_text())
+    entries[1]["mutant"][3] += " # changed"
+    path.write_text(json.dumps(entries))
+    assert module.read_killers(path) == {0: "tests/test_envs.py::test_a"}
+    suite = tmp_path / "test_sample.py"
+    suite.write_text("def test_passes():\n    pass\n\n\ndef test_fails():\n    assert 1 == 2\n")
+    failed, killer = module._pytest([str(suite)])
+    assert failed and killer.endswith("test_sample.py::test_fails")
+    assert module._pytest([f"{suite}::test_passes"]) == (False, None)
