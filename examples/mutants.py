@@ -987,8 +987,9 @@ def read_killers(path: Path) -> dict[int, str]:
 
 def write_killers(path: Path, killers: dict[int, str]) -> None:
     """Write ``killers`` (mutant index to a test's node id) to ``path``, in index order."""
-    entries = [{"mutant": _key(i), "test": killers[i]} for i in sorted(killers)]
-    path.write_text(json.dumps(entries, indent=1) + "\n")
+    # One entry a line, so that a rerun's changes read as a diff of lines.
+    lines = (json.dumps({"mutant": _key(i), "test": killers[i]}) for i in sorted(killers))
+    path.write_text("[\n" + ",\n".join(lines) + "\n]\n")
 
 
 def _indices(text: str) -> list[int]:
