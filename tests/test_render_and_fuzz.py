@@ -132,6 +132,49 @@ def test_each_episode_draws_its_own_path_from_its_own_start():
     np.testing.assert_array_equal(viewers[0].trail[0], first)
 
 
+def test_each_frame_draws_its_own_clusters_drones_frame_and_time():
+    """A vector env's frame of cluster k draws cluster k: its drones where they are, its
+    frame's axes from its point, one cluster length long (X_C along its heading and Z_C up,
+    flying level without wind or noise), and its own time, after a reset of the other alone."""
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    starts = [[0.0, 0.0, 100.0, 1.0], [150.0, -80.0, 120.0, -2.0]]
+    native = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode="rgb_array",
+                          vectorization_mode="vector_entry_point", wind="off",
+                          noise="off")  # fmt: skip
+    native.reset(seed=0, options={"start": starts})
+    hold = np.zeros(native.action_space.shape)
+    for _ in range(3):
+        native.step(hold)
+    native.reset(options={"reset_mask": np.array([True, False]), "start": starts})
+    native.step(hold)
+    eng = native.unwrapped.engine
+    assert eng.sim.t.tolist() == pytest.approx([0.1, 0.4])
+    for viewer, (_, _, _, heading), t in zip(native.unwrapped._renderer.viewers, starts,
+                                             ("0.1", "0.4")):  # fmt: skip
+        fig = Figure()
+        viewer._draw(fig)
+        ax = fig.axes[0]
+        row = viewer.row
+        (drones,) = [c for c in ax.collections if c.get_label() == "drones"]
+        np.testing.assert_allclose(np.column_stack(drones._offsets3d), eng.sim.state.pos[row])
+        # Each arrow's shaft is its first segment, from its tip back to its tail.
+        shafts = [np.asarray(c._segments3d)[0] for c in ax.collections
+                  if type(c).__name__ == "Line3DCollection"]  # fmt: skip
+        assert len(shafts) == 3
+        point, length = eng.truth.point[row], eng.length_scale
+        for tip, tail in shafts:
+            np.testing.assert_allclose(tail, point)
+            assert np.linalg.norm(tip - tail) == pytest.approx(length)
+        x_axis, _, z_axis = (tip - tail for tip, tail in shafts)
+        along = length * np.array([np.cos(heading), np.sin(heading), 0.0])
+        np.testing.assert_allclose(x_axis, along, atol=1e-6 * length)
+        np.testing.assert_allclose(z_axis, [0.0, 0.0, length], atol=1e-6 * length)
+        assert ax.get_title().endswith(f"t = {t} s")
+    native.close()
+
+
 def test_vector_record_video_records_the_native_vector_env(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers.vector import RecordVideo

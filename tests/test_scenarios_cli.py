@@ -902,3 +902,74 @@ def test_run_takes_the_scripted_policys_options_and_names_a_bad_one(tmp_path, ca
     trend = load_scenario("plume-1-3-trend")
     assert scripted_policy(trend, make_env(trend)).descent == "trend"
     assert scripted_policy(trend, make_env(trend), {"descent": "ring"}).descent == "ring"
+
+
+@pytest.mark.parametrize("name", ["seek-static-4", "iso-nav-B", "iso-map-B", "plume-1-3"])
+def test_run_figures_plot_the_series_their_titles_name(name, monkeypatch, tmp_path):
+    """``an-envs run``'s figures plot what they say: the mean of every drone's reading, the
+    angle between the cluster's velocity and its gradient estimate (each task that steers by
+    one), the slice coordinate ``P_B . n_hat``, the back plane's readings (Figs. 26, 28), and
+    the path of every drone from the cluster point's start to its end."""
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from an_envs.cluster import Prism
+    from an_envs.missions import LOCATE, MAP
+    from baselines.runner import draw_figures
+
+    drawn = {}
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, path, **kw: drawn.update({Path(path).name: fig})
+    )
+    scenario = load_scenario(name)
+    n = 9 if scenario.task == "PlumeFollowing" else 4
+    k = 40
+    rng = np.random.default_rng(0)
+    start = np.array(scenario.env_kwargs["start"][:3], float)
+    point = start + np.cumsum(rng.normal(0.0, 2.0, (k, 3)), axis=0)
+    traj = {"t": np.arange(1, k + 1) * 1.0, "point": point,
+            "true_pos": point[:, None, :] + rng.normal(0.0, 20.0, (k, n, 3)),
+            "readings": rng.uniform(0.0, 10.0, (k, n)), "velocity": rng.normal(0.0, 1.0, (k, 3)),
+            "gradient": rng.normal(0.0, 1.0, (k, 3)), "phase": np.full(k, MAP),
+            "n_des": np.full(k, 500.0)}  # fmt: skip
+    traj["phase"][:5] = LOCATE
+    draw_figures(tmp_path, traj, scenario)
+
+    def series(figure, axis=0):
+        return {line.get_label(): np.asarray(line.get_ydata(), float)
+                for line in drawn[figure].axes[axis].lines}  # fmt: skip
+
+    (mean,) = series("readings.png").values()
+    np.testing.assert_allclose(mean, traj["readings"].mean(axis=1))
+    steers_by_gradient = scenario.task in (
+        "SourceSeeking",
+        "MovingSourceSeeking",
+        "IsosurfaceNavigation",
+    )
+    assert ("heading_error.png" in drawn) == steers_by_gradient
+    if steers_by_gradient:
+        v, g = traj["velocity"], traj["gradient"]
+        cos = np.sum(v * g, axis=1) / np.linalg.norm(v, axis=1) / np.linalg.norm(g, axis=1)
+        (angle,) = series("heading_error.png").values()
+        np.testing.assert_allclose(angle, np.arccos(cos))
+    if scenario.task == "IsosurfaceMapping":
+        n_hat = np.asarray(scenario.env_kwargs["n_hat"], float)
+        assert abs(n_hat[2]) < 0.5  # a slicing orientation other than z's
+        np.testing.assert_allclose(series("mapping.png")["P_B . n_hat"], point @ n_hat)
+    if scenario.task == "PlumeFollowing":
+        local = Prism().inverse(Prism().nominal(position=(0.0, 0.0, 0.0))).reshape(9, 4)
+        back = np.flatnonzero(np.isclose(local[:, 0], local[0, 0]))  # the plane x_C of robot 1
+        assert len(back) == 5
+        plotted = series("back_plane.png")
+        assert list(plotted) == [f"s{i + 1}" for i in back]
+        for i in back:
+            np.testing.assert_array_equal(plotted[f"s{i + 1}"], traj["readings"][:, i])
+    ax = drawn["path3d.png"].axes[0]
+    paths = [np.column_stack(line.get_data_3d()) for line in ax.lines
+             if line.get_label().startswith("_child")]  # fmt: skip
+    for i in range(n):  # every drone's path is drawn
+        assert any(p.shape == (k, 3) and np.array_equal(p, traj["true_pos"][:, i]) for p in paths)
+    marks = {c.get_label(): np.column_stack(c._offsets3d) for c in ax.collections
+             if c.get_label() in ("start", "end")}  # fmt: skip
+    np.testing.assert_array_equal(marks["start"], point[:1])
+    np.testing.assert_array_equal(marks["end"], point[-1:])
