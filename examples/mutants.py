@@ -955,6 +955,30 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '    ax1.plot(t, traj["point"][:, 2], label="P_B . n_hat")', SCENARIOS),
     ("baselines/runner.py", '"MovingSourceSeeking", "IsosurfaceNavigation"):',
      '"MovingSourceSeeking"):', SCENARIOS),
+    # The registered episode lengths and their registration; numba's threads' threshold; the
+    # view's margin and a moving source's mark; a PettingZoo agent that has left; the report's
+    # tables and the machine it names.
+    ("an_envs/envs/__init__.py", '    "IsosurfaceMapping": 50000,',
+     '    "IsosurfaceMapping": 5000,', ENVS),
+    ("an_envs/envs/__init__.py", '    "SourceSeeking": 8000,',
+     '    "SourceSeeking": 6000,', ENVS),
+    ("an_envs/envs/__init__.py", '            continue',
+     '            pass', ENVS),
+    ("an_envs/cluster/_numba.py", 'if batch >= PARALLEL_MIN else serial',
+     'if batch > PARALLEL_MIN else serial', BACKENDS),
+    ("an_envs/envs/field_context.py", '        end = path[-1]',
+     '        end = path[0]', f"{RENDER} {SCENARIOS}"),
+    ("an_envs/envs/field_context.py", '    half = max(1.1 * float(',
+     '    half = max(1.0 * float(', f"{RENDER} {SCENARIOS}"),
+    ("an_envs/multiagent/_make.py",
+     '        if not (self.terminations.get(agent) or self.truncations.get(agent)):',
+     '        if not self.terminations.get(agent):', ZOO),
+    ("baselines/reproduce.py", '{sum(c.passed for c in departures)} of {len(departures)} checks',
+     '{sum(c.passed for c in departures)} of {len(checks)} checks', SCENARIOS),
+    ("baselines/reproduce.py", '        verdict = "pass" if c.passed else "**fail**"',
+     '        verdict = "pass"', SCENARIOS),
+    ("an_envs/_machine.py", '                if line.startswith("model name"):',
+     '                if line.startswith("model"):', f"{SCENARIOS} {BENCH}"),
 )  # fmt: skip
 
 
