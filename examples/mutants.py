@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -37,6 +38,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+#: Set in the tests' environment while a mutant is in place.
+MUTATED = "AN_ENVS_MUTANT_IN_PLACE"
 
 ENVS = "tests/test_envs.py"
 ZOO = "tests/test_multiagent.py"
@@ -977,8 +980,6 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '{sum(c.passed for c in departures)} of {len(checks)} checks', SCENARIOS),
     ("baselines/reproduce.py", '        verdict = "pass" if c.passed else "**fail**"',
      '        verdict = "pass"', SCENARIOS),
-    ("an_envs/_machine.py", '                if line.startswith("model name"):',
-     '                if line.startswith("model"):', f"{SCENARIOS} {BENCH}"),
 )  # fmt: skip
 
 
@@ -993,8 +994,14 @@ def _pytest(tests: list[str]) -> tuple[bool, str | None]:
 
     The node id is None if pytest failed before any test did (the mutant broke an import, say).
     """
+    # The list's own check (tests/test_bench.py) would fail under any mutant, whose text is
+    # then not in its file: it skips itself where this variable is set.
+    env = {**os.environ, MUTATED: "1"}
     result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-                             *tests], cwd=ROOT, capture_output=True, text=True)  # fmt: skip
+                             *tests], cwd=ROOT, capture_output=True, text=True,
+                            env=env)  # fmt: skip
+    if result.returncode == 5:  # pytest's "no tests ran"
+        raise SystemExit(f"no test ran in {' '.join(tests)}: {result.stdout.strip()[-300:]}")
     failed = [line.split(" ", 1)[1].split(" - ", 1)[0] for line in result.stdout.splitlines()
               if line.startswith(("FAILED ", "ERROR "))]  # fmt: skip
     return result.returncode != 0, failed[0] if failed else None

@@ -153,6 +153,22 @@ def test_compiled_control_period_computes_what_the_stages_do(cluster, batch, wea
         assert len(period._draws_chunks_fn.signatures) == 1
 
 
+def test_a_batch_of_64_clusters_or_more_runs_in_chunks_and_a_smaller_one_serially():
+    # README and docs/performance.md: "A batch of 64 clusters or more runs on numba's threads".
+    from an_envs.cluster import _numba
+
+    def serial(*args):
+        return "serial", args
+
+    def chunked(chunk, *args):
+        return "chunks", chunk, args
+
+    assert _numba.PARALLEL_MIN == 64
+    assert _numba.for_batch(serial, chunked, 63) is serial
+    assert _numba.for_batch(serial, chunked, 64)(1, 2) == ("chunks", _numba.CHUNK, (1, 2))
+    assert _numba.for_batch(serial, chunked, 4096)(1) == ("chunks", _numba.CHUNK, (1,))
+
+
 @pytest.mark.parametrize("cluster", ["tetrahedron", "prism"])
 def test_a_batch_in_chunks_on_numbas_threads_flies_as_on_one_thread(cluster, monkeypatch):
     """A large batch's period and field values run in fixed chunks of clusters on numba's

@@ -3,6 +3,7 @@
 import importlib.util
 import json
 import math
+import os
 import re
 import time
 
@@ -32,6 +33,22 @@ def test_report_sections(report):
     assert report["mpe2"] is None  # only with --compare mpe2
     assert report["readings"] == []  # no peer was run beside ours
     assert report["settings"]["repeats"] >= 3
+
+
+def test_the_machine_a_report_was_measured_on_is_named_by_its_cpu_model(report):
+    from pathlib import Path
+
+    from an_envs._machine import describe
+
+    cpuinfo = Path("/proc/cpuinfo")
+    if not cpuinfo.is_file():
+        pytest.skip("no /proc/cpuinfo to name the CPU from")
+    names = [line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
+             if line.startswith("model name")]  # fmt: skip
+    if not names:
+        pytest.skip("this /proc/cpuinfo names no model")
+    assert report["machine"]["cpu"] == names[0]
+    assert describe(report["machine"]).startswith(f"{names[0]}, {report['machine']['cpus']} CPUs")
 
 
 def test_core_rows_cover_both_clusters_at_every_batch(report):
@@ -537,6 +554,8 @@ def test_every_hand_made_mutant_still_applies_to_the_code():
     # examples/mutants.py rewrites each line it names; a line that changed since would make its
     # mutant a no-op that "survives" or fails to apply, so the list must follow the code.
     module = _example("mutants")
+    if module.MUTATED in os.environ:
+        pytest.skip("a mutant is in place: its own text is not in its file")
     assert module.stale() == []
     files = {path for path, _, _, _ in module.MUTANTS}
     tests = {t for _, _, _, names in module.MUTANTS for t in names.split()}
@@ -599,3 +618,17 @@ def test_mutants_killers_are_recorded_per_mutant_and_parsed_from_pytest(tmp_path
     failed, killer = module._pytest([str(suite)])
     assert failed and killer.endswith("test_sample.py::test_fails")
     assert module._pytest([f"{suite}::test_passes"]) == (False, None)
+    with pytest.raises(SystemExit, match="no test ran"):
+        module._pytest([f"{suite}::test_passes", "-k", "no_such_test"])
+
+
+def test_the_mutant_lists_own_check_skips_itself_while_a_mutant_is_in_place(tmp_path, monkeypatch):
+    # It fails under any mutant (that mutant's text is gone from its file), so it would kill
+    # every mutant run with tests/test_bench.py: the mutants' runs tell it one is in place.
+    module = _example("mutants")
+    told = tmp_path / "test_told.py"
+    told.write_text(f"import os\n\n\ndef test_told():\n    assert os.environ['{module.MUTATED}']\n")
+    assert module._pytest([str(told)]) == (False, None)
+    monkeypatch.setenv(module.MUTATED, "1")
+    with pytest.raises(pytest.skip.Exception):
+        test_every_hand_made_mutant_still_applies_to_the_code()

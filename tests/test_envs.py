@@ -65,6 +65,32 @@ def test_registration_has_vector_entry_points_and_time_limits():
         assert venv.unwrapped.engine.task.name == env_id.split("/")[1][:-3]
 
 
+def test_a_registered_episode_is_as_long_as_its_tasks_paper_scenarios():
+    """``gym.make(id)`` alone gives an episode the time its task's paper scenarios fly (the
+    paper's missions end inside it: an_envs/envs/__init__.py); only iso-map-B, documented in
+    docs/scenarios.md as flown for 10000 s, asks for more."""
+    from an_envs.scenarios import SCENARIO_NAMES, load_scenario
+
+    for name in SCENARIO_NAMES:
+        scenario = load_scenario(name)
+        registered = gym.spec(scenario.env_id).max_episode_steps
+        if name == "iso-map-B":
+            assert scenario.max_episode_steps == 2 * registered
+        else:
+            assert scenario.max_episode_steps == registered, name
+
+
+def test_registering_again_changes_nothing_and_warns_nothing():
+    from an_envs.envs import register_envs
+
+    specs = [gym.spec(env_id) for env_id in ENV_IDS]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # gymnasium warns when an id is registered over
+        register_envs()
+    assert [gym.spec(env_id) for env_id in ENV_IDS] == specs
+    assert all(gym.spec(e) is s for e, s in zip(ENV_IDS, specs))
+
+
 def rollout(env, steps, seed):
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)

@@ -274,6 +274,21 @@ def test_max_cycles_truncates_a_success_on_its_last_cycle_too():
     assert env.agents == []
 
 
+def test_the_aec_loop_steps_each_agent_that_has_left_with_none():
+    # PettingZoo's loop: an agent terminated or truncated is stepped with None to remove it.
+    env = source_seeking_v0.env(max_cycles=2)
+    env.reset(seed=0)
+    left = []
+    for agent in env.agent_iter():
+        _, _, terminated, truncated, _ = env.last()
+        if terminated or truncated:
+            left.append((agent, terminated, truncated))
+        env.step(None if terminated or truncated else np.zeros(4, np.float32))
+    assert env.agents == []
+    assert [a for a, _, _ in left] == ["uav_0", "uav_1", "uav_2", "uav_3"]
+    assert all(truncated and not terminated for _, terminated, truncated in left)
+
+
 def test_supersuit_to_sb3_vec_env():
     ss = pytest.importorskip("supersuit")
     venv = ss.pettingzoo_env_to_vec_env_v1(source_seeking_v0.parallel_env(max_cycles=30))

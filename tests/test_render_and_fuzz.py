@@ -374,6 +374,38 @@ def test_field_context_cuts_curves_to_the_box_and_marks_the_source():
     np.testing.assert_allclose(np.asarray(source._offsets3d, float).ravel(), [0.0, 0.0, 0.0])
 
 
+def test_a_view_box_is_a_cube_a_tenth_wider_than_what_it_holds():
+    from an_envs.envs.field_context import view_box
+
+    lo, hi = view_box([[0.0, 0.0, 0.0], [100.0, 50.0, 20.0], [40.0, 10.0, 5.0]], min_half=10.0)
+    np.testing.assert_allclose((lo + hi) / 2, [50.0, 25.0, 10.0])
+    np.testing.assert_allclose(hi - lo, [110.0, 110.0, 110.0])  # the widest side, and a tenth
+    lo, hi = view_box([[5.0, 5.0, 5.0]], min_half=30.0)
+    np.testing.assert_allclose([lo, hi], [[-25.0] * 3, [35.0] * 3])
+
+
+def test_a_moving_sources_path_runs_over_the_flight_to_where_the_source_is_at_its_end():
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from an_envs.envs.field_context import draw_field_context, view_box
+
+    env = gym.make("an_envs/MovingSourceSeeking-v0")
+    env.reset(seed=0)
+    engine = env.unwrapped.engine
+    t0, t_end = 10.0, 300.0
+    ends = engine.task.source(np.array([t0, t_end]))
+    assert np.linalg.norm(ends[1] - ends[0]) > 10.0  # the source moved
+    lo, hi = view_box(ends, min_half=50.0)
+    ax = Figure().add_subplot(projection="3d")
+    draw_field_context(ax, engine.task, engine.field, lo, hi, t0, plane_z=100.0, t_end=t_end)
+    (path,) = [line for line in ax.lines if line.get_label() == "source path"]
+    xyz = np.column_stack(path.get_data_3d())
+    np.testing.assert_allclose(xyz[[0, -1]], ends)
+    (star,) = [c for c in ax.collections if c.get_label() == "source"]
+    np.testing.assert_allclose(np.column_stack(star._offsets3d)[0], ends[1])
+
+
 def test_field_context_draws_only_what_lies_in_the_field_and_the_box():
     # Below z_min D1 is continued as constant in z (an_envs/fields.py), which is no plume: its
     # axis is drawn from z_min up. An isosurface the box does not cross draws no contour (and

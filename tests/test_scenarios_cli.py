@@ -731,6 +731,12 @@ def test_report_checks_documented_departures_apart_from_the_paper():
     assert f"{sum(c.passed for c in paper)} of {len(paper)} checks pass." in text
     assert "Flown on: " in text and "NumPy" in text  # the outcome can depend on the CPU
     assert "## Documented departures" in text and "| seek-static-4-vertical-x2 |" in text
+    assert (f"{sum(c.passed for c in apart)} of {len(apart)} checks pass; they are not counted "
+            "above") in text  # fmt: skip
+    rows = text.splitlines()
+    for c in checks:  # each check's row, in its own table, gives its own verdict
+        (row,) = [r for r in rows if r.startswith(f"| {c.departure or c.section} | {c.quantity} |")]
+        assert row.endswith("| pass |" if c.passed else "| **fail** |"), row
 
 
 def test_report_gives_the_outcome_of_a_scenario_without_a_paper_figure():
