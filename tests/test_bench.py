@@ -4,7 +4,9 @@ import importlib.util
 import json
 import math
 import os
+import platform
 import re
+import statistics
 import time
 
 import numpy as np
@@ -51,6 +53,27 @@ def test_the_machine_a_report_was_measured_on_is_named_by_its_cpu_model(report):
     assert describe(report["machine"]).startswith(f"{names[0]}, {report['machine']['cpus']} CPUs")
 
 
+def test_the_simd_a_report_names_is_what_this_cpu_has():
+    # The report names NumPy's SIMD targets because another machine's may fly a seed to other
+    # bits: it must name those this CPU runs, not every one NumPy was built with.
+    from pathlib import Path
+
+    from an_envs._machine import numpy_simd
+
+    cpuinfo = Path("/proc/cpuinfo")
+    if not cpuinfo.is_file() or platform.machine() != "x86_64":
+        pytest.skip("the CPU's flags are read from an x86-64 /proc/cpuinfo")
+    flags = set()
+    for line in cpuinfo.read_text().splitlines():
+        if line.startswith("flags"):
+            flags |= set(line.split(":", 1)[1].split())
+    for name in numpy_simd():
+        needs = "avx512f" if name == "X86_V4" or name.startswith("AVX512") else "avx2"
+        assert needs in flags, f"{name} named, but this CPU has no {needs}"
+    if "avx512f" not in flags:
+        assert not any(n == "X86_V4" or n.startswith("AVX512") for n in numpy_simd())
+
+
 def test_core_rows_cover_both_clusters_at_every_batch(report):
     batches = report["settings"]["batches"]
     rows = {(r["drones"], r["batch"]): r for r in report["core"]}
@@ -70,9 +93,20 @@ def test_single_vector_mission_memory(report):
     mission = report["mission"]
     assert mission["steps"] == round(mission["sim_seconds"] / 0.1)
     assert _positive(mission["wall_s"]) and len(mission["runs"]) == 3
+    assert mission["wall_s"] == statistics.median(mission["runs"])  # the median of three flights
     mem = report["memory"]
     assert mem["cluster_steps"] > 0
     assert mem["growth_mb"] == pytest.approx(mem["rss_after_mb"] - mem["rss_before_mb"])
+
+
+def test_memory_growth_is_the_resident_memory_after_the_steps_less_before(monkeypatch):
+    steps = []
+    monkeypatch.setattr(bench, "_native_step", lambda *a: lambda: steps.append(1))
+    readings = iter([100.0, 103.5])  # MB resident before the counted steps, then after
+    monkeypatch.setattr(bench, "resident_mb", lambda: next(readings))
+    mem = bench.memory_growth(1000, 64, "numpy")
+    assert mem["cluster_steps"] == 15 * 64 and len(steps) == 100 + 15  # after 100 warmup steps
+    assert (mem["rss_before_mb"], mem["rss_after_mb"], mem["growth_mb"]) == (100.0, 103.5, 3.5)
 
 
 def test_the_native_vector_env_is_timed_in_phase_and_out_of_phase(report):
@@ -125,6 +159,59 @@ def test_a_case_is_prepared_untimed_before_its_calibration_and_each_block(monkey
     # Then each timed block: prepared, and only then the clock started, its steps, the clock.
     assert events.count("P") == 1 + 3
     assert len(re.findall(r"P\|s+\|", events)) == 3
+
+
+@pytest.mark.parametrize("num_envs", [None, 3])
+def test_the_bench_times_clusters_flying_not_hovering(num_envs):
+    # A hovering cluster would time a step with nothing moving; the bench's command flies
+    # every cluster, as a policy would: SourceSeeking's first action entry is X_B's velocity.
+    import gymnasium as gym
+
+    env = (gym.make("an_envs/SourceSeeking-v0", wind="off", noise="off") if num_envs is None
+           else gym.make_vec("an_envs/SourceSeeking-v0", num_envs=num_envs, wind="off",
+                             noise="off", vectorization_mode="vector_entry_point"))  # fmt: skip
+    env.reset(seed=0)
+    action = bench._env_action(env.action_space)
+    assert action.shape == env.action_space.shape and env.action_space.contains(action)
+    engine = env.unwrapped.engine
+    start = engine.truth.point.copy()
+    for _ in range(100):  # 10 s
+        env.step(action)
+    moved = engine.truth.point - start
+    assert np.all(moved[:, 0] > 5.0), moved
+
+
+def test_a_cases_rate_is_the_median_of_its_blocks_units_per_second(monkeypatch):
+    # On a clock that only the steps move: each step takes 1 s while calibrating (8 calls to
+    # a block of 8 s), then 1, 2 and 4 s in the three blocks.
+    now, steps = [0.0], []
+    per_step = iter([1.0, 1.0, 2.0, 4.0])
+    took = [None]
+    monkeypatch.setattr(bench.time, "perf_counter", lambda: now[0])
+
+    def step():
+        steps.append(took[0])
+        now[0] += took[0]
+
+    def prepare():
+        took[0] = next(per_step)
+
+    rates = bench.interleaved_rates({"case": (step, 2, prepare)}, seconds=8.0, repeats=3)
+    assert rates["case"]["runs"] == [2.0, 1.0, 0.5]  # 2 units a call over 1, 2 and 4 s a call
+    assert rates["case"]["per_s"] == 1.0  # their median, neither the best nor the mean
+    # 3 warmup calls and 2 timed (a quarter of the block, but at least 2), then 8 a block.
+    assert steps == [1.0] * 5 + [1.0] * 8 + [2.0] * 8 + [4.0] * 8
+
+
+def test_resident_memory_is_read_in_mib_from_proc():
+    from pathlib import Path
+
+    status = Path("/proc/self/status")
+    if not status.is_file():
+        pytest.skip("no /proc here: the peak from getrusage is reported instead")
+    (kib,) = [int(line.split()[1]) for line in status.read_text().splitlines()
+              if line.startswith("VmRSS:")]  # fmt: skip
+    assert bench.resident_mb() == pytest.approx(kib / 1024.0, rel=2e-3)
 
 
 @pytest.mark.parametrize("make", [bench._native_in_phase, bench._out_of_phase])
@@ -262,15 +349,30 @@ def test_mpe2_steps_on_across_its_episodes_ends(api):
 
 
 @pytest.fixture(scope="module")
-def mpe2_report(tmp_path_factory):
+def peers_report(tmp_path_factory):
+    """A quick run with both peers beside ours (one run: each costs the whole quick bench)."""
     pytest.importorskip("mpe2")
+    pytest.importorskip("vmas")
     out = tmp_path_factory.mktemp("bench") / "bench.json"
-    assert main(["bench", "--quick", "--json", "--compare", "mpe2", "--out", str(out)]) == 0
+    assert main(["bench", "--quick", "--json", "--compare", "vmas,mpe2", "--out", str(out)]) == 0
     return json.loads(out.read_text())
 
 
-def test_compare_mpe2_runs_it_beside_the_single_envs(mpe2_report):
-    report = mpe2_report
+def test_compare_vmas_runs_it_beside_the_native_vector_env(peers_report):
+    report = peers_report
+    rows = {(r["agents"], r["batch"]): r for r in report["vmas"]}
+    batches = report["settings"]["batches"]
+    assert set(rows) == {(a, b) for a in (4, 9) for b in batches}
+    for (agents, _), r in rows.items():
+        assert _positive(r["vmas_env_steps_per_s"]) and _positive(r["native_steps_per_s"])
+        assert r["vmas_agent_steps_per_s"] == pytest.approx(agents * r["vmas_env_steps_per_s"])
+        assert r["ratio"] == pytest.approx(r["native_steps_per_s"] / r["vmas_env_steps_per_s"])
+    text = bench.format_report(report)
+    assert "VMAS navigation (torch CPU), interleaved with ours:" in text
+
+
+def test_compare_mpe2_runs_it_beside_the_single_envs(peers_report):
+    report = peers_report
     rows = {(r["api"], r["drones"]): r for r in report["mpe2"]}
     assert set(rows) == {(api, d) for api in ("parallel", "aec") for d in (4, 9)}
     for r in rows.values():
