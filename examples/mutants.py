@@ -23,7 +23,9 @@ list can change under a file. ``examples/mutant_killers.json`` is the last full 
 It edits tracked files in place, so it refuses to start if any file it would mutate has
 uncommitted changes: ``git checkout`` then always restores it. ``tests/test_bench.py`` checks
 that every mutant still applies to the code as it is (its text occurs exactly once), so the
-list cannot drift silently, and that no two leave a file the same.
+list cannot drift silently, and that no two leave a file the same. That check skips itself
+while a mutant is in place (this sets :data:`MUTATED` in the tests' environment): it would
+fail there whatever the mutant did, and so "kill" every mutant run with that file.
 """
 
 from __future__ import annotations
