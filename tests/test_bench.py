@@ -669,6 +669,16 @@ def test_every_hand_made_mutant_still_applies_to_the_code():
                for path, old, new, _ in module.MUTANTS]  # fmt: skip
     twice = [i for i, m in enumerate(mutated) if m in mutated[:i]]
     assert twice == [], f"mutants {twice} repeat earlier ones"
+    # A mutant that leaves its file unparsable (a line cut from a block of one) is "killed" by
+    # every test, however little the slip it stands for is looked at.
+    unparsable = []
+    for i, (path, text) in enumerate(mutated):
+        if path.endswith(".py"):
+            try:
+                compile(text, path, "exec")
+            except SyntaxError:
+                unparsable.append(i)
+    assert unparsable == [], f"mutants {unparsable} leave their file unparsable"
 
 
 def test_mutants_only_takes_indices_and_ranges():
