@@ -129,6 +129,7 @@ duration = 20.0
             r"rot_speed must be at most 100, got .* \(key speeds\.rot_speed_deg\)",
         ),
         ("dt = 0.0\n", "dt must be positive"),
+        ("seed = 1.5\n", "seed must be an integer, got 1.5"),  # not flown as seed 1
         ("duration = 0.0\n", "duration must be positive"),
         ("[wind]\nw20 = [5.0]\n", "wind.w20 must be a number"),
         ("[wind]\nw20 = 1e300\n", "w20 must be at most"),
