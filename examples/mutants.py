@@ -18,7 +18,8 @@ time; if it passes, its files run in full, as without the option, and the new ki
 recorded. Before any mutant, the recorded tests run once on the code as it is, and the run
 stops if one fails there: a test that fails anyway would kill every mutant it is first for.
 An entry counts only for the mutant it was recorded for (its file and both texts), so the
-list can change under a file. ``examples/mutant_killers.json`` is the last full run's.
+list can change under a file. ``examples/mutant_killers.json`` holds the killers of the last
+full run (``docs/testing.md`` says when it ran).
 
 It edits tracked files in place, so it refuses to start if any file it would mutate has
 uncommitted changes: ``git checkout`` then always restores it. ``tests/test_bench.py`` checks
