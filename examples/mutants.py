@@ -967,7 +967,7 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '"MovingSourceSeeking"):', SCENARIOS),
     # The registered episode lengths and their registration; numba's threads' threshold; the
     # view's margin and a moving source's mark; a PettingZoo agent that has left; the report's
-    # tables and the machine it names.
+    # tables.
     ("an_envs/envs/__init__.py", '    "IsosurfaceMapping": 50000,',
      '    "IsosurfaceMapping": 5000,', ENVS),
     ("an_envs/envs/__init__.py", '    "SourceSeeking": 8000,',

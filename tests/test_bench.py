@@ -8,6 +8,7 @@ import platform
 import re
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,16 +38,19 @@ def test_report_sections(report):
     assert report["settings"]["repeats"] >= 3
 
 
-def test_the_machine_a_report_was_measured_on_is_named_by_its_cpu_model(report):
-    from pathlib import Path
-
-    from an_envs._machine import describe
-
+def _cpuinfo(key: str) -> list[str]:
+    """The values of ``key``'s lines in /proc/cpuinfo, one a CPU (the test skips without it)."""
     cpuinfo = Path("/proc/cpuinfo")
     if not cpuinfo.is_file():
-        pytest.skip("no /proc/cpuinfo to name the CPU from")
-    names = [line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
-             if line.startswith("model name")]  # fmt: skip
+        pytest.skip("no /proc/cpuinfo to read the CPU from")
+    return [line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
+            if line.startswith(key)]  # fmt: skip
+
+
+def test_the_machine_a_report_was_measured_on_is_named_by_its_cpu_model(report):
+    from an_envs._machine import describe
+
+    names = _cpuinfo("model name")
     if not names:
         pytest.skip("this /proc/cpuinfo names no model")
     assert report["machine"]["cpu"] == names[0]
@@ -56,17 +60,11 @@ def test_the_machine_a_report_was_measured_on_is_named_by_its_cpu_model(report):
 def test_the_simd_a_report_names_is_what_this_cpu_has():
     # The report names NumPy's SIMD targets because another machine's may fly a seed to other
     # bits: it must name those this CPU runs, not every one NumPy was built with.
-    from pathlib import Path
-
     from an_envs._machine import numpy_simd
 
-    cpuinfo = Path("/proc/cpuinfo")
-    if not cpuinfo.is_file() or platform.machine() != "x86_64":
-        pytest.skip("the CPU's flags are read from an x86-64 /proc/cpuinfo")
-    flags = set()
-    for line in cpuinfo.read_text().splitlines():
-        if line.startswith("flags"):
-            flags |= set(line.split(":", 1)[1].split())
+    if platform.machine() != "x86_64":
+        pytest.skip("the SIMD targets checked here are x86-64's")
+    flags = {flag for line in _cpuinfo("flags") for flag in line.split()}
     for name in numpy_simd():
         needs = "avx512f" if name == "X86_V4" or name.startswith("AVX512") else "avx2"
         assert needs in flags, f"{name} named, but this CPU has no {needs}"
@@ -204,8 +202,6 @@ def test_a_cases_rate_is_the_median_of_its_blocks_units_per_second(monkeypatch):
 
 
 def test_resident_memory_is_read_in_mib_from_proc():
-    from pathlib import Path
-
     status = Path("/proc/self/status")
     if not status.is_file():
         pytest.skip("no /proc here: the peak from getrusage is reported instead")

@@ -87,8 +87,7 @@ def test_registering_again_changes_nothing_and_warns_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # gymnasium warns when an id is registered over
         register_envs()
-    assert [gym.spec(env_id) for env_id in ENV_IDS] == specs
-    assert all(gym.spec(e) is s for e, s in zip(ENV_IDS, specs))
+    assert all(gym.spec(e) is s for e, s in zip(ENV_IDS, specs))  # the same specs, kept
 
 
 def rollout(env, steps, seed):
