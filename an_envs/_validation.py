@@ -173,6 +173,30 @@ def count(name: str, value: object, at_most: int | None = None) -> int:
     return int(v)
 
 
+def seed_number(name: str, value: object, below: int | None = None, why: str = "") -> int:
+    """``value`` as a reset seed: an int >= 0 (and < ``below``); ``ValueError`` naming ``name``.
+
+    An int keeps every digit (a seed past 2**53 is not rounded). An integral float (``3.0``) is
+    accepted; ``1.5``, which ``int`` would fly as seed 1, NaN and what :func:`real` refuses are
+    not. ``why`` follows the range in the message.
+    """
+    what = "an integer >= 0" if below is None else f"an integer in [0, {below})"
+    bad = ValueError(f"{name} must be {what}{why}, got {value!r}")
+    if isinstance(value, int | np.integer) and not isinstance(value, bool):
+        v = int(value)
+    else:
+        try:
+            f = real(name, value)
+        except ValueError as exc:
+            raise bad from exc
+        if f != int(f):
+            raise bad
+        v = int(f)
+    if v < 0 or (below is not None and v >= below):
+        raise bad
+    return v
+
+
 def optional(name: str, value: object, kind: type, default: object) -> object:
     """``value`` if it is a ``kind``, ``default`` if it is None; ``ValueError`` otherwise."""
     if value is None:

@@ -64,7 +64,7 @@ class WindConfig:
         choice("WindConfig.model", self.model, ("von_karman", "dryden", "off"))
         non_negative("WindConfig.w20", self.w20)
         non_negative("WindConfig.altitude", self.altitude)
-        if self.airspeed is not None:
+        if self.airspeed is not None:  # so V > 0 wherever there are gusts (w20 > 0)
             positive("WindConfig.airspeed", self.airspeed)
         for name in ("w20", "airspeed"):
             value = getattr(self, name)
@@ -78,8 +78,6 @@ class WindConfig:
             real(f"WindConfig.mean[{i}]", m)
         real("WindConfig.heading", self.heading)
         non_negative("WindConfig.spacing", self.spacing)
-        if self.model != "off" and self.w20 > 0.0 and self.speed <= 0.0:
-            raise ValueError("WindConfig needs a positive airspeed (or w20) for turbulence")
 
     @classmethod
     def off(cls) -> WindConfig:

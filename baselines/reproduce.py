@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from an_envs._machine import describe, machine
+from an_envs._validation import count
 from an_envs.envs.tasks import MIN_FOLLOW
 from an_envs.scenarios import SCENARIO_NAMES, Scenario, load_scenario
 
@@ -316,10 +317,7 @@ def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = T
     ``workers`` > 1 flies the runs in that many processes (longest scenarios first); every run
     is seeded on its own, so the report is the same.
     """
-    if int(seeds) != seeds or seeds < 1:
-        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    seeds, workers = count("seeds", seeds), count("workers", workers)
     names = QUICK if quick else SCENARIO_NAMES
     jobs = [(name, k, str(out)) for name in names for k in range(seeds)]
     done: dict[tuple[str, int], dict] = {}

@@ -27,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the ids)
+from an_envs._validation import count, seed_number
 
 #: Default first reset seed of a non-held-out evaluation (training runs use seeds from 0).
 EVAL_SEED = 500_000_000
@@ -213,10 +214,10 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
     ``policy_kwargs`` are the scripted policy's own options (``baselines.for_env``), e.g.
     ``{"descent": "trend"}`` for plume following; the report records them.
     """
-    if int(episodes) != episodes or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    episodes, workers = count("episodes", episodes), count("workers", workers)
+    seed = seed_number("seed", seed)
+    if max_episode_steps is not None:
+        max_episode_steps = count("max_episode_steps", max_episode_steps)
     per_drone = False
     if policy not in ("scripted", "random"):
         learned = LearnedPolicy(policy)
@@ -230,10 +231,10 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
                              "takes none")  # fmt: skip
         _check_policy_kwargs(task, policy_kwargs)
     jobs = []
-    for reset_seed, extra, start in _episodes(task, int(episodes), heldout, int(seed)):
+    for reset_seed, extra, start in _episodes(task, episodes, heldout, seed):
         kwargs = {**(env_kwargs or {}), **extra}
         if max_episode_steps is not None:
-            kwargs["max_episode_steps"] = int(max_episode_steps)
+            kwargs["max_episode_steps"] = max_episode_steps
         jobs.append((task, str(policy), reset_seed, kwargs, start, policy_kwargs))
     if workers == 1:
         rows = [_run_one(*job) for job in jobs]

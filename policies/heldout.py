@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from an_envs._validation import count as positive_count
 from an_envs.envs.engine import split_task_kwargs
 from an_envs.fields import D1Plume, Field, Profile, paper_field
 
@@ -97,12 +98,11 @@ class FieldSampler:
 
 def heldout_episodes(task: str, count: int = 100) -> list[HeldoutEpisode]:
     """The first ``count`` held-out episodes of ``task`` (always the same ones)."""
-    if int(count) != count or count < 1:
-        raise ValueError(f"count must be a positive integer, got {count!r}")
+    count = positive_count("count", count)
     task_obj, _ = split_task_kwargs(task, {})
     box = task_obj.start_box()
     out = []
-    for k in range(int(count)):
+    for k in range(count):
         rng = np.random.default_rng(HELDOUT_SEED + k)
         field = randomised_field(task, rng)
         pos = rng.uniform(box[:, 0], box[:, 1])

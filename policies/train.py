@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from an_envs._validation import count
+from an_envs._validation import count, seed_number
 from an_envs.envs import MAX_EPISODE_STEPS
 
 if TYPE_CHECKING:  # stable-baselines3 is the rl extra, imported where it is used
@@ -184,14 +184,10 @@ def train(
 
     if per_drone and algo != "ppo":
         raise ValueError(f"per-drone training is parameter-shared PPO; got algo={algo!r}")
-    if not 0 <= int(seed) < HELDOUT_SEED:
-        raise ValueError(f"seed must lie in [0, {HELDOUT_SEED}) (held-out seeds start there)")
-    if int(timesteps) != timesteps or timesteps < 1 or int(n_envs) != n_envs or n_envs < 1:
-        raise ValueError(
-            f"timesteps and n_envs must be positive integers, got {timesteps!r}, {n_envs!r}"
-        )
+    seed = seed_number("seed", seed, below=HELDOUT_SEED, why=" (held-out seeds start there)")
+    timesteps, n_envs = count("timesteps", timesteps), count("n_envs", n_envs)
     if max_episode_steps is not None:
-        count("max_episode_steps", max_episode_steps)
+        max_episode_steps = count("max_episode_steps", max_episode_steps)
     if (env_kwargs or {}).get("obs_mode", "flat") != "flat":
         # The learned policies' normalisation, checkpoints and evaluation are the flat vector's;
         # the dict mode's parts are the same numbers (ObservationLayout.flatten).
@@ -212,7 +208,7 @@ def train(
         params = {**DEFAULT_HYPER[algo], **(hyper or {})}
         if algo == "ppo":
             params["batch_size"] = min(params["batch_size"], params["n_steps"] * venv.num_envs)
-        model = cls("MlpPolicy", venv, seed=int(seed), verbose=0, tensorboard_log=tb,
+        model = cls("MlpPolicy", venv, seed=seed, verbose=0, tensorboard_log=tb,
                     device="cpu", **params)  # fmt: skip
     else:
         src = Path(init_from)
@@ -222,7 +218,7 @@ def train(
         # Loading with env= makes SB3 check that the observation and action spaces match.
         model = cls.load(src / "model.zip", env=venv, device="cpu", tensorboard_log=tb,
                          custom_objects=dict(hyper or {}))  # fmt: skip
-        model.set_random_seed(int(seed))
+        model.set_random_seed(seed)
     if tb is None:
         # SB3 would otherwise make an empty log folder in the system temp dir on every learn().
         model.set_logger(Logger(folder=None, output_formats=[]))
@@ -237,13 +233,13 @@ def train(
         warnings.warn("no progress bar: it needs tqdm and rich (pip install 'an-envs[rl]')",
                       stacklevel=2)  # fmt: skip
     tic = time.perf_counter()
-    model.learn(total_timesteps=int(timesteps), callback=checkpoints, progress_bar=show)
+    model.learn(total_timesteps=timesteps, callback=checkpoints, progress_bar=show)
     wall = time.perf_counter() - tic
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
     config = {
-        "task": task, "algo": algo, "per_drone": bool(per_drone), "timesteps": int(timesteps),
-        "n_envs": int(n_envs), "seed": int(seed), "max_episode_steps": max_episode_steps,
+        "task": task, "algo": algo, "per_drone": bool(per_drone), "timesteps": timesteps,
+        "n_envs": n_envs, "seed": seed, "max_episode_steps": max_episode_steps,
         "randomize_fields": bool(randomize_fields),
         "env_kwargs": env_kwargs or {}, "hyper": params, "wall_time_s": wall,
         "init_from": None if init_from is None else str(init_from), "parent": parent,

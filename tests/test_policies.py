@@ -203,6 +203,47 @@ def test_bad_training_and_evaluation_arguments_are_named_before_any_work(tmp_pat
     assert "--seed does not apply with --heldout" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("bad", [0, 2.5, float("nan"), None, "3", True])
+def test_every_count_of_training_and_evaluation_is_refused_by_name(tmp_path, bad):
+    # int() once took 2.5 as 2 and named nothing for NaN ("cannot convert float NaN to
+    # integer") or None (a TypeError).
+    from baselines.reproduce import reproduce
+
+    calls = {
+        "timesteps": lambda: train("SourceSeeking", timesteps=bad, out=tmp_path / "t"),
+        "n_envs": lambda: train("SourceSeeking", timesteps=10, n_envs=bad, out=tmp_path / "n"),
+        "episodes": lambda: evaluate("SourceSeeking", "random", episodes=bad),
+        "workers": lambda: evaluate("SourceSeeking", "random", episodes=1, workers=bad),
+        "max_episode_steps": lambda: evaluate(
+            "SourceSeeking", "random", episodes=1, max_episode_steps=bad
+        ),  # fmt: skip
+        "count": lambda: heldout_episodes("SourceSeeking", bad),
+        "seeds": lambda: reproduce(tmp_path / "r", seeds=bad, quick=True, progress=False),
+    }
+    if bad is None:
+        del calls["max_episode_steps"]  # None is its default: the registered length
+    for name, call in calls.items():
+        with pytest.raises(ValueError, match=rf"^{name} must be a positive integer, got "):
+            call()
+    assert not any(tmp_path.iterdir())  # refused before any work
+
+
+def test_a_seed_is_a_whole_number_in_its_range_or_refused_by_name(tmp_path):
+    # evaluate(seed=1.5) flew seed 1, and train(seed=1.5) trained with seed 1.
+    for bad in (1.5, -1, float("nan"), "3", True):
+        with pytest.raises(ValueError, match=r"^seed must be an integer >= 0, got "):
+            evaluate("SourceSeeking", "random", episodes=1, seed=bad)
+    for bad in (1.5, -1, HELDOUT_SEED, "a"):
+        with pytest.raises(ValueError, match=rf"^seed must be an integer in \[0, {HELDOUT_SEED}\)"):
+            train("SourceSeeking", timesteps=10, seed=bad, out=tmp_path / "t")
+    assert not (tmp_path / "t").exists()
+    # A whole float or a NumPy integer is the seed it names, every digit of a big one kept.
+    runs = [evaluate("SourceSeeking", "random", episodes=1, seed=s, max_episode_steps=2)
+            for s in (3, 3.0, np.int64(3), 2**60 + 1)]  # fmt: skip
+    assert [r["per_episode"][0]["seed"] for r in runs] == [3, 3, 3, 2**60 + 1]
+    assert runs[0]["per_episode"] == runs[1]["per_episode"] == runs[2]["per_episode"]
+
+
 def test_short_training_raises_the_return(tmp_path):
     # A simplified SourceSeeking (no noise or wind, the source mid-air, 30 s episodes): 20k steps
     # of PPO must beat the untrained policy's return on the same evaluation episodes.
