@@ -19,6 +19,7 @@ finite everywhere. ``z_max`` keeps ``exp(k z)`` parameters from overflowing.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -196,15 +197,20 @@ class Field:
         r, tangent = self._axis_offset(np.array([point]), np.array([t]))
         return (r.item(), *tangent[0].tolist())
 
+    # NumPy defers to these operators, so that an array times a field is Python's TypeError
+    # rather than an object array of scaled fields.
+    __array_ufunc__ = None
+
     def __add__(self, other: object) -> Field:
         if not isinstance(other, Field):
             return NotImplemented
         return SumField((self, other))
 
     def __mul__(self, k: object) -> Field:
-        if not isinstance(k, int | float):
+        if isinstance(k, bool) or not isinstance(k, numbers.Real):
             return NotImplemented
-        return ScaledField(self, float(k))
+        # A NaN or infinite scale would be a field of NaN everywhere, found only in flight.
+        return ScaledField(self, real("a field's scale factor", k))
 
     __rmul__ = __mul__
 

@@ -13,7 +13,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from an_envs._validation import as_numbers, non_negative, positive, sign, wrap_angle
+from an_envs._validation import as_numbers, non_negative, positive, real, sign, wrap_angle
 from an_envs._vec import mean, norm
 from an_envs.dynamics import clip_unit
 from an_envs.envs.engine import OBS_BOUND
@@ -298,9 +298,17 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         self.trend_margin = non_negative("trend_margin", trend_margin)
         self.rot_speed, self.speed = float(rot_speed), float(speed)
         self.K_pos_hold = float(K_pos_hold)
-        if pitch_limit is not None and not 0.0 < pitch_limit < np.pi / 2:
-            raise ValueError(f"pitch_limit must lie in (0, pi/2) rad or be None, got {pitch_limit}")
-        self.pitch_limit = None if pitch_limit is None else float(pitch_limit)
+        if pitch_limit is not None:
+            try:
+                in_range = 0.0 < real("pitch_limit", pitch_limit) < np.pi / 2
+            except ValueError:  # a string or NaN: the one message below, not real()'s
+                in_range = False
+            if not in_range:
+                raise ValueError(
+                    f"pitch_limit must lie in (0, pi/2) rad or be None, got {pitch_limit!r}"
+                )
+            pitch_limit = float(pitch_limit)
+        self.pitch_limit = pitch_limit
         self.s_prom, self.s_term = float(s_prom), float(s_term)
         self.delta_threshold, self.psi_threshold = float(delta_threshold), float(psi_threshold)
         self.K_rot_hold = float(K_rot_hold)

@@ -79,6 +79,13 @@ def test_decode_gives_the_physical_quantities_of_the_named_parts(env_id):
         layout.decode(obs, ("readings", "heading"))
     with pytest.raises(KeyError, match="'gradient' was not decoded.*SENSES"):
         some["gradient"]  # a policy subclass reading a part its SENSES leaves out
+    with pytest.raises(
+        KeyError, match=r"unknown observation part 'gradients'; known: \['position'"
+    ):
+        some["gradients"]
+    with pytest.raises(ValueError, match=rf"observation must end in size {layout.size}, got shape "
+                                         rf"\(1, {layout.size - 1}\)"):  # fmt: skip
+        layout.decode(obs[None, :-1])
 
 
 def test_one_clusters_plume_primitives_have_the_bits_of_its_row_in_a_batch():
@@ -281,7 +288,11 @@ def test_trend_descent_follows_robot_1_down_the_plume_where_the_ring_reads_more_
     assert along_x(trend, 80.0, 4.0) > 0
     for bad, match in [({"descent": "sideways"}, "descent"),
                        ({"trend_window": 0.0}, "trend_window"),
-                       ({"trend_margin": -0.1}, "trend_margin")]:  # fmt: skip
+                       ({"trend_margin": -0.1}, "trend_margin"),
+                       ({"pitch_limit": 1.6}, r"pitch_limit must lie in \(0, pi/2\) rad"),
+                       ({"pitch_limit": 0.0}, r"pitch_limit must lie in \(0, pi/2\) rad"),
+                       ({"pitch_limit": "steep"}, r"pitch_limit .* got 'steep'"),
+                       ({"pitch_limit": float("nan")}, r"pitch_limit .* got nan")]:  # fmt: skip
         with pytest.raises(ValueError, match=match):
             baselines.for_env(env, policy_kwargs=bad)
 
@@ -412,6 +423,10 @@ def test_for_env_finds_the_task_behind_vector_envs_and_sb3_wrappers():
         vec_env.VecMonitor(vec_env.DummyVecEnv([make])),
         vec_env.VecMonitor(ClusterSB3VecEnv("PlumeFollowing", 2, s_prom=25.0)),
         gym.vector.SyncVectorEnv([make] * 2),
+        gym.vector.AsyncVectorEnv([make] * 2),  # its get_attr takes no indices
+        gym.make_vec(
+            "an_envs/PlumeFollowing-v0", 2, vectorization_mode="vector_entry_point", s_prom=25.0
+        ),  # fmt: skip
         vec_env.SubprocVecEnv([make]),  # the engine comes over from the worker process
     ]
     for env in envs:

@@ -136,3 +136,8 @@ def test_bad_controller_config():
         ClusterSim("tetrahedron", controller=ControllerConfig(position_gains=(1.0,) * 15))
     with pytest.raises(ValueError, match="velocity_gains"):
         ControllerConfig(velocity_gains=(-1.0,) * 16)
+    # One gain per channel (x, y, z, yaw): three would leave yaw's to NumPy's broadcasting.
+    with pytest.raises(
+        ValueError, match=r"compensator_gain needs 4 entries, got \(1.0, 2.0, 3.0\)"
+    ):
+        ControllerConfig(compensator_gain=(1.0, 2.0, 3.0))

@@ -4,6 +4,7 @@ import copy
 import dataclasses
 import inspect
 import pickle
+import re
 import warnings
 
 import gymnasium as gym
@@ -748,6 +749,47 @@ def test_unknown_kwargs_are_named():
         gym.make("an_envs/SourceSeeking-v0", action_mode="joystick")
 
 
+def test_a_task_engine_flies_a_task_given_as_an_instance_or_by_its_name():
+    from an_envs.envs.engine import TaskEngine
+    from an_envs.envs.tasks import SourceSeeking
+
+    task = SourceSeeking(arrival_radius=7.0, speed=2.0)
+    engine = TaskEngine(task, 2, **QUIET)
+    assert engine.task is task
+    by_name = TaskEngine("SourceSeeking", 2, arrival_radius=7.0, speed=2.0, **QUIET)
+    a, b = (e.reset(np.random.default_rng(4)) for e in (engine, by_name))
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(engine.step(np.ones((2, 3)))[0], by_name.step(np.ones((2, 3)))[0])
+    # An instance carries its own arguments: one more is named, not dropped.
+    with pytest.raises(TypeError, match=r"unknown argument\(s\) \['arrival_radius'\] for a Task"):
+        TaskEngine(task, 1, arrival_radius=3.0)
+    with pytest.raises(ValueError, match=r"unknown task 'Seeking'; known: \['SourceSeeking'"):
+        TaskEngine("Seeking", 1)
+    # Each way an engine steps refuses to before its first reset.
+    fresh = TaskEngine(task, 1, **QUIET)
+    for step in (lambda: fresh.step(np.zeros((1, 3))), lambda: fresh.step_one(np.zeros(3))):
+        with pytest.raises(RuntimeError, match=r"step\(\) called before reset\(\)"):
+            step()
+    robots = TaskEngine("SourceSeeking", 1, action_mode="robot", **QUIET)
+    with pytest.raises(RuntimeError, match=r"step\(\) called before reset\(\)"):
+        robots.step_robots_one(np.zeros(16), residual=False)
+    robots.reset(np.random.default_rng(0))
+    with pytest.raises(RuntimeError, match="needs an engine of one cluster built with action_mode"):
+        engine.step_robots_one(np.zeros(16), residual=False)
+
+
+def test_a_sum_of_one_plume_is_that_plume_to_the_tasks_that_need_one():
+    # A sum of fields with one term (what summing a list of one plume gives) has that plume's
+    # source and axis, and is judged as the plume itself is.
+    plume = fields.D1Plume(250.0, p4=25.0, x_p=40.0, y_p=-30.0)
+    seek = gym.make("an_envs/SourceSeeking-v0", field=fields.SumField((plume,))).unwrapped
+    seek.reset(seed=0)
+    np.testing.assert_array_equal(seek.engine.task.source(np.zeros(1))[0], [40.0, -30.0, 0.0])
+    plume_1 = fields.paper_field("plume_1")
+    summed = gym.make("an_envs/PlumeFollowing-v0", field=fields.SumField((plume_1,)))
+    assert summed.unwrapped.engine.task.plume is plume_1
+
+
 @pytest.mark.parametrize("task, kwargs, match", [
     ("SourceSeeking", {"speed": "fast"}, "speed must be positive"),
     ("PlumeFollowing", {"rot_speed": 1e308}, "rot_speed must be at most 100"),  # overflowed
@@ -793,6 +835,39 @@ def test_bad_constructor_arguments_raise_value_error_naming_them(task, kwargs, m
     # a hang), was silently accepted, or gave NaN observations.
     with pytest.raises(ValueError, match=match):
         gym.make(f"an_envs/{task}-v0", **kwargs)
+
+
+def test_every_spelling_of_the_wind_and_the_noise_flies_its_config():
+    # A config comes as an instance, a dict of its fields, a keyword, True/None (the paper's)
+    # or False (none at all); each spelling is the same config, an instance itself.
+    from an_envs.sensors import SensorConfig
+    from an_envs.wind import WindConfig
+
+    def sim(**kwargs):
+        return gym.make("an_envs/SourceSeeking-v0", **kwargs).unwrapped.engine.sim
+
+    dryden = WindConfig(model="dryden", w20=3.0)
+    assert sim(wind=dryden).wind_config is dryden
+    assert sim(wind={"model": "dryden", "w20": 3.0}).wind_config == dryden
+    assert sim(wind="dryden").wind_config == WindConfig(model="dryden")
+    for paper in (True, None, "von_karman", {}):
+        assert sim(wind=paper).wind_config == WindConfig()
+    for off in (False, "off"):
+        assert sim(wind=off).wind_config == WindConfig.off()
+    # The sims' own scalar sigma is the field's default resolved (sensor_config_for).
+    paper_sensors = sim().sensor_config
+    assert paper_sensors.gps_sigma == 1.8 and paper_sensors.scalar_sigma > 0.0
+    for paper in (True, None, "paper", {}):
+        assert sim(noise=paper).sensor_config == paper_sensors
+    for off in (False, "off"):
+        assert sim(noise=off).sensor_config == SensorConfig.noiseless()
+    mine = SensorConfig(gps_sigma=0.5, scalar_sigma=0.25)
+    assert sim(noise=mine).sensor_config is mine
+    # A keyword neither knows is named with the ones it does.
+    for arg, known in (("wind", "['von_karman', 'dryden', 'off']"), ("noise", "['paper', 'off']")):
+        with pytest.raises(ValueError, match=rf"^{arg}: unknown \w+ keyword 'gusty'; known: "
+                                             rf"{re.escape(known)}$"):  # fmt: skip
+            sim(**{arg: "gusty"})
 
 
 def _numeric_arguments():

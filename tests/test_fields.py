@@ -144,6 +144,31 @@ def test_bad_field_inputs():
         Profile(offset="1")
     with pytest.raises(ValueError, match="Profile.period must be positive"):
         Profile(amplitude=1.0, period=float("nan"))
+    for period in (None, [3.0], "10"):  # float() refuses the first two, and a string is refused
+        with pytest.raises(ValueError, match=r"Profile.period must be positive \(or inf\)"):
+            Profile(amplitude=1.0, period=period)
+    with pytest.raises(ValueError, match="field must be a paper field name, a field object or a "
+                                         "callable, got 3"):  # fmt: skip
+        as_field(3)
+    # A callable must give one value per position; a vector per position is named.
+    wrong = as_field(lambda p, t: p)
+    with pytest.raises(
+        ValueError, match=r"field callable returned shape \(2, 3\), expected \(2,\)"
+    ):
+        wrong.value(np.zeros((2, 3)))
+    # Fields add to fields and scale by finite real numbers, NumPy's among them; anything
+    # else is Python's TypeError (an array times a field was an object array of fields), and
+    # a NaN or infinite scale (a field of NaN everywhere) is named.
+    f = paper_field("seek_static")
+    for bad in (lambda: f + 3.0, lambda: f * "2", lambda: f * np.ones(3), lambda: np.ones(3) * f,
+                lambda: True * f):  # fmt: skip
+        with pytest.raises(TypeError):
+            bad()
+    for k in (np.float32(2.0), np.int64(2), 2, 2.0):
+        assert (k * f).value(np.zeros(3)) == (f * k).value(np.zeros(3)) == 2 * f.value(np.zeros(3))
+    for k in (float("nan"), np.inf):
+        with pytest.raises(ValueError, match="a field's scale factor must be finite"):
+            f * k
     plume = paper_field("plume_1")
     with pytest.raises(ValueError, match="z has a non-finite entry"):
         plume.axis(np.nan)  # was a silent NaN

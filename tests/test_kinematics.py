@@ -87,6 +87,15 @@ def test_nominal_rejects_a_short_attitude_by_name():
         kin.nominal(attitude=(0.0, 0.0))
     with pytest.raises(ValueError, match="relative_yaws must have shape"):
         kin.nominal(relative_yaws=[0.0, 0.0])
+    # A batch of positions is not one cluster's: named, not broadcast into a batch of poses.
+    with pytest.raises(
+        ValueError, match=r"position must be a flat vector, got \[\[0.0, 0.0, 9.0\]\]"
+    ):
+        kin.nominal(position=[[0.0, 0.0, 9.0]])
+    with pytest.raises(
+        ValueError, match=r"backend must be one of \['numpy', 'numba'\], got 'cuda'"
+    ):
+        Tetrahedron(backend="cuda")
 
 
 def test_nominal_takes_each_drones_relative_yaw_and_a_shape_only_as_a_dict(kin):

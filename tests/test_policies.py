@@ -176,6 +176,18 @@ def test_adapter_names_a_bad_action_batch():
         venv.step(np.full((2, 3), 0.5j))  # not its real part, with a ComplexWarning
 
 
+def test_adapter_names_what_one_batched_env_cannot_do():
+    with pytest.raises(ValueError, match=r"unknown task 'SourceSeek'; known: \['SourceSeeking'"):
+        ClusterSB3VecEnv("SourceSeek", 2)
+    venv = ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=10)
+    venv.reset()
+    with pytest.raises(RuntimeError, match="step_wait\\(\\) without a pending step_async"):
+        venv.step_wait()
+    with pytest.raises(AttributeError, match=r"set_attr\('speed'\): the clusters share one"):
+        venv.set_attr("speed", 3.0)
+    assert venv.get_attr("num_envs") == [2, 2]  # what SB3 asks of every VecEnv still answers
+
+
 def test_ppo_runs_on_the_adapter_with_vecnormalize():
     venv = VecNormalize(VecMonitor(ClusterSB3VecEnv("SourceSeeking", 4, max_episode_steps=20)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
@@ -575,9 +587,12 @@ def test_evaluate_flies_the_scripted_policy_with_its_options(capsys):
     args = ["evaluate", "PlumeFollowing", "--episodes", "2", "--workers", "1", "--policy-kwargs"]
     for bad, match in [('{"descent": "up"}', "descent must be one of"),
                        ('{"decsent": "trend"}', "decsent"),
-                       ("[1]", "--policy-kwargs must be a JSON object")]:  # fmt: skip
+                       ("[1]", "--policy-kwargs must be a JSON object"),
+                       ("{bad", "must be a JSON object, got '{bad' (")]:  # fmt: skip
         assert main(args + [bad]) == 2
         assert match in capsys.readouterr().err
+    assert main(["evaluate", "Plume", "--episodes", "1"]) == 2  # before any episode
+    assert "unknown task 'Plume'; known: ['SourceSeeking'," in capsys.readouterr().err
     with pytest.raises(ValueError, match="scripted policy's options"):
         evaluate("PlumeFollowing", "random", episodes=1, policy_kwargs={"descent": "trend"})
 
@@ -690,7 +705,9 @@ def test_adapter_takes_sb3s_per_env_starts_as_one_row_per_cluster():
                        ([{"start": s, "x": i} for i, s in enumerate(starts)],
                         r"unknown reset option\(s\) \['x'\]"),
                        ([{"start": (0.0, 0.0)}] + [{"start": s} for s in starts[1:]],
-                        "rows of one length")]:  # fmt: skip
+                        "rows of one length"),
+                       ([{"start": s} for s in starts[:2]],
+                        r"set_options needs one dict per env \(3\), got 2")]:  # fmt: skip
         venv.set_options(bad)
         with pytest.raises(ValueError, match=match):
             venv.reset()

@@ -216,6 +216,8 @@ def test_render_and_state_before_reset_are_named_on_every_front():
                            vectorization_mode="vector_entry_point")  # fmt: skip
         with pytest.raises(RuntimeError, match=r"reset\(\) before render\(\)"):
             vec.render()
+        with pytest.raises(RuntimeError, match=r"reset\(\) before step\(\)"):
+            vec.step(np.zeros((2, 3)))
         with pytest.raises(RuntimeError, match=r"render\(\) called before reset\(\)"):
             source_seeking_v0.parallel_env(render_mode=mode).render()
         with pytest.raises(gym.error.ResetNeeded):
@@ -225,16 +227,36 @@ def test_render_and_state_before_reset_are_named_on_every_front():
 
 
 def test_render_without_a_render_mode_warns_and_draws_nothing():
-    env = gym.make("an_envs/SourceSeeking-v0")
-    env.reset(seed=0)
-    with pytest.warns(UserWarning, match="render\\(\\) called without a render_mode"):
-        assert env.render() is None
+    # On every front, as Gymnasium's own envs do (the PettingZoo env once said nothing).
+    from an_envs.multiagent import source_seeking_v0
+
+    fronts = [
+        gym.make("an_envs/SourceSeeking-v0"),
+        gym.make_vec(
+            "an_envs/SourceSeeking-v0", num_envs=2, vectorization_mode="vector_entry_point"
+        ),
+        source_seeking_v0.parallel_env(),
+    ]
+    for env in fronts:
+        env.reset(seed=0)
+        with pytest.warns(UserWarning, match="render\\(\\) called without a render_mode"):
+            assert env.render() is None
 
 
 def test_render_mode_is_checked_at_construction():
     # Gymnasium's make warns of a mode outside the metadata's; the env itself refuses it.
+    from an_envs.multiagent import source_seeking_v0
+
     with pytest.raises(ValueError, match="render_mode"), pytest.warns(UserWarning, match="ascii"):
         gym.make("an_envs/SourceSeeking-v0", render_mode="ascii")
+    native_only = r"render_mode must be one of \['rgb_array'\] or None for the native vector env"
+    with pytest.raises(ValueError, match=native_only):
+        gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode="human",
+                     vectorization_mode="vector_entry_point")  # fmt: skip
+    with pytest.raises(
+        ValueError, match="render_mode must be 'rgb_array', 'human' or None, got 'ascii'"
+    ):
+        source_seeking_v0.parallel_env(render_mode="ascii")
 
 
 finite = st.floats(-1e6, 1e6, width=32)

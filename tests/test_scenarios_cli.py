@@ -141,6 +141,14 @@ duration = 20.0
         ("[policy]\nd_extrema = [1.0]\n", "policy.d_extrema must be a number"),
         ("[policy]\nd_extrema = 1e400\n", "policy.d_extrema must be a number, got inf"),
         ("policy = 3\n", r"\[policy\] must be a table"),
+        ("name = 3\n", "name must be a string, got 3"),
+        ("description = [1]\n", "description must be a string"),
+        ("[field]\nplumes = []\n", r"\[field\] needs a non-empty list 'plumes'"),
+        ('[field]\nplumes = "D1"\n', r"\[field\] needs a non-empty list 'plumes'"),
+        (
+            "[field]\nplumes = [{ p1 = { offset = 9.0, period = -1.0 } }]\n",
+            r"field.plumes\[0\].p1: Profile.period must be positive",
+        ),
     ],
 )
 def test_schema_errors_name_the_key_and_the_file(tmp_path, extra, match):
@@ -159,6 +167,12 @@ def test_negative_duration_and_missing_keys(tmp_path):
         load_scenario(write(tmp_path, 'name = "x"\nduration = 3.0\n'))
     with pytest.raises(ScenarioError, match="unknown scenario"):
         load_scenario("seek-static-9")
+    # A path that names no file, and a file that is not TOML, are named; neither a
+    # FileNotFoundError nor the TOML parser's own error reaches the user.
+    with pytest.raises(ScenarioError, match=r"scenario file '.*nowhere\.toml' does not exist"):
+        load_scenario(tmp_path / "nowhere.toml")
+    with pytest.raises(ScenarioError, match=r"mission\.toml: not valid TOML: "):
+        load_scenario(write(tmp_path, BASE + "[mission\n"))
 
 
 def test_field_as_a_sum_of_d1_plumes_with_profiles(tmp_path):
@@ -248,6 +262,10 @@ def test_cli_reports_schema_errors_without_a_traceback(tmp_path, capsys):
         main(["run", str(write(tmp_path, BASE)), "--seed", "-1"])
     assert exit_info.value.code == 2
     assert "a seed must be an integer >= 0, got '-1'" in capsys.readouterr().err
+    for bad in ("1.5", "abc"):  # not flown as seed 1, nor int()'s traceback
+        with pytest.raises(SystemExit):
+            main(["run", str(write(tmp_path, BASE)), "--seed", bad])
+        assert f"a seed must be an integer >= 0, got '{bad}'" in capsys.readouterr().err
     blocker = write(tmp_path, "", name="not_a_folder")
     assert main(["run", str(write(tmp_path, BASE)), "--out", str(blocker / "o")]) == 1
     assert "not_a_folder" in capsys.readouterr().err
@@ -397,6 +415,40 @@ def test_a_check_passes_only_if_every_run_passes_it():
     outward = "plume-1-3: outward along the axis in State 2 (m)"
     assert passed({"plume-1-3": [plume, plume]}, outward)
     assert not passed({"plume-1-3": [plume, {**plume, "outward_following_m": -80.0}]}, outward)
+
+
+def test_the_moving_source_checks_read_every_runs_own_figures():
+    # Sec. IV.D.2: the heading error (0.22 rad +- 0.15), the catch, and the three lengths' RMS
+    # in the band, each passing only if every run does, and a run above the paper's figure
+    # pointed at the note that works it out.
+    from baselines.reproduce import TETRAHEDRON_RMS, VERTICAL_CAP, build_checks
+
+    run = {"success": True, "heading_error_rms_rad": 0.22, "time_to_source_s": 390.0,
+           "formation_rms_m": {"L12": 3.0, "L13": 3.0, "LB4": 1.0}}  # fmt: skip
+    heading = "heading error RMS (rad)"
+    caught = "catches the source moving at ~75 % of its speed"
+
+    def checks(*runs):
+        found = build_checks({"seek-moving": [{**r, "seed": k} for k, r in enumerate(runs)]})
+        return {c.quantity: c for c in found if c.section == "IV.D.2"}
+
+    ok = checks(run)
+    assert set(ok) == {heading, caught, "L12 RMS error (m)", "L13 RMS error (m)",
+                       "LB4 RMS error (m)"}  # fmt: skip
+    assert all(c.passed and not c.cause for c in ok.values())
+    assert checks(run, {**run, "heading_error_rms_rad": 0.36})[heading].passed
+    worse = checks(run, {**run, "heading_error_rms_rad": 0.38})[heading]
+    assert not worse.passed and worse.cause == VERTICAL_CAP
+    assert worse.per_run == ["seed 0: 0.22", "seed 1: 0.38"]
+    better = checks({**run, "heading_error_rms_rad": 0.06})[heading]
+    assert not better.passed and not better.cause  # below the paper's is not worked out
+    missed = checks(run, {**run, "success": False})[caught]
+    assert not missed.passed and missed.per_run == ["seed 0: reached", "seed 1: not reached"]
+    wide = checks(run, {**run, "formation_rms_m": {"L12": 3.0, "L13": 3.7, "LB4": 1.0}})
+    assert (
+        not wide["L13 RMS error (m)"].passed and wide["L13 RMS error (m)"].cause == TETRAHEDRON_RMS
+    )
+    assert wide["L12 RMS error (m)"].passed and wide["LB4 RMS error (m)"].passed
 
 
 def test_every_cause_the_report_gives_is_an_entry_of_the_paper_notes():
@@ -645,6 +697,11 @@ def test_following_progress_sums_state_2_steps_along_the_axis():
     state = np.array([locate, follow, follow, follow, reacquire, follow])
     traj = {"point": point, "state": state, "t": np.arange(6) * 0.1}
     assert following_progress(task, traj) == pytest.approx(2.0 + 2.0 - 1.0 + 5.0)
+    # A run of one record has flown no step: nothing in any state, every state still named.
+    from baselines.runner import outward_by_state
+
+    first = {k: v[:1] for k, v in traj.items()}
+    assert outward_by_state(task, first) == dict.fromkeys(PlumeState, 0.0)
 
 
 def test_run_reports_the_mapping_policys_own_slices(monkeypatch):

@@ -148,8 +148,6 @@ class ClusterEnv(gym.Env):
         return step
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; set one at construction")
         return self._renderer.render()
 
     def close(self) -> None:

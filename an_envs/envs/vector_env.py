@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import logger
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -171,8 +170,6 @@ class ClusterVectorEnv(VectorEnv):
         """One ``(H, W, 3)`` uint8 frame per cluster with ``render_mode="rgb_array"``, else None."""
         if not self._ready:  # nothing to draw yet (a single env's OrderEnforcing says so too)
             raise RuntimeError("call reset() before render()")
-        if self.render_mode is None:
-            logger.warn("render() called without a render_mode; set one at construction")
         return self._renderer.render()
 
 

@@ -7,12 +7,18 @@ window. Matplotlib is imported lazily; without it rendering raises ``DependencyN
 from __future__ import annotations
 
 import numpy as np
+from gymnasium import logger
 from gymnasium.error import DependencyNotInstalled
 
 from ..cluster.frames import frame_from_euler
 from .field_context import draw_field_context, set_box, view_box
 
 WIDTH, HEIGHT, DPI = 640, 480, 80
+
+
+def _no_render_mode() -> None:
+    # Every front warns as Gymnasium's own envs do, and draws nothing.
+    logger.warn("render() called without a render_mode; set one at construction")
 
 
 def _matplotlib():
@@ -125,9 +131,9 @@ class Renderer:
                 self.render()
 
     def render(self) -> np.ndarray | None:
-        """The frame for ``rgb_array``; None otherwise."""
+        """The frame for ``rgb_array``; None otherwise (with a warning if no mode was set)."""
         if self.viewer is None:
-            return None
+            return _no_render_mode()
         return self.viewer.render(self.mode)
 
     def close(self) -> None:
@@ -178,9 +184,9 @@ class VectorRenderer:
             self._points.append(engine.truth.point.copy())
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """One ``(H, W, 3)`` uint8 frame per cluster; None without a render mode."""
+        """One ``(H, W, 3)`` uint8 frame per cluster; None (and a warning) without a render mode."""
         if self.viewers is None:
-            return None
+            return _no_render_mode()
         points = np.stack(self._points)
         frames = []
         for viewer in self.viewers:
