@@ -492,13 +492,6 @@ def run(config: Settings, progress: Callable[[str], None] | None = None) -> dict
     return report
 
 
-def _find(rows, **match):
-    for row in rows or ():
-        if all(row.get(k) == v for k, v in match.items()):
-            return row
-    return None
-
-
 def targets(report: dict) -> list[dict]:
     """Each issue target with the value this run measured (None where it was not measured)."""
     vec = {(r["drones"], r["num_envs"]): r for r in report["vector"]}

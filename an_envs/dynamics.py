@@ -188,11 +188,6 @@ def clip_unit(u):
     return np.minimum(np.maximum(u, -1.0), 1.0)
 
 
-def to_world(vec_body: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """``F(psi) v``: a ``(..., 3 or 4)`` body-frame vector in the world frame."""
-    return to_body(vec_body, -yaw)
-
-
 def substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r, ux, uy, uz, ur, wx, wy, wz, k):
     """Eq 2 over one substep, channel by channel, on numbers or on equal-shaped arrays.
 

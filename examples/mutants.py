@@ -1068,6 +1068,16 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '        if False:', RENDER),
     ("an_envs/cli.py", '    except json.JSONDecodeError as exc:',
      '    except KeyError as exc:', POLICIES),
+    # The second coverage run (446-449): the wind's airspeed, a learned run's task and input.
+    ("an_envs/wind.py", '            positive("WindConfig.airspeed", self.airspeed)',
+     '            non_negative("WindConfig.airspeed", self.airspeed)', WIND),
+    ("an_envs/wind.py", '        return self.w20 if self.airspeed is None else self.airspeed',
+     '        return self.w20', WIND),
+    ("policies/evaluate.py", '        if learned.task != task:',
+     '        if False:', POLICIES),
+    ("policies/evaluate.py",
+     '            shaped = obs.ndim in (1, 2) and obs.shape[-1] == mean.shape[-1]',
+     '            shaped = obs.ndim in (1, 2)', POLICIES),
 )  # fmt: skip
 
 

@@ -303,6 +303,13 @@ def test_per_drone_training_writes_a_run_that_evaluates(tmp_path):
         ret += np.mean(list(rewards.values()))
     assert row["return"] == pytest.approx(ret, rel=1e-12)
     assert ret != 0.0  # so that a sum over the drones would differ from their mean
+    # A run flies only the task it was trained on, and acts only on its observations' size.
+    with pytest.raises(ValueError, match=f"{out} was trained on SourceSeeking, not PlumeFollowing"):
+        evaluate("PlumeFollowing", str(out), episodes=1)
+    size = raw.shape[-1]
+    for bad in (raw[:, :-1], [raw[0], raw[1][:-1]], np.full(size, "x")):
+        with pytest.raises(ValueError, match=rf"observation must be one \({size},\) or a batch"):
+            policy.act(bad)
 
 
 def test_evaluate_says_a_per_drone_policy_is_one(tmp_path, capsys, monkeypatch):

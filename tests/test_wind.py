@@ -99,6 +99,24 @@ def test_mean_wind_and_off():
     np.testing.assert_array_equal(v, np.broadcast_to([2.0, 0.0, -1.0], (3, 4, 3)))
 
 
+def test_airspeed_sets_the_frozen_turbulence_speed_and_nothing_else():
+    # Taylor's frozen turbulence: each filter's time constant is L / V, with V the airspeed (w20
+    # if None). Twice the speed, every pole twice as fast; the intensities stay w20's.
+    slow, fast = (WindField(WindConfig(model=m, airspeed=v), 4, 0.1)
+                  for m, v in (("dryden", None), ("dryden", 10.0)))  # fmt: skip
+    poles = [np.sort(np.linalg.eigvals(w.A).real) for w in (slow, fast)]
+    np.testing.assert_allclose(poles[1], 2.0 * poles[0], rtol=1e-12)
+    np.testing.assert_allclose(fast.stationary_sigma, slow.stationary_sigma, rtol=1e-9)
+    for bad in (0.0, -3.0, float("nan")):
+        with pytest.raises(ValueError, match="WindConfig.airspeed must be positive and finite"):
+            WindConfig(airspeed=bad)
+    # No turbulence: no spread and no gusts, whatever the state.
+    calm = WindField(WindConfig.off(), 4, 0.1)
+    np.testing.assert_array_equal(calm.stationary_sigma, np.zeros(3))
+    np.testing.assert_array_equal(calm.axis_gusts(calm.initial_state(np.random.default_rng(0), 2)),
+                                  np.zeros((2, 4, 3)))  # fmt: skip
+
+
 def test_bad_wind_config():
     with pytest.raises(ValueError, match="model"):
         WindConfig(model="gusty")
