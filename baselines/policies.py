@@ -144,7 +144,8 @@ class IsosurfaceNavigationPolicy(ScriptedPolicy):
 
     def __init__(self, layout, dt, d_orbit: float = 1.0, K_surf: float = 30.0, **_) -> None:
         super().__init__(layout, dt, 3)
-        self.d_orbit, self.K_surf = float(d_orbit), float(K_surf)
+        # Checked as the task checks its own (a policy_kwargs value overrides the env's).
+        self.d_orbit, self.K_surf = sign("d_orbit", d_orbit), non_negative("K_surf", K_surf)
 
     def _act(self, sensed):
         s_cluster = mean(sensed["readings"])
@@ -179,10 +180,12 @@ class IsosurfaceMappingPolicy(ScriptedPolicy):
     def __init__(self, layout, dt, params: MappingParams, speed: float, d_orbit=1.0,
                  K_surf=30.0, K_n=0.05, K_pos_hold=0.2, **_) -> None:  # fmt: skip
         super().__init__(layout, dt, 3)
-        self.params, self.speed = params, float(speed)
+        self.params, self.speed = params, positive("speed", speed)
         self._n_hat = params.unit_n  # normalised once: the params are frozen
-        self.K_pos_hold = float(K_pos_hold)
-        self.d_orbit, self.K_surf, self.K_n = float(d_orbit), float(K_surf), float(K_n)
+        # Checked as the task checks its own (a policy_kwargs value overrides the env's).
+        self.K_pos_hold = non_negative("K_pos_hold", K_pos_hold)
+        self.d_orbit = sign("d_orbit", d_orbit)
+        self.K_surf, self.K_n = non_negative("K_surf", K_surf), non_negative("K_n", K_n)
         self.machine = StateMachine(MappingState, self.TABLE, MappingState.LOCATE_SURFACE, 0)
         self.slice_log: list[tuple[int, float, float]] = []
 
@@ -296,8 +299,9 @@ class PlumeFollowingPolicy(ScriptedPolicy):
         self.descent = descent
         self.trend_window = positive("trend_window", trend_window)
         self.trend_margin = non_negative("trend_margin", trend_margin)
-        self.rot_speed, self.speed = float(rot_speed), float(speed)
-        self.K_pos_hold = float(K_pos_hold)
+        # Checked as the task checks its own (a policy_kwargs value overrides the env's).
+        self.rot_speed, self.speed = positive("rot_speed", rot_speed), positive("speed", speed)
+        self.K_pos_hold = non_negative("K_pos_hold", K_pos_hold)
         if pitch_limit is not None:
             try:
                 in_range = 0.0 < real("pitch_limit", pitch_limit) < np.pi / 2
@@ -309,9 +313,10 @@ class PlumeFollowingPolicy(ScriptedPolicy):
                 )
             pitch_limit = float(pitch_limit)
         self.pitch_limit = pitch_limit
-        self.s_prom, self.s_term = float(s_prom), float(s_term)
-        self.delta_threshold, self.psi_threshold = float(delta_threshold), float(psi_threshold)
-        self.K_rot_hold = float(K_rot_hold)
+        self.s_prom, self.s_term = positive("s_prom", s_prom), positive("s_term", s_term)
+        self.delta_threshold = positive("delta_threshold", delta_threshold)
+        self.psi_threshold = positive("psi_threshold", psi_threshold)
+        self.K_rot_hold = non_negative("K_rot_hold", K_rot_hold)
         self.machine = StateMachine(PlumeState, self.TABLE, PlumeState.LOCATE_PLUME, 0)
         self._allocate(0)  # reset() may come before the first predict sizes the memory
 
@@ -428,8 +433,10 @@ class LawnmowerSearch(ScriptedPolicy):
                  significance=1.0, waypoint_radius=15.0) -> None:  # fmt: skip
         super().__init__(inner.layout, inner.dt, inner.action_dim)
         self.inner = inner
-        self.lane_length, self.lane_spacing = float(lane_length), float(lane_spacing)
-        self.significance, self.waypoint_radius = float(significance), float(waypoint_radius)
+        self.lane_length = positive("lane_length", lane_length)
+        self.lane_spacing = positive("lane_spacing", lane_spacing)
+        self.significance = non_negative("significance", significance)
+        self.waypoint_radius = positive("waypoint_radius", waypoint_radius)
         self.machine = StateMachine(SearchState, self.TABLE, SearchState.SEARCH, 0)
 
     def _allocate(self, batch):

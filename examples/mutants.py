@@ -1078,6 +1078,17 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("policies/evaluate.py",
      '            shaped = obs.ndim in (1, 2) and obs.shape[-1] == mean.shape[-1]',
      '            shaped = obs.ndim in (1, 2)', POLICIES),
+    # A scripted policy's options given as policy_kwargs (450-453), checked as the task's.
+    ("baselines/policies.py",
+     'self.d_orbit, self.K_surf = sign("d_orbit", d_orbit), non_negative("K_surf", K_surf)',
+     'self.d_orbit, self.K_surf = float(d_orbit), float(K_surf)', BASELINES),
+    ("baselines/policies.py", '        self.d_orbit = sign("d_orbit", d_orbit)\n',
+     '        self.d_orbit = float(d_orbit)\n', BASELINES),
+    ("baselines/policies.py",
+     'self.s_prom, self.s_term = positive("s_prom", s_prom), positive("s_term", s_term)',
+     'self.s_prom, self.s_term = float(s_prom), float(s_term)', BASELINES),
+    ("baselines/policies.py", '        self.lane_length = positive("lane_length", lane_length)',
+     '        self.lane_length = float(lane_length)', BASELINES),
 )  # fmt: skip
 
 

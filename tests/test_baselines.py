@@ -1,5 +1,6 @@
 """Scripted baselines: primitives, state machines, the SB3 predict API."""
 
+import inspect
 from functools import partial
 
 import gymnasium as gym
@@ -8,6 +9,7 @@ import pytest
 
 import an_envs  # noqa: F401
 import baselines
+from an_envs.envs import ENV_IDS
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.missions import MappingParams
 from baselines import primitives as P
@@ -399,6 +401,26 @@ def test_source_seeking_baseline_with_sb3_evaluate_policy():
 def test_baseline_succeeds_on_its_task(env_id):
     info, _ = fly(gym.make(env_id), seed=0, steps=10_000)
     assert info["is_success"]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_numeric_option_of_a_scripted_policy_is_checked_by_name(env_id):
+    # policy_kwargs override what the env gives (and --policy-kwargs' JSON reads NaN): NaN,
+    # strings, lists and None once built a policy, which then steered by NaN or failed in
+    # float() without a name. Each option is checked as the task checks its own.
+    env = gym.make(env_id)
+    cls = type(baselines.for_env(env))
+    params = inspect.signature(cls.__init__).parameters.values()
+    numeric = [p.name for p in params if type(p.default) is float]
+    assert numeric, cls
+    for name in numeric:
+        bad = [float("nan"), float("inf"), "abc", [1.0, 2.0], True, np.complex128(1.0)]
+        for value in bad + ([] if name == "pitch_limit" else [None]):  # None: eq 24 as printed
+            with pytest.raises(ValueError, match=rf"\b{name}\b"):
+                baselines.for_env(env, policy_kwargs={name: value})
+    for name in ("lane_length", "lane_spacing", "significance", "waypoint_radius"):
+        with pytest.raises(ValueError, match=rf"^{name} must be"):
+            baselines.for_env(env, search=True, **{name: float("nan")})
 
 
 def test_for_env_needs_cluster_actions_and_a_known_task():
