@@ -1089,6 +1089,11 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      'self.s_prom, self.s_term = float(s_prom), float(s_term)', BASELINES),
     ("baselines/policies.py", '        self.lane_length = positive("lane_length", lane_length)',
      '        self.lane_length = float(lane_length)', BASELINES),
+    # The SB3 adapter's counts (454-455).
+    ("policies/sb3_vec_env.py", '        num_envs = count("num_envs", num_envs)\n',
+     '        num_envs = int(num_envs)\n', POLICIES),
+    ("policies/sb3_vec_env.py", 'else count("max_episode_steps", max_episode_steps))',
+     'else int(max_episode_steps))', POLICIES),
 )  # fmt: skip
 
 

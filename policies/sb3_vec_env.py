@@ -28,7 +28,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 import an_envs  # noqa: F401  (registers the ids)
-from an_envs._validation import as_numbers, real_numbers
+from an_envs._validation import as_numbers, count, real_numbers
 from an_envs.envs import MAX_EPISODE_STEPS
 
 #: Info keys copied into each env's SB3 info dict (arrays are per env).
@@ -55,15 +55,17 @@ class ClusterSB3VecEnv(VecEnv):
         if name not in MAX_EPISODE_STEPS:
             raise ValueError(f"unknown task {task!r}; known: {list(MAX_EPISODE_STEPS)}")
         self.task = name
-        steps = MAX_EPISODE_STEPS[name] if max_episode_steps is None else int(max_episode_steps)
+        num_envs = count("num_envs", num_envs)
+        steps = (MAX_EPISODE_STEPS[name] if max_episode_steps is None
+                 else count("max_episode_steps", max_episode_steps))  # fmt: skip
         self.venv = gym.make_vec(
-            f"an_envs/{name}-v0", num_envs=int(num_envs), vectorization_mode="vector_entry_point",
+            f"an_envs/{name}-v0", num_envs=num_envs, vectorization_mode="vector_entry_point",
             max_episode_steps=steps, autoreset_mode=AutoresetMode.SAME_STEP,
             render_mode=render_mode, **env_kwargs,
         )  # fmt: skip
         self.env_kwargs = dict(env_kwargs)
         self.render_mode = render_mode
-        super().__init__(int(num_envs), self.venv.single_observation_space,
+        super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)  # fmt: skip
         self._actions: np.ndarray | None = None
 

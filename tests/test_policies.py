@@ -186,6 +186,13 @@ def test_adapter_names_what_one_batched_env_cannot_do():
     with pytest.raises(AttributeError, match=r"set_attr\('speed'\): the clusters share one"):
         venv.set_attr("speed", 3.0)
     assert venv.get_attr("num_envs") == [2, 2]  # what SB3 asks of every VecEnv still answers
+    # Counts are whole: int() took 2.5 clusters as 2 and a time limit of 2.5 steps as 2.
+    for bad in (2.5, 0, "2", None):
+        with pytest.raises(ValueError, match=r"^num_envs must be a positive integer, got "):
+            ClusterSB3VecEnv("SourceSeeking", bad)
+    for bad in (2.5, 0, float("nan")):
+        with pytest.raises(ValueError, match=r"^max_episode_steps must be a positive integer"):
+            ClusterSB3VecEnv("SourceSeeking", 2, max_episode_steps=bad)
 
 
 def test_ppo_runs_on_the_adapter_with_vecnormalize():
