@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the ids)
+from an_envs._validation import non_negative, seed_number
 from an_envs.envs.field_context import draw_field_context, set_box, view_box
 from an_envs.envs.tasks import SourceSeeking
 from an_envs.missions import LOCATE
@@ -60,9 +61,9 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     state (:data:`MISSION_END`: Transition B of Fig. 23, C of Fig. 15) for that long: after
     the end the policy only holds its position.
     """
-    seed = scenario.seed if seed is None else int(seed)
-    if hold_after_end is not None and not hold_after_end >= 0.0:
-        raise ValueError(f"hold_after_end must be a non-negative time (s), got {hold_after_end!r}")
+    seed = scenario.seed if seed is None else seed_number("seed", seed)
+    if hold_after_end is not None:  # None: fly the scenario's whole duration
+        hold_after_end = non_negative("hold_after_end", hold_after_end)
     if policy_kwargs is not None and policy != "scripted":
         raise ValueError(f"policy_kwargs are the scripted policy's options; {policy!r} takes none")
     learned = None if policy in ("scripted", "random") else _learned_policy(policy, scenario)

@@ -1094,6 +1094,11 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '        num_envs = int(num_envs)\n', POLICIES),
     ("policies/sb3_vec_env.py", 'else count("max_episode_steps", max_episode_steps))',
      'else int(max_episode_steps))', POLICIES),
+    # A scenario's flight's seed and hold (456-457).
+    ("baselines/runner.py", 'else seed_number("seed", seed)', 'else int(seed)', SCENARIOS),
+    ("baselines/runner.py",
+     '        hold_after_end = non_negative("hold_after_end", hold_after_end)',
+     '        hold_after_end = float(hold_after_end)', SCENARIOS),
 )  # fmt: skip
 
 

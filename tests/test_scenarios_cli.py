@@ -892,8 +892,11 @@ def test_fly_ends_a_run_its_hold_after_the_missions_end(monkeypatch):
     _, traj = runner.fly(scenario, hold_after_end=5.0, min_follow=1e9)
     assert len(traj["t"]) == 30 + 50  # the end at step 30, then 5 s at dt = 0.1 s
     assert traj["t"][-1] == pytest.approx(8.0)
-    with pytest.raises(ValueError, match="hold_after_end"):
-        runner.fly(scenario, hold_after_end=-1.0)
+    for bad in (-1.0, float("nan"), "5"):  # "5" was a TypeError from the comparison
+        with pytest.raises(ValueError, match="^hold_after_end must be non-negative and finite"):
+            runner.fly(scenario, hold_after_end=bad)
+    with pytest.raises(ValueError, match=r"^seed must be an integer >= 0, got 1.5"):
+        runner.fly(scenario, seed=1.5)  # was flown as seed 1
 
 
 def test_cli_run_flies_a_learned_run_folder_on_its_own_task_only(tmp_path, capsys):
