@@ -197,6 +197,18 @@ def seed_number(name: str, value: object, below: int | None = None, why: str = "
     return v
 
 
+def options(name: str, value: object, what: str) -> dict:
+    """``value`` as a new dict of keyword arguments (``{}`` for None); ``ValueError`` otherwise.
+
+    ``what`` says what the keywords are, for the message.
+    """
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise ValueError(f"{name} must be a dict of {what} by name, got {value!r}")
+    return dict(value)
+
+
 def optional(name: str, value: object, kind: type, default: object) -> object:
     """``value`` if it is a ``kind``, ``default`` if it is None; ``ValueError`` otherwise."""
     if value is None:

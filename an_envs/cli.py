@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from .envs import ENV_IDS
+from .envs import ENV_IDS, task_name
 from .fields import PAPER_FIELD_NAMES
 from .scenarios import SCENARIO_NAMES, ScenarioError, load_scenario
 
@@ -111,15 +111,6 @@ def _bench(args) -> int:
     return 0
 
 
-def _task_name(task: str) -> str:
-    from .envs import MAX_EPISODE_STEPS
-
-    name = task.removeprefix("an_envs/").removesuffix("-v0")
-    if name not in MAX_EPISODE_STEPS:
-        raise ValueError(f"unknown task {task!r}; known: {list(MAX_EPISODE_STEPS)}")
-    return name
-
-
 def _need_rl() -> None:
     import importlib.util
 
@@ -149,7 +140,7 @@ def _train(args) -> int:
     _need_rl()
     from policies.train import train
 
-    task = _task_name(args.task)
+    task = task_name(args.task)
     kind = "per-drone-ppo" if args.per_drone else args.algo
     kind += "-randomized" if args.randomize_fields else ""
     out = Path(args.out) if args.out else Path("runs") / "train" / f"{task}-{kind}-s{args.seed}"
@@ -173,7 +164,7 @@ def _evaluate(args) -> int:
         _need_rl()
     from policies.evaluate import EVAL_SEED, evaluate
 
-    task = _task_name(args.task)
+    task = task_name(args.task)
     if args.heldout and args.seed is not None:
         raise ValueError("--seed does not apply with --heldout: the held-out set fixes its seeds")
     seed = EVAL_SEED if args.seed is None else args.seed

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import inspect
 
+from an_envs._validation import options
 from an_envs.envs.engine import TaskEngine
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.envs.tasks import (
@@ -47,9 +48,7 @@ def for_env(env, search: bool = False, policy_kwargs: dict | None = None,
     in Sec. VII's lawnmower search (``LawnmowerSearch``, configured by ``search_kwargs``) for
     fields too flat for the primitive to react to.
     """
-    if policy_kwargs is not None and not isinstance(policy_kwargs, dict):
-        raise ValueError(f"policy_kwargs must be a dict of policy options, got {policy_kwargs!r}")
-    policy = _primitive_for(env, dict(policy_kwargs or {}))
+    policy = _primitive_for(env, options("policy_kwargs", policy_kwargs, "policy options"))
     return LawnmowerSearch(policy, **search_kwargs) if search else policy
 
 

@@ -310,13 +310,14 @@ def _fly_and_write(job: tuple[str, int, str]) -> tuple[str, int, dict]:
     return name, k, metrics
 
 
-def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = True,
+def reproduce(out: str | Path, seeds: int = 1, quick: bool = False, progress: bool = True,
               workers: int = 1) -> dict:  # fmt: skip
     """Run the scenarios, write every run's outputs and the report; returns the report.
 
     ``workers`` > 1 flies the runs in that many processes (longest scenarios first); every run
     is seeded on its own, so the report is the same.
     """
+    out = Path(out)  # a str too: the report is written last, after minutes of runs
     seeds, workers = count("seeds", seeds), count("workers", workers)
     names = QUICK if quick else SCENARIO_NAMES
     jobs = [(name, k, str(out)) for name in names for k in range(seeds)]
@@ -333,7 +334,7 @@ def reproduce(out: Path, seeds: int = 1, quick: bool = False, progress: bool = T
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         longest_first = sorted(jobs, key=lambda j: -load_scenario(j[0]).duration)
-        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
             for future in as_completed([pool.submit(_fly_and_write, j) for j in longest_first]):
                 name, k, metrics = future.result()
                 done[name, k] = metrics

@@ -1099,6 +1099,20 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("baselines/runner.py",
      '        hold_after_end = non_negative("hold_after_end", hold_after_end)',
      '        hold_after_end = float(hold_after_end)', SCENARIOS),
+    # The Python API's task names, keyword dicts, checkpoint cadence and report folder
+    # (458-463).
+    ("baselines/reproduce.py", '    out = Path(out)  # a str too', '    out = out  # a str too',
+     SCENARIOS),
+    ("policies/train.py", '    if checkpoint_every not in (0, None):', '    if False:', POLICIES),
+    ("policies/train.py", '    hyper = options("hyper", hyper, "hyper-parameters")',
+     '    hyper = hyper or {}', POLICIES),
+    ("policies/evaluate.py", '    task = task_name(task)\n    env_kwargs = options(',
+     '    task = str(task)\n    env_kwargs = options(', POLICIES),
+    ("an_envs/_validation.py",
+     '    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):',
+     '    if not isinstance(value, dict):', BASELINES),
+    ("an_envs/envs/__init__.py", '    if name not in MAX_EPISODE_STEPS:', '    if name is None:',
+     POLICIES),
 )  # fmt: skip
 
 

@@ -27,7 +27,8 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the ids)
-from an_envs._validation import count, seed_number
+from an_envs._validation import count, options, seed_number
+from an_envs.envs import task_name
 
 #: Default first reset seed of a non-held-out evaluation (training runs use seeds from 0).
 EVAL_SEED = 500_000_000
@@ -214,6 +215,8 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
     ``policy_kwargs`` are the scripted policy's own options (``baselines.for_env``), e.g.
     ``{"descent": "trend"}`` for plume following; the report records them.
     """
+    task = task_name(task)
+    env_kwargs = options("env_kwargs", env_kwargs, "the env's keyword arguments")
     episodes, workers = count("episodes", episodes), count("workers", workers)
     seed = seed_number("seed", seed)
     if max_episode_steps is not None:

@@ -29,7 +29,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 import an_envs  # noqa: F401  (registers the ids)
 from an_envs._validation import as_numbers, count, real_numbers
-from an_envs.envs import MAX_EPISODE_STEPS
+from an_envs.envs import MAX_EPISODE_STEPS, task_name
 
 #: Info keys copied into each env's SB3 info dict (arrays are per env).
 INFO_KEYS = ("is_success", "out_of_bounds", "sim_time", "phase")
@@ -51,10 +51,7 @@ class ClusterSB3VecEnv(VecEnv):
         self, task: str, num_envs: int, max_episode_steps: int | None = None,
         render_mode: str | None = None, **env_kwargs: Any,
     ) -> None:  # fmt: skip
-        name = task.removeprefix("an_envs/").removesuffix("-v0")
-        if name not in MAX_EPISODE_STEPS:
-            raise ValueError(f"unknown task {task!r}; known: {list(MAX_EPISODE_STEPS)}")
-        self.task = name
+        self.task = name = task_name(task)
         num_envs = count("num_envs", num_envs)
         steps = (MAX_EPISODE_STEPS[name] if max_episode_steps is None
                  else count("max_episode_steps", max_episode_steps))  # fmt: skip

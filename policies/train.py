@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from an_envs._validation import count, seed_number
-from an_envs.envs import MAX_EPISODE_STEPS
+from an_envs._validation import count, options, seed_number
+from an_envs.envs import MAX_EPISODE_STEPS, task_name
 
 if TYPE_CHECKING:  # stable-baselines3 is the rl extra, imported where it is used
     from stable_baselines3.common.vec_env import VecEnv
@@ -182,8 +182,13 @@ def train(
 
     from .heldout import HELDOUT_SEED
 
+    task = task_name(task)
     if per_drone and algo != "ppo":
         raise ValueError(f"per-drone training is parameter-shared PPO; got algo={algo!r}")
+    env_kwargs = options("env_kwargs", env_kwargs, "the env's keyword arguments")
+    hyper = options("hyper", hyper, "hyper-parameters")
+    if checkpoint_every not in (0, None):  # 0 (or None) writes none
+        checkpoint_every = count("checkpoint_every", checkpoint_every)
     seed = seed_number("seed", seed, below=HELDOUT_SEED, why=" (held-out seeds start there)")
     timesteps, n_envs = count("timesteps", timesteps), count("n_envs", n_envs)
     if max_episode_steps is not None:

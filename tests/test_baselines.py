@@ -729,6 +729,8 @@ def test_for_env_rejects_an_unknown_policy_option():
     env = gym.make("an_envs/PlumeFollowing-v0")
     with pytest.raises(ValueError, match="policy_kwargs must be a dict"):
         baselines.for_env(env, policy_kwargs=["normalised"])
+    with pytest.raises(ValueError, match=r"policy_kwargs must be a dict of policy options by name"):
+        baselines.for_env(env, policy_kwargs={1: "normalised"})  # was the constructor's TypeError
     with pytest.raises(ValueError, match="rotation_lw"):
         baselines.for_env(env, policy_kwargs={"rotation_lw": "normalised"})
     with pytest.raises(ValueError, match="sideways"):

@@ -455,6 +455,28 @@ def test_training_rejects_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match="obs_mode='dict'"):
         train("SourceSeeking", env_kwargs={"obs_mode": "dict"}, out=tmp_path / "dict")
     assert not (tmp_path / "dict").exists()
+    # A negative or fractional cadence had written a checkpoint every step.
+    for bad in (-1, 2.5):
+        with pytest.raises(ValueError, match=r"^checkpoint_every must be a positive integer"):
+            train("SourceSeeking", timesteps=10, checkpoint_every=bad, out=tmp_path / "c")
+    # Keyword arguments come as dicts, which a string was once iterated as (or crashed on).
+    for arg in ("env_kwargs", "hyper"):
+        with pytest.raises(ValueError, match=rf"^{arg} must be a dict of .* by name, got 'x'"):
+            train("SourceSeeking", timesteps=10, out=tmp_path / "k", **{arg: "x"})
+    assert not (tmp_path / "c").exists() and not (tmp_path / "k").exists()
+
+
+def test_train_and_evaluate_take_a_task_by_name_or_id_and_name_an_unknown_one(tmp_path):
+    # An unknown name was Gymnasium's NameNotFound for evaluate (the command line named it).
+    for call in (lambda t: evaluate(t, "random", episodes=1),
+                 lambda t: train(t, timesteps=10, out=tmp_path / "t")):  # fmt: skip
+        with pytest.raises(ValueError, match=r"^unknown task 'Seek'; known: \['SourceSeeking'"):
+            call("Seek")
+    by_id = evaluate("an_envs/SourceSeeking-v0", "random", episodes=1, max_episode_steps=3)
+    by_name = evaluate("SourceSeeking", "random", episodes=1, max_episode_steps=3)
+    assert by_id["task"] == "SourceSeeking" and by_id["per_episode"] == by_name["per_episode"]
+    with pytest.raises(ValueError, match=r"^env_kwargs must be a dict of the env's keyword"):
+        evaluate("SourceSeeking", "random", episodes=1, env_kwargs="noise=off")
 
 
 def test_heldout_set_is_fixed_and_disjoint_from_training():

@@ -293,7 +293,7 @@ def test_reproduce_in_worker_processes_gives_the_same_report(tmp_path):
                 for name, ms in report["runs"].items()}  # fmt: skip
         return report["checks"], runs
 
-    serial = reproduce(tmp_path / "a", seeds=2, quick=True, progress=False)
+    serial = reproduce(str(tmp_path / "a"), seeds=2, quick=True, progress=False)  # a str too
     pooled = reproduce(tmp_path / "b", seeds=2, quick=True, progress=False, workers=2)
     assert outcome(serial) == outcome(pooled)
     assert [m["seed"] for m in pooled["runs"]["seek-static-1"]] == [0, 1]

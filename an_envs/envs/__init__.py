@@ -32,6 +32,17 @@ MAX_EPISODE_STEPS = {
 ENV_IDS = tuple(f"an_envs/{name}-v0" for name in MAX_EPISODE_STEPS)
 
 
+def task_name(task: object) -> str:
+    """A task's name from its name or its id (``"an_envs/SourceSeeking-v0"``).
+
+    ``ValueError`` naming the known tasks for anything else.
+    """
+    name = task.removeprefix("an_envs/").removesuffix("-v0") if isinstance(task, str) else None
+    if name not in MAX_EPISODE_STEPS:
+        raise ValueError(f"unknown task {task!r}; known: {list(MAX_EPISODE_STEPS)}")
+    return name
+
+
 def register_envs() -> None:
     """Register every task id (idempotent)."""
     for name, steps in MAX_EPISODE_STEPS.items():
@@ -49,5 +60,5 @@ def register_envs() -> None:
 __all__ = [
     "ENV_IDS", "MAX_EPISODE_STEPS", "ClusterEnv", "ClusterVectorEnv", "IsosurfaceMappingEnv",
     "IsosurfaceNavigationEnv", "MovingSourceSeekingEnv", "PlumeFollowingEnv", "SourceSeekingEnv",
-    "TaskEngine", "register_envs",
+    "TaskEngine", "register_envs", "task_name",
 ]  # fmt: skip
