@@ -309,8 +309,9 @@ def slice_segments(t, phase, n_des, completed, error) -> list[dict]:
     return slices
 
 
-def write_outputs(out_dir: Path, metrics: dict, traj: dict, scenario: Scenario) -> list[Path]:
+def write_outputs(out_dir: str | Path, metrics: dict, traj: dict, scenario: Scenario) -> list[Path]:
     """``metrics.json``, ``trajectory.npz`` and the PNG figures; returns the paths written."""
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "metrics.json", out_dir / "trajectory.npz"]
     paths[0].write_text(json.dumps(metrics, indent=2))
@@ -319,10 +320,12 @@ def write_outputs(out_dir: Path, metrics: dict, traj: dict, scenario: Scenario) 
     return paths
 
 
-def draw_figures(out_dir: Path, traj: dict, scenario: Scenario) -> list[Path]:
+def draw_figures(out_dir: str | Path, traj: dict, scenario: Scenario) -> list[Path]:
     """The 3D path and the time histories the paper shows for this task."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    out_dir = Path(out_dir)
 
     def save(fig, name):
         FigureCanvasAgg(fig)

@@ -1113,6 +1113,9 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '    if not isinstance(value, dict):', BASELINES),
     ("an_envs/envs/__init__.py", '    if name not in MAX_EPISODE_STEPS:', '    if name is None:',
      POLICIES),
+    # A run's outputs written to a folder given as a str (464).
+    ("baselines/runner.py", '    out_dir = Path(out_dir)\n    out_dir.mkdir(', '    out_dir.mkdir(',
+     SCENARIOS),
 )  # fmt: skip
 
 

@@ -271,6 +271,18 @@ def test_cli_reports_schema_errors_without_a_traceback(tmp_path, capsys):
     assert "not_a_folder" in capsys.readouterr().err
 
 
+def test_a_runs_outputs_go_to_a_folder_given_as_a_str_or_a_path(tmp_path):
+    pytest.importorskip("matplotlib")
+    from baselines.runner import fly, write_outputs
+
+    scenario = load_scenario(write(tmp_path, BASE))
+    metrics, traj = fly(scenario)
+    for out in (str(tmp_path / "as_str"), tmp_path / "as_path"):  # a str was an AttributeError
+        paths = write_outputs(out, metrics, traj, scenario)
+        assert {p.name for p in paths} >= {"metrics.json", "trajectory.npz", "path3d.png"}
+        assert all(p.is_file() and p.parent == Path(out) for p in paths)
+
+
 def test_reproduce_quick_mode_checks_real_outcomes(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
