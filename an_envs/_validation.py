@@ -197,6 +197,35 @@ def seed_number(name: str, value: object, below: int | None = None, why: str = "
     return v
 
 
+def flag(name: str, value: object) -> bool:
+    """``value`` as a Python bool: True or False (NumPy's too); ``ValueError`` for anything else.
+
+    ``"no"``, ``[]`` or 0.5 would be read as truthy or falsy without a word; a switch is one of
+    the two booleans.
+    """
+    if not isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def sequence(name: str, value: object, length: int | None = None) -> tuple:
+    """``value`` as a tuple: a list, tuple or 1-D array (of ``length`` entries); ``ValueError``.
+
+    A string or a lone number is no sequence of gains, though ``len`` or ``np.ndim`` would
+    take a string for one.
+    """
+    try:
+        flat = not isinstance(value, str | bytes) and np.ndim(value) == 1
+    except ValueError:  # a ragged nesting
+        flat = False
+    if not flat:
+        raise ValueError(f"{name} must be a sequence of numbers, got {value!r}")
+    vals = tuple(value)
+    if length is not None and len(vals) != length:
+        raise ValueError(f"{name} needs {length} entries, got {value!r}")
+    return vals
+
+
 def options(name: str, value: object, what: str) -> dict:
     """``value`` as a new dict of keyword arguments (``{}`` for None); ``ValueError`` otherwise.
 
@@ -207,6 +236,18 @@ def options(name: str, value: object, what: str) -> dict:
     if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
         raise ValueError(f"{name} must be a dict of {what} by name, got {value!r}")
     return dict(value)
+
+
+def reset_options(value: object, known: Sequence[str]) -> dict:
+    """``reset(options=value)`` as a dict of every ``known`` key (None where not given).
+
+    ``ValueError`` for anything but a dict, or for a key not in ``known``.
+    """
+    given = options("options", value, "reset options")
+    unknown = sorted(set(given) - set(known))
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; known: {sorted(known)}")
+    return {key: given.get(key) for key in known}
 
 
 def optional(name: str, value: object, kind: type, default: object) -> object:

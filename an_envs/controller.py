@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import choice, non_negative
+from ._validation import choice, non_negative, sequence
 from .cluster import ClusterKinematics
 from .dynamics import VehicleParams, body_frame, half_angle, yaw_to_body
 
@@ -104,20 +104,13 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         choice("ControllerConfig.mode", self.mode, ("paper", "velocity_tracking"))
-        for name in ("position_gains", "velocity_gains", "compensator_gain"):
+        for name, length in (("position_gains", None), ("velocity_gains", None),
+                             ("compensator_gain", 4)):  # fmt: skip
             vals = getattr(self, name)
-            if vals is None:
+            if vals is None and length is None:  # None: the paper's gains
                 continue
-            if isinstance(vals, str) or np.ndim(vals) != 1:
-                raise ValueError(
-                    f"ControllerConfig.{name} must be a sequence of gains, got {vals!r}"
-                )
-            for i, v in enumerate(vals):
+            for i, v in enumerate(sequence(f"ControllerConfig.{name}", vals, length)):
                 non_negative(f"ControllerConfig.{name}[{i}]", v)
-        if len(self.compensator_gain) != 4:
-            raise ValueError(
-                f"ControllerConfig.compensator_gain needs 4 entries, got {self.compensator_gain!r}"
-            )
 
 
 class ClusterController:

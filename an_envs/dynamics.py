@@ -27,7 +27,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import choice, non_negative, positive, wrap_angle, wrap_angle_float
+from ._validation import (
+    choice,
+    flag,
+    non_negative,
+    positive,
+    sequence,
+    wrap_angle,
+    wrap_angle_float,
+)
 
 #: Table II.
 PROPELLERS = 4
@@ -72,11 +80,9 @@ class VehicleParams:
     def __post_init__(self) -> None:
         positive("VehicleParams.mass", self.mass)
         for name in ("ku", "kv"):
-            vals = getattr(self, name)
-            if len(vals) != 4:
-                raise ValueError(f"VehicleParams.{name} needs 4 entries, got {vals!r}")
-            for v in vals:
+            for v in sequence(f"VehicleParams.{name}", getattr(self, name), 4):
                 positive(f"VehicleParams.{name} entry", v)
+        flag("VehicleParams.saturate", self.saturate)
         choice("VehicleParams.drag", self.drag, ("wind", "airspeed"))
         non_negative("VehicleParams.drag_coefficient", self.drag_coefficient)
 

@@ -206,6 +206,12 @@ class Field:
             return NotImplemented
         return SumField((self, other))
 
+    def __radd__(self, other: object) -> Field:
+        # sum(fields) starts from the int 0.
+        if isinstance(other, int) and not isinstance(other, bool) and other == 0:
+            return self
+        return NotImplemented
+
     def __mul__(self, k: object) -> Field:
         if isinstance(k, bool) or not isinstance(k, numbers.Real):
             return NotImplemented
@@ -505,6 +511,16 @@ class SumField(Field):
 
     terms: tuple
 
+    def __post_init__(self) -> None:
+        if isinstance(self.terms, str | bytes | ScalarField) or not hasattr(self.terms, "__iter__"):
+            raise ValueError(f"SumField.terms must be a sequence of fields, got {self.terms!r}")
+        terms = tuple(self.terms)
+        if not terms:
+            raise ValueError("SumField.terms must hold at least one field, got none")
+        for i, f in enumerate(terms):
+            field_object(f"SumField.terms[{i}]", f)
+        object.__setattr__(self, "terms", terms)
+
     def _value(self, pos, t):
         return sum(raw_value(f, pos, t) for f in self.terms)
 
@@ -518,6 +534,10 @@ class ScaledField(Field):
 
     base: object
     k: float
+
+    def __post_init__(self) -> None:
+        field_object("ScaledField.base", self.base)
+        object.__setattr__(self, "k", real("ScaledField.k", self.k))
 
     def _value(self, pos, t):
         return self.k * raw_value(self.base, pos, t)
@@ -538,6 +558,11 @@ class CallableField(Field):
     fn: Callable
     step: float = 1e-3
 
+    def __post_init__(self) -> None:
+        if not callable(self.fn):
+            raise ValueError(f"CallableField.fn must be a callable f(pos, t), got {self.fn!r}")
+        object.__setattr__(self, "step", positive("CallableField.step", self.step))
+
     def _value(self, pos, t):
         out = np.asarray(self.fn(pos, t), float)
         if out.shape != pos.shape[:-1]:
@@ -554,6 +579,15 @@ class CallableField(Field):
             e[i] = self.step
             grads.append((self._value(pos + e, t) - self._value(pos - e, t)) / (2 * self.step))
         return np.stack(grads, axis=-1)
+
+
+def field_object(name: str, value: object) -> ScalarField:
+    """``value`` if it is a field (``value(pos, t)``, ``gradient(pos, t)``); else ``ValueError``."""
+    if isinstance(value, type) or not isinstance(value, ScalarField):  # a class has them too
+        raise ValueError(
+            f"{name} must be a field, with value(pos, t) and gradient(pos, t), got {value!r}"
+        )
+    return value
 
 
 def raw_value(f: ScalarField, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -649,7 +683,9 @@ def as_field(spec: object) -> ScalarField:
     """A field from a paper name, a field object, or a callable ``f(pos, t)``."""
     if isinstance(spec, str):
         return paper_field(spec)
-    if isinstance(spec, Field) or isinstance(spec, ScalarField):
+    if isinstance(spec, type):  # D1Plume for D1Plume(): a class has value and gradient too
+        raise ValueError(f"field must be a field object, not the class {spec.__name__}")
+    if isinstance(spec, ScalarField):
         return spec
     if callable(spec):
         return CallableField(spec)

@@ -249,8 +249,7 @@ class ClusterSim:
 
             A rejected step changes nothing, the generator's stream included.
         """
-        if self.state is None:
-            raise RuntimeError("ClusterSim.step() called before reset()")
+        self._require_reset("step()")
         if setpoint is not None and not isinstance(setpoint, ClusterSetpoint):
             raise ValueError(f"setpoint must be a ClusterSetpoint or None, got {setpoint!r}")
         # Not _atomic: every check that can reject a step comes before its first draw, or the
@@ -388,9 +387,14 @@ class ClusterSim:
             draws.finish()
         return state, wind_state, new_meas, u, wind, true_cluster
 
+    def _require_reset(self, what: str) -> None:
+        if self.state is None:
+            raise RuntimeError(f"ClusterSim.{what} called before reset()")
+
     @property
     def robot_space(self) -> np.ndarray:
         """True ``R`` (B, 4 n)."""
+        self._require_reset("robot_space")
         return self.state.robot_space
 
     def true_cluster(self, rows: np.ndarray | None = None) -> np.ndarray:
@@ -398,6 +402,7 @@ class ClusterSim:
 
         ``rows`` (indices) gives those clusters' alone, ``(len(rows), 4 n)``.
         """
+        self._require_reset("true_cluster()")
         if rows is not None:
             return self.kin.forward_of_drones(self.state.pos[rows], self.state.yaw[rows])
         if self._true_cluster is None:  # the compiled period computes it with the state
@@ -413,6 +418,7 @@ class ClusterSim:
         ``KIN(R)`` again would cost the forward map a second time for each sample. The same
         generated statements on the same rows, so the same bits.
         """
+        self._require_reset("measured_cluster()")
         meas = self.measurement
         if self._held is not None:
             held = self._held_pose(meas).cluster[rows]
@@ -424,6 +430,7 @@ class ClusterSim:
 
         ``rows`` (indices) gives those clusters' alone, ``(len(rows), n)``.
         """
+        self._require_reset("true_readings()")
         if rows is not None:
             return self._field_values(self.state.pos[rows], self.t[rows])
         cached = self._sampled_values

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import inspect
 
-from an_envs._validation import options
+from an_envs._validation import flag, options
 from an_envs.envs.engine import TaskEngine
 from an_envs.envs.spaces import ObservationLayout
 from an_envs.envs.tasks import (
@@ -48,6 +48,7 @@ def for_env(env, search: bool = False, policy_kwargs: dict | None = None,
     in Sec. VII's lawnmower search (``LawnmowerSearch``, configured by ``search_kwargs``) for
     fields too flat for the primitive to react to.
     """
+    search = flag("search", search)
     policy = _primitive_for(env, options("policy_kwargs", policy_kwargs, "policy options"))
     return LawnmowerSearch(policy, **search_kwargs) if search else policy
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from an_envs._machine import describe, machine
-from an_envs._validation import count
+from an_envs._validation import count, flag
 from an_envs.envs.tasks import MIN_FOLLOW
 from an_envs.scenarios import SCENARIO_NAMES, Scenario, load_scenario
 
@@ -319,6 +319,7 @@ def reproduce(out: str | Path, seeds: int = 1, quick: bool = False, progress: bo
     """
     out = Path(out)  # a str too: the report is written last, after minutes of runs
     seeds, workers = count("seeds", seeds), count("workers", workers)
+    quick, progress = flag("quick", quick), flag("progress", progress)
     names = QUICK if quick else SCENARIO_NAMES
     jobs = [(name, k, str(out)) for name in names for k in range(seeds)]
     done: dict[tuple[str, int], dict] = {}

@@ -743,13 +743,14 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     # The single env's front: a rejected reset, its options and warnings; the observation's
     # layout and the spaces.
     ("an_envs/envs/cluster_env.py",
-     "        start = self.engine.parse_start(start)  # before the reseed: a rejected reset "
-     "keeps it\n        super().reset(seed=seed)\n",
-     "        super().reset(seed=seed)\n        start = self.engine.parse_start(start)\n",
+     "        start = self.engine.parse_start(reset_options(options, (\"start\",))[\"start\"])\n"
+     "        super().reset(seed=seed)\n",
+     "        super().reset(seed=seed)\n"
+     "        start = self.engine.parse_start(reset_options(options, (\"start\",))[\"start\"])\n",
      f"tests/test_validation.py {ENVS}"),
-    ("an_envs/envs/cluster_env.py",
-     "        if options:\n            raise ValueError(f\"unknown reset",
-     "        if False:\n            raise ValueError(f\"unknown reset",
+    ("an_envs/_validation.py",
+     "    if unknown:\n        raise ValueError(f\"unknown reset",
+     "    if False:\n        raise ValueError(f\"unknown reset",
      f"tests/test_validation.py {ENVS}"),
     ("an_envs/envs/viewer.py",
      '        if self.viewer is None:\n            return _no_render_mode()',
@@ -899,8 +900,9 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '    4: ((0, 1), (0, 2), (0, 3)),', ZOO),
     ("an_envs/multiagent/parallel.py", '(0, 7), (7, 8)),',
      '(0, 7), (0, 8)),', ZOO),
-    ("an_envs/multiagent/parallel.py", '        if not isinstance(shared_gradient, bool):',
-     '        if False:', ZOO),
+    ("an_envs/multiagent/parallel.py",
+     '        self.shared_gradient = flag("shared_gradient", shared_gradient)',
+     "        self.shared_gradient = shared_gradient", ZOO),
     ("an_envs/multiagent/parallel.py",
      "        missing = [a for a in self.agents if a not in actions]", "        missing = []", ZOO),
     ("an_envs/multiagent/parallel.py",
@@ -1055,8 +1057,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '    except ValueError:\n        value = 0', SCENARIOS),
     ("an_envs/envs/spaces.py", '        if o.shape[-1] != self.size:',
      '        if False:', BASELINES),
-    ("an_envs/controller.py", '        if len(self.compensator_gain) != 4:',
-     '        if len(self.compensator_gain) < 3:', CONTROLLER),
+    ("an_envs/controller.py", '("compensator_gain", 4)):',
+     '("compensator_gain", None)):', CONTROLLER),
     ("an_envs/cluster/base.py", '            if np.ndim(value) != 1:',
      '            if np.ndim(value) > 2:', KINEMATICS),
     ("baselines/__init__.py",

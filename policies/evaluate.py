@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the ids)
-from an_envs._validation import count, options, seed_number
+from an_envs._validation import count, flag, options, seed_number
 from an_envs.envs import task_name
 
 #: Default first reset seed of a non-held-out evaluation (training runs use seeds from 0).
@@ -218,6 +218,7 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
     task = task_name(task)
     env_kwargs = options("env_kwargs", env_kwargs, "the env's keyword arguments")
     episodes, workers = count("episodes", episodes), count("workers", workers)
+    heldout = flag("heldout", heldout)
     seed = seed_number("seed", seed)
     if max_episode_steps is not None:
         max_episode_steps = count("max_episode_steps", max_episode_steps)

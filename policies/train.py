@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from an_envs._validation import count, options, seed_number
+from an_envs._validation import count, flag, options, seed_number
 from an_envs.envs import MAX_EPISODE_STEPS, task_name
 
 if TYPE_CHECKING:  # stable-baselines3 is the rl extra, imported where it is used
@@ -183,6 +183,8 @@ def train(
     from .heldout import HELDOUT_SEED
 
     task = task_name(task)
+    per_drone, progress_bar = flag("per_drone", per_drone), flag("progress_bar", progress_bar)
+    randomize_fields = flag("randomize_fields", randomize_fields)
     if per_drone and algo != "ppo":
         raise ValueError(f"per-drone training is parameter-shared PPO; got algo={algo!r}")
     env_kwargs = options("env_kwargs", env_kwargs, "the env's keyword arguments")

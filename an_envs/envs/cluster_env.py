@@ -7,7 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .._validation import all_finite, as_numbers
+from .._validation import all_finite, as_numbers, reset_options
 from ..dynamics import clip_unit
 from .engine import Observation, TaskEngine
 from .spaces import action_space, observation_space
@@ -121,11 +121,8 @@ class ClusterEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[Observation, dict[str, Any]]:
-        options = dict(options or {})
-        start = options.pop("start", None)
-        if options:
-            raise ValueError(f"unknown reset option(s) {sorted(options)}; known: ['start']")
-        start = self.engine.parse_start(start)  # before the reseed: a rejected reset keeps it
+        # Parsed before the reseed: a rejected reset keeps the generator.
+        start = self.engine.parse_start(reset_options(options, ("start",))["start"])
         super().reset(seed=seed)
         obs = self.engine.reset(self.np_random, start=start, start_checked=True)
         self._ready = True

@@ -9,7 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._validation import bool_mask, count
+from .._validation import bool_mask, count, reset_options
 from .engine import Observation, StepResult, TaskEngine
 from .spaces import action_space, observation_space
 from .viewer import VectorRenderer
@@ -94,13 +94,8 @@ class ClusterVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[Observation, dict[str, Any]]:
-        options = dict(options or {})
-        start = options.pop("start", None)
-        mask = options.pop("reset_mask", None)
-        if options:
-            raise ValueError(
-                f"unknown reset option(s) {sorted(options)}; known: ['reset_mask', 'start']"
-            )
+        given = reset_options(options, ("start", "reset_mask"))
+        start, mask = given["start"], given["reset_mask"]
         if mask is not None:
             mask = bool_mask("options['reset_mask']", mask, ((self.num_envs,),))
             if not mask.any():

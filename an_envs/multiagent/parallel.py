@@ -25,7 +25,8 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .._validation import as_numbers, choice, count, non_negative, real_numbers
+from .._validation import as_numbers, choice, count, flag, non_negative, real_numbers
+from .._validation import options as options_dict  # reset() takes an argument named options
 from ..envs import MAX_EPISODE_STEPS
 from ..envs.engine import OBS_BOUND, TaskEngine
 from ..envs.viewer import Renderer
@@ -80,9 +81,7 @@ class ClusterParallelEnv(ParallelEnv):
         self.render_mode = render_mode
         self.control = choice("control", control, ("residual", "direct"))
         self.formation_weight = non_negative("formation_weight", formation_weight)
-        if not isinstance(shared_gradient, bool):
-            raise ValueError(f"shared_gradient must be True or False, got {shared_gradient!r}")
-        self.shared_gradient = shared_gradient
+        self.shared_gradient = flag("shared_gradient", shared_gradient)
         self.consensus_weight = non_negative("consensus_weight", consensus_weight)
         if "action_mode" in kwargs:
             raise TypeError(
@@ -133,7 +132,8 @@ class ClusterParallelEnv(ParallelEnv):
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
         # Other options are ignored, not refused: PettingZoo's parallel_api_test resets with
         # options={"options": 1} to check that any options dict is taken.
-        start = self.engine.parse_start((options or {}).get("start"))  # before the reseed
+        given = options_dict("options", options, "reset options")
+        start = self.engine.parse_start(given.get("start"))  # before the reseed
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
         self.engine.reset(self._np_random, start=start, start_checked=True)
