@@ -318,8 +318,8 @@ def reproduce(out: str | Path, seeds: int = 1, quick: bool = False, progress: bo
     is seeded on its own, so the report is the same.
     """
     out = Path(out)  # a str too: the report is written last, after minutes of runs
-    seeds, workers = count("seeds", seeds), count("workers", workers)
     quick, progress = flag("quick", quick), flag("progress", progress)
+    seeds, workers = count("seeds", seeds), count("workers", workers)
     names = QUICK if quick else SCENARIO_NAMES
     jobs = [(name, k, str(out)) for name in names for k in range(seeds)]
     done: dict[tuple[str, int], dict] = {}

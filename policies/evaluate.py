@@ -217,8 +217,8 @@ def evaluate(task: str, policy: str = "scripted", *, episodes: int = 20, heldout
     """
     task = task_name(task)
     env_kwargs = options("env_kwargs", env_kwargs, "the env's keyword arguments")
-    episodes, workers = count("episodes", episodes), count("workers", workers)
     heldout = flag("heldout", heldout)
+    episodes, workers = count("episodes", episodes), count("workers", workers)
     seed = seed_number("seed", seed)
     if max_episode_steps is not None:
         max_episode_steps = count("max_episode_steps", max_episode_steps)
