@@ -735,6 +735,10 @@ def test_for_env_rejects_an_unknown_policy_option():
         baselines.for_env(env, policy_kwargs={"rotation_lw": "normalised"})
     with pytest.raises(ValueError, match="sideways"):
         baselines.for_env(env, policy_kwargs={"rotation_law": "sideways"})
+    for bad in ("no", None, 1):  # "no" wrapped the policy in the lawnmower search
+        with pytest.raises(ValueError, match="^search must be True or False, got "):
+            baselines.for_env(env, search=bad)
+    assert isinstance(baselines.for_env(env, search=np.True_), baselines.LawnmowerSearch)
 
 
 def test_plume_policy_stops_pitching_at_its_pitch_limit():

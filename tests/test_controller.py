@@ -141,3 +141,11 @@ def test_bad_controller_config():
         ValueError, match=r"compensator_gain needs 4 entries, got \(1.0, 2.0, 3.0\)"
     ):
         ControllerConfig(compensator_gain=(1.0, 2.0, 3.0))
+    # None is the paper's gains for Kp, but K_c has no such default: it was len()'s TypeError.
+    for bad in (None, 2.0, "2222"):
+        with pytest.raises(
+            ValueError, match=r"^ControllerConfig.compensator_gain must be a sequence of numbers"
+        ):
+            ControllerConfig(compensator_gain=bad)
+    with pytest.raises(ValueError, match=r"^ControllerConfig.position_gains must be a sequence"):
+        ControllerConfig(position_gains=[[1.0], [1.0, 2.0]])  # was NumPy's "inhomogeneous shape"

@@ -155,6 +155,16 @@ def test_bad_vehicle_parameters():
         VehicleParams(drag="quadratic")
     with pytest.raises(ValueError, match="ku"):
         VehicleParams(ku=(1.0, 2.0, 3.0))
+    # A lone number or None was len()'s TypeError, naming nothing; a ragged list NumPy's
+    # "inhomogeneous shape"; a string of four characters is no four gains.
+    for bad in (2.0, None, "abcd", [[1.0], [1.0, 2.0]]):
+        for name in ("ku", "kv"):
+            with pytest.raises(ValueError, match=rf"^VehicleParams.{name} must be a sequence of "):
+                VehicleParams(**{name: bad})
+    # A switch is one of the two booleans: "no" was read as True.
+    for bad in ("no", None, 0.5, 1):
+        with pytest.raises(ValueError, match="^VehicleParams.saturate must be True or False"):
+            VehicleParams(saturate=bad)
     with pytest.raises(ValueError, match="substep"):
         VehicleModel(VehicleParams(), 0.0)
     for bad in ("0.45", None, -1.0, np.nan):  # was math.isfinite's TypeError for the first two

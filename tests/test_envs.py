@@ -282,21 +282,26 @@ def test_reset_mask_clears_a_pending_autoreset_and_is_checked():
         np.testing.assert_array_equal(env.step(zero)[0], twin.step(zero)[0])
 
 
-@pytest.mark.parametrize("front", ["gym", "vector", "pettingzoo"])
-def test_a_rejected_reset_with_a_seed_keeps_the_generator(front):
-    # The seed was taken before the start was checked: the rejected reset left a generator
-    # seeded with it, and every later draw came from that.
+def _source_seeking(front: str):
+    """SourceSeeking through one of its fronts: the Gymnasium env, the vector env, PettingZoo."""
     from an_envs.multiagent import source_seeking_v0
 
-    env = {
+    return {
         "gym": lambda: gym.make("an_envs/SourceSeeking-v0"),
         "vector": lambda: gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2,
                                        vectorization_mode="vector_entry_point"),
         "pettingzoo": source_seeking_v0.parallel_env,
     }[front]()  # fmt: skip
+
+
+@pytest.mark.parametrize("front", ["gym", "vector", "pettingzoo"])
+def test_a_rejected_reset_with_a_seed_keeps_the_generator(front):
+    # The seed was taken before the start was checked: the rejected reset left a generator
+    # seeded with it, and every later draw came from that.
+    env = _source_seeking(front)
     env.reset(seed=0)
     twin = copy.deepcopy(env)
-    bad_options = [{"start": (0.0, np.nan, 0.0)}, {"start": "here"}]
+    bad_options = [{"start": (0.0, np.nan, 0.0)}, {"start": "here"}, "x"]
     if front != "pettingzoo":  # which takes any other option (parallel_api_test's)
         bad_options.append({"bogus": 1})
     for options in bad_options:
@@ -306,6 +311,17 @@ def test_a_rejected_reset_with_a_seed_keeps_the_generator(front):
     if front == "pettingzoo":
         first = first[0]["uav_0"], first[1]["uav_0"]
     np.testing.assert_array_equal(*first)
+
+
+@pytest.mark.parametrize("front", ["gym", "vector", "pettingzoo"])
+def test_reset_options_that_are_not_a_dict_are_named(front):
+    # A string was dict()'s "dictionary update sequence element #0 has length 1" (the
+    # PettingZoo env's an AttributeError on str.get).
+    env = _source_seeking(front)
+    for bad in ("x", ["start"], 3, {1: 2}):
+        with pytest.raises(ValueError, match=r"^options must be a dict of reset options by name"):
+            env.reset(options=bad)
+    env.reset(options=None)
 
 
 def test_pickle_and_deepcopy_round_trip():

@@ -176,6 +176,35 @@ def test_bad_field_inputs():
         plume.axis_offset(np.zeros(3))  # was an IndexError
 
 
+def test_composed_fields_check_their_parts_and_sum_adds_fields():
+    # sum() starts from 0, which no field added to; and the composed fields took anything
+    # (a number as a field, a NaN scale, a step of 0), to fail or give NaN only in flight.
+    a, b = D1Plume(1.0), D1Plume(2.0, p2=5.0)
+    pos = np.array([[1.0, 2.0, 3.0], [-4.0, 0.5, 20.0]])
+    np.testing.assert_array_equal(sum([a, b]).value(pos), (a + b).value(pos))
+    assert sum([a]) is a
+    for bad in (lambda: 1 + a, lambda: False + a, lambda: 0.0 + a):
+        with pytest.raises(TypeError):
+            bad()
+    assert fields.SumField([a, b]).terms == (a, b)
+    refused = [
+        (lambda: fields.SumField(()), "SumField.terms must hold at least one field, got none"),
+        (lambda: fields.SumField(a), "SumField.terms must be a sequence of fields, got D1Plume"),
+        (lambda: fields.SumField((a, 3)), r"SumField.terms\[1\] must be a field, with value"),
+        (lambda: fields.SumField((a, D1Plume)), r"SumField.terms\[1\] must be a field, with "),
+        (lambda: fields.ScaledField(3, 2.0), "ScaledField.base must be a field, with value"),
+        (lambda: fields.ScaledField(a, np.nan), "ScaledField.k must be finite"),
+        (lambda: fields.ScaledField(a, "2"), "ScaledField.k must be a real number"),
+        (lambda: fields.CallableField(3), r"CallableField.fn must be a callable f\(pos, t\)"),
+        (lambda: fields.CallableField(lambda p, t: p[..., 0], step=0.0),
+         "CallableField.step must be positive"),
+        (lambda: as_field(D1Plume), "field must be a field object, not the class D1Plume"),
+    ]  # fmt: skip
+    for call, match in refused:
+        with pytest.raises(ValueError, match=f"^{match}"):
+            call()
+
+
 def test_a_bad_time_is_named_never_a_silent_nan():
     # The moving source's field depends on t: a NaN time once gave NaN values and gradients.
     field = paper_field("seek_moving")

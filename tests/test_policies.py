@@ -247,6 +247,29 @@ def test_every_count_of_training_and_evaluation_is_refused_by_name(tmp_path, bad
     assert not any(tmp_path.iterdir())  # refused before any work
 
 
+@pytest.mark.parametrize("bad", ["no", 1, None, 0.5])
+def test_every_switch_of_training_evaluation_and_reproduction_is_refused_by_name(tmp_path, bad):
+    # A switch was read as truthy or falsy: heldout="no" flew the held-out set. Each call
+    # carries a count of 0 too: the switch is checked first, so a switch let through would be
+    # named as the count, and nothing flies or trains.
+    from baselines.reproduce import reproduce
+
+    calls = {
+        "heldout": lambda: evaluate("SourceSeeking", "random", episodes=0, heldout=bad),
+        "per_drone": lambda: train("SourceSeeking", timesteps=0, per_drone=bad, out=tmp_path),
+        "progress_bar": lambda: train("SourceSeeking", timesteps=0, progress_bar=bad, out=tmp_path),
+        "randomize_fields": lambda: train(
+            "SourceSeeking", timesteps=0, randomize_fields=bad, out=tmp_path
+        ),
+        "quick": lambda: reproduce(tmp_path / "r", seeds=0, quick=bad, progress=False),
+        "progress": lambda: reproduce(tmp_path / "r", seeds=0, quick=True, progress=bad),
+    }
+    for name, call in calls.items():
+        with pytest.raises(ValueError, match=rf"^{name} must be True or False, got "):
+            call()
+    assert not any(tmp_path.iterdir())
+
+
 def test_a_seed_is_a_whole_number_in_its_range_or_refused_by_name(tmp_path):
     # evaluate(seed=1.5) flew seed 1, and train(seed=1.5) trained with seed 1.
     for bad in (1.5, -1, float("nan"), "3", True):

@@ -1,5 +1,7 @@
 """ClusterSim: one step composes everything; seeded, batched, strict about its inputs."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -433,6 +435,13 @@ def test_construction_and_reset_errors():
     sim = ClusterSim("tetrahedron")
     with pytest.raises(RuntimeError, match="before reset"):
         sim.step()
+    # Reading the state before there is one was an AttributeError on None.
+    reads = {"robot_space": lambda: sim.robot_space, "true_cluster()": sim.true_cluster,
+             "true_readings()": sim.true_readings,
+             "measured_cluster()": lambda: sim.measured_cluster(slice(None))}  # fmt: skip
+    for name, read in reads.items():
+        with pytest.raises(RuntimeError, match=rf"^ClusterSim.{re.escape(name)} called before "):
+            read()
     with pytest.raises(ValueError, match="R0 must have shape"):
         sim.reset(np.zeros(12))
     flat = sim.kin.inverse(sim.kin.nominal())
