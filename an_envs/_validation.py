@@ -211,11 +211,11 @@ def flag(name: str, value: object) -> bool:
 def sequence(name: str, value: object, length: int | None = None) -> tuple:
     """``value`` as a tuple: a list, tuple or 1-D array (of ``length`` entries); ``ValueError``.
 
-    A string or a lone number is no sequence of gains, though ``len`` or ``np.ndim`` would
-    take a string for one.
+    A lone number, None or a string (which ``len`` would count the characters of) is no
+    sequence of gains: NumPy sees each as 0-D.
     """
     try:
-        flat = not isinstance(value, str | bytes) and np.ndim(value) == 1
+        flat = np.ndim(value) == 1
     except ValueError:  # a ragged nesting
         flat = False
     if not flat:

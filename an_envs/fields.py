@@ -512,8 +512,10 @@ class SumField(Field):
     terms: tuple
 
     def __post_init__(self) -> None:
-        if isinstance(self.terms, str | bytes | ScalarField) or not hasattr(self.terms, "__iter__"):
-            raise ValueError(f"SumField.terms must be a sequence of fields, got {self.terms!r}")
+        if not isinstance(self.terms, tuple | list):
+            raise ValueError(
+                f"SumField.terms must be a tuple or list of fields, got {self.terms!r}"
+            )
         terms = tuple(self.terms)
         if not terms:
             raise ValueError("SumField.terms must hold at least one field, got none")

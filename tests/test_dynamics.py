@@ -157,7 +157,7 @@ def test_bad_vehicle_parameters():
         VehicleParams(ku=(1.0, 2.0, 3.0))
     # A lone number or None was len()'s TypeError, naming nothing; a ragged list NumPy's
     # "inhomogeneous shape"; a string of four characters is no four gains.
-    for bad in (2.0, None, "abcd", [[1.0], [1.0, 2.0]]):
+    for bad in (2.0, None, "abcd", [[1.0], [1.0, 2.0]], [[1.0]] * 4):
         for name in ("ku", "kv"):
             with pytest.raises(ValueError, match=rf"^VehicleParams.{name} must be a sequence of "):
                 VehicleParams(**{name: bad})

@@ -189,7 +189,7 @@ def test_composed_fields_check_their_parts_and_sum_adds_fields():
     assert fields.SumField([a, b]).terms == (a, b)
     refused = [
         (lambda: fields.SumField(()), "SumField.terms must hold at least one field, got none"),
-        (lambda: fields.SumField(a), "SumField.terms must be a sequence of fields, got D1Plume"),
+        (lambda: fields.SumField(a), "SumField.terms must be a tuple or list of fields, got D1"),
         (lambda: fields.SumField((a, 3)), r"SumField.terms\[1\] must be a field, with value"),
         (lambda: fields.SumField((a, D1Plume)), r"SumField.terms\[1\] must be a field, with "),
         (lambda: fields.ScaledField(3, 2.0), "ScaledField.base must be a field, with value"),
