@@ -156,7 +156,7 @@ def d1_value(amp, decay, q):
 
 
 class Field:
-    """Base of the fields shipped here: composition by ``+`` and scaling by ``*``."""
+    """Base of the fields shipped here: composition by ``+`` (and ``sum``), scaling by ``*``."""
 
     def value(self, pos, t=0.0) -> np.ndarray:
         """Field value at ``pos`` ``(..., 3)`` and time ``t``.
