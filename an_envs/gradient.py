@@ -61,8 +61,21 @@ def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     a, y = centred(pos, readings)
     if pos.ndim == 3 and pos.shape[0] == 1:
         return _one_cluster(a[0].tolist(), y[0].tolist())
-    m = np.einsum("...ni,...nj->...ij", a, a)
+    (c0, c1, c2), det, scale = _cofactors(a)
+    if not (np.abs(det) > _SINGULAR_TOL * scale).all():
+        with np.errstate(divide="ignore", invalid="ignore"):  # robots at one point: 0 / 0
+            _degenerate(float(np.min(np.abs(det) / scale)))
     rhs = np.einsum("...ni,...n->...i", a, y)
+    g = c0 * rhs[..., :1] + c1 * rhs[..., 1:2] + c2 * rhs[..., 2:3]
+    return g / det[..., None]
+
+
+def _cofactors(a: np.ndarray) -> tuple[tuple[np.ndarray, ...], np.ndarray, np.ndarray]:
+    """Eq 9's normal matrix ``a^T a`` of centred positions ``a``: cofactor rows, determinant.
+
+    Also the cube of its trace's mean, which the determinant is judged against.
+    """
+    m = np.einsum("...ni,...nj->...ij", a, a)
     r0, r1, r2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
     c0, c1, c2 = cross(r1, r2), cross(r2, r0), cross(r0, r1)
     # r0 . c0 as NumPy's einsum summed it here (x86-64 without AVX-512: its SIMD kernel adds
@@ -71,11 +84,17 @@ def gradient_unchecked(pos: np.ndarray, readings: np.ndarray) -> np.ndarray:
     p = r0 * c0
     det = (p[..., 0] + p[..., 2]) + p[..., 1]
     scale = ((m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]) / 3.0) ** 3  # the trace, in order
-    if not (np.abs(det) > _SINGULAR_TOL * scale).all():
-        with np.errstate(divide="ignore", invalid="ignore"):  # robots at one point: 0 / 0
-            _degenerate(float(np.min(np.abs(det) / scale)))
-    g = c0 * rhs[..., :1] + c1 * rhs[..., 1:2] + c2 * rhs[..., 2:3]
-    return g / det[..., None]
+    return (c0, c1, c2), det, scale
+
+
+def coplanar(pos: np.ndarray) -> np.ndarray:
+    """Which clusters ``(..., n, 3)`` have (nearly) coplanar robots, where eq 9 is undefined.
+
+    Where :func:`gradient_unchecked` raises for a batch: the same determinant, the same bound.
+    """
+    n = pos.shape[-2]
+    _, det, scale = _cofactors(pos - np.add.reduce(pos, axis=-2, keepdims=True) / n)
+    return ~(np.abs(det) > _SINGULAR_TOL * scale)  # robots at one point: 0 > 0, coplanar
 
 
 def _degenerate(ratio: float) -> None:

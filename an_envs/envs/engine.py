@@ -16,7 +16,7 @@ from .._validation import as_numbers, bool_mask, check_finite, choice, count, po
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
 from ..fields import PAPER_FIELD_NAMES, as_field, raw_gradient
-from ..gradient import gradient_unchecked
+from ..gradient import coplanar, gradient_unchecked
 from ..sensors import SensorConfig
 from ..sim import ClusterSetpoint, ClusterSim, make_cluster, sensor_config_for
 from ..wind import WindConfig
@@ -528,12 +528,26 @@ class TaskEngine:
         C = self.sim.measured_cluster(rows)
         try:
             grad = self._fit_gradient(pos, reading) * (self.length_scale / self.reading_scale)
-        except ValueError:  # a momentarily coplanar measured formation: no estimate this sample
-            grad = np.zeros((pos.shape[0], 3))
+        except ValueError:  # a momentarily coplanar measured formation in the batch
+            grad = self._fit_apart(pos, reading)
         if every:
             self._measured_cluster, self._measured_gradient = C, grad
         else:
             self._measured_cluster[rows], self._measured_gradient[rows] = C, grad
+
+    def _fit_apart(self, pos: np.ndarray, reading: np.ndarray) -> np.ndarray:
+        """Eq 9's scaled gradient of each cluster, zero for those whose robots are coplanar.
+
+        A cluster whose measured robots are (nearly) coplanar has no estimate this sample. One
+        such cluster makes the batch's fit raise; every other keeps its own estimate, with the
+        bits of its row, as if it flew alone.
+        """
+        grad = np.zeros((pos.shape[0], 3))
+        fits = ~coplanar(pos)
+        if fits.any():
+            grad[fits] = self._fit_gradient(pos[fits], reading[fits])
+            grad[fits] *= self.length_scale / self.reading_scale
+        return grad
 
     @property
     def measured_gradient(self) -> np.ndarray:

@@ -18,7 +18,8 @@ PART_DOCS = {
     "over the largest nominal length (x, y, z per drone)",
     "readings": "each drone's noisy scalar reading over the task's reading scale",
     "gradient": "eq 9 gradient estimate (least-squares plane fit for 9 drones), times length "
-    "scale over reading scale",
+    "scale over reading scale; zero after a sample at which the drones' measured positions were "
+    "(nearly) coplanar",
     "shape_error": "measured shape variables minus their setpoints: lengths over their nominal "
     "value, angles over pi",
     "mission": "s_des over the reading scale, then n_hat (x, y, z); zeros where unused",
