@@ -610,6 +610,26 @@ def test_one_cluster_is_inside_the_workspace_as_a_batch_row_is():
     assert batch.tolist() == [True] + [True, False] * 6 + [False]
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_coplanar_cluster_goes_without_a_gradient_alone(backend):
+    # One cluster whose measured robots were (nearly) coplanar made the batch's eq 9 fit
+    # raise, and every cluster of the batch then observed a zero gradient for that sample.
+    kin = an_envs.Tetrahedron()
+    starts = [kin.nominal(position=(50.0, 0.0, 100.0)),
+              kin.nominal(position=(0.0, 0.0, 100.0), shape={"LB4": 1e-4}),  # 0.1 mm high
+              kin.nominal(position=(-50.0, 20.0, 150.0))]  # fmt: skip
+    quiet = {"wind": "off", "noise": "off", "obs_mode": "dict", "backend": backend}
+    vec = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3,
+                       vectorization_mode="vector_entry_point", **quiet)  # fmt: skip
+    obs = vec.reset(seed=0, options={"start": np.stack(starts)})[0]
+    np.testing.assert_array_equal(obs["gradient"][1], 0.0)
+    for i in (0, 2):
+        alone = gym.make("an_envs/SourceSeeking-v0", **quiet)
+        flown_alone = alone.reset(seed=0, options={"start": starts[i]})[0]
+        assert np.abs(flown_alone["gradient"]).max() > 0.0
+        np.testing.assert_array_equal(obs["gradient"][i], flown_alone["gradient"])
+
+
 @pytest.mark.parametrize("name", ["SourceSeeking", "MovingSourceSeeking"])
 def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(name):
     # A single env judges its distance to the source on floats, a batch on arrays: the same
