@@ -11,11 +11,11 @@ import gymnasium as gym
 import numpy as np
 
 import an_envs  # noqa: F401  (registers the ids)
-from an_envs._validation import non_negative, seed_number
+from an_envs._validation import non_negative, options, seed_number
 from an_envs.envs.field_context import draw_field_context, set_box, view_box
 from an_envs.envs.tasks import SourceSeeking
 from an_envs.missions import LOCATE
-from an_envs.scenarios import Scenario
+from an_envs.scenarios import Scenario, as_scenario
 
 from . import MappingState, PlumeState, for_env
 from .policies import ScriptedPolicy
@@ -24,13 +24,20 @@ if TYPE_CHECKING:  # matplotlib is the plot extra, imported where a figure is dr
     from matplotlib.figure import Figure
 
 
-def make_env(scenario: Scenario, render_mode=None, **overrides) -> gym.Env:
-    """The scenario's env, with its duration as the time limit; ``overrides`` replace env kwargs."""
+def make_env(scenario: Scenario | str, render_mode=None, **overrides) -> gym.Env:
+    """The scenario's env, with its duration as the time limit; ``overrides`` replace env kwargs.
+
+    ``scenario`` is a :class:`Scenario`, or what :func:`~an_envs.scenarios.load_scenario` takes
+    (a shipped name or a TOML file's path), as it is for every function here that flies one.
+    """
+    scenario = as_scenario(scenario)
     return gym.make(scenario.env_id, max_episode_steps=scenario.max_episode_steps,
                     render_mode=render_mode, **{**scenario.env_kwargs, **overrides})  # fmt: skip
 
 
-def scripted_policy(scenario: Scenario, env, policy_kwargs: dict | None = None) -> ScriptedPolicy:
+def scripted_policy(
+    scenario: Scenario | str, env, policy_kwargs: dict | None = None
+) -> ScriptedPolicy:
     """The scripted policy for ``env`` with the scenario's ``[policy]`` options, then the caller's.
 
     Everything that flies a scenario's scripted mission builds it here, so that a file's
@@ -39,12 +46,13 @@ def scripted_policy(scenario: Scenario, env, policy_kwargs: dict | None = None) 
     return for_env(env, policy_kwargs=policy_options(scenario, policy_kwargs))
 
 
-def policy_options(scenario: Scenario, policy_kwargs: dict | None = None) -> dict:
+def policy_options(scenario: Scenario | str, policy_kwargs: dict | None = None) -> dict:
     """The scripted policy's options for ``scenario``: its ``[policy]`` table, then the caller's."""
-    return {**scenario.policy, **(policy_kwargs or {})}
+    given = options("policy_kwargs", policy_kwargs, "policy options")
+    return {**as_scenario(scenario).policy, **given}
 
 
-def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
+def fly(scenario: Scenario | str, policy: str = "scripted", seed: int | None = None,
         hold_after_end: float | None = None, policy_kwargs: dict | None = None,
         **overrides) -> tuple[dict, dict[str, np.ndarray]]:  # fmt: skip
     """Run one episode; returns ``(metrics, trajectory)``. ``overrides`` replace env kwargs.
@@ -61,6 +69,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     state (:data:`MISSION_END`: Transition B of Fig. 23, C of Fig. 15) for that long: after
     the end the policy only holds its position.
     """
+    scenario = as_scenario(scenario)
     seed = scenario.seed if seed is None else seed_number("seed", seed)
     if hold_after_end is not None:  # None: fly the scenario's whole duration
         hold_after_end = non_negative("hold_after_end", hold_after_end)
@@ -74,7 +83,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     env = make_env(scenario, **overrides)
     engine = env.unwrapped.engine
     obs, info = env.reset(seed=seed)
-    options = policy_options(scenario, policy_kwargs) if policy == "scripted" else {}
+    flown_options = policy_options(scenario, policy_kwargs) if policy == "scripted" else {}
     if policy == "scripted":
         agent = scripted_policy(scenario, env, policy_kwargs)
     elif policy == "random":
@@ -146,7 +155,7 @@ def fly(scenario: Scenario, policy: str = "scripted", seed: int | None = None,
     traj = {k: np.asarray(v) for k, v in rec.items()}
     metrics = _metrics(scenario, engine, seed, info, traj, wall, terminated, agent)
     metrics["policy"] = str(policy)  # "scripted", "random" or the learned run's folder
-    metrics["policy_kwargs"] = options
+    metrics["policy_kwargs"] = flown_options
     return metrics, traj
 
 

@@ -19,6 +19,7 @@ episode's return sums, over its steps, the mean of the drones' rewards.
 from __future__ import annotations
 
 import json
+import os
 import pickle
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,9 @@ class LearnedPolicy:
     def __init__(self, path: str | Path) -> None:
         from .train import _algo_class
 
+        if not isinstance(path, str | os.PathLike):
+            raise ValueError(f"policy must be 'scripted', 'random' or a run folder of an-envs "
+                             f"train, got {path!r}")  # fmt: skip
         path = Path(path)
         config_file = path / "config.json"
         if not config_file.is_file():

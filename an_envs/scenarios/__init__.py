@@ -284,6 +284,8 @@ def _check_buildable(task: str, kwargs: dict, origin: dict[str, str], src: str,
 
 def load_scenario(spec: str | Path) -> Scenario:
     """A shipped scenario by name, or a TOML file by path."""
+    if not isinstance(spec, str | Path):
+        raise ScenarioError(f"a scenario is a shipped name or a TOML file's path, got {spec!r}")
     path = Path(spec)
     if not path.suffix:
         if str(spec) not in SCENARIO_NAMES:
@@ -298,3 +300,8 @@ def load_scenario(spec: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{src}: not valid TOML: {exc}") from None
     return parse_scenario(data, src)
+
+
+def as_scenario(spec: Scenario | str | Path) -> Scenario:
+    """``spec`` if it is a :class:`Scenario`, else :func:`load_scenario` of it."""
+    return spec if isinstance(spec, Scenario) else load_scenario(spec)
