@@ -1176,6 +1176,21 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '            grad = np.zeros((pos.shape[0], 3))', ENVS),
     ("an_envs/gradient.py", '    return ~(np.abs(det) > _SINGULAR_TOL * scale)  # robots',
      '    return np.abs(det) > _SINGULAR_TOL * scale  # robots', ENVS),
+    # A scenario by name or path wherever one is flown, what is neither, and a policy that is
+    # no run folder (496-501).
+    ("an_envs/scenarios/__init__.py", '    if not isinstance(spec, str | Path):',
+     '    if False:', SCENARIOS),
+    ("an_envs/scenarios/__init__.py",
+     '    return spec if isinstance(spec, Scenario) else load_scenario(spec)',
+     '    return spec', SCENARIOS),
+    ("baselines/runner.py", '    given = options("policy_kwargs", policy_kwargs, "policy options")',
+     '    given = policy_kwargs or {}', SCENARIOS),
+    ("baselines/runner.py", '    scenario = as_scenario(scenario)\n    seed = ', '    seed = ',
+     SCENARIOS),
+    ("baselines/runner.py", '    scenario = as_scenario(scenario)\n    return gym.make(',
+     '    return gym.make(', SCENARIOS),
+    ("policies/evaluate.py", '        if not isinstance(path, str | os.PathLike):',
+     '        if False:', POLICIES),
 )  # fmt: skip
 
 
