@@ -659,6 +659,9 @@ def test_evaluate_flies_the_scripted_policy_with_its_options(capsys):
 def test_evaluate_rejects_a_folder_that_is_not_a_run(tmp_path, capsys):
     assert main(["evaluate", "SourceSeeking", "--policy", str(tmp_path)]) == 2
     assert "not a run folder" in capsys.readouterr().err
+    for bad in (3, None):  # from Python: Path()'s TypeError
+        with pytest.raises(ValueError, match=r"^policy must be 'scripted', 'random' or a run "):
+            evaluate("SourceSeeking", bad)
 
 
 def test_field_sampler_draws_a_field_per_episode_from_the_env_generator():

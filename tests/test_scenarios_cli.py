@@ -173,6 +173,9 @@ def test_negative_duration_and_missing_keys(tmp_path):
         load_scenario(tmp_path / "nowhere.toml")
     with pytest.raises(ScenarioError, match=r"mission\.toml: not valid TOML: "):
         load_scenario(write(tmp_path, BASE + "[mission\n"))
+    for bad in (3, None, ["seek-static-1"]):  # was Path()'s TypeError
+        with pytest.raises(ScenarioError, match="^a scenario is a shipped name or a TOML file's "):
+            load_scenario(bad)
 
 
 def test_field_as_a_sum_of_d1_plumes_with_profiles(tmp_path):
@@ -909,6 +912,28 @@ def test_fly_ends_a_run_its_hold_after_the_missions_end(monkeypatch):
             runner.fly(scenario, hold_after_end=bad)
     with pytest.raises(ValueError, match=r"^seed must be an integer >= 0, got 1.5"):
         runner.fly(scenario, seed=1.5)  # was flown as seed 1
+
+
+def test_a_scenario_is_flown_by_name_or_path_as_it_is_loaded(tmp_path):
+    # fly("seek-static-1") was an AttributeError on str.seed; a scenario file's path as well.
+    import baselines.runner as runner
+
+    mission = write(tmp_path, BASE)
+    loaded, loaded_traj = runner.fly(load_scenario(mission))
+    for spec in (mission, str(mission)):
+        by_path, traj = runner.fly(spec)
+        assert by_path["scenario"] == loaded["scenario"] == "custom"
+        np.testing.assert_array_equal(traj["true_pos"], loaded_traj["true_pos"])
+    env = runner.make_env("seek-static-1")
+    assert env.spec.max_episode_steps == load_scenario("seek-static-1").max_episode_steps
+    assert runner.policy_options("plume-1-3-trend") == load_scenario("plume-1-3-trend").policy
+    for bad in ("x", ["descent"], {1: "trend"}):  # was a TypeError on the merge
+        with pytest.raises(ValueError, match="^policy_kwargs must be a dict of policy options"):
+            runner.policy_options("plume-1-3-trend", bad)
+    with pytest.raises(ScenarioError, match="^a scenario is a shipped name or a TOML file's "):
+        runner.fly(None)
+    with pytest.raises(ValueError, match=r"^policy must be 'scripted', 'random' or a run folder"):
+        runner.fly(mission, policy=3)  # was Path()'s TypeError
 
 
 def test_cli_run_flies_a_learned_run_folder_on_its_own_task_only(tmp_path, capsys):
