@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from an_envs._validation import count as positive_count
+from an_envs.envs import task_name
 from an_envs.envs.engine import split_task_kwargs
 from an_envs.fields import D1Plume, Field, Profile, paper_field
 
@@ -91,14 +92,18 @@ class FieldSampler:
 
     task: str
 
+    def __post_init__(self) -> None:
+        # Named here, not at the first reset of the env it is given to (its first draw).
+        object.__setattr__(self, "task", task_name(self.task))
+
     def __call__(self, rng: np.random.Generator) -> D1Plume:
         """A new randomised field for the task."""
         return randomised_field(self.task, rng)
 
 
 def heldout_episodes(task: str, count: int = 100) -> list[HeldoutEpisode]:
-    """The first ``count`` held-out episodes of ``task`` (always the same ones)."""
-    count = positive_count("count", count)
+    """The first ``count`` held-out episodes of ``task``, a name or an id (always the same ones)."""
+    task, count = task_name(task), positive_count("count", count)
     task_obj, _ = split_task_kwargs(task, {})
     box = task_obj.start_box()
     out = []
