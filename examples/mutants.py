@@ -1191,6 +1191,11 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '    return gym.make(', SCENARIOS),
     ("policies/evaluate.py", '        if not isinstance(path, str | os.PathLike):',
      '        if False:', POLICIES),
+    # The held-out set's task, by name or id, named when unknown (502-503).
+    ("policies/heldout.py", '        object.__setattr__(self, "task", task_name(self.task))',
+     '        pass', POLICIES),
+    ("policies/heldout.py", '    task, count = task_name(task), positive_count("count", count)',
+     '    count = positive_count("count", count)', POLICIES),
 )  # fmt: skip
 
 
