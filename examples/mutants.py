@@ -1026,8 +1026,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '    seed = int(seed)', POLICIES),
     ("policies/train.py", '    seed = seed_number("seed", seed, below=HELDOUT_SEED, why=',
      '    seed = int(seed) or seed_number("seed", 0, why=', POLICIES),
-    ("policies/heldout.py", '    count = positive_count("count", count)',
-     '    count = int(count)', POLICIES),
+    ("policies/heldout.py", 'task_name(task), positive_count("count", count)',
+     'task_name(task), int(count)', POLICIES),
     ("baselines/reproduce.py",
      '    seeds, workers = count("seeds", seeds), count("workers", workers)',
      '    seeds, workers = int(seeds), int(workers)', f"{POLICIES} {SCENARIOS}"),
@@ -1194,8 +1194,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     # The held-out set's task, by name or id, named when unknown (502-503).
     ("policies/heldout.py", '        object.__setattr__(self, "task", task_name(self.task))',
      '        pass', POLICIES),
-    ("policies/heldout.py", '    task, count = task_name(task), positive_count("count", count)',
-     '    count = positive_count("count", count)', POLICIES),
+    ("policies/heldout.py", '    task, count = task_name(task), positive_count(',
+     '    task, count = task, positive_count(', POLICIES),
 )  # fmt: skip
 
 
