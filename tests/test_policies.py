@@ -515,6 +515,21 @@ def test_heldout_set_is_fixed_and_disjoint_from_training():
             assert np.all(np.isfinite(obs))
 
 
+def test_the_heldout_set_takes_a_task_by_name_or_id_and_names_an_unknown_one():
+    # FieldSampler("Seek") was built, to fail at its env's first reset; an id was refused.
+    from policies.heldout import FieldSampler
+
+    by_id = heldout_episodes("an_envs/SourceSeeking-v0", 2)
+    assert [repr(e) for e in by_id] == [repr(e) for e in heldout_episodes("SourceSeeking", 2)]
+    rng_a, rng_b = np.random.default_rng(3), np.random.default_rng(3)
+    drawn = FieldSampler("an_envs/PlumeFollowing-v0")(rng_a)
+    assert repr(drawn) == repr(FieldSampler("PlumeFollowing")(rng_b))
+    for make in (FieldSampler, lambda task: heldout_episodes(task, 1)):
+        for bad in ("Seek", 3, None):
+            with pytest.raises(ValueError, match=r"^unknown task .*; known: \['SourceSeeking'"):
+                make(bad)
+
+
 def test_no_heldout_episode_has_a_field_a_training_env_draws():
     # Training with randomize_fields draws from the held-out distribution, with the env's
     # seeded generator: the held-out set stays unseen only if its seeds are its own.
