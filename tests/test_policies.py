@@ -699,7 +699,8 @@ def test_field_sampler_draws_a_field_per_episode_from_the_env_generator():
         after = np.linalg.norm(eng.truth.point[0] - source)
         assert reward == pytest.approx((before - after) / (eng.task.speed * eng.dt), abs=1e-9)
     with pytest.raises(ValueError, match="field_sampler"):
-        gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, field_sampler=FieldSampler("x"),
+        gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2,
+                     field_sampler=FieldSampler("SourceSeeking"),
                      vectorization_mode="vector_entry_point")  # fmt: skip
 
 
