@@ -170,10 +170,14 @@ class TaskEngine:
         field_spec = self.task.default_field if field is None else field
         sensors = sensor_config_for(field_spec, sensor_config(noise))
         num_envs = count("num_envs", num_envs)
-        if field_sampler is not None and (num_envs != 1 or not callable(field_sampler)):
+        if field_sampler is not None and not callable(field_sampler):
             raise ValueError(
-                "field_sampler must be a callable rng -> field, and needs a single cluster "
-                f"(num_envs=1; got {num_envs}): the batch shares one field"
+                f"field_sampler must be a callable rng -> field, got {field_sampler!r}"
+            )
+        if field_sampler is not None and num_envs != 1:
+            raise ValueError(
+                f"field_sampler needs a single cluster (num_envs=1; got {num_envs}): the batch "
+                "shares one field"
             )
         self.field_sampler = field_sampler
         self.kin = make_cluster(self.task.cluster, backend)
