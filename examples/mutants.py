@@ -1196,6 +1196,10 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '        pass', POLICIES),
     ("policies/heldout.py", '    task, count = task_name(task), positive_count(',
      '    task, count = task, positive_count(', POLICIES),
+    # A field sampler that is no callable (504).
+    ("an_envs/envs/engine.py",
+     '        if field_sampler is not None and not callable(field_sampler):',
+     '        if False:', ENVS),
 )  # fmt: skip
 
 
