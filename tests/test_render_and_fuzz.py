@@ -208,14 +208,17 @@ def test_a_rendering_env_copies_and_pickles():
 
 def test_render_and_state_before_reset_are_named_on_every_front():
     # The vector env's was NumPy's "need at least one array to stack", the PettingZoo env's an
-    # AttributeError; a single env's OrderEnforcing raises ResetNeeded.
+    # AttributeError, and so was a single env's unwrapped (its OrderEnforcing raises
+    # ResetNeeded first). The renderers now say it, once for every front.
     from an_envs.multiagent import source_seeking_v0
 
     for mode in (None, "rgb_array"):
         vec = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=2, render_mode=mode,
                            vectorization_mode="vector_entry_point")  # fmt: skip
-        with pytest.raises(RuntimeError, match=r"reset\(\) before render\(\)"):
+        with pytest.raises(RuntimeError, match=r"^render\(\) called before reset\(\)"):
             vec.render()
+        with pytest.raises(RuntimeError, match=r"^render\(\) called before reset\(\)"):
+            gym.make("an_envs/SourceSeeking-v0", render_mode=mode).unwrapped.render()
         with pytest.raises(RuntimeError, match=r"reset\(\) before step\(\)"):
             vec.step(np.zeros((2, 3)))
         with pytest.raises(RuntimeError, match=r"render\(\) called before reset\(\)"):

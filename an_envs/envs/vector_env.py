@@ -163,8 +163,6 @@ class ClusterVectorEnv(VectorEnv):
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One ``(H, W, 3)`` uint8 frame per cluster with ``render_mode="rgb_array"``, else None."""
-        if not self._ready:  # nothing to draw yet (a single env's OrderEnforcing says so too)
-            raise RuntimeError("call reset() before render()")
         return self._renderer.render()
 
 

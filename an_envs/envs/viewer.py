@@ -16,6 +16,12 @@ from .field_context import draw_field_context, set_box, view_box
 WIDTH, HEIGHT, DPI = 640, 480, 80
 
 
+def _require_reset(engine) -> None:
+    # Nothing to draw yet, on any front; through gymnasium.make, OrderEnforcing says so first.
+    if engine.truth is None:
+        raise RuntimeError("render() called before reset()")
+
+
 def _no_render_mode() -> None:
     # Every front warns as Gymnasium's own envs do, and draws nothing.
     logger.warn("render() called without a render_mode; set one at construction")
@@ -115,6 +121,7 @@ class Renderer:
 
     def __init__(self, engine, mode: str | None) -> None:
         self.mode = mode
+        self.engine = engine
         self.viewer = ClusterViewer(engine) if mode is not None else None
 
     def on_reset(self, engine) -> None:
@@ -132,6 +139,7 @@ class Renderer:
 
     def render(self) -> np.ndarray | None:
         """The frame for ``rgb_array``; None otherwise (with a warning if no mode was set)."""
+        _require_reset(self.engine)
         if self.viewer is None:
             return _no_render_mode()
         return self.viewer.render(self.mode)
@@ -154,6 +162,7 @@ class VectorRenderer:
 
     def __init__(self, engine, mode: str | None) -> None:
         self.mode = mode
+        self.engine = engine
         self.viewers = (
             [ClusterViewer(engine, row) for row in range(engine.num_envs)] if mode else None
         )  # fmt: skip
@@ -185,6 +194,7 @@ class VectorRenderer:
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One ``(H, W, 3)`` uint8 frame per cluster; None (and a warning) without a render mode."""
+        _require_reset(self.engine)
         if self.viewers is None:
             return _no_render_mode()
         points = np.stack(self._points)

@@ -271,8 +271,6 @@ class ClusterParallelEnv(ParallelEnv):
         return np.clip(vec, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def render(self) -> np.ndarray | None:
-        if self.engine.truth is None:  # nothing to draw yet (the AEC env's wrapper says so too)
-            raise RuntimeError("render() called before reset()")
         return self._renderer.render()
 
     def close(self) -> None:
