@@ -1200,6 +1200,15 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/envs/engine.py",
      '        if field_sampler is not None and not callable(field_sampler):',
      '        if False:', ENVS),
+    # render() before reset(), on every front (505-507).
+    ("an_envs/envs/viewer.py",
+     '        _require_reset(self.engine)\n        if self.viewer is None:',
+     '        if self.viewer is None:', RENDER),
+    ("an_envs/envs/viewer.py",
+     '        _require_reset(self.engine)\n        if self.viewers is None:',
+     '        if self.viewers is None:', RENDER),
+    ("an_envs/envs/viewer.py", '    if engine.truth is None:\n        raise RuntimeError("render()',
+     '    if False:\n        raise RuntimeError("render()', RENDER),
 )  # fmt: skip
 
 
