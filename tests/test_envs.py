@@ -866,7 +866,8 @@ def test_a_sum_of_one_plume_is_that_plume_to_the_tasks_that_need_one():
     ("SourceSeeking", {"field": lambda pos, t: pos[..., 2]}, r"or pass source=\(x, y, z\)"),
     ("PlumeFollowing", {"field": "iso_overlapping"}, "or an_envs.fields.LinePlume"),
     # A sampler that is no callable (its message had also asked a single env for one cluster).
-    ("SourceSeeking", {"field_sampler": 3}, "^field_sampler must be a callable rng -> field, "),
+    ("SourceSeeking", {"field_sampler": 3},
+     "^field_sampler must be a callable rng -> field, got 3$"),
 ])  # fmt: skip
 def test_bad_constructor_arguments_raise_value_error_naming_them(task, kwargs, match):
     # Each of these once crashed deep inside (AttributeError, OverflowError, ZeroDivisionError,
