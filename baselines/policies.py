@@ -13,7 +13,15 @@ from enum import IntEnum
 
 import numpy as np
 
-from an_envs._validation import as_numbers, non_negative, positive, real, sign, wrap_angle
+from an_envs._validation import (
+    as_numbers,
+    bool_mask,
+    non_negative,
+    positive,
+    real,
+    sign,
+    wrap_angle,
+)
 from an_envs._vec import mean, norm
 from an_envs.dynamics import clip_unit
 from an_envs.envs.engine import OBS_BOUND
@@ -106,14 +114,20 @@ class ScriptedPolicy:
 
     @staticmethod
     def _episode_starts(episode_start, batch: int) -> np.ndarray | None:
-        """``episode_start`` as ``(batch,)`` bools (None stays None); ``ValueError`` otherwise."""
-        starts = None if episode_start is None else np.asarray(episode_start, bool)
-        if starts is not None and starts.size != batch:
+        """``episode_start`` as ``(batch,)`` bools (None stays None); ``ValueError`` otherwise.
+
+        Booleans, or numbers that are 0 or 1 (SB3 passes its dones): 0.5 or ``"yes"`` is no
+        episode start, and ``np.asarray(..., bool)`` would read either as one.
+        """
+        if episode_start is None:
+            return None
+        given = np.asarray(episode_start)
+        if given.size != batch:
             raise ValueError(
                 f"episode_start must have one entry per observation ({batch}), "
-                f"got shape {starts.shape}"
+                f"got shape {given.shape}"
             )
-        return starts
+        return bool_mask("episode_start", given, (given.shape,)).reshape(batch)
 
     @property
     def time(self) -> np.ndarray:
