@@ -1209,6 +1209,10 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '        if self.viewers is None:', RENDER),
     ("an_envs/envs/viewer.py", '    if engine.truth is None:\n        raise RuntimeError("render()',
      '    if False:\n        raise RuntimeError("render()', RENDER),
+    # A scripted policy's episode starts (508).
+    ("baselines/policies.py",
+     '        return bool_mask("episode_start", given, (given.shape,)).reshape(batch)',
+     '        return given.astype(bool).reshape(batch)', BASELINES),
 )  # fmt: skip
 
 
