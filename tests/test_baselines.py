@@ -650,6 +650,9 @@ def test_predict_rejects_bad_observations_and_keeps_its_memory():
         ValueError, match=r"episode_start must have one entry per observation \(3\)"
     ):
         pol.predict(np.stack([obs] * 3), episode_start=[True, False])
+    for bad in ([0.5, 0.0], ["yes", ""]):  # each was read as True, or False, and flown
+        with pytest.raises(ValueError, match="^episode_start must be booleans"):
+            pol.predict(batch, episode_start=bad)
     assert pol.batch == before[0]  # the rejected 3-env call did not resize the memory
     np.testing.assert_array_equal(pol.steps, before[1])
     np.testing.assert_array_equal(pol.machine.state, before[2])
