@@ -1170,8 +1170,9 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     # A batch's coplanar cluster, on which no other cluster's gradient may depend (492-495).
     ("an_envs/envs/engine.py", '        fits = ~coplanar(pos)',
      '        fits = np.ones(len(pos), bool)', ENVS),
-    ("an_envs/envs/engine.py", '            grad[fits] *= self.length_scale / self.reading_scale\n',
-     '', ENVS),
+    ("an_envs/envs/engine.py",
+     'reading[fits]) * (\n                self.length_scale / self.reading_scale\n            )',
+     'reading[fits])', ENVS),
     ("an_envs/envs/engine.py", '            grad = self._fit_apart(pos, reading)',
      '            grad = np.zeros((pos.shape[0], 3))', ENVS),
     ("an_envs/gradient.py", '    return ~(np.abs(det) > _SINGULAR_TOL * scale)  # robots',

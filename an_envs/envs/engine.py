@@ -549,8 +549,9 @@ class TaskEngine:
         grad = np.zeros((pos.shape[0], 3))
         fits = ~coplanar(pos)
         if fits.any():
-            grad[fits] = self._fit_gradient(pos[fits], reading[fits])
-            grad[fits] *= self.length_scale / self.reading_scale
+            grad[fits] = self._fit_gradient(pos[fits], reading[fits]) * (
+                self.length_scale / self.reading_scale
+            )
         return grad
 
     @property
