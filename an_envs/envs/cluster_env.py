@@ -19,7 +19,7 @@ _COMMON_ARGS = """
     | argument | default | meaning |
     |---|---|---|
     | ``field`` | {field!r} | a paper field name (``an_envs.fields.PAPER_FIELD_NAMES``), a field object or a callable ``f(pos, t)`` |
-    | ``start`` | None | cluster start: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full cluster pose; None samples from the generator below. ``reset(options={{"start": ...}})`` overrides it for one episode. The native vector env also takes one row per cluster, ``(N, 3)``, ``(N, 4)`` or ``(N, 4 n)`` |
+    | ``start`` | None | cluster start: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full cluster pose, its cluster point inside the workspace; None samples from the generator below. ``reset(options={{"start": ...}})`` overrides it for one episode. The native vector env also takes one row per cluster, ``(N, 3)``, ``(N, 4)`` or ``(N, 4 n)`` |
     | ``wind`` | ``"von_karman"`` | a ``WindConfig``, a dict of its fields, ``"von_karman"``, ``"dryden"``, ``"off"`` |
     | ``noise`` | ``"paper"`` | a ``SensorConfig``, a dict of its fields, ``"paper"`` (1.8 m GPS, field's scalar sigma) or ``"off"`` |
     | ``dt`` | 0.1 | control period (s), at most 10 and a whole fraction of the sensor period |
@@ -28,7 +28,7 @@ _COMMON_ARGS = """
     | ``shape`` | Table {table} | formation shape overrides, by variable name |
     | ``speed`` | {speed} | max translational speed ``S`` (m/s) an action of 1 commands |
     | ``rot_speed`` | 5 deg/s | max rotational speed ``R`` (rad/s) |
-    | ``workspace`` | see Starting State | ``((xmin, xmax), (ymin, ymax), (zmin, zmax))`` in m |
+    | ``workspace`` | see Starting State | ``((xmin, xmax), (ymin, ymax), (zmin, zmax))`` in m; random starts are drawn from the part of the start box inside it (a workspace that misses the box needs a ``start``) |
     | ``action_mode`` | ``"cluster"`` | ``"cluster"``, ``"cluster_full"`` or ``"robot"`` (Action Space) |
     | ``obs_mode`` | ``"flat"`` | ``"flat"`` (Box) or ``"dict"`` (Dict of the parts below) |
     | ``controller``, ``vehicle`` | paper | ``ControllerConfig``, ``VehicleParams`` (or a dict of its fields) of the core |

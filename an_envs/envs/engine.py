@@ -215,7 +215,11 @@ class TaskEngine:
                 raise ValueError(f"max_time must be at most {2.0**53 * self.dt:.3g} s; None "
                                  f"sets no limit; got {max_time!r}")  # fmt: skip
             self.max_steps = max(1, round(steps))
-        self._start = None if start is None else self._parse_start(start)
+        if start is None:
+            self.task.start_region()  # a workspace no random start lies in is named now
+            self._start = None
+        else:
+            self._start = self._parse_start(start)
         n, dim = self.kin.n_robots, self.kin.dim
         self._shape_slice = slice(6, dim - n)
         self._shape_scale = np.where(
@@ -323,6 +327,16 @@ class TaskEngine:
                 f"values, or one such row per cluster ({B}, k), got shape {a.shape}"
             )
         check_finite("start", a)
+        points = a.reshape(-1, a.shape[-1])[:, :3]
+        outside = ~self.task.inside(points)
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            raise ValueError(
+                f"{'start' if a.ndim == 1 else f'start[{i}]'}: the cluster point "
+                f"{points[i].tolist()} m lies outside the workspace "
+                f"{self.task.workspace.tolist()} m, so its episode would end out of bounds on "
+                "its first step"
+            )
         if row == (dim,):
             C = a.copy()
         else:

@@ -102,6 +102,23 @@ class Task:
         """Box ``(3, 2)`` from which the cluster point's start is drawn uniformly."""
         raise NotImplementedError
 
+    def start_region(self) -> np.ndarray:
+        """The box ``(3, 2)`` random starts are drawn from: :meth:`start_box` cut to the workspace.
+
+        A start outside the workspace would end its episode out of bounds on its first step. Every
+        task's default workspace holds its start box, which is then the region itself (the same
+        draws, bit for bit); a smaller workspace narrows it. ``ValueError`` if the two do not meet.
+        """
+        box, ws = self.start_box(), self.workspace
+        lo, hi = np.maximum(box[:, 0], ws[:, 0]), np.minimum(box[:, 1], ws[:, 1])
+        if np.any(lo > hi):
+            raise ValueError(
+                f"workspace {ws.tolist()} m does not meet {self.name}'s start box "
+                f"{box.tolist()} m, so no random start lies inside it: give a start (x, y, z) "
+                "inside the workspace, or a workspace that meets the box"
+            )
+        return np.column_stack([lo, hi])
+
     def inside(self, point: np.ndarray) -> np.ndarray:
         """``(B,)`` whether each cluster point ``(B, 3)`` lies in the workspace, bounds included."""
         ws = self.workspace
@@ -117,8 +134,8 @@ class Task:
         return m[..., 0] & m[..., 1] & m[..., 2]
 
     def sample_start(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """Start positions (count, 3) uniform in :meth:`start_box`; yaws uniform in [-pi, pi)."""
-        box = self.start_box()
+        """Start positions (count, 3) uniform in :meth:`start_region`; yaws uniform in [-pi, pi)."""
+        box = self.start_region()
         pos = rng.uniform(box[:, 0], box[:, 1], size=(count, 3))
         yaw = rng.uniform(-np.pi, np.pi, size=count)
         return pos, yaw
