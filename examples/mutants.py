@@ -1214,6 +1214,13 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("baselines/policies.py",
      '        return bool_mask("episode_start", given, (given.shape,)).reshape(batch)',
      '        return given.astype(bool).reshape(batch)', BASELINES),
+    # Starts inside the workspace (509-512).
+    ("an_envs/envs/tasks.py", "        box = self.start_region()", "        box = self.start_box()",
+     f"{ENVS} {ZOO}"),
+    ("an_envs/envs/tasks.py", "        if np.any(lo > hi):", "        if False:", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", "        if outside.any():", "        if False:", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", "            self.task.start_region()  # a workspace",
+     "            pass  # a workspace", f"{ENVS} {ZOO}"),
 )  # fmt: skip
 
 
