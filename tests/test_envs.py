@@ -588,6 +588,72 @@ def test_leaving_the_workspace_terminates_with_penalty():
     assert term and info["out_of_bounds"] and not info["is_success"] and reward < -5.0
 
 
+WORKSPACE = r"\[\[-400.0, 400.0\], \[-400.0, 400.0\], \[-100.0, 700.0\]\] m"
+
+
+def test_a_start_outside_the_workspace_is_refused_by_name_and_changes_nothing():
+    # It was taken, and its episode ended out of bounds on its first step, with the penalty.
+    outside = r" lies outside the workspace " + WORKSPACE
+    with pytest.raises(ValueError, match=r"^start: the cluster point \[0.0, 0.0, 10000000.0\] m"
+                       + outside):  # fmt: skip
+        gym.make("an_envs/SourceSeeking-v0", start=(0.0, 0.0, 1e7))
+    env = gym.make("an_envs/SourceSeeking-v0")
+    env.reset(seed=0)
+    env.step(np.zeros(3, np.float32))
+    twin = copy.deepcopy(env)
+    with pytest.raises(ValueError, match=r"^start: the cluster point \[401.0, 0.0, 300.0\] m"):
+        env.reset(seed=5, options={"start": (401.0, 0.0, 300.0, 0.0)})
+    a = np.full(3, 0.5, np.float32)
+    np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
+    np.testing.assert_array_equal(env.reset()[0], twin.reset()[0])  # the same stream after it
+    env.reset(options={"start": (400.0, -400.0, 700.0)})  # the faces are inside, as judged
+    assert env.unwrapped.engine.truth.inside.all()
+    vec = gym.make_vec("an_envs/SourceSeeking-v0", num_envs=3,
+                       vectorization_mode="vector_entry_point")  # fmt: skip
+    with pytest.raises(ValueError, match=r"^start\[2\]: the cluster point \[0.0, 0.0, -100.5\] m"
+                       + outside):  # fmt: skip
+        vec.reset(seed=0, options={"start": [[0.0, 0.0, 100.0], [0.0, 0.0, 200.0],
+                                             [0.0, 0.0, -100.5]]})  # fmt: skip
+    from an_envs.multiagent import source_seeking_v0
+
+    with pytest.raises(ValueError, match=r"^start: the cluster point \[0.0, 500.0, 100.0\] m"):
+        source_seeking_v0.parallel_env(start=(0.0, 500.0, 100.0))
+
+
+def test_random_starts_come_from_the_part_of_the_start_box_inside_the_workspace():
+    # A workspace that cut SourceSeeking's start box (x, y in [-300, 300], z in [150, 450] m)
+    # had starts drawn outside it, each such episode over on its first step; one that missed
+    # the box made every episode so.
+    ws = ((0.0, 350.0), (-400.0, -100.0), (-100.0, 200.0))
+    env = gym.make("an_envs/SourceSeeking-v0", workspace=ws, **QUIET)
+    points = []
+    for seed in range(200):
+        env.reset(seed=seed)
+        points.append(env.unwrapped.engine.truth.point[0])
+    points = np.array(points)
+    lo, hi = np.array([0.0, -300.0, 150.0]), np.array([300.0, -100.0, 200.0])
+    assert (points >= lo - 1e-9).all() and (points <= hi + 1e-9).all()
+    assert (points.min(axis=0) < lo + 0.05 * (hi - lo)).all()
+    assert (points.max(axis=0) > hi - 0.05 * (hi - lo)).all()
+    missing = ((1000.0, 1100.0), (-400.0, 400.0), (-100.0, 700.0))
+    with pytest.raises(ValueError, match=(
+        r"^workspace \[\[1000.0, 1100.0\], \[-400.0, 400.0\], \[-100.0, 700.0\]\] m does not "
+        r"meet SourceSeeking's start box \[\[-300.0, 300.0\], \[-300.0, 300.0\], \[150.0, 450.0\]\] "
+        r"m, so no random start lies inside it: give a start")):  # fmt: skip
+        gym.make("an_envs/SourceSeeking-v0", workspace=missing)
+    env = gym.make("an_envs/SourceSeeking-v0", workspace=missing, start=(1050.0, 0.0, 300.0),
+                   **QUIET)  # fmt: skip
+    env.reset(seed=0)
+    assert not env.step(np.zeros(3, np.float32))[2]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_default_workspace_holds_its_tasks_start_box(env_id):
+    # So the random starts are drawn from the start box itself, as before the workspace cut it.
+    task = gym.make(env_id).unwrapped.engine.task
+    np.testing.assert_array_equal(task.start_region(), task.start_box())
+
+
 def test_one_cluster_is_inside_the_workspace_as_a_batch_row_is():
     # A single env tests its point on floats, a batch with ufuncs: the same answer on and just
     # beyond every face, and a NaN point is outside.
