@@ -105,7 +105,7 @@ def heldout_episodes(task: str, count: int = 100) -> list[HeldoutEpisode]:
     """The first ``count`` held-out episodes of ``task``, a name or an id (always the same ones)."""
     task, count = task_name(task), positive_count("count", count)
     task_obj, _ = split_task_kwargs(task, {})
-    box = task_obj.start_box()
+    box = task_obj.start_region()
     out = []
     for k in range(count):
         rng = np.random.default_rng(HELDOUT_SEED + k)

@@ -399,6 +399,25 @@ def test_isosurface_navigation_succeeds_after_hold_time_on_the_surface_without_a
     assert term and len(runs) == 2 and runs[1] - runs[0] > 50  # it left the surface between
 
 
+def test_the_moving_source_crosses_the_workspaces_x_face_when_its_docs_say():
+    # docs/paper-notes.md ("seek_moving") and the env's Starting State: at 620 s on the paper's
+    # field, 541-697 s on the held-out ones, inside the 800 s episode; after it a cluster that
+    # follows the source ends out of bounds.
+    from policies.heldout import heldout_episodes
+
+    t = np.arange(0.0, 800.0, 0.1)
+    x_max = gym.make("an_envs/MovingSourceSeeking-v0").unwrapped.engine.task.workspace[0, 1]
+
+    def crossing(field):
+        x = field.axis(np.zeros_like(t), t)[:, 0]
+        assert x.max() > x_max
+        return t[np.argmax(x >= x_max)]  # on the face
+
+    assert crossing(fields.paper_field("seek_moving")) == pytest.approx(620.0, abs=0.1)
+    held = [crossing(ep.field) for ep in heldout_episodes("MovingSourceSeeking", 100)]
+    assert (round(min(held)), round(max(held))) == (541, 697)
+
+
 def test_moving_source_seeking_hold_restarts_when_the_cluster_leaves_the_radius():
     # "Time (s) to stay within it": flown out of the 40 m radius and back, the hold counts only
     # the steps inside since the cluster came back.
@@ -638,8 +657,8 @@ def test_random_starts_come_from_the_part_of_the_start_box_inside_the_workspace(
     missing = ((1000.0, 1100.0), (-400.0, 400.0), (-100.0, 700.0))
     with pytest.raises(ValueError, match=(
         r"^workspace \[\[1000.0, 1100.0\], \[-400.0, 400.0\], \[-100.0, 700.0\]\] m does not "
-        r"meet SourceSeeking's start box \[\[-300.0, 300.0\], \[-300.0, 300.0\], \[150.0, 450.0\]\] "
-        r"m, so no random start lies inside it: give a start")):  # fmt: skip
+        r"meet SourceSeeking's start box \[\[-300.0, 300.0\], \[-300.0, 300.0\], "
+        r"\[150.0, 450.0\]\] m, so no random start lies inside it: give a start")):  # fmt: skip
         gym.make("an_envs/SourceSeeking-v0", workspace=missing)
     env = gym.make("an_envs/SourceSeeking-v0", workspace=missing, start=(1050.0, 0.0, 300.0),
                    **QUIET)  # fmt: skip

@@ -191,7 +191,8 @@ MovingSourceSeekingEnv = _task_class(
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        Progress toward the moving source, as in SourceSeeking; +10 on success.",
     start_doc="        B uniform in x in [100, 300], y in [-200, 200], z in [100, 300] m (the source "
-    "starts at (-375, 0, 0)); yaw uniform. Workspace as SourceSeeking.",
+    "starts at (-375, 0, 0) and leaves the workspace through x = 400 m at about 620 s); yaw "
+    "uniform. Workspace as SourceSeeking.",
 )
 
 IsosurfaceNavigationEnv = _task_class(
