@@ -643,24 +643,24 @@ def test_random_starts_come_from_the_part_of_the_start_box_inside_the_workspace(
     # A workspace that cut SourceSeeking's start box (x, y in [-300, 300], z in [150, 450] m)
     # had starts drawn outside it, each such episode over on its first step; one that missed
     # the box made every episode so.
-    ws = ((0.0, 350.0), (-400.0, -100.0), (-100.0, 200.0))
+    ws = ((0.0, 350.0), (-400.0, 0.0), (-100.0, 200.0))  # the source, (0, 0, 0), on its faces
     env = gym.make("an_envs/SourceSeeking-v0", workspace=ws, **QUIET)
     points = []
     for seed in range(200):
         env.reset(seed=seed)
         points.append(env.unwrapped.engine.truth.point[0])
     points = np.array(points)
-    lo, hi = np.array([0.0, -300.0, 150.0]), np.array([300.0, -100.0, 200.0])
+    lo, hi = np.array([0.0, -300.0, 150.0]), np.array([300.0, 0.0, 200.0])
     assert (points >= lo - 1e-9).all() and (points <= hi + 1e-9).all()
     assert (points.min(axis=0) < lo + 0.05 * (hi - lo)).all()
     assert (points.max(axis=0) > hi - 0.05 * (hi - lo)).all()
-    missing = ((1000.0, 1100.0), (-400.0, 400.0), (-100.0, 700.0))
+    missing = ((-400.0, 400.0), (-400.0, 400.0), (-100.0, 100.0))
     with pytest.raises(ValueError, match=(
-        r"^workspace \[\[1000.0, 1100.0\], \[-400.0, 400.0\], \[-100.0, 700.0\]\] m does not "
+        r"^workspace \[\[-400.0, 400.0\], \[-400.0, 400.0\], \[-100.0, 100.0\]\] m does not "
         r"meet SourceSeeking's start box \[\[-300.0, 300.0\], \[-300.0, 300.0\], "
         r"\[150.0, 450.0\]\] m, so no random start lies inside it: give a start")):  # fmt: skip
         gym.make("an_envs/SourceSeeking-v0", workspace=missing)
-    env = gym.make("an_envs/SourceSeeking-v0", workspace=missing, start=(1050.0, 0.0, 300.0),
+    env = gym.make("an_envs/SourceSeeking-v0", workspace=missing, start=(0.0, 200.0, 50.0),
                    **QUIET)  # fmt: skip
     env.reset(seed=0)
     assert not env.step(np.zeros(3, np.float32))[2]

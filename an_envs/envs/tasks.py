@@ -198,6 +198,16 @@ class SourceSeeking(Task):
         # A source that cannot move is located once, not every step.
         static = self.fixed_source is not None or _single_plume(field).source_is_static
         self._static_source = self.source(np.zeros(1))[0].copy() if static else None
+        if static:
+            # The workspace's nearest point to the source: no episode succeeds if it is too far.
+            ws, src = self.workspace, self._static_source
+            reach = float(np.linalg.norm(np.clip(src, ws[:, 0], ws[:, 1]) - src))
+            if reach >= self.arrival_radius:
+                raise ValueError(
+                    f"{self.name}'s source {src.tolist()} m lies {reach:.6g} m outside the "
+                    f"workspace {ws.tolist()} m, beyond arrival_radius {self.arrival_radius:g} "
+                    "m: no episode could succeed; widen the workspace or move the source"
+                )
 
     def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.hold[mask] = 0.0
