@@ -1221,6 +1221,9 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/envs/engine.py", "        if outside.any():", "        if False:", f"{ENVS} {ZOO}"),
     ("an_envs/envs/engine.py", "            self.task.start_region()  # a workspace",
      "            pass  # a workspace", f"{ENVS} {ZOO}"),
+    # A static source out of the workspace's reach (513).
+    ("an_envs/envs/tasks.py", "            if reach >= self.arrival_radius:",
+     "            if False:", f"{ENVS} {ZOO}"),
 )  # fmt: skip
 
 
