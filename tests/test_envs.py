@@ -666,6 +666,27 @@ def test_random_starts_come_from_the_part_of_the_start_box_inside_the_workspace(
     assert not env.step(np.zeros(3, np.float32))[2]
 
 
+def test_a_static_source_out_of_the_workspaces_reach_is_named_when_the_env_is_built():
+    # A workspace whose floor is 100 m above the source (at z = 0), or a source 30 m above its
+    # roof, had every episode run to its time limit: no point inside was within 25 m of it.
+    with pytest.raises(ValueError, match=(
+        r"^SourceSeeking's source \[0.0, 0.0, 0.0\] m lies 100 m outside the workspace "
+        r"\[\[-400.0, 400.0\], \[-400.0, 400.0\], \[100.0, 700.0\]\] m, beyond arrival_radius "
+        r"25 m: no episode could succeed")):  # fmt: skip
+        gym.make("an_envs/SourceSeeking-v0", workspace=((-400, 400), (-400, 400), (100, 700)))
+    with pytest.raises(ValueError, match=r"^MovingSourceSeeking's source \[0.0, 0.0, 740.0\] m "
+                       r"lies 40 m outside the workspace"):  # fmt: skip
+        gym.make("an_envs/MovingSourceSeeking-v0", source=(0.0, 0.0, 740.0))
+    from an_envs.multiagent import source_seeking_v0
+
+    with pytest.raises(ValueError, match="beyond arrival_radius 25 m"):
+        source_seeking_v0.parallel_env(source=(0.0, 0.0, 730.0))
+    # Within reach, outside: a floor 20 m above the source, and a moving source, are flown.
+    env = gym.make("an_envs/SourceSeeking-v0", workspace=((-400, 400), (-400, 400), (20, 700)))
+    env.reset(seed=0)
+    gym.make("an_envs/MovingSourceSeeking-v0", workspace=((-400, 400), (-400, 400), (100, 700)))
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_every_default_workspace_holds_its_tasks_start_box(env_id):
     # So the random starts are drawn from the start box itself, as before the workspace cut it.
