@@ -169,7 +169,8 @@ SourceSeekingEnv = _task_class(
         A 4-drone tetrahedron (Table V) seeks the maximum of a static plume (``seek_static``,
         Sec. IV.D.1) in an 800 m workspace at 3 m/s.""",
     task_args="    | ``arrival_radius`` | 25.0 | success radius (m) around the source maximum |\n"
-    "    | ``source`` | None | the maximum's (x, y, z) for fields that are not one D1 plume |\n",
+    "    | ``source`` | None | the maximum's (x, y, z) for fields that are not one D1 plume; a "
+    "static source must lie within ``arrival_radius`` of the workspace |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
     rewards="        Progress: the decrease of the true distance from B to the source per step, over "
     "``speed * dt`` (1 per step at ``speed`` straight at it; a full command flies at 84% of it "
