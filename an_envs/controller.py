@@ -18,6 +18,7 @@ and tracks it with an onboard compensator, ``u = Ku^-1 (Kv v_ref + K_c (v_ref - 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +46,33 @@ POSITION_GAINS = {
 }  # fmt: skip
 #: Default velocity gains (the Q' channels).
 VELOCITY_GAINS = {"position": 0.6, "attitude": 0.6, "length": 0.6, "angle": 0.6, "yaw": 0.6}
+
+
+#: Eq 2's channels, in the order of ``VehicleParams.ku`` and ``kv``.
+CHANNELS = ("x", "y", "z", "psi")
+
+
+def sampled_velocity_pole(gain: float, kv: float, dt: float) -> float:
+    """The pole of one eq 2 channel whose velocity loop is closed once per control period ``dt``.
+
+    Eq 2's channel ``v' = Ku u - Kv v`` (below saturation, without drag) under the command
+    ``u = (g / Ku) (v_ref - v)``, computed from the onboard velocity and held over the period,
+    steps its velocity error by ``e^(-Kv dt) - g (1 - e^(-Kv dt)) / Kv`` a period (``1 - g dt``
+    at ``Kv = 0``). In ``mode="paper"`` ``g = Ku Kp``, eq 8's velocity gain through eq 2's input
+    gain; the velocity-tracking compensator has ``g = K_c``. The loop is stable while the pole
+    is above -1 (it is below 1 for any ``g > 0``); at -1 or below it oscillates and grows to the
+    saturation limits.
+    """
+    decay = -math.expm1(-kv * dt)  # 1 - e^(-Kv dt), exact for a small Kv dt
+    return 1.0 - decay - gain * (decay / kv if kv > 0 else dt)
+
+
+def longest_stable_period(gain: float, kv: float) -> float:
+    """The ``dt`` at which :func:`sampled_velocity_pole` reaches -1 (inf if it never does)."""
+    if kv <= 0:
+        return 2.0 / gain if gain > 0 else math.inf
+    r = gain / kv
+    return math.log((r + 1.0) / (r - 1.0)) / kv if r > 1.0 else math.inf
 
 
 def variable_kinds(kin: ClusterKinematics) -> list[str]:
@@ -135,6 +163,39 @@ class ClusterController:
                 f"ControllerConfig.{what}_gains must have {self.kin.dim} entries, got {g.shape}"
             )
         return g
+
+    def check_period(self, dt: float, velocity_mask: np.ndarray | None) -> None:
+        """``ValueError`` if a drone's velocity loop, closed every period ``dt``, is unstable.
+
+        ``velocity_mask`` (``Q'``, ``(4 n,)``) marks the variables eq 8 velocity-controls; None
+        for none, as with direct per-drone commands. In ``mode="paper"`` those close the loop on
+        the onboard velocity, each drone channel at ``g = Ku Kp`` with ``Kp`` the largest of
+        their velocity gains (exact when they are equal, as by default); the velocity-tracking
+        compensator closes it on every command, at ``g = K_c`` (:func:`sampled_velocity_pole`).
+        At the defaults ``mode="paper"`` needs ``dt`` below 0.267 s (the x channel) and
+        ``mode="velocity_tracking"`` below 1.03 s (psi).
+        """
+        if self.config.mode == "paper":
+            if velocity_mask is None or not np.any(velocity_mask):
+                return
+            kp = float(np.max(self.velocity_gains[np.asarray(velocity_mask, bool)]))
+            gains = self._ku * kp
+            what = f"eq 8's velocity gain {kp:g} (ControllerConfig.velocity_gains)"
+        else:
+            gains = self._kc
+            what = "its compensator gain (ControllerConfig.compensator_gain)"
+        for channel, g, ku, kv in zip(CHANNELS, gains.tolist(), self._ku.tolist(),
+                                      self._kv.tolist()):  # fmt: skip
+            pole = sampled_velocity_pole(g, kv, dt)
+            if pole <= -1.0:
+                raise ValueError(
+                    f"dt={dt:g} s is too long for mode={self.config.mode!r}: with {what}, Ku "
+                    f"{ku:g} and Kv {kv:g}, a drone's {channel} velocity loop sampled every dt "
+                    f"has the pole {pole:.3g}, which must be above -1, so it would oscillate "
+                    f"between the saturation limits; use dt below "
+                    f"{longest_stable_period(g, kv):.3g} s, a smaller gain"
+                    + (", or mode='velocity_tracking'" if self.config.mode == "paper" else "")
+                )
 
     def cluster_rates(self, C_act, C_dot_act, C_des, C_dot_des, velocity_mask) -> np.ndarray:
         """``C_dot_com`` of eq 8 (before ``J^-1``)."""

@@ -227,6 +227,7 @@ class TaskEngine:
         )
         self.targets = np.broadcast_to(self.nominal, (num_envs, dim)).copy()
         self._setup_actions()
+        self.check_control_period(residual=False)
         self.steps = np.zeros(num_envs, int)
         # The step's bookkeeping constants as 0-d arrays (see ClusterSim's clock): the same
         # values, without NumPy's handling of a Python number on every call.
@@ -281,6 +282,19 @@ class TaskEngine:
             mask = np.zeros(kin.dim, bool)
             mask[list(task.velocity_variables)] = True
             self._hold_setpoint = ClusterSetpoint(self.targets, np.zeros_like(self.targets), mask)
+
+    def check_control_period(self, residual: bool) -> None:
+        """Refuse a ``dt`` at which the commands' velocity loop is unstable (``check_period``).
+
+        The cluster action modes velocity-control their variables; ``action_mode="robot"``
+        closes no eq 8 loop of its own, but its ``residual`` control (the PettingZoo envs') holds
+        the task's velocity-controlled variables at zero velocity, and so closes one.
+        """
+        if self.action_vars is not None:
+            mask = self.velocity_mask
+        else:
+            mask = self._hold_setpoint.velocity_mask if residual else None
+        self.sim.controller.check_period(self.dt, mask)
 
     def check_action(self, action, name: str = "action") -> np.ndarray:
         """``(B, A)`` actions, finite, clipped to [-1, 1]; ``ValueError`` otherwise."""

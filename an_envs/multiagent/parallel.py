@@ -93,6 +93,7 @@ class ClusterParallelEnv(ParallelEnv):
                 "not apply"
             )
         self.engine = TaskEngine(task, 1, action_mode="robot", **kwargs)
+        self.engine.check_control_period(self.control == "residual")
         self.max_cycles = (
             MAX_EPISODE_STEPS[task] if max_cycles is None else count("max_cycles", max_cycles)
         )
