@@ -1224,6 +1224,20 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     # A static source out of the workspace's reach (513).
     ("an_envs/envs/tasks.py", "            if reach >= self.arrival_radius:",
      "            if False:", f"{ENVS} {ZOO}"),
+    # A control period at which the velocity loop is unstable (514-519).
+    ("an_envs/controller.py", "            if pole <= -1.0:", "            if False:", CONTROLLER),
+    ("an_envs/envs/engine.py", "        self.check_control_period(residual=False)\n", "",
+     f"{ENVS} {CONTROLLER}"),
+    ("an_envs/multiagent/parallel.py",
+     '        self.engine.check_control_period(self.control == "residual")\n', "",
+     f"{ZOO} {CONTROLLER}"),
+    ("an_envs/controller.py", "            kp = float(np.max(self.velocity_gains[",
+     "            kp = float(np.min(self.velocity_gains[", CONTROLLER),
+    ("an_envs/controller.py",
+     '        if self.config.mode == "paper":\n            if velocity_mask',
+     '        if True:\n            if velocity_mask', CONTROLLER),
+    ("an_envs/controller.py", "    return 1.0 - decay - gain * (decay / kv if kv > 0 else dt)",
+     "    return 1.0 - decay - gain * (decay / kv if kv > 0 else decay)", CONTROLLER),
 )  # fmt: skip
 
 
