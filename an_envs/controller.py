@@ -183,13 +183,14 @@ class ClusterController:
             what = f"eq 8's velocity gain {kp:g} (ControllerConfig.velocity_gains)"
         else:
             gains = self._kc
-            what = "its compensator gain (ControllerConfig.compensator_gain)"
+            what = "its compensator gain {g:g} (ControllerConfig.compensator_gain)"
         for channel, g, ku, kv in zip(CHANNELS, gains.tolist(), self._ku.tolist(),
                                       self._kv.tolist()):  # fmt: skip
             pole = sampled_velocity_pole(g, kv, dt)
             if pole <= -1.0:
                 raise ValueError(
-                    f"dt={dt:g} s is too long for mode={self.config.mode!r}: with {what}, Ku "
+                    f"dt={dt:g} s is too long for mode={self.config.mode!r}: with "
+                    f"{what.format(g=g)}, Ku "
                     f"{ku:g} and Kv {kv:g}, a drone's {channel} velocity loop sampled every dt "
                     f"has the pole {pole:.3g}, which must be above -1, so it would oscillate "
                     f"between the saturation limits; use dt below "
