@@ -149,3 +149,80 @@ def test_bad_controller_config():
             ControllerConfig(compensator_gain=bad)
     with pytest.raises(ValueError, match=r"^ControllerConfig.position_gains must be a sequence"):
         ControllerConfig(position_gains=[[1.0], [1.0, 2.0]])  # was NumPy's "inhomogeneous shape"
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.2])
+def test_the_sampled_velocity_pole_is_how_a_drones_velocity_error_shrinks_each_period(dt):
+    # Eq 8 in mode="paper" on a velocity-controlled cluster, noise and wind off, heading 0 (so a
+    # drone's body x is world x), commanded slowly enough that nothing saturates: each period
+    # the drones' x velocity error from its steady state is the pole times the last one.
+    import gymnasium as gym
+
+    import an_envs  # noqa: F401  (registers the ids)
+    from an_envs.controller import sampled_velocity_pole
+
+    env = gym.make("an_envs/SourceSeeking-v0", dt=dt, wind="off", noise="off", speed=0.1)
+    env.reset(seed=0, options={"start": (0.0, 0.0, 300.0, 0.0)})
+    sim = env.unwrapped.engine.sim
+    v = []
+    for _ in range(40):
+        env.step(np.array([1.0, 0.0, 0.0], np.float32))
+        v.append(sim.state.vel[0, :, 0].mean())
+    error = np.array(v[:8]) - v[-1]
+    ku, kv = VehicleParams().ku[0], VehicleParams().kv[0]
+    pole = sampled_velocity_pole(ku * VELOCITY_GAINS["position"], kv, dt)
+    np.testing.assert_allclose(error[1:] / error[:-1], pole, rtol=1e-6)
+    assert pole == pytest.approx({0.1: 0.161, 0.2: -0.567}[dt], abs=1e-3)
+
+
+def test_the_longest_stable_period_puts_the_pole_at_minus_one():
+    from an_envs.controller import longest_stable_period, sampled_velocity_pole
+
+    for gain, kv in ((12.63 * 0.6, 1.43), (2.0, 0.54), (3.0, 0.0)):
+        limit = longest_stable_period(gain, kv)
+        assert sampled_velocity_pole(gain, kv, limit) == pytest.approx(-1.0, abs=1e-12)
+        assert sampled_velocity_pole(gain, kv, 0.99 * limit) > -1.0
+    assert sampled_velocity_pole(3.0, 0.0, 0.5) == pytest.approx(1.0 - 3.0 * 0.5)  # no damping
+    assert longest_stable_period(12.63 * 0.6, 1.43) == pytest.approx(0.2671, abs=1e-4)
+    assert longest_stable_period(0.5, 1.0) == np.inf  # a loop slower than the vehicle's own decay
+
+
+def test_a_control_period_whose_velocity_loop_is_unstable_is_refused_on_every_front():
+    # At dt = 0.5 s the x loop's pole is -2.22: it was flown, oscillating between the saturation
+    # limits, a 30 m formation's lengths off by 9-25 m under the paper's gusts.
+    import gymnasium as gym
+
+    import an_envs  # noqa: F401  (registers the ids)
+    from an_envs.multiagent import source_seeking_v0
+
+    paper = (r"^dt=0.5 s is too long for mode='paper': with eq 8's velocity gain 0.6 "
+             r"\(ControllerConfig.velocity_gains\), Ku 12.63 and Kv 1.43, a drone's x velocity "
+             r"loop sampled every dt has the pole -2.22, which must be above -1, so it would "
+             r"oscillate between the saturation limits; use dt below 0.267 s, a smaller gain, "
+             r"or mode='velocity_tracking'$")  # fmt: skip
+    seek = "an_envs/SourceSeeking-v0"
+    for make in (lambda **kw: gym.make(seek, **kw),
+                 lambda **kw: gym.make_vec(seek, num_envs=2,
+                                           vectorization_mode="vector_entry_point", **kw),
+                 lambda **kw: source_seeking_v0.parallel_env(**kw)):  # fmt: skip
+        with pytest.raises(ValueError, match=paper):
+            make(dt=0.5)
+        make(dt=0.25)  # pole -0.89
+    with pytest.raises(ValueError, match=paper):
+        gym.make(seek, dt=0.5, action_mode="cluster_full")
+    gym.make(seek, dt=0.5, action_mode="robot")  # commands go to eq 2 as they are: no loop
+    source_seeking_v0.parallel_env(dt=0.5, control="direct")
+    # The largest gain of the velocity-controlled variables (x, y, z here) sets the loop.
+    gym.make(seek, dt=0.5, controller={"velocity_gains": [0.2] * 16})
+    with pytest.raises(ValueError, match="velocity gain 0.6"):
+        gym.make(seek, dt=0.5, controller={"velocity_gains": [0.6] + [0.2] * 15})
+    # The velocity-tracking compensator closes its own loop, on every command.
+    gym.make(seek, dt=1.0, controller={"mode": "velocity_tracking"})
+    tracking = (
+        r"^dt=0.5 s is too long for mode='velocity_tracking': with its compensator gain "
+        r"10 \(ControllerConfig.compensator_gain\), Ku 12.63 and Kv 1.43, a drone's x "
+        r"velocity loop .* pole -3.08, .* use dt below 0.201 s, a smaller gain$"
+    )
+    fast = {"mode": "velocity_tracking", "compensator_gain": [10.0] * 4}
+    with pytest.raises(ValueError, match=tracking):
+        gym.make(seek, dt=0.5, action_mode="robot", controller=fast)
