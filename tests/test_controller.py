@@ -188,8 +188,8 @@ def test_the_longest_stable_period_puts_the_pole_at_minus_one():
 
 
 def test_a_control_period_whose_velocity_loop_is_unstable_is_refused_on_every_front():
-    # At dt = 0.5 s the x loop's pole is -2.22: it was flown, oscillating between the saturation
-    # limits, a 30 m formation's lengths off by 9-25 m under the paper's gusts.
+    # At dt = 0.5 s the x loop's pole is -2.22: it was flown, the drones swinging at up to
+    # 5.2 m/s while hovering in the paper's gusts (docs/paper-notes.md, "Controller").
     import gymnasium as gym
 
     import an_envs  # noqa: F401  (registers the ids)
