@@ -22,7 +22,7 @@ _COMMON_ARGS = """
     | ``start`` | None | cluster start: ``(x, y, z)``, ``(x, y, z, yaw)`` or a full cluster pose, its cluster point inside the workspace; None samples from the generator below. ``reset(options={{"start": ...}})`` overrides it for one episode. The native vector env also takes one row per cluster, ``(N, 3)``, ``(N, 4)`` or ``(N, 4 n)`` |
     | ``wind`` | ``"von_karman"`` | a ``WindConfig``, a dict of its fields, ``"von_karman"``, ``"dryden"``, ``"off"`` |
     | ``noise`` | ``"paper"`` | a ``SensorConfig``, a dict of its fields, ``"paper"`` (1.8 m GPS, field's scalar sigma) or ``"off"`` |
-    | ``dt`` | 0.1 | control period (s), at most 10 and a whole fraction of the sensor period; one at which the drones' velocity loop would be unstable is refused (above 0.267 s with the paper's controller and gains, 1.03 s with ``mode="velocity_tracking"``) |
+    | ``dt`` | 0.1 | control period (s), at most 10 and a whole fraction of the sensor period; one at which the drones' velocity loop would be unstable is refused (above 0.267 s with the paper's controller and gains, 1.03 s with ``mode="velocity_tracking"``). ``gym.make``'s time limit counts steps (``an_envs.envs.MAX_EPISODE_STEPS``, set for 0.1 s): with another ``dt`` give ``max_episode_steps`` or ``max_time`` for the same duration |
     | ``substeps`` | 2 | physics substeps per control period, 1 to 1000 |
     | ``max_time`` | None | if set, the env truncates at this sim time itself (``gym.make`` adds ``TimeLimit``) |
     | ``shape`` | Table {table} | formation shape overrides, by variable name |
