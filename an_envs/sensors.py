@@ -30,6 +30,8 @@ class SensorConfig:
         gps_sigma: GPS position noise, m per axis (1.8 m, Sec. II).
         rate_hz: sensor clock (GPS, compass, scalar) in Hz, 1 Hz by default (the usual output
             rate of consumer GPS receivers); its period must be a whole number of control periods.
+            The default position gains need 1 Hz or faster: at 0.5 Hz the drones' yaw loop is
+            unstable (docs/paper-notes.md, "Sensors"); it is not checked.
         scalar_sigma: scalar-sensor noise sigma in field units; None takes the field's documented
             default (``an_envs.fields.default_sensor_sigma``), or 0 for a field without one.
         velocity_sigma: onboard velocity-estimate noise, m/s per axis.

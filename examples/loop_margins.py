@@ -11,10 +11,16 @@ the GPS position once per sample (1 s), on a command held over it: the second ta
 spectral radius of that two-state system (``v' = Ku u - Kv v``, ``p' = v``, ``u = -Kp p``,
 sampled at 1 s) against the position gain ``Kp``; the envs check no position gain.
 
+A third table puts the default gains' largest on each channel of a level tetrahedron (0.15 in
+x and y, LB4's 0.5 in z, the relative yaws' 0.5 in psi) against the sensor period
+(``SensorConfig.rate_hz``): the GPS and compass samples are what the loop closes on.
+
 ``--fly`` then hovers a tetrahedron (SourceSeeking, seed 0, from (0, 0, 300 m), heading 0) for
 200 s under the paper's gusts with noise off, every position gain set to each ``Kp`` in turn, and
 prints its formation lengths' RMS error and the drones' fastest horizontal speed over the last
-two thirds (``docs/paper-notes.md``, "Controller").
+two thirds (``docs/paper-notes.md``, "Controller"); and for 300 s at the default gains with the
+sensors sampling at each rate of :data:`SENSOR_RATES` (noise off), printing the same and the
+largest relative yaw over the last two thirds (``docs/paper-notes.md``, "Sensors").
 """
 
 from __future__ import annotations
@@ -30,6 +36,9 @@ from an_envs.dynamics import VehicleParams
 PERIODS = (0.1, 0.2, 0.25, 0.3, 0.5, 1.0)
 POSITION_GAINS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
 GPS_PERIOD = 1.0
+SENSOR_RATES = (1.0, 0.5, 0.25)
+#: The default position gains' largest on each channel (x, y, z, psi) of a level tetrahedron.
+LEVEL_GAINS = (0.15, 0.15, 0.5, 0.5)
 
 
 def position_loop_radius(kp: float, ku: float, kv: float, period: float = GPS_PERIOD) -> float:
@@ -41,24 +50,33 @@ def position_loop_radius(kp: float, ku: float, kv: float, period: float = GPS_PE
     return float(np.max(np.abs(np.linalg.eigvals(step))))
 
 
-def fly(kp: float) -> tuple[np.ndarray, float]:
-    """The length RMS errors (m) and fastest horizontal drone speed (m/s) of a 200 s hover."""
+def fly(kp: float | None = None, rate_hz: float = 1.0,
+        seconds: float = 200.0) -> tuple[np.ndarray, float, float]:  # fmt: skip
+    """A hover's length RMS errors (m), fastest horizontal drone speed (m/s), largest relative yaw.
+
+    ``kp`` sets every position gain (None: the defaults); the sensors sample at ``rate_hz``,
+    noiseless. Each figure is over the last two thirds of the ``seconds``.
+    """
     import gymnasium as gym
 
     import an_envs  # noqa: F401  (registers the ids)
+    from an_envs.sensors import SensorConfig
 
-    env = gym.make("an_envs/SourceSeeking-v0", noise="off",
-                   controller={"position_gains": [kp] * 16})  # fmt: skip
+    gains = {} if kp is None else {"controller": {"position_gains": [kp] * 16}}
+    env = gym.make("an_envs/SourceSeeking-v0", noise=SensorConfig.noiseless(rate_hz), **gains)
     env.reset(seed=0, options={"start": (0.0, 0.0, 300.0, 0.0)})
     engine = env.unwrapped.engine
     lengths, nominal = engine.kin.length_index, engine.nominal
-    errors, speeds = [], []
-    for _ in range(2000):
+    errors, speeds, yaws = [], [], []
+    steps = round(seconds / engine.dt)
+    for _ in range(steps):
         info = env.step(np.zeros(3, np.float32))[-1]
         errors.append(info["true_cluster"][lengths] - nominal[lengths])
         speeds.append(float(np.abs(engine.sim.state.vel[0, :, :2]).max()))
-    errors = np.array(errors[700:])
-    return np.sqrt((errors**2).mean(axis=0)), max(speeds[700:])
+        yaws.append(float(np.abs(info["true_cluster"][-engine.kin.n_robots :]).max()))
+    last = slice(steps // 3, None)
+    rms = np.sqrt((np.array(errors[last]) ** 2).mean(axis=0))
+    return rms, max(speeds[last]), max(yaws[last])
 
 
 def main() -> None:
@@ -77,11 +95,28 @@ def main() -> None:
     for kp in POSITION_GAINS:
         radii = [position_loop_radius(kp, ku, kv) for ku, kv in zip(vehicle.ku, vehicle.kv)]
         print(f"{kp:6.2f}  " + "".join(f"{r:8.3f}" for r in radii))
+    print(
+        "\nposition loop's spectral radius at the default gains, level: "
+        + ", ".join(f"{c} {g:g}" for c, g in zip(CHANNELS, LEVEL_GAINS))
+    )
+    print("period  " + "".join(f"{c:>8s}" for c in CHANNELS))
+    for period in (1.0 / rate for rate in SENSOR_RATES):
+        radii = [position_loop_radius(g, ku, kv, period)
+                 for g, ku, kv in zip(LEVEL_GAINS, vehicle.ku, vehicle.kv)]  # fmt: skip
+        print(f"{period:6.2f}  " + "".join(f"{r:8.3f}" for r in radii))
     if args.fly:
         print("\nhovering 200 s, every position gain at Kp: length RMS errors (m), fastest |v_xy|")
         for kp in POSITION_GAINS:
-            rms, speed = fly(kp)
+            rms, speed, _ = fly(kp)
             print(f"{kp:6.2f}  " + " ".join(f"{r:5.2f}" for r in rms) + f"   {speed:5.2f} m/s")
+        print(
+            "\nhovering 300 s at the default gains, sensors at rate_hz: length RMS errors (m), "
+            "fastest |v_xy|, largest |psi_i|"
+        )
+        for rate in SENSOR_RATES:
+            rms, speed, yaw = fly(rate_hz=rate, seconds=300.0)
+            print(f"{rate:6.2f}  " + " ".join(f"{r:6.2f}" for r in rms)
+                  + f"   {speed:5.2f} m/s   {yaw:5.3f} rad")  # fmt: skip
 
 
 if __name__ == "__main__":
