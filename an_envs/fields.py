@@ -583,6 +583,27 @@ class CallableField(Field):
         return np.stack(grads, axis=-1)
 
 
+def value_bounds(f: object) -> tuple[float, float] | None:
+    """Bounds ``(lo, hi)`` on ``f``'s values anywhere and at any time, or None if none is known.
+
+    Eq D1 is ``p1`` times a decay of at most 1 over ``q + 1 >= 1``, so a plume of constant
+    amplitude lies between 0 and ``p1`` (reached on its axis, at or below ``z = 0``); a sum lies
+    within its terms' bounds summed, and a scaled field within its base's times ``k``.
+    """
+    if isinstance(f, D1Plume):
+        amp = f._p[0]
+        return (min(amp.offset, 0.0), max(amp.offset, 0.0)) if amp.is_constant else None
+    if isinstance(f, SumField):
+        parts = [value_bounds(term) for term in f.terms]
+        if any(part is None for part in parts):
+            return None
+        return sum(lo for lo, _ in parts), sum(hi for _, hi in parts)
+    if isinstance(f, ScaledField):
+        base = value_bounds(f.base)
+        return None if base is None else tuple(sorted((f.k * base[0], f.k * base[1])))
+    return None
+
+
 def field_object(name: str, value: object) -> ScalarField:
     """``value`` if it is a field (``value(pos, t)``, ``gradient(pos, t)``); else ``ValueError``."""
     if isinstance(value, type) or not isinstance(value, ScalarField):  # a class has them too

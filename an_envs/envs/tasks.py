@@ -15,7 +15,7 @@ import numpy as np
 
 from .._validation import non_negative, positive, real_numbers, sign
 from .._vec import distance, dot_of, mean
-from ..fields import D1Plume, LinePlume, SumField
+from ..fields import D1Plume, LinePlume, SumField, value_bounds
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
 
 DEG5, DEG10, DEG15 = math.radians(5.0), math.radians(10.0), math.radians(15.0)
@@ -101,6 +101,23 @@ class Task:
     def start_box(self) -> np.ndarray:
         """Box ``(3, 2)`` from which the cluster point's start is drawn uniformly."""
         raise NotImplementedError
+
+    def _check_surface_reachable(self, s_threshold: float) -> None:
+        """Refuse an ``s_des`` no reading of the field comes within ``s_threshold`` of.
+
+        Checked where the field's values have known bounds (:func:`~an_envs.fields.value_bounds`).
+        """
+        bounds = value_bounds(self.field)
+        if bounds is None:
+            return
+        lo, hi = bounds
+        if not (self.s_des - s_threshold < hi and self.s_des + s_threshold > lo):
+            raise ValueError(
+                f"{self.name}'s s_des {self.s_des:g} is more than its s_threshold "
+                f"{s_threshold:g} from every value the field takes, which lie in [{lo:g}, "
+                f"{hi:g}] (its D1 plumes' amplitudes p1): no episode could succeed; choose an "
+                "s_des inside that range"
+            )
 
     def start_region(self) -> np.ndarray:
         """The box ``(3, 2)`` random starts are drawn from: :meth:`start_box` cut to the workspace.
@@ -288,6 +305,7 @@ class IsosurfaceNavigation(Task):
 
     def bind(self, field, batch: int) -> None:
         super().bind(field, batch)
+        self._check_surface_reachable(self.s_threshold)
         self.hold = np.zeros(batch)
 
     def reset(self, mask: np.ndarray, truth: Truth) -> None:
@@ -338,6 +356,7 @@ class IsosurfaceMapping(Task):
     def bind(self, field, batch: int) -> None:
         super().bind(field, batch)
         p = self.params
+        self._check_surface_reachable(p.s_threshold)
         judge = dataclasses.replace(
             p, rho_threshold=self.JUDGE_TOLERANCE * p.rho_threshold,
             delta_threshold=self.JUDGE_TOLERANCE * p.delta_threshold,
