@@ -1238,6 +1238,17 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '        if True:\n            if velocity_mask', CONTROLLER),
     ("an_envs/controller.py", "    return 1.0 - decay - gain * (decay / kv if kv > 0 else dt)",
      "    return 1.0 - decay - gain * (decay / kv if kv > 0 else decay)", CONTROLLER),
+    # An s_des the field never comes near (520-523).
+    ("an_envs/envs/tasks.py",
+     "        if not (self.s_des - s_threshold < hi and self.s_des + s_threshold > lo):",
+     "        if not (self.s_des - s_threshold < hi):", f"{ENVS} {FIELDS}"),
+    ("an_envs/envs/tasks.py", "        self._check_surface_reachable(p.s_threshold)\n", "",
+     f"{ENVS} {FIELDS}"),
+    ("an_envs/fields.py", "        return sum(lo for lo, _ in parts), sum(hi for _, hi in parts)",
+     "        return sum(lo for lo, _ in parts), max(hi for _, hi in parts)", f"{ENVS} {FIELDS}"),
+    ("an_envs/fields.py",
+     "        return None if base is None else tuple(sorted((f.k * base[0], f.k * base[1])))",
+     "        return None if base is None else (f.k * base[0], f.k * base[1])", f"{ENVS} {FIELDS}"),
 )  # fmt: skip
 
 
