@@ -687,6 +687,30 @@ def test_a_static_source_out_of_the_workspaces_reach_is_named_when_the_env_is_bu
     gym.make("an_envs/MovingSourceSeeking-v0", workspace=((-400, 400), (-400, 400), (100, 700)))
 
 
+def test_an_s_des_the_field_never_comes_near_is_named_when_the_env_is_built():
+    # iso_symmetric's values lie in [0, 30]: s_des = 40 (or -3) was flown, every episode to its
+    # time limit, never on the surface.
+    with pytest.raises(ValueError, match=(
+        r"^IsosurfaceNavigation's s_des 40 is more than its s_threshold 0.5 from every value the "
+        r"field takes, which lie in \[0, 30\] \(its D1 plumes' amplitudes p1\): no episode "
+        r"could succeed")):  # fmt: skip
+        gym.make("an_envs/IsosurfaceNavigation-v0", s_des=40.0)
+    with pytest.raises(ValueError, match="s_des -3 is more than its s_threshold 0.5"):
+        gym.make("an_envs/IsosurfaceNavigation-v0", s_des=-3.0)
+    with pytest.raises(ValueError, match="IsosurfaceMapping's s_des 40 is more than its "
+                       "s_threshold 0.25"):  # fmt: skip
+        gym.make("an_envs/IsosurfaceMapping-v0", s_des=40.0)
+    from an_envs.multiagent import isosurface_navigation_v0
+
+    with pytest.raises(ValueError, match="no episode could succeed"):
+        isosurface_navigation_v0.parallel_env(s_des=40.0)
+    # Within the threshold of the range is flown: near 0 far from the plume, near 30 on its axis.
+    gym.make("an_envs/IsosurfaceNavigation-v0", s_des=-0.4)
+    gym.make("an_envs/IsosurfaceNavigation-v0", s_des=29.6)
+    # A field with no known bounds is not checked.
+    gym.make("an_envs/IsosurfaceNavigation-v0", field=lambda p, t: p[..., 2], s_des=1e4)
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_every_default_workspace_holds_its_tasks_start_box(env_id):
     # So the random starts are drawn from the start box itself, as before the workspace cut it.

@@ -357,3 +357,27 @@ def test_the_prisms_ring_sees_d1_plumes_rise_outward_below_a_peak():
         assert np.all(np.diff(on) < 0)  # the axis itself falls outward all the way
         below, above = z < peak - 1.0, z > peak + 1.0
         assert np.all(np.diff(off[below]) > 0) and np.all(np.diff(off[above]) < 0)
+
+
+def test_value_bounds_hold_every_value_a_field_takes_and_a_plume_reaches_its_amplitude():
+    # What the isosurface tasks check s_des against (tests/test_envs.py): D1 lies in [0, p1],
+    # a sum within its terms' bounds summed, a scaled field within its base's times k.
+    from an_envs.fields import D1Plume, LinePlume, value_bounds
+
+    rng = np.random.default_rng(0)
+    points = rng.uniform([-600, -600, -9], [600, 600, 900], size=(20000, 3))
+    a, b = D1Plume(p1=10.0, p4=20.0), D1Plume(p1=20.0, p4=5.0)
+    cases = [paper_field(n) for n in fields.PAPER_FIELD_NAMES if n != "seek_moving"]
+    cases += [a + b, -2.0 * (a + b), a + (-1.0) * b]
+    for f in cases:
+        lo, hi = value_bounds(f)
+        values = f.value(np.vstack([points, [[0.0, 0.0, 0.0], [0.0, 0.0, -5.0]]]))
+        assert lo <= values.min() and values.max() <= hi, (f, lo, hi)
+    # A plume reaches its amplitude on its axis at z = 0; two on one axis reach their sum.
+    assert value_bounds(b) == (0.0, 20.0) and b.value(np.zeros(3)) == pytest.approx(20.0)
+    assert value_bounds(a + b) == (0.0, 30.0) and (a + b).value(np.zeros(3)) == pytest.approx(30)
+    assert value_bounds(-2.0 * (a + b)) == (-60.0, 0.0)
+    # No bound is known for a growing amplitude, a line plume or a callable.
+    assert value_bounds(paper_field("seek_moving")) is None
+    assert value_bounds(LinePlume(source=(0, 0, 0), direction=(1, 0, 0), length=100.0)) is None
+    assert value_bounds(as_field(lambda p, t: p[..., 0])) is None
