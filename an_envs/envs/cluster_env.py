@@ -201,7 +201,8 @@ IsosurfaceNavigationEnv = _task_class(
     """Description:
         The tetrahedron reaches the s_des = 7 isosurface of ``iso_symmetric`` and holds it
         while orbiting n_hat (Secs. V.A-V.B).""",
-    task_args="    | ``s_des``, ``n_hat`` | 7.0, (0, 0, 1) | isosurface value, reference vector |\n"
+    task_args="    | ``s_des``, ``n_hat`` | 7.0, (0, 0, 1) | isosurface value (within ``s_threshold`` of "
+    "the field's range, where its D1 amplitudes bound it), reference vector |\n"
     "    | ``d_orbit``, ``K_surf`` | 1, 30.0 | eq 12 parameters (for scripted policies) |\n"
     "    | ``s_threshold`` | 0.5 | on-surface tolerance on the mean true reading |\n"
     "    | ``hold_time`` | 60.0 | time (s) on the surface without a break, for success |\n",
@@ -217,7 +218,8 @@ IsosurfaceMappingEnv = _task_class(
     """Description:
         The tetrahedron maps the isosurface slice by slice with the Fig. 15 mission (eqs 14-22),
         Table VI parameters by default; success is Transition C (eq 22).""",
-    task_args="    | ``s_des``, ``n_hat``, ``delta_n`` | 8.0, (0, 0, 1), -110 | Table VI |\n"
+    task_args="    | ``s_des``, ``n_hat``, ``delta_n`` | 8.0, (0, 0, 1), -110 | Table VI (``s_des`` "
+    "within ``s_threshold`` of the field's range, as IsosurfaceNavigation's) |\n"
     "    | ``s_threshold``, ``n_threshold`` | 0.25, 10 | eqs 17, 18 |\n"
     "    | ``delta_threshold``, ``rho_threshold`` | 50 m, 10 deg | eqs 19, 20 |\n"
     "    | ``gamma_threshold`` | 10 deg | eq 22 |\n"
