@@ -13,7 +13,10 @@ them alone. The team reward is the
 task's reward, shared; ``formation_weight`` adds a per-agent term, minus the weight times the
 mean normalised true error of the formation lengths that drone belongs to, and
 ``consensus_weight`` another, minus the weight times the mean squared difference between the
-drone's action and the team's mean action.
+drone's action and the team's mean action. An episode truncates after ``max_cycles`` steps
+(default: the task's ``an_envs.envs.MAX_EPISODE_STEPS``, set for ``dt = 0.1 s``; with another
+``dt`` give ``max_cycles`` for the same sim time). Other keyword arguments are the
+single-cluster env's (``help(an_envs.envs.SourceSeekingEnv)``).
 """
 
 from __future__ import annotations
