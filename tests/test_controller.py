@@ -226,3 +226,29 @@ def test_a_control_period_whose_velocity_loop_is_unstable_is_refused_on_every_fr
     fast = {"mode": "velocity_tracking", "compensator_gain": [10.0] * 4}
     with pytest.raises(ValueError, match=tracking):
         gym.make(seek, dt=0.5, action_mode="robot", controller=fast)
+
+
+def test_loop_margins_prints_the_figures_paper_notes_quotes(capsys, monkeypatch):
+    # docs/paper-notes.md ("Controller", "Sensors") quotes examples/loop_margins.py: the x
+    # loop's pole of -2.22 at dt = 0.5 s, x's and y's radii either side of Kp = 0.25-0.3, and
+    # the relative yaws' 1.136 with the GPS at 0.5 Hz.
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "loop_margins.py"
+    spec = importlib.util.spec_from_file_location("loop_margins", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(sys, "argv", ["loop_margins.py"])
+    module.main()
+    rows = {}
+    for line in capsys.readouterr().out.splitlines():
+        cells = line.split()
+        if len(cells) == 5 and all(c.lstrip("-").replace(".", "").isdigit() for c in cells):
+            rows.setdefault(float(cells[0]), []).append([float(c) for c in cells[1:]])
+    assert rows[0.5][0][0] == -2.218  # velocity loop, dt = 0.5 s, x
+    assert rows[0.25][1][:2] == [0.941, 0.993] and rows[0.3][1][:2] == [1.007, 1.047]
+    assert rows[2.0][-1] == [0.883, 0.998, 0.241, 1.136]  # the sensor period of 0.5 Hz
+    ku, kv = VehicleParams().ku[3], VehicleParams().kv[3]
+    assert module.position_loop_radius(0.5, ku, kv, 2.0) == pytest.approx(1.136, abs=5e-4)
