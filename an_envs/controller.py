@@ -25,7 +25,7 @@ import numpy as np
 
 from ._validation import choice, non_negative, sequence
 from .cluster import ClusterKinematics
-from .dynamics import VehicleParams, body_frame, half_angle, yaw_to_body
+from .dynamics import VehicleParams, body_frame, half_angle, held_command_response, yaw_to_body
 
 #: Default position gains by cluster-variable kind (a variable's name overrides its kind), tuned
 #: under the paper's noise and wind so that the formation length RMS errors of a 300 s hover fall
@@ -52,27 +52,26 @@ VELOCITY_GAINS = {"position": 0.6, "attitude": 0.6, "length": 0.6, "angle": 0.6,
 CHANNELS = ("x", "y", "z", "psi")
 
 
-def sampled_velocity_pole(gain: float, kv: float, dt: float) -> float:
+def sampled_velocity_pole(gain: float, k: float, dt: float) -> float:
     """The pole of one eq 2 channel whose velocity loop is closed once per control period ``dt``.
 
-    Eq 2's channel ``v' = Ku u - Kv v`` (below saturation, without drag) under the command
-    ``u = (g / Ku) (v_ref - v)``, computed from the onboard velocity and held over the period,
-    steps its velocity error by ``e^(-Kv dt) - g (1 - e^(-Kv dt)) / Kv`` a period (``1 - g dt``
-    at ``Kv = 0``). In ``mode="paper"`` ``g = Ku Kp``, eq 8's velocity gain through eq 2's input
-    gain; the velocity-tracking compensator has ``g = K_c``. The loop is stable while the pole
-    is above -1 (it is below 1 for any ``g > 0``); at -1 or below it oscillates and grows to the
-    saturation limits.
+    Eq 2's channel ``v' = Ku u - k v`` (``k`` its damping, ``VehicleParams.damping``; below
+    saturation) under the command ``u = (g / Ku) (v_ref - v)``, computed from the onboard
+    velocity and held over the period, steps its velocity error by ``e^(-k dt) - g (1 -
+    e^(-k dt)) / k`` a period (:func:`~an_envs.dynamics.held_command_response`). In
+    ``mode="paper"`` ``g = Ku Kp``, eq 8's velocity gain through eq 2's input gain; the
+    velocity-tracking compensator has ``g = K_c``. The loop is stable while the pole is above -1
+    (it is below 1 for any ``g > 0``); at -1 or below it oscillates and grows to the saturation
+    limits.
     """
-    decay = -math.expm1(-kv * dt)  # 1 - e^(-Kv dt), exact for a small Kv dt
-    return 1.0 - decay - gain * (decay / kv if kv > 0 else dt)
+    decay, forced, _ = held_command_response(k, dt)
+    return float(decay - gain * forced)
 
 
-def longest_stable_period(gain: float, kv: float) -> float:
+def longest_stable_period(gain: float, k: float) -> float:
     """The ``dt`` at which :func:`sampled_velocity_pole` reaches -1 (inf if it never does)."""
-    if kv <= 0:
-        return 2.0 / gain if gain > 0 else math.inf
-    r = gain / kv
-    return math.log((r + 1.0) / (r - 1.0)) / kv if r > 1.0 else math.inf
+    r = gain / k
+    return math.log((r + 1.0) / (r - 1.0)) / k if r > 1.0 else math.inf
 
 
 def variable_kinds(kin: ClusterKinematics) -> list[str]:
@@ -153,6 +152,7 @@ class ClusterController:
         self._ku = np.asarray(vehicle.ku, float)
         self._kv = np.asarray(vehicle.kv, float)
         self._kc = np.asarray(config.compensator_gain, float)
+        self._damping = vehicle.damping  # eq 2's, drag included: what check_period samples
 
     def _gains(self, given, table, what) -> np.ndarray:
         if given is None:
@@ -184,17 +184,16 @@ class ClusterController:
         else:
             gains = self._kc
             what = "its compensator gain {g:g} (ControllerConfig.compensator_gain)"
-        for channel, g, ku, kv in zip(CHANNELS, gains.tolist(), self._ku.tolist(),
-                                      self._kv.tolist()):  # fmt: skip
-            pole = sampled_velocity_pole(g, kv, dt)
+        for channel, g, ku, k in zip(CHANNELS, gains.tolist(), self._ku.tolist(),
+                                     self._damping.tolist()):  # fmt: skip
+            pole = sampled_velocity_pole(g, k, dt)
             if pole <= -1.0:
                 raise ValueError(
                     f"dt={dt:g} s is too long for mode={self.config.mode!r}: with "
-                    f"{what.format(g=g)}, Ku "
-                    f"{ku:g} and Kv {kv:g}, a drone's {channel} velocity loop sampled every dt "
-                    f"has the pole {pole:.3g}, which must be above -1, so it would oscillate "
-                    f"between the saturation limits; use dt below "
-                    f"{longest_stable_period(g, kv):.3g} s, a smaller gain"
+                    f"{what.format(g=g)}, Ku {ku:g} and damping {k:g}, a drone's {channel} "
+                    f"velocity loop sampled every dt has the pole {pole:.3g}, which must be above "
+                    f"-1, so it would oscillate between the saturation limits; use dt below "
+                    f"{longest_stable_period(g, k):.3g} s, a smaller gain"
                     + (", or mode='velocity_tracking'" if self.config.mode == "paper" else "")
                 )
 

@@ -87,6 +87,17 @@ class VehicleParams:
         non_negative("VehicleParams.drag_coefficient", self.drag_coefficient)
 
     @property
+    def damping(self) -> np.ndarray:
+        """Each channel's velocity damping in eq 2 (x, y, z, psi), 1/s.
+
+        ``Kv``, plus eq 3's drag per unit mass on x, y and z when the drag acts on the airspeed.
+        """
+        k = np.asarray(self.kv, float).copy()
+        if self.drag == "airspeed":
+            k[:3] += self.drag_coefficient / self.mass
+        return k
+
+    @property
     def max_speeds(self) -> np.ndarray:
         """Steady speeds at full command, ``Ku / Kv`` (m/s, m/s, m/s, rad/s)."""
         return np.asarray(self.ku) / np.asarray(self.kv)
@@ -194,6 +205,19 @@ def clip_unit(u):
     return np.minimum(np.maximum(u, -1.0), 1.0)
 
 
+def held_command_response(k, h):
+    """Eq 2's channel ``v' = f - k v`` over a time ``h`` with its forcing ``f`` held.
+
+    Returns ``(e^{-k h}, (1 - e^{-k h}) / k, (h - (1 - e^{-k h}) / k) / k)``: what the velocity
+    keeps of itself, and the velocity and the position a unit forcing adds. On numbers or
+    arrays; ``k > 0``. The substeps integrate eq 2 with them exactly, and the controller's
+    loop analysis (:func:`an_envs.controller.sampled_velocity_pole`) samples it with them.
+    """
+    decay = np.exp(-k * h)  # e^{-k h}
+    gain = (1.0 - decay) / k  # integral of e^{-k s} over h
+    return decay, gain, (h - gain) / k  # and its double integral
+
+
 def substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r, ux, uy, uz, ur, wx, wy, wz, k):
     """Eq 2 over one substep, channel by channel, on numbers or on equal-shaped arrays.
 
@@ -289,13 +313,8 @@ class VehicleModel:
         self.h = positive("physics substep", h)
         self.backend = choice("backend", backend, ("numpy", "numba"))
         self._compiled = _compiled_substep() if backend == "numba" else None
-        k = np.asarray(params.kv, float).copy()
         drag_per_mass = params.drag_coefficient / params.mass
-        if params.drag == "airspeed":
-            k[:3] += drag_per_mass
-        decay = np.exp(-k * h)  # e^{-k h}
-        gain = (1.0 - decay) / k  # integral of e^{-k s} over the substep
-        pos_gain = (h - gain) / k  # its double integral
+        decay, gain, pos_gain = held_command_response(params.damping, h)
         #: The constants of :func:`substep_channels`, as Python floats.
         self.constants = tuple(
             float(v) for v in (*params.ku, *decay, *gain, *pos_gain, drag_per_mass)

@@ -26,27 +26,35 @@ largest relative yaw over the last two thirds (``docs/paper-notes.md``, "Sensors
 from __future__ import annotations
 
 import argparse
-import math
 
 import numpy as np
 
-from an_envs.controller import CHANNELS, VELOCITY_GAINS, sampled_velocity_pole
-from an_envs.dynamics import VehicleParams
+from an_envs.controller import CHANNELS, POSITION_GAINS, VELOCITY_GAINS, sampled_velocity_pole
+from an_envs.dynamics import VehicleParams, held_command_response
 
 PERIODS = (0.1, 0.2, 0.25, 0.3, 0.5, 1.0)
-POSITION_GAINS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
+GAINS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
 GPS_PERIOD = 1.0
 SENSOR_RATES = (1.0, 0.5, 0.25)
-#: The default position gains' largest on each channel (x, y, z, psi) of a level tetrahedron.
-LEVEL_GAINS = (0.15, 0.15, 0.5, 0.5)
+_TETRAHEDRON = POSITION_GAINS["tetrahedron"]
+#: The default position gains' largest on each channel (x, y, z, psi) of a level tetrahedron:
+#: level, its attitude, lengths and shape angles move x and y, LB4 z, the relative yaws psi.
+LEVEL_GAINS = (
+    *[max(_TETRAHEDRON[kind] for kind in ("attitude", "length", "angle"))] * 2,
+    _TETRAHEDRON["LB4"],
+    _TETRAHEDRON["yaw"],
+)
 
 
-def position_loop_radius(kp: float, ku: float, kv: float, period: float = GPS_PERIOD) -> float:
-    """Spectral radius of one channel's position loop, its command held over each sample."""
-    a = math.exp(-kv * period)
-    c = (1.0 - a) / kv  # the position one period of a unit velocity decaying adds
-    b_v, b_p = ku / kv * (1.0 - a), ku / kv * (period - c)
-    step = np.array([[1.0 - kp * b_p, c], [-kp * b_v, a]])
+def position_loop_radius(kp: float, ku: float, k: float, period: float = GPS_PERIOD) -> float:
+    """Spectral radius of one channel's position loop, its command held over each sample.
+
+    ``k`` is the channel's damping (``VehicleParams.damping``). Over a sample eq 2 takes the
+    state ``(p, v)`` to ``(p + c v + Ku P u, a v + Ku c u)``, with ``(a, c, P)`` from
+    :func:`~an_envs.dynamics.held_command_response`, and ``u = -Kp p``.
+    """
+    a, c, pos = held_command_response(k, period)
+    step = np.array([[1.0 - kp * ku * pos, c], [-kp * ku * c, a]])
     return float(np.max(np.abs(np.linalg.eigvals(step))))
 
 
@@ -88,12 +96,14 @@ def main() -> None:
     print(f"velocity loop's sampled pole at eq 8's velocity gain {kp_v:g} (stable above -1)")
     print("dt (s)  " + "".join(f"{c:>8s}" for c in CHANNELS))
     for dt in PERIODS:
-        poles = [sampled_velocity_pole(ku * kp_v, kv, dt) for ku, kv in zip(vehicle.ku, vehicle.kv)]
+        poles = [
+            sampled_velocity_pole(ku * kp_v, k, dt) for ku, k in zip(vehicle.ku, vehicle.damping)
+        ]
         print(f"{dt:6.2f}  " + "".join(f"{p:8.3f}" for p in poles))
     print(f"\nposition loop's spectral radius, sampled every {GPS_PERIOD:g} s (stable below 1)")
     print("Kp      " + "".join(f"{c:>8s}" for c in CHANNELS))
-    for kp in POSITION_GAINS:
-        radii = [position_loop_radius(kp, ku, kv) for ku, kv in zip(vehicle.ku, vehicle.kv)]
+    for kp in GAINS:
+        radii = [position_loop_radius(kp, ku, k) for ku, k in zip(vehicle.ku, vehicle.damping)]
         print(f"{kp:6.2f}  " + "".join(f"{r:8.3f}" for r in radii))
     print(
         "\nposition loop's spectral radius at the default gains, level: "
@@ -101,12 +111,12 @@ def main() -> None:
     )
     print("period  " + "".join(f"{c:>8s}" for c in CHANNELS))
     for period in (1.0 / rate for rate in SENSOR_RATES):
-        radii = [position_loop_radius(g, ku, kv, period)
-                 for g, ku, kv in zip(LEVEL_GAINS, vehicle.ku, vehicle.kv)]  # fmt: skip
+        radii = [position_loop_radius(g, ku, k, period)
+                 for g, ku, k in zip(LEVEL_GAINS, vehicle.ku, vehicle.damping)]  # fmt: skip
         print(f"{period:6.2f}  " + "".join(f"{r:8.3f}" for r in radii))
     if args.fly:
         print("\nhovering 200 s, every position gain at Kp: length RMS errors (m), fastest |v_xy|")
-        for kp in POSITION_GAINS:
+        for kp in GAINS:
             rms, speed, _ = fly(kp)
             print(f"{kp:6.2f}  " + " ".join(f"{r:5.2f}" for r in rms) + f"   {speed:5.2f} m/s")
         print(

@@ -151,17 +151,19 @@ def test_bad_controller_config():
         ControllerConfig(position_gains=[[1.0], [1.0, 2.0]])  # was NumPy's "inhomogeneous shape"
 
 
-@pytest.mark.parametrize("dt", [0.1, 0.2])
-def test_the_sampled_velocity_pole_is_how_a_drones_velocity_error_shrinks_each_period(dt):
+@pytest.mark.parametrize("dt, drag", [(0.1, "wind"), (0.2, "wind"), (0.2, "airspeed")])
+def test_the_sampled_velocity_pole_is_how_a_drones_velocity_error_shrinks_each_period(dt, drag):
     # Eq 8 in mode="paper" on a velocity-controlled cluster, noise and wind off, heading 0 (so a
     # drone's body x is world x), commanded slowly enough that nothing saturates: each period
-    # the drones' x velocity error from its steady state is the pole times the last one.
+    # the drones' x velocity error from its steady state is the pole times the last one. Drag on
+    # the airspeed damps the channel further (VehicleParams.damping).
     import gymnasium as gym
 
     import an_envs  # noqa: F401  (registers the ids)
     from an_envs.controller import sampled_velocity_pole
 
-    env = gym.make("an_envs/SourceSeeking-v0", dt=dt, wind="off", noise="off", speed=0.1)
+    env = gym.make("an_envs/SourceSeeking-v0", dt=dt, wind="off", noise="off", speed=0.1,
+                   vehicle={"drag": drag})  # fmt: skip
     env.reset(seed=0, options={"start": (0.0, 0.0, 300.0, 0.0)})
     sim = env.unwrapped.engine.sim
     v = []
@@ -169,21 +171,27 @@ def test_the_sampled_velocity_pole_is_how_a_drones_velocity_error_shrinks_each_p
         env.step(np.array([1.0, 0.0, 0.0], np.float32))
         v.append(sim.state.vel[0, :, 0].mean())
     error = np.array(v[:8]) - v[-1]
-    ku, kv = VehicleParams().ku[0], VehicleParams().kv[0]
-    pole = sampled_velocity_pole(ku * VELOCITY_GAINS["position"], kv, dt)
+    vehicle = VehicleParams(drag=drag)
+    pole = sampled_velocity_pole(vehicle.ku[0] * VELOCITY_GAINS["position"], vehicle.damping[0],
+                                 dt)  # fmt: skip
     np.testing.assert_allclose(error[1:] / error[:-1], pole, rtol=1e-6)
-    assert pole == pytest.approx({0.1: 0.161, 0.2: -0.567}[dt], abs=1e-3)
+    expected = {(0.1, "wind"): 0.161, (0.2, "wind"): -0.567, (0.2, "airspeed"): -0.586}
+    assert pole == pytest.approx(expected[dt, drag], abs=1e-3)
 
 
 def test_the_longest_stable_period_puts_the_pole_at_minus_one():
     from an_envs.controller import longest_stable_period, sampled_velocity_pole
 
-    for gain, kv in ((12.63 * 0.6, 1.43), (2.0, 0.54), (3.0, 0.0)):
-        limit = longest_stable_period(gain, kv)
-        assert sampled_velocity_pole(gain, kv, limit) == pytest.approx(-1.0, abs=1e-12)
-        assert sampled_velocity_pole(gain, kv, 0.99 * limit) > -1.0
-    assert sampled_velocity_pole(3.0, 0.0, 0.5) == pytest.approx(1.0 - 3.0 * 0.5)  # no damping
+    for gain, k in ((12.63 * 0.6, 1.43), (2.0, 0.54), (12.63 * 0.6, 2.5)):
+        limit = longest_stable_period(gain, k)
+        assert sampled_velocity_pole(gain, k, limit) == pytest.approx(-1.0, abs=1e-12)
+        assert sampled_velocity_pole(gain, k, 0.99 * limit) > -1.0
     assert longest_stable_period(12.63 * 0.6, 1.43) == pytest.approx(0.2671, abs=1e-4)
+    # Eq 3's drag on the airspeed adds its drag per unit mass to x, y and z's damping.
+    vehicle = VehicleParams(drag="airspeed")
+    np.testing.assert_allclose(vehicle.damping - np.asarray(vehicle.kv),
+                               [vehicle.drag_coefficient / vehicle.mass] * 3 + [0.0])  # fmt: skip
+    np.testing.assert_array_equal(VehicleParams().damping, VehicleParams().kv)
     assert longest_stable_period(0.5, 1.0) == np.inf  # a loop slower than the vehicle's own decay
 
 
@@ -196,10 +204,10 @@ def test_a_control_period_whose_velocity_loop_is_unstable_is_refused_on_every_fr
     from an_envs.multiagent import source_seeking_v0
 
     paper = (r"^dt=0.5 s is too long for mode='paper': with eq 8's velocity gain 0.6 "
-             r"\(ControllerConfig.velocity_gains\), Ku 12.63 and Kv 1.43, a drone's x velocity "
-             r"loop sampled every dt has the pole -2.22, which must be above -1, so it would "
-             r"oscillate between the saturation limits; use dt below 0.267 s, a smaller gain, "
-             r"or mode='velocity_tracking'$")  # fmt: skip
+             r"\(ControllerConfig.velocity_gains\), Ku 12.63 and damping 1.43, a drone's x "
+             r"velocity loop sampled every dt has the pole -2.22, which must be above -1, so it "
+             r"would oscillate between the saturation limits; use dt below 0.267 s, a smaller "
+             r"gain, or mode='velocity_tracking'$")  # fmt: skip
     seek = "an_envs/SourceSeeking-v0"
     for make in (lambda **kw: gym.make(seek, **kw),
                  lambda **kw: gym.make_vec(seek, num_envs=2,
@@ -218,9 +226,15 @@ def test_a_control_period_whose_velocity_loop_is_unstable_is_refused_on_every_fr
         gym.make(seek, dt=0.5, controller={"velocity_gains": [0.6] + [0.2] * 15})
     # The velocity-tracking compensator closes its own loop, on every command.
     gym.make(seek, dt=1.0, controller={"mode": "velocity_tracking"})
+    # Drag on the airspeed damps the loop: at velocity gains of 0.65 the x loop holds to 0.246 s
+    # with eq 3 as written, and to 0.252 s with the drag on the airspeed.
+    with pytest.raises(ValueError, match="use dt below 0.246 s"):
+        gym.make(seek, dt=0.25, controller={"velocity_gains": [0.65] * 16})
+    gym.make(seek, dt=0.25, controller={"velocity_gains": [0.65] * 16},
+             vehicle={"drag": "airspeed"})  # fmt: skip
     tracking = (
         r"^dt=0.5 s is too long for mode='velocity_tracking': with its compensator gain "
-        r"10 \(ControllerConfig.compensator_gain\), Ku 12.63 and Kv 1.43, a drone's x "
+        r"10 \(ControllerConfig.compensator_gain\), Ku 12.63 and damping 1.43, a drone's x "
         r"velocity loop .* pole -3.08, .* use dt below 0.201 s, a smaller gain$"
     )
     fast = {"mode": "velocity_tracking", "compensator_gain": [10.0] * 4}
