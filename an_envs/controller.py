@@ -71,7 +71,8 @@ def sampled_velocity_pole(gain: float, k: float, dt: float) -> float:
 def longest_stable_period(gain: float, k: float) -> float:
     """The ``dt`` at which :func:`sampled_velocity_pole` reaches -1 (inf if it never does)."""
     r = gain / k
-    return math.log((r + 1.0) / (r - 1.0)) / k if r > 1.0 else math.inf
+    # log((r + 1) / (r - 1)), which rounds to log(1) = 0 once r passes 1e16 (light damping)
+    return math.log1p(2.0 / (r - 1.0)) / k if r > 1.0 else math.inf
 
 
 def variable_kinds(kin: ClusterKinematics) -> list[str]:

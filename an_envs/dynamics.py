@@ -205,6 +205,11 @@ def clip_unit(u):
     return np.minimum(np.maximum(u, -1.0), 1.0)
 
 
+#: Below this ``k h`` :func:`held_command_response` sums its series: in the closed form
+#: ``1 - e^{-k h}`` and ``h - gain`` cancel, and lose more digits the smaller ``k h`` is.
+SERIES_BELOW = 0.01
+
+
 def held_command_response(k, h):
     """Eq 2's channel ``v' = f - k v`` over a time ``h`` with its forcing ``f`` held.
 
@@ -212,10 +217,37 @@ def held_command_response(k, h):
     keeps of itself, and the velocity and the position a unit forcing adds. On numbers or
     arrays; ``k > 0``. The substeps integrate eq 2 with them exactly, and the controller's
     loop analysis (:func:`an_envs.controller.sampled_velocity_pole`) samples it with them.
+
+    For ``x = k h`` below :data:`SERIES_BELOW` the last two are ``h`` and ``h^2`` times the
+    Taylor series of ``(1 - e^{-x}) / x`` and ``(x - 1 + e^{-x}) / x^2``. As written they
+    cancel there: the position term was 3e-5 off at ``x = 1e-6``, 22 % at ``1e-8`` and of the
+    wrong sign at ``1e-10``, so a lightly damped drone (``Kv`` of 1e-9) jumped kilometres a
+    substep. The default channels' ``x`` (0.027 to 0.38) take the closed form, bit for bit.
     """
-    decay = np.exp(-k * h)  # e^{-k h}
-    gain = (1.0 - decay) / k  # integral of e^{-k s} over h
-    return decay, gain, (h - gain) / k  # and its double integral
+    x = np.multiply(k, h)
+    decay = np.exp(-x)  # e^{-k h}
+    small = x < SERIES_BELOW
+    if not np.any(small):
+        gain = (1.0 - decay) / k  # integral of e^{-k s} over h
+        return decay, gain, (h - gain) / k  # and its double integral
+    k_closed = np.where(small, 1.0, k)  # the series' rows divide by nothing small
+    phi1, phi2 = _held_series(np.where(small, x, 0.0))
+    gain = np.where(small, h * phi1, (1.0 - decay) / k_closed)
+    pos = np.where(small, h * h * phi2, (h - gain) / k_closed)
+    return decay, gain[()], pos[()]
+
+
+def _held_series(x):
+    """``(1 - e^{-x}) / x`` and ``(x - 1 + e^{-x}) / x^2`` by their Taylor series, for small x.
+
+    The n-th terms are ``(-x)^n / (n + 1)!`` and ``(-x)^n / (n + 2)!``; seven of each (n = 0
+    to 6) leave a remainder below ``x^7 / 40320``, far below rounding for ``x < 0.01``.
+    """
+    phi1 = phi2 = 0.0
+    for n in range(6, -1, -1):  # Horner, from the smallest term
+        phi1 = 1.0 / math.factorial(n + 1) - x * phi1
+        phi2 = 1.0 / math.factorial(n + 2) - x * phi2
+    return phi1, phi2
 
 
 def substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r, ux, uy, uz, ur, wx, wy, wz, k):

@@ -195,6 +195,18 @@ def test_the_longest_stable_period_puts_the_pole_at_minus_one():
     assert longest_stable_period(0.5, 1.0) == np.inf  # a loop slower than the vehicle's own decay
 
 
+@pytest.mark.parametrize("k", [1e-3, 1e-9, 1e-16, 1e-20])
+def test_a_lightly_damped_channel_keeps_its_stable_period(k):
+    # Undamped, the pole is 1 - g dt: -1 at dt = 2 / g. log((r + 1) / (r - 1)) rounded to 0
+    # once r = g / k passed 1e16, which gave a limit of 0 s in the refusal's message.
+    from an_envs.controller import longest_stable_period, sampled_velocity_pole
+
+    gain = 12.63 * 0.6
+    limit = longest_stable_period(gain, k)
+    assert limit == pytest.approx(2.0 / gain, rel=2 * k)
+    assert sampled_velocity_pole(gain, k, limit) == pytest.approx(-1.0, abs=1e-12)
+
+
 def test_a_control_period_whose_velocity_loop_is_unstable_is_refused_on_every_front():
     # At dt = 0.5 s the x loop's pole is -2.22: it was flown, the drones swinging at up to
     # 5.2 m/s while hovering in the paper's gusts (docs/paper-notes.md, "Controller").

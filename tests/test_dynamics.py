@@ -58,6 +58,44 @@ def test_heading_follows_its_channel_of_eq_2_in_closed_form():
                                         rel=1e-12)  # fmt: skip
 
 
+def _held_response_to_800_digits(k, h):
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 800  # h - gain, about k h^2 / 2, takes 600 of them at k h = 1e-300
+        k, h = Decimal(k), Decimal(h)
+        decay = (-k * h).exp()
+        gain = (1 - decay) / k
+        return float(decay), float(gain), float((h - gain) / k)
+
+
+@pytest.mark.parametrize("h", [0.05, 0.01, 2.0])
+def test_held_command_response_is_exact_to_rounding_at_any_damping(h):
+    # 1 - e^{-k h} and h - gain cancel as k h falls: written as the closed form, the position
+    # term was 3e-5 off at k h = 1e-6, 22 % at 1e-8 and of the wrong sign at 1e-10.
+    from an_envs.dynamics import held_command_response
+
+    ks = np.array([7.56, 1.43, 0.54, 1e-2, 1e-4, 1e-6, 1e-9, 1e-12, 1e-20, 1e-300])
+    want = np.array([_held_response_to_800_digits(k, h) for k in ks]).T
+    np.testing.assert_allclose(held_command_response(ks, h), want, rtol=1e-12, atol=0)
+    for k, row in zip(ks, want.T):  # a number as its row of an array
+        np.testing.assert_allclose(held_command_response(float(k), h), row, rtol=1e-12, atol=0)
+
+
+def test_a_lightly_damped_drone_flies_as_the_undamped_integrator():
+    # Kv must be positive; at 1e-9 a held command from rest gives v = Ku u t and p = Ku u t^2 / 2
+    # to 1e-9. The closed form's cancellation made that drone jump kilometres a substep.
+    p = VehicleParams(kv=(1e-9,) * 4)
+    ku, T = np.asarray(p.ku), 2.0
+    for u in ([0.4, -0.7, 0.9, 0.0], [0.0, 0.0, 0.0, 0.2]):  # turning, the body frame turns
+        u = np.array(u)
+        s = run(p, u[None, None], np.zeros((1, 1, 3)), 0.05, 40, yaw0=0.0)
+        np.testing.assert_allclose(s.vel[0, 0], ku[:3] * u[:3] * T, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(s.pos[0, 0], ku[:3] * u[:3] * T**2 / 2, rtol=1e-8, atol=1e-12)
+        assert s.yaw_rate[0, 0] == pytest.approx(ku[3] * u[3] * T, rel=1e-8, abs=1e-12)
+        assert s.yaw[0, 0] == pytest.approx(ku[3] * u[3] * T**2 / 2, rel=1e-8, abs=1e-12)
+
+
 def rk4_reference(params, u, wind, yaw, T, h=1e-3):
     ku, kv = np.asarray(params.ku), np.asarray(params.kv)
     c = params.drag_coefficient / params.mass
