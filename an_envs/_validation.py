@@ -11,6 +11,16 @@ import numpy as np
 #: NumPy's kinds of real numbers: booleans, signed and unsigned integers, floats.
 _REAL_KINDS = "biuf"
 
+#: The longest length accepted (m): a shape length, a setpoint entry, a workspace coordinate, the
+#: GPS noise. Eq 9's plane fit sums sixth powers of the robots' offsets, which overflow from
+#: about 1e50 m, and float64 resolves 0.1 mm at 1e12 m; a UAV formation is nowhere near either.
+MAX_LENGTH = 1e12
+#: Farthest a drone may be from the origin (m), a thousand times :data:`MAX_LENGTH`, so that no
+#: drone of an accepted formation in an accepted workspace comes near it. A step carrying one
+#: past it has overflowed in all but name (eq 2 under accelerations near 1e300 m/s^2), and what
+#: is computed from such a state (the squares of the kinematics) is not finite.
+MAX_POSITION = 1e3 * MAX_LENGTH
+
 
 def real_numbers(value: object, dtype=float) -> np.ndarray:
     """``value`` as an array of ``dtype``, if it holds real numbers only.
@@ -68,6 +78,14 @@ def as_array(name: str, value: object, last_dims: Sequence[int] = (), dtype=floa
         raise ValueError(f"{name} must have shape {spec}, got shape {arr.shape}")
     check_finite(name, arr)
     return arr
+
+
+def all_within(arr: np.ndarray, bound: float) -> bool:
+    """True if every entry of ``arr`` is finite and within ``+-bound``."""
+    if isinstance(arr, np.ndarray) and arr.size <= 64:  # Python floats, as in all_finite
+        values = arr.ravel().tolist()  # (where min and max pass over a NaN: the sum does not)
+        return math.isfinite(sum(values)) and -bound <= min(values) and max(values) <= bound
+    return bool(-bound <= arr.min() and arr.max() <= bound)  # NaN fails both
 
 
 def all_finite(arr: np.ndarray) -> bool:

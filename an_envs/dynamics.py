@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import (
+    MAX_POSITION,
     choice,
     flag,
     non_negative,
@@ -54,6 +55,23 @@ def ram_drag_coefficient(
 ) -> float:
     """Eq 3's ``P k m_f`` per unit wind speed: ``P k rho A sqrt(tau / (2 rho A))`` in kg/s."""
     return propellers * k * rho * area * math.sqrt(thrust / (2.0 * rho * area))
+
+
+def overflow_message(pos: np.ndarray) -> str:
+    """Why a step's new drone positions ``pos`` were refused: non-finite, or one too far.
+
+    Both backends check each step's new positions against ``MAX_POSITION`` before the step
+    takes effect, and raise ``FloatingPointError`` with this.
+    """
+    far = np.abs(pos).max()  # NaN if any is
+    what = (
+        "produced a non-finite drone pos" if not np.isfinite(far)
+        else f"carried a drone {far:.3g} m from the origin in one step, past {MAX_POSITION:g} m"
+    )  # fmt: skip
+    return (
+        f"simulation {what}: eq 2's accelerations overflowed (VehicleParams.ku times the command, "
+        "unbounded with saturate=False, and eq 3's drag_coefficient / mass times the wind)"
+    )
 
 
 @dataclass(frozen=True)

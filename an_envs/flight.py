@@ -115,8 +115,9 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
                 X[b, 4 * i + j] = new_pos[b, i, j]
             X[b, 4 * i + 3] = new_yaw[b, i]
     forward_value(X, true_cluster)
-    # 0 if the state is finite, else which part is not (a sum is non-finite if any entry is).
-    if not np.isfinite(new_pos.sum()):
+    # 0 if the state is finite and every drone within MAX_POSITION, else which part is not (a
+    # sum is non-finite if any entry is).
+    if not np.isfinite(new_pos.sum()) or max(new_pos.max(), -new_pos.min()) > MAX_POSITION:
         return 1
     if not np.isfinite(new_vel.sum()):
         return 2
@@ -217,7 +218,7 @@ def compiled_period(kin: ClusterKinematics) -> tuple[Callable[..., Any], ...]:
         f"from {_loop_module(kin, 'forward', 'jvp')} import jvp as forward_jvp, "
         "value as forward_value\n"
         f"from {_loop_module(kin, 'inverse', 'tangent')} import tangent as inverse_tangent\n"
-        f"_TWO_PI = {_validation._TWO_PI!r}\n"
+        f"_TWO_PI = {_validation._TWO_PI!r}\nMAX_POSITION = {_validation.MAX_POSITION!r}\n"
         + "".join("\n\n@njit(cache=True)\n" + inspect.getsource(fn) for fn in SHARED)
         + _PERIOD_LOOP
     )
@@ -330,10 +331,10 @@ class CompiledPeriod:
             (u, new.pos, new.yaw, new.vel, new.yaw_rate, cluster, wind_now),
         )  # fmt: skip
         bad = _numba.for_batch(self._fn, self._chunks_fn, B)(*args)
+        if bad == 1:
+            raise FloatingPointError(dynamics.overflow_message(new.pos))
         if bad:
-            raise FloatingPointError(
-                f"simulation produced a non-finite drone {'pos' if bad == 1 else 'vel'}"
-            )
+            raise FloatingPointError("simulation produced a non-finite drone vel")
         return new, u, wind_now, cluster
 
     def draws(self, rng: np.random.Generator, wind_state, state: dynamics.DroneState):

@@ -18,8 +18,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._validation import non_negative, positive
+from ._validation import MAX_LENGTH, non_negative, positive
 from .dynamics import RobotVectors
+
+#: Largest noise sigma accepted, in each sensor's units: the longest length accepted
+#: (``MAX_LENGTH``, m). Eq 9's plane fit overflowed for a GPS sigma near 1e100 m and for a
+#: scalar one near 1e300; a noise twelve orders above any signal measures nothing either way.
+MAX_SIGMA = MAX_LENGTH
 
 
 @dataclass(frozen=True)
@@ -37,6 +42,8 @@ class SensorConfig:
         velocity_sigma: onboard velocity-estimate noise, m/s per axis.
         yaw_sigma: compass heading noise, rad.
         yaw_rate_sigma: gyro yaw-rate noise, rad/s.
+
+    Each sigma is at most :data:`MAX_SIGMA` in its units.
     """
 
     gps_sigma: float = 1.8
@@ -54,6 +61,12 @@ class SensorConfig:
         non_negative("SensorConfig.velocity_sigma", self.velocity_sigma)
         non_negative("SensorConfig.yaw_sigma", self.yaw_sigma)
         non_negative("SensorConfig.yaw_rate_sigma", self.yaw_rate_sigma)
+        for name in ("gps_sigma", "scalar_sigma", "velocity_sigma", "yaw_sigma", "yaw_rate_sigma"):
+            sigma = getattr(self, name)
+            if sigma is not None and sigma > MAX_SIGMA:
+                raise ValueError(
+                    f"SensorConfig.{name} must be at most {MAX_SIGMA:g}, got {sigma!r}"
+                )
 
     @classmethod
     def noiseless(cls, rate_hz: float = 1.0) -> SensorConfig:

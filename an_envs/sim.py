@@ -22,7 +22,10 @@ import numpy as np
 from . import draw_ahead
 from ._blas import OneBlasThread
 from ._validation import (
+    MAX_LENGTH,
+    MAX_POSITION,
     all_finite,
+    all_within,
     as_array,
     bool_mask,
     check_bounded,
@@ -38,7 +41,7 @@ from .cluster import ClusterKinematics, Prism, Tetrahedron
 from .cluster._trace import BACKENDS
 from .cluster.base import HeldPose
 from .controller import ClusterController, ControllerConfig
-from .dynamics import DroneState, VehicleModel, VehicleParams
+from .dynamics import DroneState, VehicleModel, VehicleParams, overflow_message
 from .fields import as_field, default_sensor_sigma, raw_value
 from .sensors import Measurement, SensorConfig, Sensors, rate_estimates
 from .wind import WindConfig, WindField
@@ -53,7 +56,7 @@ MAX_SUBSTEPS = 1000
 #: setpoint's errors by J^-1, whose sums overflow for entries near 1e308 (a setpoint of 1e308
 #: everywhere gave a non-finite command, and the step a FloatingPointError naming no value).
 #: The bound is the shape's ``MAX_LENGTH``: far from both that and any workspace or speed.
-MAX_SETPOINT = 1e12
+MAX_SETPOINT = MAX_LENGTH
 
 
 @dataclass(frozen=True)
@@ -245,7 +248,8 @@ class ClusterSim:
         Raises:
             ValueError: for a bad setpoint (one with an entry beyond :data:`MAX_SETPOINT` too)
                 or command, or a field value at a sample that is not finite.
-            FloatingPointError: if the new state is not finite (eq 2 overflowed).
+            FloatingPointError: if the new state is not finite, or a drone is carried past
+                :data:`~an_envs._validation.MAX_POSITION` (eq 2 overflowed, or all but).
 
             A rejected step changes nothing, the generator's stream included.
         """
@@ -285,6 +289,7 @@ class ClusterSim:
         elif not every and len(R0) == B:
             R0 = R0[mask]
         if not checked:
+            check_bounded("R0", R0, MAX_POSITION)  # a heading past 1e15 rad is no angle either
             self.kin.forward(R0)  # rejects degenerate formations
         # Contiguous, as every state array is: the compiled period takes one memory layout.
         reset = np.ascontiguousarray(R0).reshape(k, n, 4)
@@ -372,9 +377,10 @@ class ClusterSim:
             wind = self.wind.velocity(self.wind_state)
             state = self.vehicle.advance(self.state, u, wind, self.substeps, wrap_yaw=True)
             true_cluster = None
-            for name in ("pos", "vel"):
-                if not all_finite(getattr(state, name)):
-                    raise FloatingPointError(f"simulation produced a non-finite drone {name}")
+            if not all_within(state.pos, MAX_POSITION):
+                raise FloatingPointError(overflow_message(state.pos))
+            if not all_finite(state.vel):
+                raise FloatingPointError("simulation produced a non-finite drone vel")
         true_values = self._field_values(state.pos, t) if n_due else None
         draws = self.rng if ahead is None else ahead.normals()
         if self._period is not None:

@@ -33,8 +33,9 @@ from ._validation import choice, non_negative, positive, real
 FT = 0.3048  # m per ft
 
 
-#: Fastest ``w20`` or ``airspeed`` accepted (m/s), hurricane force three times over: beyond it
-#: the gust filters' time constants shrink until their discretisation overflows.
+#: Fastest ``w20``, ``airspeed`` or ``mean`` accepted (m/s), hurricane force three times over:
+#: beyond it the gust filters' time constants shrink until their discretisation overflows, and
+#: a mean wind near 1e300 m/s overflowed eq 3's drag.
 MAX_WIND_SPEED = 100.0
 
 
@@ -47,7 +48,8 @@ class WindConfig:
         w20: wind speed at 20 ft in m/s; the paper's "mean wind speed of 5 m/s".
         altitude: reference altitude (m) for the turbulence intensities and scales.
         airspeed: frozen-turbulence speed ``V`` in m/s; None means ``w20``.
-        mean: steady mean-wind vector (m/s, global frame), added to the gusts. Default 0.
+        mean: steady mean-wind vector (m/s, global frame), added to the gusts. Default 0; its
+            magnitude at most ``MAX_WIND_SPEED`` (100 m/s), as ``w20``'s.
         heading: direction of the longitudinal gust axis ``u`` (rad from +x).
         spacing: drone spacing (m) that sets the inter-drone gust coherence.
     """
@@ -76,6 +78,11 @@ class WindConfig:
             raise ValueError(f"WindConfig.mean must be 3 finite numbers, got {self.mean!r}")
         for i, m in enumerate(self.mean):
             real(f"WindConfig.mean[{i}]", m)
+        if math.hypot(*map(float, self.mean)) > MAX_WIND_SPEED:
+            raise ValueError(
+                f"WindConfig.mean must be at most {MAX_WIND_SPEED} m/s in magnitude, got "
+                f"{self.mean!r}"
+            )
         real("WindConfig.heading", self.heading)
         non_negative("WindConfig.spacing", self.spacing)
 

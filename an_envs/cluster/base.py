@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import _TWO_PI, as_array, real
+from .._validation import _TWO_PI, MAX_LENGTH, as_array, real
 from . import _dual
 from ._trace import BACKENDS, CompiledMap
 
@@ -23,9 +23,6 @@ _COMPILED: dict[tuple[type, str, str], CompiledMap] = {}
 
 #: A formation closer than this (in sine or cosine of an angle) to degenerate is rejected.
 DEGENERATE_TOL = 1e-6
-#: The longest shape length accepted (m). Eq 9's plane fit sums sixth powers of the robots'
-#: offsets, which overflow from about 1e50 m; a UAV formation is nowhere near either.
-MAX_LENGTH = 1e12
 
 
 #: The cluster frame's rules, before each definition's shape rules, as ``shape_rules`` gives

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import non_negative, positive, real_numbers, sign
+from .._validation import MAX_LENGTH, non_negative, positive, real_numbers, sign
 from .._vec import distance, dot_of, mean
 from ..fields import D1Plume, LinePlume, SumField, value_bounds
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
@@ -85,6 +85,9 @@ class Task:
             raise ValueError(
                 f"workspace must be ((xmin, xmax), (ymin, ymax), (zmin, zmax)), got {workspace!r}"
             )
+        if np.abs(ws).max() > MAX_LENGTH:  # where float64 still resolves a drone's offsets
+            raise ValueError(f"workspace's bounds must lie within +-{MAX_LENGTH:g} m, got "
+                             f"{workspace!r}")  # fmt: skip
         self.workspace = ws
         #: Workspace centre and half-size (m): observations normalise positions by them.
         self.centre, self.half_size = ws.mean(axis=1), (ws[:, 1] - ws[:, 0]) / 2.0
