@@ -61,6 +61,7 @@ GRADIENT = "tests/test_gradient.py"
 SIM = "tests/test_sim.py"
 SENSORS = "tests/test_sensors.py"
 WIND = "tests/test_wind.py"
+DYNAMICS = "tests/test_dynamics.py"
 RENDER = "tests/test_render_and_fuzz.py"
 CHECKS = f"tests/test_validation.py {ENVS} {SIM} {RENDER} {FIELDS} {ZOO} tests/test_dynamics.py"
 
@@ -1249,6 +1250,40 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/fields.py",
      "        return None if base is None else tuple(sorted((f.k * base[0], f.k * base[1])))",
      "        return None if base is None else (f.k * base[0], f.k * base[1])", f"{ENVS} {FIELDS}"),
+    # Eq 2's held-command constants at light damping (524-528).
+    ("an_envs/dynamics.py", "    small = x < SERIES_BELOW\n", "    small = x < 0.0\n",
+     f"{DYNAMICS} {CONTROLLER}"),
+    ("an_envs/dynamics.py", "        phi2 = 1.0 / math.factorial(n + 2) - x * phi2",
+     "        phi2 = 1.0 / math.factorial(n + 2) + x * phi2", DYNAMICS),
+    ("an_envs/dynamics.py", "    for n in range(6, -1, -1):  # Horner, from the smallest term",
+     "    for n in range(1, -1, -1):  # Horner, from the smallest term", DYNAMICS),
+    ("an_envs/dynamics.py", "    pos = np.where(small, h * h * phi2, (h - gain) / k_closed)",
+     "    pos = (h - gain) / k", DYNAMICS),
+    ("an_envs/controller.py", "    return math.log1p(2.0 / (r - 1.0)) / k if r > 1.0 else math.inf",
+     "    return math.log((r + 1.0) / (r - 1.0)) / k if r > 1.0 else math.inf", CONTROLLER),
+    # No finite input overflows into NaN (529-537).
+    ("an_envs/sim.py", "            if not all_within(state.pos, MAX_POSITION):",
+     "            if not all_finite(state.pos):", BACKENDS),
+    ("an_envs/flight.py",
+     "    if not np.isfinite(new_pos.sum()) or max(new_pos.max(), -new_pos.min()) > MAX_POSITION:",
+     "    if not np.isfinite(new_pos.sum()):", BACKENDS),
+    ("an_envs/_validation.py",
+     "        return math.isfinite(sum(values)) and -bound <= min(values) and max(values) <= bound",
+     "        return math.isfinite(sum(values)) and max(values) <= bound", BACKENDS),
+    ("an_envs/_validation.py", "    return bool(-bound <= arr.min() and arr.max() <= bound)",
+     "    return bool(arr.max() <= bound)", BACKENDS),
+    ("an_envs/sim.py", '            check_bounded("R0", R0, MAX_POSITION)', "            pass",
+     SIM),
+    ("an_envs/sensors.py", "            if sigma is not None and sigma > MAX_SIGMA:",
+     "            if False:", f"{SENSORS} {ENVS}"),
+    ("an_envs/sensors.py",
+     '        for name in ("gps_sigma", "scalar_sigma", "velocity_sigma",',
+     '        for name in ("gps_sigma", "velocity_sigma",',
+     f"{SENSORS} {ENVS}"),
+    ("an_envs/wind.py", "        if math.hypot(*map(float, self.mean)) > MAX_WIND_SPEED:",
+     "        if max(self.mean) > MAX_WIND_SPEED:", f"{WIND} {ENVS}"),
+    ("an_envs/envs/tasks.py", "        if np.abs(ws).max() > MAX_LENGTH:",
+     "        if ws.max() > MAX_LENGTH:", ENVS),
 )  # fmt: skip
 
 
