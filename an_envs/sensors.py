@@ -14,6 +14,7 @@ noise ``velocity_sigma``, refreshed every control step. Headings come from the c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -79,8 +80,8 @@ class SensorConfig:
 
     def period_steps(self, dt: float) -> int:
         """Control steps per sensor sample; raises ``ValueError`` if not a whole number."""
-        k = 1.0 / (self.rate_hz * dt)
-        steps = round(k)
+        k = 1.0 / (self.rate_hz * dt)  # inf for a subnormal dt
+        steps = round(k) if math.isfinite(k) else 0
         if steps < 1 or abs(k - steps) > 1e-9 * max(1.0, k):
             raise ValueError(
                 f"SensorConfig.rate_hz={self.rate_hz!r} needs a period that is a whole number of "

@@ -26,9 +26,9 @@ _COMMON_ARGS = """
     | ``substeps`` | 2 | physics substeps per control period, 1 to 1000 |
     | ``max_time`` | None | if set, the env truncates at this sim time itself (``gym.make`` adds ``TimeLimit``) |
     | ``shape`` | Table {table} | formation shape overrides, by variable name |
-    | ``speed`` | {speed} | max translational speed ``S`` (m/s) an action of 1 commands |
+    | ``speed`` | {speed} | max translational speed ``S`` (m/s) an action of 1 commands, from 1e-6 to 1000 |
     | ``rot_speed`` | 5 deg/s | max rotational speed ``R`` (rad/s) |
-    | ``workspace`` | see Starting State | ``((xmin, xmax), (ymin, ymax), (zmin, zmax))`` in m; random starts are drawn from the part of the start box inside it (a workspace that misses the box needs a ``start``) |
+    | ``workspace`` | see Starting State | ``((xmin, xmax), (ymin, ymax), (zmin, zmax))`` in m, within +-1e12; random starts are drawn from the part of the start box inside it (a workspace that misses the box needs a ``start``) |
     | ``action_mode`` | ``"cluster"`` | ``"cluster"``, ``"cluster_full"`` or ``"robot"`` (Action Space) |
     | ``obs_mode`` | ``"flat"`` | ``"flat"`` (Box) or ``"dict"`` (Dict of the parts below) |
     | ``controller``, ``vehicle`` | paper | ``ControllerConfig``, ``VehicleParams`` (or a dict of its fields) of the core |
@@ -186,7 +186,7 @@ MovingSourceSeekingEnv = _task_class(
         The tetrahedron chases a source moving at about 74 % of its 3 m/s speed in a field that
         grows with time (``seek_moving``, Sec. IV.D.2).""",
     task_args="    | ``arrival_radius`` | 40.0 | radius (m) around the moving source |\n"
-    "    | ``hold_time`` | 10.0 | time (s) to stay within it for success |\n"
+    "    | ``hold_time`` | 10.0 | time (s) to stay within it for success (0: on arrival) |\n"
     "    | ``source`` | None | a fixed (x, y, z) to seek instead, for fields that are not one D1 "
     "plume |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
@@ -202,12 +202,14 @@ IsosurfaceNavigationEnv = _task_class(
         The tetrahedron reaches the s_des = 7 isosurface of ``iso_symmetric`` and holds it
         while orbiting n_hat (Secs. V.A-V.B).""",
     task_args="    | ``s_des``, ``n_hat`` | 7.0, (0, 0, 1) | isosurface value (within ``s_threshold`` of "
-    "the field's range, where its D1 amplitudes bound it), reference vector |\n"
+    "the field's range, where its D1 amplitudes bound it; ``|s_des|`` at least 1e-100), "
+    "reference vector |\n"
     "    | ``d_orbit``, ``K_surf`` | 1, 30.0 | eq 12 parameters (for scripted policies) |\n"
     "    | ``s_threshold`` | 0.5 | on-surface tolerance on the mean true reading |\n"
-    "    | ``hold_time`` | 60.0 | time (s) on the surface without a break, for success |\n",
+    "    | ``hold_time`` | 60.0 | time (s) on the surface without a break, for success (0: on "
+    "arrival) |\n",
     cluster_action="the cluster point's velocity (X_B, Y_B, Z_B), 3 entries",
-    rewards="        Decrease of the true surface error |s_des - mean reading| over s_des, +0.05 per "
+    rewards="        Decrease of the true surface error |s_des - mean reading| over |s_des|, +0.05 per "
     "step on the surface, +10 on success.",
     start_doc="        B uniform in x in [-450, -350], y in [-100, 100], z in [100, 300] m, outside "
     "the surface; yaw uniform. Workspace x, y in [-500, 500], z in [-200, 800].",
@@ -219,7 +221,8 @@ IsosurfaceMappingEnv = _task_class(
         The tetrahedron maps the isosurface slice by slice with the Fig. 15 mission (eqs 14-22),
         Table VI parameters by default; success is Transition C (eq 22).""",
     task_args="    | ``s_des``, ``n_hat``, ``delta_n`` | 8.0, (0, 0, 1), -110 | Table VI (``s_des`` "
-    "within ``s_threshold`` of the field's range, as IsosurfaceNavigation's) |\n"
+    "within ``s_threshold`` of the field's range and at least 1e-100 in magnitude, as "
+    "IsosurfaceNavigation's) |\n"
     "    | ``s_threshold``, ``n_threshold`` | 0.25, 10 | eqs 17, 18 |\n"
     "    | ``delta_threshold``, ``rho_threshold`` | 50 m, 10 deg | eqs 19, 20 |\n"
     "    | ``gamma_threshold`` | 10 deg | eq 22 |\n"
@@ -229,7 +232,7 @@ IsosurfaceMappingEnv = _task_class(
     "``an_envs.missions.MappingTracker`` with twice the mission's ``delta_threshold`` and "
     "``rho_threshold``, so that a slice a policy completes on its noisy measurements, a few "
     "degrees off the truth, is credited), +0.2 on reaching the surface, -0.01 x surface error "
-    "over s_des per step (that ratio capped at 10), +10 on Transition C. ``info`` carries "
+    "over |s_des| per step (that ratio capped at 10), +10 on Transition C. ``info`` carries "
     "``slices_completed`` and ``n_des``.",
     start_doc="        B uniform in x in [-250, -150], y in [-50, 50], z in [630, 650] m, beside the "
     "s = 8 dome near its top (Scenario A arrives at 650 m); speed 4 m/s. Workspace x, y in "

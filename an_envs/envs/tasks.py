@@ -27,6 +27,26 @@ MIN_FOLLOW = 50.0
 Evaluation = tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]
 #: Largest ``speed`` (m/s) and ``rot_speed`` (rad/s) a task accepts.
 MAX_SPEED, MAX_ROT_SPEED = 1000.0, 100.0
+#: Slowest ``speed`` accepted (m/s). The rewards measure progress in units of ``speed * dt``:
+#: at 5e-324 m/s that unit underflowed to 0 (a ``ZeroDivisionError``), and below about 1e-307
+#: a step's progress in it overflows. At this speed an 800 s episode covers 0.8 mm.
+MIN_SPEED = 1e-6
+#: Smallest ``|s_des|`` the isosurface tasks accept. Their rewards measure the surface error in
+#: units of ``|s_des|`` (so a field in any units rewards alike); a change of error of 30 in units
+#: of 5e-324 overflowed to an infinite reward.
+MIN_S_DES = 1e-100
+
+
+def surface_error_unit(s_des: float) -> float:
+    """``|s_des|``, the unit the isosurface tasks' rewards measure the surface error in.
+
+    Its magnitude: the error falls as the cluster nears the surface whatever the sign of its
+    value, and an error divided by a negative ``s_des`` had rewarded the cluster for leaving.
+    """
+    unit = abs(s_des)
+    if unit < MIN_S_DES:
+        raise ValueError(f"s_des must be at least {MIN_S_DES:g} in magnitude, got {s_des!r}")
+    return unit
 
 
 @dataclass
@@ -77,6 +97,8 @@ class Task:
                                   ("rot_speed", self.rot_speed, MAX_ROT_SPEED)):  # fmt: skip
             if value > most:
                 raise ValueError(f"{name} must be at most {most:g}, got {value!r}")
+        if self.speed < MIN_SPEED:
+            raise ValueError(f"speed must be at least {MIN_SPEED:g} m/s, got {speed!r}")
         try:
             ws = real_numbers(workspace)
         except (TypeError, ValueError):
@@ -271,7 +293,8 @@ class MovingSourceSeeking(SourceSeeking):
 
     def _success(self, arrived, dt):
         self.hold = np.where(arrived, self.hold + dt, 0.0)
-        return self.hold >= self.hold_time - 1e-9
+        # Arrived, too: with hold_time 0 the hold of a cluster far off (0) had been enough.
+        return arrived & (self.hold >= self.hold_time - 1e-9)
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         reward, info, success, _ = super().evaluate(truth, prev, dt)
@@ -293,7 +316,8 @@ class IsosurfaceNavigation(Task):
                  n_hat=(0.0, 0.0, 1.0), d_orbit=1.0, K_surf=30.0, s_threshold=0.5,
                  hold_time=60.0):  # fmt: skip
         super().__init__(speed, rot_speed, workspace)
-        self.s_des = MappingParams(s_des=s_des).s_des  # finite and non-zero: rewards divide by it
+        self.s_des = MappingParams(s_des=s_des).s_des
+        self._error_unit = surface_error_unit(self.s_des)
         self.n_hat = tuple(MappingParams(n_hat=n_hat).unit_n)
         self.d_orbit = sign("d_orbit", d_orbit)
         self.K_surf = non_negative("K_surf", K_surf)
@@ -318,8 +342,8 @@ class IsosurfaceNavigation(Task):
         e, e_prev = self.surface_error(truth), self.surface_error(prev)
         on = e < self.s_threshold
         self.hold = np.where(on, self.hold + dt, 0.0)
-        success = self.hold >= self.hold_time - 1e-9
-        progress = (e_prev - e) / self.s_des
+        success = on & (self.hold >= self.hold_time - 1e-9)  # on, too, for hold_time 0
+        progress = (e_prev - e) / self._error_unit
         reward = progress + 0.05 * on + SUCCESS_BONUS * success
         info = {"reward_progress": progress, "on_surface": on.astype(float), "surface_error": e}
         return reward, info, success, np.where(success, 2, np.where(on, 1, 0))
@@ -346,6 +370,7 @@ class IsosurfaceMapping(Task):
             rho_threshold=rho_threshold, gamma_threshold=gamma_threshold,
         )  # fmt: skip
         self.s_des = self.params.s_des
+        self._error_unit = surface_error_unit(self.s_des)
         self.n_hat = tuple(self.params.unit_n)
         self.d_orbit = sign("d_orbit", d_orbit)
         self.K_surf = non_negative("K_surf", K_surf)
@@ -380,7 +405,7 @@ class IsosurfaceMapping(Task):
         success = events["mapping_complete"]
         reward = (
             1.0 * events["slice_completed"] + 0.2 * events["surface_reached"]
-            - 0.01 * np.minimum(err / self.s_des, 10.0) + SUCCESS_BONUS * success
+            - 0.01 * np.minimum(err / self._error_unit, 10.0) + SUCCESS_BONUS * success
         )  # fmt: skip
         info = {
             "slices_completed": self.tracker.slices.astype(float),
