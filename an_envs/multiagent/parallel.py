@@ -13,10 +13,11 @@ them alone. The team reward is the
 task's reward, shared; ``formation_weight`` adds a per-agent term, minus the weight times the
 mean normalised true error of the formation lengths that drone belongs to, and
 ``consensus_weight`` another, minus the weight times the mean squared difference between the
-drone's action and the team's mean action. An episode truncates after ``max_cycles`` steps
-(default: the task's ``an_envs.envs.MAX_EPISODE_STEPS``, set for ``dt = 0.1 s``; with another
-``dt`` give ``max_cycles`` for the same sim time). Other keyword arguments are the
-single-cluster env's (``help(an_envs.envs.SourceSeekingEnv)``).
+drone's action and the team's mean action (each weight at most ``MAX_WEIGHT``, 1e6). An
+episode truncates after ``max_cycles`` steps (default: the task's
+``an_envs.envs.MAX_EPISODE_STEPS``, set for ``dt = 0.1 s``; with another ``dt`` give
+``max_cycles`` for the same sim time). Other keyword arguments are the single-cluster env's
+(``help(an_envs.envs.SourceSeekingEnv)``).
 """
 
 from __future__ import annotations
@@ -57,6 +58,12 @@ class UnknownAgentError(KeyError, ValueError):
         return self.message
 
 
+#: Largest ``formation_weight`` or ``consensus_weight``: a million times the task's reward, far
+#: past any weight that leaves that reward a say. At 1e308 a drone whose lengths were 1.8 times
+#: their nominal off had a reward of -inf.
+MAX_WEIGHT = 1e6
+
+
 class ClusterParallelEnv(ParallelEnv):
     """A cluster task with one agent per drone (PettingZoo Parallel API)."""
 
@@ -86,6 +93,11 @@ class ClusterParallelEnv(ParallelEnv):
         self.formation_weight = non_negative("formation_weight", formation_weight)
         self.shared_gradient = flag("shared_gradient", shared_gradient)
         self.consensus_weight = non_negative("consensus_weight", consensus_weight)
+        for name in ("formation_weight", "consensus_weight"):
+            if getattr(self, name) > MAX_WEIGHT:
+                raise ValueError(
+                    f"{name} must be at most {MAX_WEIGHT:g}, got {getattr(self, name)!r}"
+                )
         if "action_mode" in kwargs:
             raise TypeError(
                 "the PettingZoo envs take per-drone actions; action_mode does not apply"
