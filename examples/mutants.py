@@ -1298,6 +1298,12 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "        return self.hold >= self.hold_time - 1e-9", ENVS),
     ("an_envs/envs/tasks.py", "        success = on & (self.hold >= self.hold_time - 1e-9)",
      "        success = self.hold >= self.hold_time - 1e-9", ENVS),
+    # The PettingZoo envs' reward weights (546-547).
+    ("an_envs/multiagent/parallel.py", "            if getattr(self, name) > MAX_WEIGHT:",
+     "            if False:", ZOO),
+    ("an_envs/multiagent/parallel.py",
+     '        for name in ("formation_weight", "consensus_weight"):\n            if getattr',
+     '        for name in ("formation_weight",):\n            if getattr', ZOO),
 )  # fmt: skip
 
 
