@@ -222,21 +222,29 @@ def test_velocity_tracking_keeps_the_stage_by_stage_step():
     assert np.all(np.isfinite(sim.state.pos))
 
 
+@pytest.mark.parametrize("batch", [1, 8])  # a cluster's state on floats, a batch's on arrays
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
-def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend):
+def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend, batch):
     from an_envs.dynamics import VehicleParams
 
-    sim = ClusterSim("tetrahedron", "seek_static", rng=1, backend=backend,
+    sim = ClusterSim("tetrahedron", "seek_static", batch_size=batch, rng=1, backend=backend,
                      vehicle=VehicleParams(saturate=False))  # fmt: skip
     C0 = sim.kin.nominal(position=(0.0, 0.0, 60.0))
     sim.reset(sim.kin.inverse(C0))
     before, stream = sim.state.pos.copy(), sim.rng.bit_generator.state
     # A robot-space command (action_mode="robot") of 1e308 is finite, but eq 2 overflows with
     # the saturation off. (A setpoint that large is refused before eq 8, by name.)
-    command = np.zeros((1, sim.kin.n_robots, 4))
-    command[0, 0, 0] = 1e308
+    command = np.zeros((batch, sim.kin.n_robots, 4))
+    command[-1, 0, 0] = 1e308
     with pytest.raises(FloatingPointError, match="non-finite drone pos"):
         sim.step(None, command)
+    # One of 1e30 carries the drone some 1e28 m in one step, finite, where the kinematics'
+    # squares are not: the step is refused by how far it went, naming what accelerates it.
+    for sign in (1.0, -1.0):
+        command[-1, 0, 0] = sign * 1e30
+        with pytest.raises(FloatingPointError, match=r"carried a drone \S+e\+2\d m from the "
+                           r"origin in one step, past 1e\+15 m: .*VehicleParams.ku"):  # fmt: skip
+            sim.step(None, command)
     v, mask = np.zeros(sim.kin.dim), np.zeros(sim.kin.dim, bool)
     v[0], mask[0] = 1e308, True
     with pytest.raises(ValueError, match="setpoint.velocity has an entry 1e\\+308"):

@@ -489,6 +489,44 @@ def test_isosurface_mapping_rewards_its_documented_surface_error_term():
     assert min(ratios) > 1.5 and info["slices_completed"] == 0
 
 
+@pytest.mark.parametrize("task, start, action", [
+    ("IsosurfaceNavigation", None, (1.0, 0.0, 0.0)),  # to the surface and onto it
+    ("IsosurfaceMapping", (0.0, 0.0, 100.0, 0.0), (0.0, 0.0, 0.0)),  # near the core
+])  # fmt: skip
+def test_an_isosurface_of_negative_value_is_rewarded_as_its_mirror(task, start, action):
+    # The surface error over s_des: on the field negated, with s_des negated, the same flight
+    # was rewarded with the opposite sign, so a cluster was paid to leave the surface. It is
+    # over |s_des| now, the same reward bit for bit.
+    rewards = {}
+    for sign in (1.0, -1.0):
+        s_des = sign * gym.make(f"an_envs/{task}-v0").unwrapped.engine.task.s_des
+        kwargs = {} if start is None else {"start": start}
+        env = gym.make(f"an_envs/{task}-v0", field=fields.paper_field("iso_symmetric") * sign,
+                       s_des=s_des, **kwargs, **QUIET)  # fmt: skip
+        env.reset(seed=0)
+        rewards[sign] = [env.step(np.array(action, np.float32))[1] for _ in range(150)]
+    assert rewards[1.0] == rewards[-1.0]
+    assert max(rewards[1.0]) > 0.0 if task == "IsosurfaceNavigation" else min(rewards[1.0]) < 0.0
+
+
+@pytest.mark.parametrize("task", ["MovingSourceSeeking", "IsosurfaceNavigation"])
+def test_a_hold_time_of_zero_succeeds_on_arrival_and_not_before(task):
+    # With hold_time 0 the hold of a cluster nowhere near (0 s) was enough: every episode was a
+    # success on its first step, from anywhere.
+    env = gym.make(f"an_envs/{task}-v0", hold_time=0.0, **QUIET)
+    env.reset(seed=0)
+    _, reward, term, _, info = env.step(np.zeros(3, np.float32))
+    far = info["distance_to_source"] > 40.0 if task == "MovingSourceSeeking" else (
+        not info["on_surface"])  # fmt: skip
+    assert far and not term and not info["is_success"] and reward < 9.0
+    if task == "MovingSourceSeeking":  # started on the source: a success on the first step
+        env = gym.make(f"an_envs/{task}-v0", hold_time=0.0, source=(0.0, 0.0, 300.0),
+                       start=(0.0, 0.0, 300.0, 0.0), **QUIET)  # fmt: skip
+        env.reset(seed=0)
+        _, reward, term, _, info = env.step(np.zeros(3, np.float32))
+        assert term and info["is_success"] and reward > 9.0
+
+
 def test_isosurface_mapping_rewards_reaching_the_surface_once():
     # "+0.2 on reaching the surface": on the step its phase leaves 0, and on no other.
     env = gym.make("an_envs/IsosurfaceMapping-v0", start=(-200.0, 0.0, 640.0, 0.0), **QUIET)
@@ -983,10 +1021,25 @@ def test_a_sum_of_one_plume_is_that_plume_to_the_tasks_that_need_one():
     ("SourceSeeking", {"noise": float("nan")}, "noise must be a SensorConfig"),
     ("SourceSeeking", {"backend": 0}, "backend must be one of"),
     ("SourceSeeking", {"workspace": "everywhere"}, "workspace must be"),
+    # Taken, and a start near 1e299 m gave "a degenerate formation" for float64's lost digits.
+    ("SourceSeeking", {"workspace": ((-1e300, 1e3), (-1e3, 1e3), (0, 1e3))},
+     r"workspace's bounds must lie within \+-1e\+12 m"),
+    # Each flew, and overflowed the first step into NaN (mean) or eq 9's fit (the sigmas).
+    ("SourceSeeking", {"wind": {"mean": (1e300, 0.0, 0.0)}}, "WindConfig.mean must be at most"),
+    ("SourceSeeking", {"noise": {"gps_sigma": 1e100}}, "SensorConfig.gps_sigma must be at most"),
+    ("PlumeFollowing", {"noise": {"scalar_sigma": 1e300}},
+     "SensorConfig.scalar_sigma must be at most"),
     ("SourceSeeking", {"source": "there"}, "source must be a finite"),
     ("SourceSeeking", {"arrival_radius": "near"}, "arrival_radius must be positive"),
     ("IsosurfaceNavigation", {"s_des": 0.0}, "s_des must be non-zero"),
     ("IsosurfaceNavigation", {"s_des": float("nan")}, "s_des must be finite"),
+    # The rewards measure the surface error in units of |s_des|: 30 in units of 5e-324 was inf.
+    ("IsosurfaceNavigation", {"s_des": 5e-324}, "s_des must be at least 1e-100 in magnitude"),
+    ("IsosurfaceMapping", {"s_des": -1e-101}, "s_des must be at least 1e-100 in magnitude"),
+    # Each raised from deep inside: a ZeroDivisionError in the reward (speed * dt underflowed
+    # to 0), an OverflowError in the sensor clock (1 / (rate_hz dt) is inf).
+    ("SourceSeeking", {"speed": 5e-324}, "speed must be at least 1e-06 m/s"),
+    ("PlumeFollowing", {"dt": 5e-324}, "dt=5e-324"),
     ("IsosurfaceNavigation", {"d_orbit": True}, "d_orbit must be"),
     ("IsosurfaceNavigation", {"n_hat": "up"}, "n_hat must be a non-zero 3-vector"),
     ("IsosurfaceMapping", {"delta_n": [1.0, 2.0]}, "delta_n must be a real number"),

@@ -151,11 +151,12 @@ def test_the_zoo_envs_own_numbers_are_refused_by_name(arg):
     # formation_weight=nan made every reward NaN, and inf made it -inf; max_cycles=0 or 2.5 and
     # weights given as strings were taken.
     bad = [np.nan, np.inf, -1.0, "2", True, 1j]
-    bad += [0, 2.5] if arg == "max_cycles" else [None]
+    # A weight of 1e308 gave -inf once a drone's lengths were 1.8 times their nominal off.
+    bad += [0, 2.5] if arg == "max_cycles" else [None, 1e308, 1.0000001e6]
     for value in bad:
         with pytest.raises(ValueError, match=rf"^{arg} must be"):
             source_seeking_v0.parallel_env(**{arg: value})
-    for good in (0, 2.0) if arg != "max_cycles" else (1, 3.0):
+    for good in (0, 2.0, 1e6) if arg != "max_cycles" else (1, 3.0):
         env = source_seeking_v0.parallel_env(**{arg: good})
         env.reset(seed=0)
         rewards = env.step({a: np.zeros(4, np.float32) for a in env.agents})[1]

@@ -71,3 +71,25 @@ def test_sensor_period_must_divide_into_control_steps():
         ClusterSim("tetrahedron", "seek_static", sensors=SensorConfig(rate_hz=3.0))
     with pytest.raises(ValueError, match="gps_sigma"):
         SensorConfig(gps_sigma=-1.0)
+
+
+def test_every_noise_sigma_is_bounded_and_the_bound_flies():
+    # A GPS sigma of 1e100 m overflowed eq 9's fit (an OverflowError from deep inside), one of
+    # 1e300 m, or a scalar one of 1e300, gave NaN observations. At the bound every sensor
+    # still gives finite observations: the noise swamps them, the arithmetic holds.
+    import gymnasium as gym
+
+    import an_envs  # noqa: F401
+    from an_envs.sensors import MAX_SIGMA
+
+    names = ("gps_sigma", "scalar_sigma", "velocity_sigma", "yaw_sigma", "yaw_rate_sigma")
+    for name in names:
+        with pytest.raises(ValueError, match=f"SensorConfig.{name} must be at most 1e\\+12"):
+            SensorConfig(**{name: 2 * MAX_SIGMA})
+    loudest = SensorConfig(**dict.fromkeys(names, MAX_SIGMA))
+    for task in ("SourceSeeking", "PlumeFollowing"):
+        env = gym.make(f"an_envs/{task}-v0", noise=loudest)
+        obs, _ = env.reset(seed=0)
+        for _ in range(30):  # three samples, each through eq 9's fit
+            obs, reward, *_ = env.step(env.action_space.sample())
+            assert np.isfinite(obs).all() and np.isfinite(reward)

@@ -444,6 +444,9 @@ def test_construction_and_reset_errors():
             read()
     with pytest.raises(ValueError, match="R0 must have shape"):
         sim.reset(np.zeros(12))
+    far = sim.kin.inverse(sim.kin.nominal(position=(0.0, 2e15, 0.0)))  # beyond MAX_POSITION
+    with pytest.raises(ValueError, match=r"R0 has an entry 2\d+\.0 at index \(0, 1\): .*1e\+15"):
+        sim.reset(far)  # its first step would be refused as an overflow
     flat = sim.kin.inverse(sim.kin.nominal())
     flat[14] = 0.0  # robot 4 dropped into the base plane (z = 0)
     with pytest.raises(ValueError, match="flat tetrahedron"):

@@ -130,6 +130,16 @@ def test_bad_wind_config():
         WindConfig(mean=(1.0, float("nan"), 0.0))
 
 
+def test_a_mean_wind_is_bounded_as_w20_is():
+    # A mean of 1e300 m/s was taken, and eq 3's drag overflowed the first step into NaN.
+    from an_envs.wind import MAX_WIND_SPEED
+
+    assert WindConfig(mean=(60.0, -80.0, 0.0)).mean == (60.0, -80.0, 0.0)  # 100 m/s: the most
+    for mean in ((60.0, -80.5, 0.0), (0.0, 0.0, -101.0), (1e300, 0.0, 0.0)):
+        with pytest.raises(ValueError, match=f"WindConfig.mean must be at most {MAX_WIND_SPEED}"):
+            WindConfig(mean=mean)
+
+
 def test_world_velocity_is_the_rotated_gusts_plus_the_mean():
     # velocity() folds the output map, the coherence weights and the heading into one product.
     config = WindConfig(mean=(1.0, -2.0, 0.5), heading=0.7)
