@@ -69,7 +69,7 @@ def overflow_message(pos: np.ndarray) -> str:
         else f"carried a drone {far:.3g} m from the origin in one step, past {MAX_POSITION:g} m"
     )  # fmt: skip
     return (
-        f"simulation {what}: eq 2's accelerations overflowed (VehicleParams.ku times the command, "
+        f"simulation {what}: eq 2's accelerations ran away (VehicleParams.ku times the command, "
         "unbounded with saturate=False, and eq 3's drag_coefficient / mass times the wind)"
     )
 

@@ -26,7 +26,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import as_array, positive, real
+from ._validation import MAX_LENGTH, as_array, check_bounded, positive, real
 from ._vec import columns, dot, norm
 
 
@@ -249,6 +249,12 @@ def _at(profile, u):
     return profile if isinstance(profile, float) else profile(u)
 
 
+#: Narrowest plume width scale ``p4`` accepted (m). Eq D1 divides the squared distance from the
+#: axis by the squared width, and its gradient by the width again: a ``p4`` of 1e-300 m gave a
+#: ``ZeroDivisionError``, and below about 1e-154 m the gradient is inf times 0, NaN.
+MIN_PLUME_WIDTH = 1e-12
+
+
 @dataclass(frozen=True, eq=False)
 class D1Plume(Field):
     """One plume of eq D1.
@@ -257,11 +263,17 @@ class D1Plume(Field):
         p1: amplitude, constant or a :class:`Profile` in time ``t``.
         p2: x offset of the plume axis, constant or a :class:`Profile` in altitude ``z``.
         p3: y offset of the plume axis, constant or a :class:`Profile` in altitude ``z``.
-        p4: width scale (m) at ``z = 0``; the width grows as ``p4 (0.1 z + 1)``.
+        p4: width scale (m) at ``z = 0``; the width grows as ``p4 (0.1 z + 1)``. From
+            :data:`MIN_PLUME_WIDTH` (1e-12 m) to ``MAX_LENGTH`` (1e12 m).
         x_p: source x, constant or a :class:`Profile` in time.
         y_p: source y, constant or a :class:`Profile` in time.
         z_min: the field is evaluated at ``max(z, z_min)``; must exceed -10 m (D1's singularity).
         z_max: the field is evaluated at ``min(z, z_max)``.
+
+    The axis parameters ``p2``, ``p3``, ``x_p`` and ``y_p`` are lengths: a constant one, and a
+    profile's ``offset``, ``amplitude`` and ``exp_scale``, lie within ``+-MAX_LENGTH`` (an axis
+    1e300 m off made D1's gradient NaN everywhere). A profile's growth (``rate``, ``exp_rate``)
+    is not bounded.
     """
 
     p1: Profile | float = 1.0
@@ -276,7 +288,11 @@ class D1Plume(Field):
     _c: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "p4", positive("D1Plume.p4 (plume width)", self.p4))
+        p4 = positive("D1Plume.p4 (plume width)", self.p4)
+        if not MIN_PLUME_WIDTH <= p4 <= MAX_LENGTH:
+            raise ValueError(f"D1Plume.p4 (plume width) must be from {MIN_PLUME_WIDTH:g} to "
+                             f"{MAX_LENGTH:g} m, got {self.p4!r}")  # fmt: skip
+        object.__setattr__(self, "p4", p4)
         z_min, z_max = real("D1Plume.z_min", self.z_min), real("D1Plume.z_max", self.z_max)
         if not (z_min > -10.0 and z_max > z_min):
             raise ValueError(
@@ -287,6 +303,12 @@ class D1Plume(Field):
         object.__setattr__(self, "z_max", z_max)
         profiles = tuple(Profile.of(getattr(self, n), f"D1Plume.{n}")
                          for n in ("p1", "p2", "p3", "x_p", "y_p"))  # fmt: skip
+        for name, profile in zip(("p2", "p3", "x_p", "y_p"), profiles[1:]):
+            for term in ("offset", "amplitude", "exp_scale"):
+                value = getattr(profile, term)
+                if abs(value) > MAX_LENGTH:
+                    what = f"D1Plume.{name}" + ("" if profile.is_constant else f"'s {term}")
+                    raise ValueError(f"{what} must lie within +-{MAX_LENGTH:g} m, got {value!r}")
         object.__setattr__(self, "_p", profiles)
         # Constant profiles enter the hot path as plain numbers (a profile call is a few ufuncs).
         object.__setattr__(self, "_c", tuple(p.offset if p.is_constant else p for p in profiles))
@@ -452,12 +474,25 @@ class LinePlume(Field):
             object.__setattr__(self, "taper", self.length)
         for name in ("length", "p1", "width", "taper"):
             object.__setattr__(self, name, positive(f"LinePlume.{name}", getattr(self, name)))
+        for name in ("length", "width", "taper"):  # squared: 1e300 m was an OverflowError
+            if getattr(self, name) > MAX_LENGTH:
+                raise ValueError(f"LinePlume.{name} must be at most {MAX_LENGTH:g} m, got "
+                                 f"{getattr(self, name)!r}")  # fmt: skip
+        if self.width < MIN_PLUME_WIDTH:
+            raise ValueError(f"LinePlume.width must be at least {MIN_PLUME_WIDTH:g} m, got "
+                             f"{self.width!r}")  # fmt: skip
         if self.taper > self.length:
             raise ValueError(
                 f"LinePlume.taper ({self.taper!r}) must not exceed its length ({self.length!r})"
             )
         src = as_array("source", self.source, (3,))
+        check_bounded("LinePlume.source", src, MAX_LENGTH)
         u = as_array("direction", self.direction, (3,))
+        big = np.abs(u).max()
+        if big > 1e150 or 0.0 < big < 1e-150:
+            # Scaled, where its norm would over- or underflow: (1e300, 1e300, 0)'s was inf, and
+            # u / n read 0; (5e-324, 0, 0)'s is 0.
+            u = u / big
         n = float(np.linalg.norm(u))
         if not n > 0.0:
             raise ValueError(f"LinePlume.direction must be non-zero, got {self.direction!r}")
