@@ -1304,6 +1304,21 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/multiagent/parallel.py",
      '        for name in ("formation_weight", "consensus_weight"):\n            if getattr',
      '        for name in ("formation_weight",):\n            if getattr', ZOO),
+    # A plume's lengths (548-554).
+    ("an_envs/fields.py", "        if not MIN_PLUME_WIDTH <= p4 <= MAX_LENGTH:",
+     "        if not 0.0 < p4 <= MAX_LENGTH:", FIELDS),
+    ("an_envs/fields.py", "                if abs(value) > MAX_LENGTH:",
+     "                if False:", FIELDS),
+    ("an_envs/fields.py",
+     '            for term in ("offset", "amplitude", "exp_scale"):',
+     '            for term in ("offset",):', FIELDS),
+    ("an_envs/fields.py", '        check_bounded("LinePlume.source", src, MAX_LENGTH)\n', "",
+     FIELDS),
+    ("an_envs/fields.py", "        if big > 1e150 or 0.0 < big < 1e-150:", "        if False:",
+     FIELDS),
+    ("an_envs/fields.py", "        if self.width < MIN_PLUME_WIDTH:", "        if False:", FIELDS),
+    ("an_envs/fields.py", "            if getattr(self, name) > MAX_LENGTH:",
+     "            if False:", FIELDS),
 )  # fmt: skip
 
 
