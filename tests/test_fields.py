@@ -339,6 +339,48 @@ def test_line_plume_rejects_bad_shapes():
         fields.LinePlume(length=100.0, taper=200.0)
 
 
+def test_a_plumes_lengths_are_bounded_and_the_bounds_evaluate_finite():
+    # Each of these was taken and gave NaN or an error from deep inside: a D1 width of 1e-300 m
+    # (a ZeroDivisionError), a D1 axis 1e300 m off (a NaN gradient everywhere), a line plume
+    # 1e300 m wide (an OverflowError), and one along (1e300, 1e300, 0) (a direction of 0).
+    from an_envs._validation import MAX_LENGTH
+    from an_envs.fields import MIN_PLUME_WIDTH, D1Plume, LinePlume, Profile
+
+    for kwargs, match in [
+        ({"p4": 1e-300}, r"D1Plume.p4 \(plume width\) must be from 1e-12 to 1e\+12 m"),
+        ({"p4": 2e12}, r"D1Plume.p4 \(plume width\) must be from"),
+        ({"p2": 1e300}, r"D1Plume.p2 must lie within \+-1e\+12 m"),
+        ({"y_p": -2e12}, r"D1Plume.y_p must lie within"),
+        ({"x_p": Profile(offset=1.0, amplitude=-2e12, period=10.0)}, "D1Plume.x_p's amplitude"),
+        ({"p3": Profile(exp_scale=1e300, exp_rate=0.035)}, "D1Plume.p3's exp_scale"),
+    ]:  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            D1Plume(**kwargs)
+    for kwargs, match in [
+        ({"width": 1e300}, "LinePlume.width must be at most 1e\\+12 m"),
+        ({"width": 1e-13}, "LinePlume.width must be at least 1e-12 m"),
+        ({"length": 1e300}, "LinePlume.length must be at most"),
+        ({"source": (0.0, -1e300, 0.0)}, r"LinePlume.source has an entry"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            LinePlume(**kwargs)
+    assert LinePlume(direction=(1e300, 1e300, 0.0)).direction == pytest.approx(
+        (0.5**0.5, 0.5**0.5, 0.0))  # fmt: skip
+    assert LinePlume(direction=(5e-324, 0.0, 0.0)).direction == (1.0, 0.0, 0.0)
+    pos = np.random.default_rng(0).uniform(-500.0, 800.0, (2000, 3))
+    pos[0] = (0.0, 0.0, 50.0)  # on the axes
+    for f in (
+        D1Plume(p4=MIN_PLUME_WIDTH),
+        D1Plume(p4=MAX_LENGTH),
+        D1Plume(p2=MAX_LENGTH),
+        D1Plume(x_p=-MAX_LENGTH, y_p=MAX_LENGTH),
+        LinePlume(width=MIN_PLUME_WIDTH),
+        LinePlume(width=MAX_LENGTH, length=MAX_LENGTH),
+        LinePlume(source=(MAX_LENGTH,) * 3),
+    ):
+        assert np.isfinite(f.value(pos, 0.0)).all() and np.isfinite(f.gradient(pos, 0.0)).all()
+
+
 def test_the_prisms_ring_sees_d1_plumes_rise_outward_below_a_peak():
     """docs/paper-notes.md: one arm off the axis, D1's value rises with altitude up to z = 93 m
     (plume_1, 35 m) or 73 m (plume_2, 25 m), so eq 23's ring-only descent leads inward below it.
