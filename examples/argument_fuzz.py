@@ -4,8 +4,9 @@
 
 For each task and each argument (the engine's and the task's own), it builds the env through
 ``gymnasium.make`` with NaN, inf, -1, 0, a string, None, True, a 2-list, a 1-element table,
-1e308, a complex number, a string of digits, a timedelta and an integer past float's range in
-turn (:data:`BAD`), then resets it and takes one step. Each case prints as one of:
+1e308, a complex number, a string of digits, a timedelta, an integer past float's range and the
+smallest subnormal (5e-324) of either sign in turn (:data:`BAD`), then resets it and takes one
+step. Each case prints as one of:
 
 - ``ACCEPT``: built and stepped with finite observations and reward (``NONFINITE`` if not);
 - ``UNNAMED``: a ``ValueError`` or ``TypeError`` whose message does not name the argument;
@@ -41,7 +42,7 @@ BAD = {
     "nan": np.nan, "inf": np.inf, "neg": -1.0, "zero": 0.0, "str": "abc", "none": None,
     "bool": True, "list2": [1.0, 2.0], "table": {"a": 1}, "huge": 1e308,
     "complex": np.complex128(1.0), "digits": "1.0", "timedelta": np.timedelta64(1, "s"),
-    "bigint": 10**400,
+    "bigint": 10**400, "tiny": 5e-324, "-tiny": -5e-324,
 }  # fmt: skip
 TASK_ARGS = ("speed", "rot_speed", "workspace")
 SHAPE_BAD = {
