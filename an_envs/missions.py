@@ -56,7 +56,8 @@ class MappingParams:
         for name in ("s_threshold", "n_threshold", "delta_threshold", "rho_threshold",
                      "gamma_threshold", "min_chord"):  # fmt: skip
             object.__setattr__(self, name, positive(f"MappingParams.{name}", getattr(self, name)))
-        # s_des divides the surface error in the tasks' rewards; a zero spacing maps no slices.
+        # |s_des| is the tasks' unit of surface error (tasks.surface_error_unit); a zero spacing
+        # maps no slices.
         for name in ("s_des", "delta_n"):
             value = real(f"MappingParams.{name}", getattr(self, name))
             if value == 0.0:
