@@ -17,7 +17,7 @@ _REAL_KINDS = "biuf"
 MAX_LENGTH = 1e12
 #: Farthest a drone may be from the origin (m), a thousand times :data:`MAX_LENGTH`, so that no
 #: drone of an accepted formation in an accepted workspace comes near it. A step carrying one
-#: past it has run away (eq 2 under accelerations past about 1e17 m/s^2 over a 0.1 s step), and
+#: past it has run away (eq 2 under accelerations past about 2e17 m/s^2 over a 0.1 s step), and
 #: what is computed from such a state (the kinematics' squares) stops being finite soon after.
 MAX_POSITION = 1e3 * MAX_LENGTH
 

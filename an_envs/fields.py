@@ -251,7 +251,7 @@ def _at(profile, u):
 
 #: Narrowest plume width scale ``p4`` accepted (m). Eq D1 divides the squared distance from the
 #: axis by the squared width, and its gradient by the width again: a ``p4`` of 1e-300 m gave a
-#: ``ZeroDivisionError``, and below about 1e-154 m the gradient is inf times 0, NaN.
+#: ``ZeroDivisionError``, and below about 1e-152 m the gradient is inf times 0, NaN.
 MIN_PLUME_WIDTH = 1e-12
 
 
