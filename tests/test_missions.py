@@ -318,6 +318,46 @@ def test_plume_success_counts_only_progress_outward_along_the_axis():
     assert info["outward_progress"][0] == task.progress[0]
 
 
+def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
+    # docs/paper-notes.md ("The env's plume judge counts only outward progress"): the tangent is
+    # the axis's at the point's own altitude, so a closed loop inside the straddling tube round
+    # the bend of plume_1 near z = 85 m is credited 7.45 m though it goes nowhere. This flies the
+    # loop examples/plume_judge_loops.py finds through the judge itself.
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "plume_judge_loops.py"
+    spec = importlib.util.spec_from_file_location("plume_judge_loops", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    field = paper_field("plume_1")
+    gain, length, z = module.best_loop(field, PlumeFollowing().centre_tolerance)
+    assert (round(gain, 2), length, round(z, 1)) == (7.45, 96.0, 85.1)
+    task = PlumeFollowing()
+    task.bind(field, 1)
+    strong = [40.0] + [10.0] * 8  # prominence 30: acquired, and straddling while centred
+    z_axis = np.array([z - 0.1, z, z + 0.1])
+    axis = np.stack([*np.broadcast_arrays(*field._axis_xy(z_axis, 0.0)), z_axis], axis=-1)
+    _, tangents = field._axis_offset(axis, np.zeros(3))
+    bend = tangents[2] - tangents[0]
+    bend = bend - bend.dot(tangents[1]) * tangents[1]
+    corners = [axis[1] + 12.0 * (a * tangents[1] + b * bend / np.linalg.norm(bend))
+               for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1))]  # fmt: skip
+    both_ways = []
+    for way in (corners, corners[::-1]):
+        task.reset(np.ones(1, bool), None)
+        prev = truth_with(strong, way[0])
+        task.evaluate(prev, prev, 0.1)
+        for k in range(4):
+            for p in np.linspace(way[k], way[k + 1], 201)[1:]:
+                now = truth_with(strong, p)
+                task.evaluate(now, prev, 0.1)
+                prev = now
+        assert task.acquired[0]
+        both_ways.append(task.progress[0])
+    assert max(both_ways) == pytest.approx(gain, abs=1e-9) and min(both_ways) < -7.0
+
+
 def _near_axis(field, z, t, off):
     # Points ``off`` from the plume's axis at altitude (for a line, distance along it) ``z``.
     if isinstance(field, LinePlume):
