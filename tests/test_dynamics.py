@@ -84,7 +84,7 @@ def test_held_command_response_is_exact_to_rounding_at_any_damping(h):
 
 def test_a_lightly_damped_drone_flies_as_the_undamped_integrator():
     # Kv must be positive; at 1e-9 a held command from rest gives v = Ku u t and p = Ku u t^2 / 2
-    # to 1e-9. The closed form's cancellation made that drone jump kilometres a substep.
+    # to 1e-9. The closed form's cancellation moved that drone 52 m backwards a 0.05 s substep.
     p = VehicleParams(kv=(1e-9,) * 4)
     ku, T = np.asarray(p.ku), 2.0
     for u in ([0.4, -0.7, 0.9, 0.0], [0.0, 0.0, 0.0, 0.2]):  # turning, the body frame turns
