@@ -240,7 +240,8 @@ def held_command_response(k, h):
     Taylor series of ``(1 - e^{-x}) / x`` and ``(x - 1 + e^{-x}) / x^2``. As written they
     cancel there: the position term was 3e-5 off at ``x = 1e-6``, 22 % at ``1e-8`` and of the
     wrong sign at ``1e-10``: under full command a drone with ``Kv`` of 1e-9 moved 52 m backwards
-    in a 0.05 s substep (1.6 cm forwards is right), one with 1e-12 half a million kilometres. The default channels' ``x`` (0.027 to 0.38) take the closed form, bit for bit.
+    in a 0.05 s substep (1.6 cm forwards is right), one with 1e-12 half a million kilometres.
+    The default channels' ``x`` (0.027 to 0.38) take the closed form, bit for bit.
     """
     x = np.multiply(k, h)
     decay = np.exp(-x)  # e^{-k h}
