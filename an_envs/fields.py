@@ -192,6 +192,9 @@ class Field:
     def _axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError(f"a {type(self).__name__} has no plume axis")
 
+    def _axis_progress(self, before, after, t_before, t_after):
+        raise NotImplementedError(f"a {type(self).__name__} has no plume axis")
+
     def _axis_offset_one(self, point: list[float], t: float) -> tuple[float, float, float, float]:
         # One point's axis offset (r, tx, ty, tz) as Python floats, with its batch row's bits.
         r, tangent = self._axis_offset(np.array([point]), np.array([t]))
@@ -248,6 +251,9 @@ def _at(profile, u):
     """A D1 parameter at ``u``: a constant one is already a number (``D1Plume._c``)."""
     return profile if isinstance(profile, float) else profile(u)
 
+
+#: 3-point Gauss-Legendre nodes on [-1, 1] and their weights.
+_GAUSS_3 = ((-math.sqrt(0.6), 5.0 / 9.0), (0.0, 8.0 / 9.0), (math.sqrt(0.6), 5.0 / 9.0))
 
 #: Narrowest plume width scale ``p4`` accepted (m). Eq D1 divides the squared distance from the
 #: axis by the squared width, and its gradient by the width again: a ``p4`` of 1e-300 m gave a
@@ -362,6 +368,30 @@ class D1Plume(Field):
         # One cluster (the plume judge's, every step): the same arithmetic on Python floats, the
         # same bits, without a ufunc call.
         return self._offset_terms(*point, t)
+
+    def _axis_progress(self, before, after, t_before, t_after):
+        """How far along the axis a point moved from ``before`` to ``after``, each ``(x, y, z)``.
+
+        The change of a potential, so that a closed path gains nothing: the arc length of the
+        axis between the two (clipped) altitudes, by 3-point Gauss-Legendre on
+        ``sqrt(1 + x'(z)^2 + y'(z)^2)``, plus the change of the point's offset along the tangent
+        (``PlumeFollowing(progress="potential")``). On numbers or arrays alike.
+        """
+        (xb, yb, zb), (xa, ya, za) = before, after
+        zcb, zca = self._clip_z(zb), self._clip_z(za)
+        mid, half = 0.5 * (zca + zcb), 0.5 * (zca - zcb)
+        arc = 0.0
+        for node, weight in _GAUSS_3:
+            sx, sy = self._axis_slopes(mid + half * node)
+            arc = arc + weight * _sqrt(sx * sx + sy * sy + 1.0)
+        moved_along = self._along(xa, ya, za, zca, t_after) - self._along(xb, yb, zb, zcb, t_before)
+        return arc * half + moved_along
+
+    def _along(self, x, y, z, z_clipped, t):
+        # The point's offset from the axis point at its clipped altitude, along the tangent.
+        ax, ay = self._axis_xy(z_clipped, t)
+        sx, sy = self._axis_slopes(z_clipped)
+        return ((x - ax) * sx + (y - ay) * sy + (z - z_clipped)) / _sqrt(sx * sx + sy * sy + 1.0)
 
     def _offset_terms(self, x, y, z, t):
         # axis_offset's distance and tangent components, on numbers or arrays alike.
@@ -505,6 +535,12 @@ class LinePlume(Field):
         d = dot(rel, u)  # not ``@``: BLAS would give a row in a batch other bits than alone
         perp = rel - d[..., None] * u
         return d, perp
+
+    def _axis_progress(self, before, after, t_before, t_after):
+        # Along a straight axis the tangent sum is already a difference of positions.
+        ux, uy, uz = self.direction
+        return (after[0] - before[0]) * ux + (after[1] - before[1]) * uy + (
+            after[2] - before[2]) * uz  # fmt: skip
 
     def _axis_offset(self, point, t):
         # The distance from the axis line, and the line's direction.

@@ -248,7 +248,10 @@ PlumeFollowingEnv = _task_class(
     "    | ``delta_threshold``, ``psi_threshold`` | 10, 15 deg | eqs 29, 30 |\n"
     "    | ``K_rot_hold`` | 0.5 | eq 28 gain (for scripted policies) |\n"
     "    | ``centre_tolerance``, ``min_follow`` | 17.5, 50 m | success: robot 1 this near the "
-    "true axis, after moving this far outward along it since acquisition |\n",
+    "true axis, after moving this far outward along it since acquisition |\n"
+    "    | ``progress`` | ``\"tangent\"`` | how a step's outward move is measured: along the axis's "
+    "tangent at the point's altitude, which credits a loop round a bend a little, or "
+    '``"potential"``, the change of the arc length along the axis, which credits it nothing |\n',
     cluster_action="the cluster's velocity (X_C, Y_C, Z_C) and its pitch and yaw rates, 5 entries "
     "(Q' of Sec. VI.B)",
     rewards="        Before the plume is acquired (robot 1 within ``centre_tolerance`` of the "

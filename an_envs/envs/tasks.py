@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import MAX_LENGTH, non_negative, positive, real_numbers, sign
+from .._validation import MAX_LENGTH, choice, non_negative, positive, real_numbers, sign
 from .._vec import distance, dot_of, mean
 from ..fields import D1Plume, LinePlume, SumField, value_bounds
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
@@ -27,6 +27,8 @@ MIN_FOLLOW = 50.0
 Evaluation = tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]
 #: Largest ``speed`` (m/s) and ``rot_speed`` (rad/s) a task accepts.
 MAX_SPEED, MAX_ROT_SPEED = 1000.0, 100.0
+#: PlumeFollowing's rules for a step's outward progress (its ``progress`` argument).
+PROGRESS_RULES = ("tangent", "potential")
 #: Slowest ``speed`` accepted (m/s). The rewards measure progress in units of ``speed * dt``:
 #: at 5e-324 m/s that unit underflowed to 0 (a ``ZeroDivisionError``), and below about 1e-307
 #: a step's progress in it overflows. At this speed an 800 s episode covers 0.8 mm.
@@ -425,6 +427,13 @@ class PlumeFollowing(Task):
     axis's outward tangent, summed over the steps it straddled), with the prominence positive but
     below ``s_term`` (Transition B, eq 36 as read in docs/paper-notes.md). Sweeping across the
     plume, or following it back toward its source, never counts.
+
+    ``progress="tangent"`` (default) takes each step's displacement along the axis tangent at
+    the point's altitude; a bending axis then credits a closed loop inside the straddling tube
+    (7.45 m for a 96 m loop round ``plume_1``'s bend, docs/paper-notes.md).
+    ``progress="potential"`` takes the change of a potential instead, the arc length of the
+    axis to the point's altitude plus its offset along the tangent, which credits a loop
+    nothing and a flight along the axis its length.
     """
 
     name = "PlumeFollowing"
@@ -437,8 +446,9 @@ class PlumeFollowing(Task):
     def __init__(self, speed=5.0, rot_speed=DEG5,
                  workspace=((-2000, 2000), (-2000, 4000), (-100, 1500)), s_prom=20.0,
                  s_term=2.0, delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5,
-                 centre_tolerance=17.5, min_follow=MIN_FOLLOW):  # fmt: skip
+                 centre_tolerance=17.5, min_follow=MIN_FOLLOW, progress="tangent"):  # fmt: skip
         super().__init__(speed, rot_speed, workspace)
+        self.progress_rule = choice("progress", progress, PROGRESS_RULES)
         self.s_prom = positive("s_prom", s_prom)
         self.s_term = positive("s_term", s_term)
         self.delta_threshold = positive("delta_threshold", delta_threshold)
@@ -490,12 +500,19 @@ class PlumeFollowing(Task):
             # without some thirty ufunc calls on (1,) arrays.
             r, *tangent = offset
             (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
-            moved = dot_of((x - x0, y - y0, z - z0), tangent)
+            if self.progress_rule == "tangent":
+                moved = dot_of((x - x0, y - y0, z - z0), tangent)
+            else:
+                moved = float(self.plume._axis_progress((x0, y0, z0), (x, y, z), prev.t.item(),
+                                                        truth.t.item()))  # fmt: skip
             prom = plume_prominence(truth.readings[0].tolist())
             acquired, progress = bool(self.acquired[0]), self.progress.item()
         else:
             r, tangent = offset
-            moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
+            if self.progress_rule == "tangent":
+                moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
+            else:
+                moved = self.plume._axis_progress(prev.point.T, truth.point.T, prev.t, truth.t)
             prom = plume_prominence(truth.readings)
             acquired, progress = self.acquired, self.progress
         reward, acquired, progress, success = self._judge(

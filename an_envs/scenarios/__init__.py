@@ -224,8 +224,11 @@ def parse_scenario(data: dict, src: str) -> Scenario:
                     f"{sorted(allowed)} (angles may be given in degrees as <name>_deg)"
                 )
         converted = _degrees(mission, "mission", src)
+        signature = inspect.signature(TASKS[task].__init__).parameters
+        choices = {k for k in allowed if isinstance(signature[k].default, str)}
         for raw, (k, v) in zip(mission, converted.items()):
             kwargs[k] = (_vector(v, f"mission.{raw}", src) if isinstance(v, list)
+                         else v if k in choices  # a word (progress): the task checks it
                          else float(_number(v, f"mission.{raw}", src)))  # fmt: skip
             origin[k] = f"mission.{raw}"
     if "wind" in data:
