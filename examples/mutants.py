@@ -1319,6 +1319,20 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/fields.py", "        if self.width < MIN_PLUME_WIDTH:", "        if False:", FIELDS),
     ("an_envs/fields.py", "            if getattr(self, name) > MAX_LENGTH:",
      "            if False:", FIELDS),
+    # PlumeFollowing's potential progress (555-560).
+    ("an_envs/envs/tasks.py",
+     '            if self.progress_rule == "tangent":\n                moved = dot_of(',
+     '            if True:\n                moved = dot_of(', MISSIONS),
+    ("an_envs/envs/tasks.py",
+     '            if self.progress_rule == "tangent":\n                moved = np.add.reduce(',
+     '            if True:\n                moved = np.add.reduce(', MISSIONS),
+    ("an_envs/fields.py", "(y - ay) * sy + (z - z_clipped)) / _sqrt(",
+     "(y - ay) * sy) / _sqrt(", MISSIONS),
+    ("an_envs/fields.py", "(0.0, 8.0 / 9.0)", "(0.0, 1.0)", MISSIONS),
+    ("an_envs/fields.py", "after[1] - before[1]) * uy + (\n            after[2] - before[2]) * uz",
+     "after[1] - before[1]) * uy + (\n            after[2] - before[2]) * 0.0", MISSIONS),
+    ("an_envs/scenarios/__init__.py", "                         else v if k in choices",
+     "                         else v if False", SCENARIOS),
 )  # fmt: skip
 
 
