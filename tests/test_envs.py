@@ -1045,6 +1045,7 @@ def test_a_sum_of_one_plume_is_that_plume_to_the_tasks_that_need_one():
     ("IsosurfaceMapping", {"delta_n": [1.0, 2.0]}, "delta_n must be a real number"),
     ("IsosurfaceMapping", {"s_des": float("inf")}, "s_des must be finite"),
     ("PlumeFollowing", {"s_prom": "high"}, "s_prom must be positive"),
+    ("PlumeFollowing", {"progress": "arc"}, r"progress must be one of \['tangent', 'potential'\]"),
     # A field the task cannot judge: the hint names what the task would take instead.
     ("SourceSeeking", {"field": lambda pos, t: pos[..., 2]}, r"or pass source=\(x, y, z\)"),
     ("PlumeFollowing", {"field": "iso_overlapping"}, "or an_envs.fields.LinePlume"),
@@ -1492,3 +1493,17 @@ def test_a_single_env_ends_its_episode_as_its_row_of_a_batch_of_one(case):
         assert terminated and info["out_of_bounds"] and not info["is_success"] and reward < -9.0
     else:
         assert truncated and not terminated and info["sim_time"] == pytest.approx(1.0)
+
+
+def test_the_plume_progress_rule_reaches_the_judge_on_every_front():
+    # tests/test_missions.py checks what each rule credits; here, that the argument is the
+    # judge's on a single env, a native vector env and the PettingZoo env.
+    from an_envs.multiagent import plume_following_v0
+
+    fronts = [gym.make("an_envs/PlumeFollowing-v0", progress="potential"),
+              gym.make_vec("an_envs/PlumeFollowing-v0", num_envs=2, progress="potential",
+                           vectorization_mode="vector_entry_point"),
+              plume_following_v0.parallel_env(progress="potential")]  # fmt: skip
+    for env in fronts:
+        assert env.unwrapped.engine.task.progress_rule == "potential"
+    assert gym.make("an_envs/PlumeFollowing-v0").unwrapped.engine.task.progress_rule == "tangent"

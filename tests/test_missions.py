@@ -356,6 +356,68 @@ def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
         assert task.acquired[0]
         both_ways.append(task.progress[0])
     assert max(both_ways) == pytest.approx(gain, abs=1e-9) and min(both_ways) < -7.0
+    # progress="potential" credits the same loops nothing, and the axis itself its arc length,
+    # as the tangent rule does to 1e-5 of it.
+    task = PlumeFollowing(progress="potential")
+    task.bind(field, 1)
+    for way in (corners, corners[::-1]):
+        task.reset(np.ones(1, bool), None)
+        prev = truth_with(strong, way[0])
+        task.evaluate(prev, prev, 0.1)
+        for k in range(4):
+            for p in np.linspace(way[k], way[k + 1], 201)[1:]:
+                now = truth_with(strong, p)
+                task.evaluate(now, prev, 0.1)
+                prev = now
+        assert abs(task.progress[0]) < 1e-9
+    z_up = np.linspace(20.0, 200.0, 1801)
+    up = np.stack([*np.broadcast_arrays(*field._axis_xy(z_up, 0.0)), z_up], axis=-1)
+    credited = {}
+    for rule in ("tangent", "potential"):
+        task = PlumeFollowing(progress=rule)
+        task.bind(field, 1)
+        prev = truth_with(strong, up[0])
+        task.evaluate(prev, prev, 0.1)
+        for p in up[1:]:
+            now = truth_with(strong, p)
+            task.evaluate(now, prev, 0.1)
+            prev = now
+        credited[rule] = task.progress[0]
+    arc = np.linalg.norm(np.diff(up, axis=0), axis=1).sum()
+    assert credited["potential"] == pytest.approx(arc, rel=1e-6)
+    assert credited["tangent"] == pytest.approx(arc, rel=1e-5)
+
+
+@pytest.mark.parametrize("field", [paper_field("plume_1"),
+                                   LinePlume(source=(0.0, 0.0, 10.0), direction=(0.3, 1.0, 0.2),
+                                             length=400.0)])  # fmt: skip
+def test_the_potential_progress_agrees_with_the_tangent_where_the_tangent_holds(field):
+    # Along a straight axis the two rules are one. On a D1 axis a step's credits part by about
+    # the offset from the axis times how far the tangent turns over the step (dphi = t . dr +
+    # h . dt): on the axis they agree to second order. Below z_min (where D1 is constant in z)
+    # a vertical step is credited along the tangent there, by both.
+    rng = np.random.default_rng(3)
+    z = rng.uniform(20.0, 300.0, 200)
+    for spread in (0.0, 5.0):
+        before = _near_axis(field, z, np.zeros(200), rng.normal(0.0, spread, (200, 3)))
+        after = before + rng.normal(0.0, 0.3, (200, 3))
+        _, t_before = field._axis_offset(before, np.zeros(200))
+        r, tangent = field._axis_offset(after, np.zeros(200))
+        by_tangent = np.sum((after - before) * tangent, axis=-1)
+        by_potential = field._axis_progress(before.T, after.T, np.zeros(200), np.zeros(200))
+        if isinstance(field, LinePlume):
+            np.testing.assert_allclose(by_potential, by_tangent, atol=1e-12)
+        elif spread == 0.0:
+            np.testing.assert_allclose(by_potential, by_tangent, atol=1e-4)
+        else:
+            turn = np.linalg.norm(tangent - t_before, axis=-1)
+            assert (np.abs(by_potential - by_tangent) <= 2.0 * turn * (r + 0.3)).all()
+    if isinstance(field, LinePlume):
+        return
+    low = np.array([[0.0, 1.0, -9.5], [0.0, 1.0, -9.8]]).T  # both below z_min = -9 m
+    _, tangent = field._axis_offset(low.T[1:], np.zeros(1))
+    credit = field._axis_progress(low[:, 0], low[:, 1], 0.0, 0.0)
+    assert credit == pytest.approx(-0.3 * tangent[0, 2], rel=1e-12) and credit < 0.0
 
 
 def _near_axis(field, z, t, off):
@@ -366,18 +428,19 @@ def _near_axis(field, z, t, off):
     return np.column_stack([field.axis(z, t), z]) + off
 
 
+@pytest.mark.parametrize("progress", ["tangent", "potential"])
 @pytest.mark.parametrize("field", [paper_field("plume_1"), paper_field("plume_2"),
                                    LinePlume(source=(0.0, 0.0, 10.0), direction=(0.3, 1.0, 0.2),
                                              length=400.0)])  # fmt: skip
-def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(field):
+def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(field, progress):
     # A single env's judge runs on floats, a batch's on arrays. Clusters wandering along and
     # across the axis, with prominences on and about s_prom, s_term and 0, get the same reward,
     # success, phase, info and task state alone as in a batch, bit for bit, step after step.
     rng = np.random.default_rng(7)
     B, steps, dt = 24, 80, 0.1
-    batch = PlumeFollowing(min_follow=20.0)
+    batch = PlumeFollowing(min_follow=20.0, progress=progress)
     batch.bind(field, B)
-    alone = [PlumeFollowing(min_follow=20.0) for _ in range(B)]
+    alone = [PlumeFollowing(min_follow=20.0, progress=progress) for _ in range(B)]
     for task in alone:
         task.bind(field, 1)
     z = rng.uniform(20.0, 300.0, B)

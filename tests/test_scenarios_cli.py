@@ -160,6 +160,18 @@ def test_schema_errors_name_the_key_and_the_file(tmp_path, extra, match):
     assert "mission.toml" in str(err.value)
 
 
+def test_a_plume_scenario_takes_its_progress_rule_by_name(tmp_path):
+    # [mission]'s values were all numbers; PlumeFollowing's progress is a word, which the
+    # task checks (and the file's name comes with its error).
+    base = BASE.replace('"SourceSeeking"', '"PlumeFollowing"')
+    scenario = load_scenario(write(tmp_path, base + '[mission]\nprogress = "potential"\n'))
+    assert scenario.env_kwargs["progress"] == "potential"
+    for bad in ('"arc"', "3"):
+        with pytest.raises(ScenarioError, match=r"mission\.toml: progress must be one of "
+                           r"\['tangent', 'potential'\]"):  # fmt: skip
+            load_scenario(write(tmp_path, base + f"[mission]\nprogress = {bad}\n"))
+
+
 def test_negative_duration_and_missing_keys(tmp_path):
     with pytest.raises(ScenarioError, match="duration must be positive"):
         load_scenario(write(tmp_path, BASE.replace("20.0", "-1.0")))
