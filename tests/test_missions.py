@@ -343,8 +343,8 @@ def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
     bend = bend - bend.dot(tangents[1]) * tangents[1]
     corners = [axis[1] + 12.0 * (a * tangents[1] + b * bend / np.linalg.norm(bend))
                for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1))]  # fmt: skip
-    both_ways = []
-    for way in (corners, corners[::-1]):
+
+    def fly(task, way):  # the loop through the corners, 200 steps a side: the progress it got
         task.reset(np.ones(1, bool), None)
         prev = truth_with(strong, way[0])
         task.evaluate(prev, prev, 0.1)
@@ -354,22 +354,16 @@ def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
                 task.evaluate(now, prev, 0.1)
                 prev = now
         assert task.acquired[0]
-        both_ways.append(task.progress[0])
+        return task.progress[0]
+
+    both_ways = [fly(task, way) for way in (corners, corners[::-1])]
     assert max(both_ways) == pytest.approx(gain, abs=1e-9) and min(both_ways) < -7.0
     # progress="potential" credits the same loops nothing, and the axis itself its arc length,
     # as the tangent rule does to 1e-5 of it.
     task = PlumeFollowing(progress="potential")
     task.bind(field, 1)
     for way in (corners, corners[::-1]):
-        task.reset(np.ones(1, bool), None)
-        prev = truth_with(strong, way[0])
-        task.evaluate(prev, prev, 0.1)
-        for k in range(4):
-            for p in np.linspace(way[k], way[k + 1], 201)[1:]:
-                now = truth_with(strong, p)
-                task.evaluate(now, prev, 0.1)
-                prev = now
-        assert abs(task.progress[0]) < 1e-9
+        assert abs(fly(task, way)) < 1e-9
     z_up = np.linspace(20.0, 200.0, 1801)
     up = np.stack([*np.broadcast_arrays(*field._axis_xy(z_up, 0.0)), z_up], axis=-1)
     credited = {}
