@@ -1331,10 +1331,13 @@ def test_dict_observations():
 
 
 def _doc_value(text: str):
-    """A default as the env docstrings print it: ``10 deg``, ``50 m``, ``(0, 0, 1)``, ``None``."""
+    """A default as the env docstrings print it: ``10 deg``, ``50 m``, ``(0, 0, 1)``, ``None``,
+    a word as ````"tangent"````."""
     text = text.strip()
     if text == "None":
         return None
+    if text.startswith('``"') and text.endswith('"``'):
+        return text[3:-3]
     if text.startswith("("):
         return tuple(float(v) for v in text.strip("()").split(","))
     if text.endswith(" deg"):
@@ -1365,6 +1368,8 @@ def test_docstring_task_defaults_are_the_task_defaults(env_id):
             documented = _doc_value(text)
             if default is None or documented is None:
                 assert default is documented, (name, text, default)
+            elif isinstance(default, str) or isinstance(documented, str):
+                assert documented == default, (name, text, default)
             else:
                 np.testing.assert_allclose(documented, default, err_msg=name)
             checked += 1
