@@ -272,9 +272,10 @@ def formation_rms(task: str, lengths: np.ndarray, setpoints: np.ndarray,
 
 
 def outward_by_state(task, traj: dict[str, np.ndarray]) -> dict[PlumeState, float]:
-    """How far the cluster point moved along the true plume axis's outward tangent, per state.
+    """How far the cluster point moved outward along the true plume axis, per state.
 
-    ``task`` is the env's bound ``PlumeFollowing`` (its ``axis_offset`` gives the tangent).
+    ``task`` is the env's bound ``PlumeFollowing``: each step counts as its judge counts it
+    (``PlumeFollowing.outward_moves``, by its ``progress`` rule).
     The step to ``point[k]`` was flown in ``state[k]``, chosen before it; negative is toward
     the source. Every Fig. 23 state has an entry, 0 if never flown.
     """
@@ -282,8 +283,9 @@ def outward_by_state(task, traj: dict[str, np.ndarray]) -> dict[PlumeState, floa
     out = dict.fromkeys(PlumeState, 0.0)
     if len(point) < 2:
         return out
-    _, tangent = task.axis_offset(point[1:], traj["t"][1:])
-    moved = np.sum(np.diff(point, axis=0) * tangent, axis=-1)
+    t = traj["t"]
+    _, tangent = task.axis_offset(point[1:], t[1:])
+    moved = task.outward_moves(point[:-1], point[1:], t[:-1], t[1:], tangent)
     for k in out:
         out[k] = float(np.sum(moved[state[1:] == k]))
     return out

@@ -489,6 +489,16 @@ class PlumeFollowing(Task):
             self._last_offset = (truth, offset)
         return self._last_offset[1]
 
+    def outward_moves(self, before, after, t_before, t_after, tangent) -> np.ndarray:
+        """Each move's outward progress along the axis ``(K,)``, by the task's ``progress`` rule.
+
+        ``before`` and ``after`` are ``(K, 3)`` points at times ``(K,)``; ``tangent`` is the
+        axis tangent at each ``after`` (:meth:`axis_offset`), which the tangent rule takes.
+        """
+        if self.progress_rule == "tangent":
+            return np.add.reduce((after - before) * tangent, axis=-1)
+        return self.plume._axis_progress(before.T, after.T, t_before, t_after)
+
     def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.acquired[mask] = False
         self.progress[mask] = 0.0
@@ -509,10 +519,7 @@ class PlumeFollowing(Task):
             acquired, progress = bool(self.acquired[0]), self.progress.item()
         else:
             r, tangent = offset
-            if self.progress_rule == "tangent":
-                moved = np.add.reduce((truth.point - prev.point) * tangent, axis=-1)
-            else:
-                moved = self.plume._axis_progress(prev.point.T, truth.point.T, prev.t, truth.t)
+            moved = self.outward_moves(prev.point, truth.point, prev.t, truth.t, tangent)
             prom = plume_prominence(truth.readings)
             acquired, progress = self.acquired, self.progress
         reward, acquired, progress, success = self._judge(
