@@ -1324,8 +1324,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      '            if self.progress_rule == "tangent":\n                moved = dot_of(',
      '            if True:\n                moved = dot_of(', MISSIONS),
     ("an_envs/envs/tasks.py",
-     '            if self.progress_rule == "tangent":\n                moved = np.add.reduce(',
-     '            if True:\n                moved = np.add.reduce(', MISSIONS),
+     '        if self.progress_rule == "tangent":\n            return np.add.reduce(',
+     '        if True:\n            return np.add.reduce(', MISSIONS),
     ("an_envs/fields.py", "(y - ay) * sy + (z - z_clipped)) / _sqrt(",
      "(y - ay) * sy) / _sqrt(", MISSIONS),
     ("an_envs/fields.py", "(0.0, 8.0 / 9.0)", "(0.0, 1.0)", MISSIONS),
@@ -1333,6 +1333,10 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "after[1] - before[1]) * uy + (\n            after[2] - before[2]) * 0.0", MISSIONS),
     ("an_envs/scenarios/__init__.py", "                         else v if k in choices",
      "                         else v if False", SCENARIOS),
+    # The per-state outward distances follow the judge's rule (561).
+    ("baselines/runner.py",
+     "    moved = task.outward_moves(point[:-1], point[1:], t[:-1], t[1:], tangent)",
+     "    moved = np.sum(np.diff(point, axis=0) * tangent, axis=-1)", MISSIONS),
 )  # fmt: skip
 
 
