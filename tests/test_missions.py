@@ -364,6 +364,20 @@ def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
     task.bind(field, 1)
     for way in (corners, corners[::-1]):
         assert abs(fly(task, way)) < 1e-9
+    # The per-state distances an-envs run reports count each step as the judge does.
+    from baselines import PlumeState
+    from baselines.runner import outward_by_state
+
+    loop = np.concatenate([np.linspace(corners[k], corners[k + 1], 201)[:-1] for k in range(4)]
+                          + [corners[-1][None]])  # fmt: skip
+    traj = {"point": loop, "t": np.zeros(len(loop)),
+            "state": np.full(len(loop), PlumeState.FOLLOW_OUTWARD)}  # fmt: skip
+    tangent_task = PlumeFollowing()
+    tangent_task.bind(field, 1)
+    reported = {rule: outward_by_state(t, traj)[PlumeState.FOLLOW_OUTWARD]
+                for rule, t in (("tangent", tangent_task), ("potential", task))}  # fmt: skip
+    assert reported["tangent"] == pytest.approx(gain, abs=1e-9)
+    assert abs(reported["potential"]) < 1e-9
     z_up = np.linspace(20.0, 200.0, 1801)
     up = np.stack([*np.broadcast_arrays(*field._axis_xy(z_up, 0.0)), z_up], axis=-1)
     credited = {}
