@@ -173,6 +173,23 @@ def non_negative(name: str, value: float) -> float:
     return _real_that(name, value, lambda v: v >= 0.0, "non-negative and finite")
 
 
+def at_most(name: str, value: float, most: float, unit: str = "") -> float:
+    """``value`` (a checked number), if it is at most ``most``; ``ValueError`` naming it otherwise.
+
+    ``unit`` follows the bound in the message (``" m"``).
+    """
+    if value > most:
+        raise ValueError(f"{name} must be at most {most:g}{unit}, got {value!r}")
+    return value
+
+
+def at_least(name: str, value: float, least: float, unit: str = "") -> float:
+    """``value`` (a checked number), if it is at least ``least``; ``ValueError`` otherwise."""
+    if value < least:
+        raise ValueError(f"{name} must be at least {least:g}{unit}, got {value!r}")
+    return value
+
+
 def count(name: str, value: object, at_most: int | None = None) -> int:
     """``value`` as an int >= 1 (and <= ``at_most``); ``ValueError`` naming ``name`` otherwise.
 

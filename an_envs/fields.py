@@ -26,7 +26,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import MAX_LENGTH, as_array, check_bounded, positive, real
+from ._validation import MAX_LENGTH, as_array, at_least, at_most, check_bounded, positive, real
 from ._vec import columns, dot, norm
 
 
@@ -505,12 +505,8 @@ class LinePlume(Field):
         for name in ("length", "p1", "width", "taper"):
             object.__setattr__(self, name, positive(f"LinePlume.{name}", getattr(self, name)))
         for name in ("length", "width", "taper"):  # squared: 1e300 m was an OverflowError
-            if getattr(self, name) > MAX_LENGTH:
-                raise ValueError(f"LinePlume.{name} must be at most {MAX_LENGTH:g} m, got "
-                                 f"{getattr(self, name)!r}")  # fmt: skip
-        if self.width < MIN_PLUME_WIDTH:
-            raise ValueError(f"LinePlume.width must be at least {MIN_PLUME_WIDTH:g} m, got "
-                             f"{self.width!r}")  # fmt: skip
+            at_most(f"LinePlume.{name}", getattr(self, name), MAX_LENGTH, " m")
+        at_least("LinePlume.width", self.width, MIN_PLUME_WIDTH, " m")
         if self.taper > self.length:
             raise ValueError(
                 f"LinePlume.taper ({self.taper!r}) must not exceed its length ({self.length!r})"

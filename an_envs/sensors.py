@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._validation import MAX_LENGTH, non_negative, positive
+from ._validation import MAX_LENGTH, at_most, non_negative, positive
 from .dynamics import RobotVectors
 
 #: Largest noise sigma accepted, in each sensor's units: the longest length accepted
@@ -55,19 +55,12 @@ class SensorConfig:
     yaw_rate_sigma: float = 0.01
 
     def __post_init__(self) -> None:
-        non_negative("SensorConfig.gps_sigma", self.gps_sigma)
         positive("SensorConfig.rate_hz", self.rate_hz)
-        if self.scalar_sigma is not None:
-            non_negative("SensorConfig.scalar_sigma", self.scalar_sigma)
-        non_negative("SensorConfig.velocity_sigma", self.velocity_sigma)
-        non_negative("SensorConfig.yaw_sigma", self.yaw_sigma)
-        non_negative("SensorConfig.yaw_rate_sigma", self.yaw_rate_sigma)
         for name in ("gps_sigma", "scalar_sigma", "velocity_sigma", "yaw_sigma", "yaw_rate_sigma"):
             sigma = getattr(self, name)
-            if sigma is not None and sigma > MAX_SIGMA:
-                raise ValueError(
-                    f"SensorConfig.{name} must be at most {MAX_SIGMA:g}, got {sigma!r}"
-                )
+            if sigma is not None:  # scalar_sigma's None: the field's default
+                label = f"SensorConfig.{name}"
+                at_most(label, non_negative(label, sigma), MAX_SIGMA)
 
     @classmethod
     def noiseless(cls, rate_hz: float = 1.0) -> SensorConfig:

@@ -13,7 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import MAX_LENGTH, choice, non_negative, positive, real_numbers, sign
+from .._validation import (
+    MAX_LENGTH,
+    at_least,
+    at_most,
+    choice,
+    non_negative,
+    positive,
+    real_numbers,
+    sign,
+)
 from .._vec import distance, dot_of, mean
 from ..fields import D1Plume, LinePlume, SumField, value_bounds
 from ..missions import PHASE_NAMES, MappingParams, MappingTracker, plume_prominence
@@ -95,12 +104,9 @@ class Task:
         self.rot_speed = positive("rot_speed", rot_speed)
         # Far beyond what the vehicle saturates to (eq 2), but finite through eq 8's J^-1: an
         # absurd scale overflowed there into a non-finite state instead of failing here.
-        for name, value, most in (("speed", self.speed, MAX_SPEED),
-                                  ("rot_speed", self.rot_speed, MAX_ROT_SPEED)):  # fmt: skip
-            if value > most:
-                raise ValueError(f"{name} must be at most {most:g}, got {value!r}")
-        if self.speed < MIN_SPEED:
-            raise ValueError(f"speed must be at least {MIN_SPEED:g} m/s, got {speed!r}")
+        at_most("speed", self.speed, MAX_SPEED)
+        at_most("rot_speed", self.rot_speed, MAX_ROT_SPEED)
+        at_least("speed", self.speed, MIN_SPEED, " m/s")
         try:
             ws = real_numbers(workspace)
         except (TypeError, ValueError):

@@ -29,7 +29,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .._validation import as_numbers, choice, count, flag, non_negative, real_numbers
+from .._validation import as_numbers, at_most, choice, count, flag, non_negative, real_numbers
 from .._validation import options as options_dict  # reset() takes an argument named options
 from ..envs import MAX_EPISODE_STEPS
 from ..envs.engine import OBS_BOUND, TaskEngine
@@ -93,11 +93,8 @@ class ClusterParallelEnv(ParallelEnv):
         self.formation_weight = non_negative("formation_weight", formation_weight)
         self.shared_gradient = flag("shared_gradient", shared_gradient)
         self.consensus_weight = non_negative("consensus_weight", consensus_weight)
-        for name in ("formation_weight", "consensus_weight"):
-            if getattr(self, name) > MAX_WEIGHT:
-                raise ValueError(
-                    f"{name} must be at most {MAX_WEIGHT:g}, got {getattr(self, name)!r}"
-                )
+        at_most("formation_weight", self.formation_weight, MAX_WEIGHT)
+        at_most("consensus_weight", self.consensus_weight, MAX_WEIGHT)
         if "action_mode" in kwargs:
             raise TypeError(
                 "the PettingZoo envs take per-drone actions; action_mode does not apply"
