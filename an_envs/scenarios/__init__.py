@@ -194,7 +194,8 @@ def parse_scenario(data: dict, src: str) -> Scenario:
     origin: dict[str, str] = {}  # env argument -> the key it came from, where they differ
     if "field" in data:
         kwargs["field"] = _field(data["field"], src)
-    task_params = set(inspect.signature(TASKS[task].__init__).parameters) - {"self"}
+    defaults = inspect.signature(TASKS[task].__init__).parameters
+    task_params = set(defaults) - {"self"}
     if "formation" in data:
         formation = _table(data["formation"], "formation", src)
         _unknown(formation, {"shape"}, "[formation]", src)
@@ -224,8 +225,7 @@ def parse_scenario(data: dict, src: str) -> Scenario:
                     f"{sorted(allowed)} (angles may be given in degrees as <name>_deg)"
                 )
         converted = _degrees(mission, "mission", src)
-        signature = inspect.signature(TASKS[task].__init__).parameters
-        choices = {k for k in allowed if isinstance(signature[k].default, str)}
+        choices = {k for k in allowed if isinstance(defaults[k].default, str)}
         for raw, (k, v) in zip(mission, converted.items()):
             kwargs[k] = (_vector(v, f"mission.{raw}", src) if isinstance(v, list)
                          else v if k in choices  # a word (progress): the task checks it
