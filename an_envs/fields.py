@@ -181,7 +181,7 @@ class Field:
         p = as_array("point", point)
         if p.ndim != 2 or p.shape[1] != 3:
             raise ValueError(f"point must have shape (B, 3), got {p.shape}")
-        return self._axis_offset(p, as_array("t", t))
+        return self._axis_offset(p, as_array("t", t))[:2]
 
     def _value(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -189,16 +189,21 @@ class Field:
     def _gradient(self, pos: np.ndarray, t: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def _axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        # The distance (B,) from the axis, its unit outward tangent (B, 3), and how far the point
+        # lies along the axis from its point at the point's (clipped) altitude (B,): the second
+        # part of the potential progress (PlumeFollowing(progress="potential")).
         raise NotImplementedError(f"a {type(self).__name__} has no plume axis")
 
-    def _axis_progress(self, before, after, t_before, t_after):
+    def _axis_arc(self, z_before, z_after):
+        # The potential progress's first part: the axis's arc length between two altitudes.
         raise NotImplementedError(f"a {type(self).__name__} has no plume axis")
 
-    def _axis_offset_one(self, point: list[float], t: float) -> tuple[float, float, float, float]:
-        # One point's axis offset (r, tx, ty, tz) as Python floats, with its batch row's bits.
-        r, tangent = self._axis_offset(np.array([point]), np.array([t]))
-        return (r.item(), *tangent[0].tolist())
+    def _axis_offset_one(self, point: list[float], t: float) -> tuple[float, ...]:
+        # One point's axis offset (r, tx, ty, tz, along) as Python floats, with its batch row's
+        # bits.
+        r, tangent, along = self._axis_offset(np.array([point]), np.array([t]))
+        return (r.item(), *tangent[0].tolist(), along.item())
 
     # NumPy defers to these operators, so that an array times a field is Python's TypeError
     # rather than an object array of scaled fields.
@@ -359,43 +364,37 @@ class D1Plume(Field):
         # The distance is perpendicular to the axis to first order: the horizontal offset at the
         # point's altitude, projected off the tangent.
         if point.shape[0] == 1 and np.size(t) == 1:
-            r, tx, ty, tz = self._axis_offset_one(point[0].tolist(), np.reshape(t, -1)[0].item())
-            return np.array([r]), np.array([[tx, ty, tz]])
-        r, tx, ty, tz = self._offset_terms(point[:, 0], point[:, 1], point[:, 2], t)
-        return r, columns(np.shape(r), tx, ty, tz)
+            r, tx, ty, tz, along = self._axis_offset_one(point[0].tolist(),
+                                                         np.reshape(t, -1)[0].item())  # fmt: skip
+            return np.array([r]), np.array([[tx, ty, tz]]), np.array([along])
+        r, tx, ty, tz, along = self._offset_terms(point[:, 0], point[:, 1], point[:, 2], t)
+        return r, columns(np.shape(r), tx, ty, tz), along
 
     def _axis_offset_one(self, point, t):
         # One cluster (the plume judge's, every step): the same arithmetic on Python floats, the
         # same bits, without a ufunc call.
         return self._offset_terms(*point, t)
 
-    def _axis_progress(self, before, after, t_before, t_after):
-        """How far along the axis a point moved from ``before`` to ``after``, each ``(x, y, z)``.
+    def _axis_arc(self, z_before, z_after):
+        """The axis's arc length from altitude ``z_before`` to ``z_after`` (each clipped).
 
-        The change of a potential, so that a closed path gains nothing: the arc length of the
-        axis between the two (clipped) altitudes, by 3-point Gauss-Legendre on
-        ``sqrt(1 + x'(z)^2 + y'(z)^2)``, plus the change of the point's offset along the tangent
+        By 3-point Gauss-Legendre on ``sqrt(1 + x'(z)^2 + y'(z)^2)``; negative downward. With the
+        change of the point's offset along the tangent (``_axis_offset``'s third part) it is the
+        change of a potential, so that a closed path gains nothing
         (``PlumeFollowing(progress="potential")``). On numbers or arrays alike.
         """
-        (xb, yb, zb), (xa, ya, za) = before, after
-        zcb, zca = self._clip_z(zb), self._clip_z(za)
+        zcb, zca = self._clip_z(z_before), self._clip_z(z_after)
         mid, half = 0.5 * (zca + zcb), 0.5 * (zca - zcb)
         arc = 0.0
         for node, weight in _GAUSS_3:
             sx, sy = self._axis_slopes(mid + half * node)
             arc = arc + weight * _sqrt(sx * sx + sy * sy + 1.0)
-        moved_along = self._along(xa, ya, za, zca, t_after) - self._along(xb, yb, zb, zcb, t_before)
-        return arc * half + moved_along
+        return arc * half
 
-    def _along(self, x, y, z, z_clipped, t):
-        # The point's offset from the axis point at its clipped altitude, along the tangent.
-        ax, ay = self._axis_xy(z_clipped, t)
-        sx, sy = self._axis_slopes(z_clipped)
-        return ((x - ax) * sx + (y - ay) * sy + (z - z_clipped)) / _sqrt(sx * sx + sy * sy + 1.0)
-
-    def _offset_terms(self, x, y, z, t):
-        # axis_offset's distance and tangent components, on numbers or arrays alike.
-        z = self._clip_z(z)
+    def _offset_terms(self, x, y, z_raw, t):
+        # _axis_offset's distance, tangent components and offset along the tangent, on numbers
+        # or arrays alike.
+        z = self._clip_z(z_raw)
         ax, ay = self._axis_xy(z, t)
         hx, hy = x - ax, y - ay  # the horizontal offset h = (hx, hy, 0)
         sx, sy = self._axis_slopes(z)
@@ -403,7 +402,8 @@ class D1Plume(Field):
         tx, ty, tz = sx / length, sy / length, 1.0 / length
         along = hx * tx + hy * ty  # h . tangent
         px, py, pz = hx - along * tx, hy - along * ty, -along * tz
-        return _sqrt(px * px + py * py + pz * pz), tx, ty, tz
+        # Above z_max or below z_min the axis point is the clipped altitude's.
+        return _sqrt(px * px + py * py + pz * pz), tx, ty, tz, along + (z_raw - z) * tz
 
     def _parts(self, x, y, z_raw, t):
         # Eq D1's pieces at (x, y, z_raw), on numbers or arrays alike.
@@ -532,17 +532,15 @@ class LinePlume(Field):
         perp = rel - d[..., None] * u
         return d, perp
 
-    def _axis_progress(self, before, after, t_before, t_after):
-        # Along a straight axis the tangent sum is already a difference of positions.
-        ux, uy, uz = self.direction
-        return (after[0] - before[0]) * ux + (after[1] - before[1]) * uy + (
-            after[2] - before[2]) * uz  # fmt: skip
+    def _axis_arc(self, z_before, z_after):
+        # A straight axis's potential is the distance along it alone (_axis_offset's third part).
+        return 0.0 * z_after
 
     def _axis_offset(self, point, t):
-        # The distance from the axis line, and the line's direction.
-        _, perp = self._along_across(point)
+        # The distance from the axis line, the line's direction, and the distance along it.
+        d, perp = self._along_across(point)
         tangent = np.broadcast_to(np.asarray(self.direction), point.shape)
-        return norm(perp), tangent
+        return norm(perp), tangent, d
 
     def _strength(self, d):
         """``p1 a(d)`` and its derivative along the axis."""

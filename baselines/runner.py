@@ -284,8 +284,9 @@ def outward_by_state(task, traj: dict[str, np.ndarray]) -> dict[PlumeState, floa
     if len(point) < 2:
         return out
     t = traj["t"]
-    _, tangent = task.axis_offset(point[1:], t[1:])
-    moved = task.outward_moves(point[:-1], point[1:], t[:-1], t[1:], tangent)
+    r, tangent, along = task.axis_offset(point, t)
+    moved = task.outward_moves(point[:-1], point[1:], (r[:-1], tangent[:-1], along[:-1]),
+                               (r[1:], tangent[1:], along[1:]))  # fmt: skip
     for k in out:
         out[k] = float(np.sum(moved[state[1:] == k]))
     return out

@@ -2,9 +2,11 @@
 
     python examples/plume_judge_loops.py [--field plume_1 ...]
 
-PlumeFollowing's judge sums each step's displacement of the cluster point along the true axis's
-outward tangent while robot 1 straddles the plume (``tasks.PlumeFollowing``, ``info
-["outward_progress"]``). The tangent is taken at the point's own altitude, and a D1 axis bends,
+PlumeFollowing's judge under ``progress="tangent"`` (its default until 2026-12-25) sums each
+step's displacement of the cluster point along the true axis's outward tangent while robot 1
+straddles the plume (``tasks.PlumeFollowing``, ``info["outward_progress"]``). The default,
+``progress="potential"``, credits the same loops nothing (``tests/test_missions.py`` flies the
+loop found here under both). The tangent is taken at the point's own altitude, and a D1 axis bends,
 so the sum is not a difference of positions: around a closed path inside the straddling tube
 (within ``centre_tolerance`` of the axis) it need not be zero. For each paper plume this tries
 square loops centred on the axis, in the plane of the tangent and the bend, of half-sides 5 to
@@ -35,7 +37,7 @@ def loop_gain(field, centre: np.ndarray, tangent: np.ndarray, normal: np.ndarray
     sides = [np.linspace(corners[k], corners[k + 1], points_per_side, endpoint=False)
              for k in range(4)]  # fmt: skip
     path = np.concatenate([*sides, corners[-1][None]])
-    r, tangents = field._axis_offset(path, np.zeros(len(path)))
+    r, tangents = field.axis_offset(path, np.zeros(len(path)))
     # Each step along the tangent where it ends, as the judge takes it.
     return float(np.einsum("ij,ij->", tangents[1:], np.diff(path, axis=0))), float(r.max())
 
@@ -44,7 +46,7 @@ def best_loop(field, tolerance: float) -> tuple[float, float, float]:
     """``(gain m, path length m, altitude m)`` of the loop credited most that straddles."""
     z = ALTITUDES
     axis = np.stack([*np.broadcast_arrays(*field._axis_xy(z, 0.0)), z], axis=-1)
-    _, tangents = field._axis_offset(axis, np.zeros(len(z)))
+    _, tangents = field.axis_offset(axis, np.zeros(len(z)))
     best = (0.0, 0.0, float("nan"))
     for j in range(1, len(z) - 1, 25):
         bend = tangents[j + 1] - tangents[j - 1]

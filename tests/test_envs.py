@@ -596,7 +596,7 @@ def test_plume_following_counts_progress_only_while_robot_1_straddles_the_plume(
         x, y = field.axis(np.array([z]), np.zeros(1))[0]
         env.reset(seed=0, options={"start": (x, y, z, 0.0)})
         prev = engine.truth
-        r, tangent = task.axis_offset(prev.point, prev.t)
+        r, tangent, _ = task.axis_offset(prev.point, prev.t)
         assert r[0] < task.centre_tolerance
         assert (plume_prominence(prev.readings)[0] > 0) == straddles
         task.acquired[:] = True
@@ -1505,10 +1505,10 @@ def test_the_plume_progress_rule_reaches_the_judge_on_every_front():
     # judge's on a single env, a native vector env and the PettingZoo env.
     from an_envs.multiagent import plume_following_v0
 
-    fronts = [gym.make("an_envs/PlumeFollowing-v0", progress="potential"),
-              gym.make_vec("an_envs/PlumeFollowing-v0", num_envs=2, progress="potential",
+    fronts = [gym.make("an_envs/PlumeFollowing-v0", progress="tangent"),
+              gym.make_vec("an_envs/PlumeFollowing-v0", num_envs=2, progress="tangent",
                            vectorization_mode="vector_entry_point"),
-              plume_following_v0.parallel_env(progress="potential")]  # fmt: skip
+              plume_following_v0.parallel_env(progress="tangent")]  # fmt: skip
     for env in fronts:
-        assert env.unwrapped.engine.task.progress_rule == "potential"
-    assert gym.make("an_envs/PlumeFollowing-v0").unwrapped.engine.task.progress_rule == "tangent"
+        assert env.unwrapped.engine.task.progress_rule == "tangent"
+    assert gym.make("an_envs/PlumeFollowing-v0").unwrapped.engine.task.progress_rule == "potential"

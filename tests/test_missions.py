@@ -319,10 +319,11 @@ def test_plume_success_counts_only_progress_outward_along_the_axis():
 
 
 def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
-    # docs/paper-notes.md ("The env's plume judge counts only outward progress"): the tangent is
-    # the axis's at the point's own altitude, so a closed loop inside the straddling tube round
-    # the bend of plume_1 near z = 85 m is credited 7.45 m though it goes nowhere. This flies the
-    # loop examples/plume_judge_loops.py finds through the judge itself.
+    # docs/paper-notes.md ("The env's plume judge counts only outward progress"): under
+    # progress="tangent" the tangent is the axis's at the point's own altitude, so a closed loop
+    # inside the straddling tube round the bend of plume_1 near z = 85 m is credited 7.45 m though
+    # it goes nowhere. This flies the loop examples/plume_judge_loops.py finds through the judge
+    # itself; the default, progress="potential", credits it nothing.
     import importlib.util
     from pathlib import Path
 
@@ -333,12 +334,12 @@ def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
     field = paper_field("plume_1")
     gain, length, z = module.best_loop(field, PlumeFollowing().centre_tolerance)
     assert (round(gain, 2), length, round(z, 1)) == (7.45, 96.0, 85.1)
-    task = PlumeFollowing()
+    task = PlumeFollowing(progress="tangent")
     task.bind(field, 1)
     strong = [40.0] + [10.0] * 8  # prominence 30: acquired, and straddling while centred
     z_axis = np.array([z - 0.1, z, z + 0.1])
     axis = np.stack([*np.broadcast_arrays(*field._axis_xy(z_axis, 0.0)), z_axis], axis=-1)
-    _, tangents = field._axis_offset(axis, np.zeros(3))
+    _, tangents = field.axis_offset(axis, np.zeros(3))
     bend = tangents[2] - tangents[0]
     bend = bend - bend.dot(tangents[1]) * tangents[1]
     corners = [axis[1] + 12.0 * (a * tangents[1] + b * bend / np.linalg.norm(bend))
@@ -358,9 +359,9 @@ def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
 
     both_ways = [fly(task, way) for way in (corners, corners[::-1])]
     assert max(both_ways) == pytest.approx(gain, abs=1e-9) and min(both_ways) < -7.0
-    # progress="potential" credits the same loops nothing, and the axis itself its arc length,
-    # as the tangent rule does to 1e-5 of it.
-    task = PlumeFollowing(progress="potential")
+    # progress="potential" (the default) credits the same loops nothing, and the axis itself its
+    # arc length, as the tangent rule does to 1e-5 of it.
+    task = PlumeFollowing()
     task.bind(field, 1)
     for way in (corners, corners[::-1]):
         assert abs(fly(task, way)) < 1e-9
@@ -372,7 +373,7 @@ def test_the_plume_judge_credits_a_loop_round_a_bend_as_its_docs_say():
                           + [corners[-1][None]])  # fmt: skip
     traj = {"point": loop, "t": np.zeros(len(loop)),
             "state": np.full(len(loop), PlumeState.FOLLOW_OUTWARD)}  # fmt: skip
-    tangent_task = PlumeFollowing()
+    tangent_task = PlumeFollowing(progress="tangent")
     tangent_task.bind(field, 1)
     reported = {rule: outward_by_state(t, traj)[PlumeState.FOLLOW_OUTWARD]
                 for rule, t in (("tangent", tangent_task), ("potential", task))}  # fmt: skip
@@ -405,14 +406,17 @@ def test_the_potential_progress_agrees_with_the_tangent_where_the_tangent_holds(
     # h . dt): on the axis they agree to second order. Below z_min (where D1 is constant in z)
     # a vertical step is credited along the tangent there, by both.
     rng = np.random.default_rng(3)
+    potential = PlumeFollowing()  # the default rule
+    potential.bind(field, 200)
     z = rng.uniform(20.0, 300.0, 200)
     for spread in (0.0, 5.0):
         before = _near_axis(field, z, np.zeros(200), rng.normal(0.0, spread, (200, 3)))
         after = before + rng.normal(0.0, 0.3, (200, 3))
-        _, t_before = field._axis_offset(before, np.zeros(200))
-        r, tangent = field._axis_offset(after, np.zeros(200))
+        offset_before = field._axis_offset(before, np.zeros(200))
+        r, tangent, _ = offset_after = field._axis_offset(after, np.zeros(200))
+        t_before = offset_before[1]
         by_tangent = np.sum((after - before) * tangent, axis=-1)
-        by_potential = field._axis_progress(before.T, after.T, np.zeros(200), np.zeros(200))
+        by_potential = potential.outward_moves(before, after, offset_before, offset_after)
         if isinstance(field, LinePlume):
             np.testing.assert_allclose(by_potential, by_tangent, atol=1e-12)
         elif spread == 0.0:
@@ -422,10 +426,10 @@ def test_the_potential_progress_agrees_with_the_tangent_where_the_tangent_holds(
             assert (np.abs(by_potential - by_tangent) <= 2.0 * turn * (r + 0.3)).all()
     if isinstance(field, LinePlume):
         return
-    low = np.array([[0.0, 1.0, -9.5], [0.0, 1.0, -9.8]]).T  # both below z_min = -9 m
-    _, tangent = field._axis_offset(low.T[1:], np.zeros(1))
-    credit = field._axis_progress(low[:, 0], low[:, 1], 0.0, 0.0)
-    assert credit == pytest.approx(-0.3 * tangent[0, 2], rel=1e-12) and credit < 0.0
+    low = np.array([[0.0, 1.0, -9.5], [0.0, 1.0, -9.8]])  # both below z_min = -9 m
+    offsets = [field._axis_offset(p[None], np.zeros(1)) for p in low]
+    credit = potential.outward_moves(low[:1], low[1:], *offsets)[0]
+    assert credit == pytest.approx(-0.3 * offsets[1][1][0, 2], rel=1e-12) and credit < 0.0
 
 
 def _near_axis(field, z, t, off):

@@ -164,8 +164,8 @@ def test_a_plume_scenario_takes_its_progress_rule_by_name(tmp_path):
     # [mission]'s values were all numbers; PlumeFollowing's progress is a word, which the
     # task checks (and the file's name comes with its error).
     base = BASE.replace('"SourceSeeking"', '"PlumeFollowing"')
-    scenario = load_scenario(write(tmp_path, base + '[mission]\nprogress = "potential"\n'))
-    assert scenario.env_kwargs["progress"] == "potential"
+    scenario = load_scenario(write(tmp_path, base + '[mission]\nprogress = "tangent"\n'))
+    assert scenario.env_kwargs["progress"] == "tangent"
     for bad in ('"arc"', "3"):
         with pytest.raises(ScenarioError, match=r"mission\.toml: progress must be one of "
                            r"\['tangent', 'potential'\]"):  # fmt: skip

@@ -249,15 +249,16 @@ PlumeFollowingEnv = _task_class(
     "    | ``K_rot_hold`` | 0.5 | eq 28 gain (for scripted policies) |\n"
     "    | ``centre_tolerance``, ``min_follow`` | 17.5, 50 m | success: robot 1 this near the "
     "true axis, after moving this far outward along it since acquisition |\n"
-    "    | ``progress`` | ``\"tangent\"`` | how a step's outward move is measured: along the axis's "
-    "tangent at the point's altitude, which credits a loop round a bend a little, or "
-    '``"potential"``, the change of the arc length along the axis, which credits it nothing |\n',
+    '    | ``progress`` | ``"potential"`` | how a step\'s outward move is measured: the change of '
+    'the arc length along the axis, which credits a closed loop nothing, or ``"tangent"``, '
+    "along the axis's tangent at the point's altitude, which credits a loop round a bend a "
+    "little |\n",
     cluster_action="the cluster's velocity (X_C, Y_C, Z_C) and its pitch and yaw rates, 5 entries "
     "(Q' of Sec. VI.B)",
     rewards="        Before the plume is acquired (robot 1 within ``centre_tolerance`` of the "
     "true axis with prominence > s_prom, eq 27): decrease of robot 1's distance to the axis "
     "(``info['distance_to_axis']``, perpendicular to it) over ``speed * dt``. After: the "
-    "cluster point's displacement along the axis's outward tangent over ``speed * dt`` while "
+    "cluster point's outward progress along the axis (by ``progress``) over ``speed * dt`` while "
     "robot 1 straddles the plume (within ``centre_tolerance``, prominence positive), -0.1 per "
     "step while it does not; +2 on acquisition, +10 on success.",
     start_doc="        Robot 1 uniform in x, y in [-150, 150], z in [30, 90] m; yaw uniform; Table X "

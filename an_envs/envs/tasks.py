@@ -429,17 +429,17 @@ class PlumeFollowing(Task):
     The env judges on ground truth. The plume is *acquired* when robot 1 straddles it (within
     ``centre_tolerance`` of the true plume axis, measured perpendicular to it) with prominence
     (eq 27) above ``s_prom``. Success comes later, still straddling, once the cluster has moved
-    at least ``min_follow`` *outward* along the axis since then (its displacement along the
-    axis's outward tangent, summed over the steps it straddled), with the prominence positive but
-    below ``s_term`` (Transition B, eq 36 as read in docs/paper-notes.md). Sweeping across the
-    plume, or following it back toward its source, never counts.
+    at least ``min_follow`` *outward* along the axis since then (its progress along the axis by
+    the ``progress`` rule below, summed over the steps it straddled), with the prominence
+    positive but below ``s_term`` (Transition B, eq 36 as read in docs/paper-notes.md). Sweeping
+    across the plume, or following it back toward its source, never counts.
 
-    ``progress="tangent"`` (default) takes each step's displacement along the axis tangent at
-    the point's altitude; a bending axis then credits a closed loop inside the straddling tube
+    ``progress="potential"`` (default) takes each step's change of a potential, the arc length
+    of the axis to the point's altitude plus its offset along the tangent, which credits a
+    closed loop nothing and a flight along the axis its length. ``progress="tangent"`` takes
+    each step's displacement along the axis tangent at the point's altitude, as this env did
+    before 2026-12-25; a bending axis then credits a closed loop inside the straddling tube
     (7.45 m for a 96 m loop round ``plume_1``'s bend, docs/paper-notes.md).
-    ``progress="potential"`` takes the change of a potential instead, the arc length of the
-    axis to the point's altitude plus its offset along the tangent, which credits a loop
-    nothing and a flight along the axis its length.
     """
 
     name = "PlumeFollowing"
@@ -452,7 +452,7 @@ class PlumeFollowing(Task):
     def __init__(self, speed=5.0, rot_speed=DEG5,
                  workspace=((-2000, 2000), (-2000, 4000), (-100, 1500)), s_prom=20.0,
                  s_term=2.0, delta_threshold=10.0, psi_threshold=DEG15, K_rot_hold=0.5,
-                 centre_tolerance=17.5, min_follow=MIN_FOLLOW, progress="tangent"):  # fmt: skip
+                 centre_tolerance=17.5, min_follow=MIN_FOLLOW, progress="potential"):  # fmt: skip
         super().__init__(speed, rot_speed, workspace)
         self.progress_rule = choice("progress", progress, PROGRESS_RULES)
         self.s_prom = positive("s_prom", s_prom)
@@ -474,10 +474,13 @@ class PlumeFollowing(Task):
     def start_box(self) -> np.ndarray:
         return np.array([[-150.0, 150.0], [-150.0, 150.0], [30.0, 90.0]])
 
-    def axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance from the plume axis (perpendicular to it, to first order) and its tangent.
+    def axis_offset(self, point: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Distance from the plume axis, its tangent, and the point's offset along the axis.
 
-        ``point`` is the truth's own finite ``(B, 3)`` array: the field's checks are skipped.
+        The distance is perpendicular to the axis to first order; the offset is from the axis
+        point at the point's altitude, along the tangent (the potential progress's). Shapes
+        ``(B,)``, ``(B, 3)`` and ``(B,)``. ``point`` is the truth's own finite ``(B, 3)`` array:
+        the field's checks are skipped.
         """
         return self.plume._axis_offset(point, t)
 
@@ -485,7 +488,7 @@ class PlumeFollowing(Task):
 
     def _truth_offset(self, truth: Truth) -> tuple:
         # This step's offset is the next step's previous one: keep the last. One cluster's is
-        # kept as floats (r, tx, ty, tz), a batch's as arrays (r, tangent).
+        # kept as floats (r, tx, ty, tz, along), a batch's as arrays (r, tangent, along).
         if self._last_offset is None or self._last_offset[0] is not truth:
             if truth.point.shape[0] == 1:
                 point, t = truth.point[0].tolist(), truth.t.item()
@@ -495,37 +498,40 @@ class PlumeFollowing(Task):
             self._last_offset = (truth, offset)
         return self._last_offset[1]
 
-    def outward_moves(self, before, after, t_before, t_after, tangent) -> np.ndarray:
+    def outward_moves(self, before, after, offset_before, offset_after) -> np.ndarray:
         """Each move's outward progress along the axis ``(K,)``, by the task's ``progress`` rule.
 
-        ``before`` and ``after`` are ``(K, 3)`` points at times ``(K,)``; ``tangent`` is the
-        axis tangent at each ``after`` (:meth:`axis_offset`), which the tangent rule takes.
+        ``before`` and ``after`` are ``(K, 3)`` points, ``offset_before`` and ``offset_after``
+        their :meth:`axis_offset`. The tangent rule takes the move along the tangent at
+        ``after``; the potential rule the axis's arc length between the two altitudes plus the
+        change of the offset along it.
         """
         if self.progress_rule == "tangent":
-            return np.add.reduce((after - before) * tangent, axis=-1)
-        return self.plume._axis_progress(before.T, after.T, t_before, t_after)
+            return np.add.reduce((after - before) * offset_after[1], axis=-1)
+        arc = self.plume._axis_arc(before[:, 2], after[:, 2])
+        return arc + offset_after[2] - offset_before[2]
 
     def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.acquired[mask] = False
         self.progress[mask] = 0.0
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
-        r_prev, offset = self._truth_offset(prev)[0], self._truth_offset(truth)
+        offset_prev, offset = self._truth_offset(prev), self._truth_offset(truth)
+        r_prev = offset_prev[0]
         if truth.point.shape[0] == 1:
             # One cluster (a single env, every step): the judge on floats, the same bits,
             # without some thirty ufunc calls on (1,) arrays.
-            r, *tangent = offset
+            r, tx, ty, tz, along = offset
             (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
             if self.progress_rule == "tangent":
-                moved = dot_of((x - x0, y - y0, z - z0), tangent)
+                moved = dot_of((x - x0, y - y0, z - z0), (tx, ty, tz))
             else:
-                moved = float(self.plume._axis_progress((x0, y0, z0), (x, y, z), prev.t.item(),
-                                                        truth.t.item()))  # fmt: skip
+                moved = float(self.plume._axis_arc(z0, z)) + along - offset_prev[4]
             prom = plume_prominence(truth.readings[0].tolist())
             acquired, progress = bool(self.acquired[0]), self.progress.item()
         else:
-            r, tangent = offset
-            moved = self.outward_moves(prev.point, truth.point, prev.t, truth.t, tangent)
+            r = offset[0]
+            moved = self.outward_moves(prev.point, truth.point, offset_prev, offset)
             prom = plume_prominence(truth.readings)
             acquired, progress = self.acquired, self.progress
         reward, acquired, progress, success = self._judge(
