@@ -824,8 +824,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      'ok = not isinstance(period, bool | str) and float(period) >= 0.0', FIELDS),
     ("an_envs/fields.py", '"y_p": Profile(amplitude=160.0, period=380.0),',
      '"y_p": Profile(amplitude=160.0, period=360.0),', f"{FIELDS} {ENVS}"),
-    ("an_envs/fields.py", "self._axis_offset_one(point[0].tolist(), np.reshape(t, -1)[0].item())",
-     "self._axis_offset_one(point[0].tolist(), 0.0)", f"{FIELDS} {ENVS}"),
+    ("an_envs/fields.py", "np.reshape(t, -1)[0].item())  # fmt: skip", "0.0)  # fmt: skip",
+     f"{FIELDS} {ENVS}"),
     # The simulator: its bounds, a first and a partial reset (the others' clocks, samples,
     # inputs and rows), a non-paper field's sensor sigma, the sample clock, a command for every
     # cluster, the fast setpoint path's check, one cluster's held input matrix, the backend.
@@ -1321,24 +1321,31 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/fields.py",
      '            at_most(f"LinePlume.{name}", getattr(self, name), MAX_LENGTH, " m")',
      "            pass", FIELDS),
-    # PlumeFollowing's potential progress (555-560).
+    # PlumeFollowing's potential progress (555-560; 557 and 559 rewritten when it became the
+    # default).
     ("an_envs/envs/tasks.py",
      '            if self.progress_rule == "tangent":\n                moved = dot_of(',
      '            if True:\n                moved = dot_of(', MISSIONS),
     ("an_envs/envs/tasks.py",
      '        if self.progress_rule == "tangent":\n            return np.add.reduce(',
      '        if True:\n            return np.add.reduce(', MISSIONS),
-    ("an_envs/fields.py", "(y - ay) * sy + (z - z_clipped)) / _sqrt(",
-     "(y - ay) * sy) / _sqrt(", MISSIONS),
+    ("an_envs/fields.py", "along + (z_raw - z) * tz", "along", MISSIONS),
     ("an_envs/fields.py", "(0.0, 8.0 / 9.0)", "(0.0, 1.0)", MISSIONS),
-    ("an_envs/fields.py", "after[1] - before[1]) * uy + (\n            after[2] - before[2]) * uz",
-     "after[1] - before[1]) * uy + (\n            after[2] - before[2]) * 0.0", MISSIONS),
+    ("an_envs/fields.py", "return 0.0 * z_after", "return z_after - z_before", MISSIONS),
     ("an_envs/scenarios/__init__.py", "                         else v if k in choices",
      "                         else v if False", SCENARIOS),
     # The per-state outward distances follow the judge's rule (561).
     ("baselines/runner.py",
-     "    moved = task.outward_moves(point[:-1], point[1:], t[:-1], t[1:], tangent)",
-     "    moved = np.sum(np.diff(point, axis=0) * tangent, axis=-1)", MISSIONS),
+     "    moved = task.outward_moves(point[:-1], point[1:], (r[:-1], tangent[:-1], along[:-1]),\n"
+     "                               (r[1:], tangent[1:], along[1:]))  # fmt: skip",
+     "    moved = np.sum(np.diff(point, axis=0) * tangent[1:], axis=-1)", MISSIONS),
+    # The potential progress from the offsets the judge keeps (562-564).
+    ("an_envs/fields.py", "return norm(perp), tangent, d", "return norm(perp), tangent, 0.0 * d",
+     MISSIONS),
+    ("an_envs/envs/tasks.py", "float(self.plume._axis_arc(z0, z))",
+     "float(self.plume._axis_arc(z, z0))", MISSIONS),
+    ("an_envs/envs/tasks.py", "return arc + offset_after[2] - offset_before[2]",
+     "return arc + offset_after[2]", MISSIONS),
 )  # fmt: skip
 
 
