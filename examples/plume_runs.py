@@ -9,9 +9,10 @@
 The env's own judge (ground truth) is switched off (``min_follow`` beyond reach), so each run
 lasts until the scripted policy's Transition B or the scenario's time limit. For each run it
 prints Transition A1's and B's times, the number of transitions, and how far the cluster point
-moved along the true plume axis's outward tangent in each of States 1, 2 and 3 (negative:
-toward the source), then where it ended: its altitude and its distance from the axis, and the
-mean length RMS up to Transition B (``baselines.runner.formation_rms``, as the report's).
+moved outward along the true plume axis in each of States 1, 2 and 3, as the env's judge counts
+it (``baselines.runner.outward_by_state``; negative: toward the source), then where it ended:
+its altitude and its distance from the axis, and the mean length RMS up to Transition B
+(``baselines.runner.formation_rms``, as the report's).
 ``--start X Y Z YAW_DEG`` flies every listed scenario from that start instead of its own.
 ``--samples T0 T1`` instead prints every 1 Hz sample of each run between T0 and T1 seconds: the
 policy's state, eq 27's prominence measured and true, eq 29's differentials (along the prism,
