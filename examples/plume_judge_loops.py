@@ -29,21 +29,26 @@ HALF_SIDES = (5.0, 8.0, 10.0, 12.0)  # m
 ALTITUDES = np.linspace(0.0, 600.0, 6001)  # m: the loops' centres, every 25th
 
 
-def loop_gain(field, centre: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
-              half: float, points_per_side: int = 200) -> tuple[float, float]:  # fmt: skip
-    """The judge's credit around one square loop, and its largest distance from the axis."""
+def loop_gain(judge: PlumeFollowing, centre: np.ndarray, tangent: np.ndarray,
+              normal: np.ndarray, half: float,
+              points_per_side: int = 200) -> tuple[float, float]:  # fmt: skip
+    """``judge``'s credit around one square loop, and its largest distance from the axis."""
     corners = [centre + half * (a * tangent + b * normal)
                for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1))]  # fmt: skip
     sides = [np.linspace(corners[k], corners[k + 1], points_per_side, endpoint=False)
              for k in range(4)]  # fmt: skip
     path = np.concatenate([*sides, corners[-1][None]])
-    r, tangents = field.axis_offset(path, np.zeros(len(path)))
-    # Each step along the tangent where it ends, as the judge takes it.
-    return float(np.einsum("ij,ij->", tangents[1:], np.diff(path, axis=0))), float(r.max())
+    offset = judge.axis_offset(path, np.zeros(len(path)))
+    moved = judge.outward_moves(path[:-1], path[1:], tuple(part[:-1] for part in offset),
+                                tuple(part[1:] for part in offset))  # fmt: skip
+    return float(moved.sum()), float(offset[0].max())
 
 
 def best_loop(field, tolerance: float) -> tuple[float, float, float]:
-    """``(gain m, path length m, altitude m)`` of the loop credited most that straddles."""
+    """``(gain m, path length m, altitude m)`` of the loop the tangent rule credits most that
+    straddles."""
+    judge = PlumeFollowing(progress="tangent")
+    judge.bind(field, 1)
     z = ALTITUDES
     axis = np.stack([*np.broadcast_arrays(*field._axis_xy(z, 0.0)), z], axis=-1)
     _, tangents = field.axis_offset(axis, np.zeros(len(z)))
@@ -56,7 +61,7 @@ def best_loop(field, tolerance: float) -> tuple[float, float, float]:
         bend /= np.linalg.norm(bend)
         for half in HALF_SIDES:
             for normal in (bend, -bend):  # both ways round
-                gain, reach = loop_gain(field, axis[j], tangents[j], normal, half)
+                gain, reach = loop_gain(judge, axis[j], tangents[j], normal, half)
                 if reach < tolerance and gain > best[0]:
                     best = (gain, 8.0 * half, float(z[j]))
     return best
