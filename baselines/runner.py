@@ -275,7 +275,7 @@ def outward_by_state(task, traj: dict[str, np.ndarray]) -> dict[PlumeState, floa
     """How far the cluster point moved outward along the true plume axis, per state.
 
     ``task`` is the env's bound ``PlumeFollowing``: each step counts as its judge counts it
-    (``PlumeFollowing.outward_moves``, by its ``progress`` rule).
+    (``PlumeFollowing.path_moves``, by its ``progress`` rule).
     The step to ``point[k]`` was flown in ``state[k]``, chosen before it; negative is toward
     the source. Every Fig. 23 state has an entry, 0 if never flown.
     """
@@ -283,10 +283,7 @@ def outward_by_state(task, traj: dict[str, np.ndarray]) -> dict[PlumeState, floa
     out = dict.fromkeys(PlumeState, 0.0)
     if len(point) < 2:
         return out
-    t = traj["t"]
-    r, tangent, along = task.axis_offset(point, t)
-    moved = task.outward_moves(point[:-1], point[1:], (r[:-1], tangent[:-1], along[:-1]),
-                               (r[1:], tangent[1:], along[1:]))  # fmt: skip
+    moved = task.path_moves(point, traj["t"])
     for k in out:
         out[k] = float(np.sum(moved[state[1:] == k]))
     return out

@@ -1335,10 +1335,9 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/scenarios/__init__.py", "                         else v if k in choices",
      "                         else v if False", SCENARIOS),
     # The per-state outward distances follow the judge's rule (561).
-    ("baselines/runner.py",
-     "    moved = task.outward_moves(point[:-1], point[1:], (r[:-1], tangent[:-1], along[:-1]),\n"
-     "                               (r[1:], tangent[1:], along[1:]))  # fmt: skip",
-     "    moved = np.sum(np.diff(point, axis=0) * tangent[1:], axis=-1)", MISSIONS),
+    ("baselines/runner.py", '    moved = task.path_moves(point, traj["t"])',
+     '    moved = np.sum(np.diff(point, axis=0) * task.axis_offset(point, traj["t"])[1][1:], -1)',
+     MISSIONS),
     # The potential progress from the offsets the judge keeps (562-564).
     ("an_envs/fields.py", "return norm(perp), tangent, d", "return norm(perp), tangent, 0.0 * d",
      MISSIONS),

@@ -38,15 +38,15 @@ def loop_gain(judge: PlumeFollowing, centre: np.ndarray, tangent: np.ndarray,
     sides = [np.linspace(corners[k], corners[k + 1], points_per_side, endpoint=False)
              for k in range(4)]  # fmt: skip
     path = np.concatenate([*sides, corners[-1][None]])
-    offset = judge.axis_offset(path, np.zeros(len(path)))
-    moved = judge.outward_moves(path[:-1], path[1:], tuple(part[:-1] for part in offset),
-                                tuple(part[1:] for part in offset))  # fmt: skip
-    return float(moved.sum()), float(offset[0].max())
+    reach = judge.axis_offset(path, np.zeros(len(path)))[0].max()
+    return float(judge.path_moves(path, np.zeros(len(path))).sum()), float(reach)
 
 
 def best_loop(field, tolerance: float) -> tuple[float, float, float]:
-    """``(gain m, path length m, altitude m)`` of the loop the tangent rule credits most that
-    straddles."""
+    """``(gain m, path length m, altitude m)`` of the straddling loop credited most.
+
+    Credited by the tangent rule (``PlumeFollowing(progress="tangent")``).
+    """
     judge = PlumeFollowing(progress="tangent")
     judge.bind(field, 1)
     z = ALTITUDES

@@ -511,6 +511,15 @@ class PlumeFollowing(Task):
         arc = self.plume._axis_arc(before[:, 2], after[:, 2])
         return arc + offset_after[2] - offset_before[2]
 
+    def path_moves(self, point: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Each step's outward progress ``(K - 1,)`` along a path, as :meth:`outward_moves`.
+
+        ``point`` is the path's ``(K, 3)`` points, ``t`` their times ``(K,)``.
+        """
+        offset = self.axis_offset(point, t)
+        return self.outward_moves(point[:-1], point[1:], tuple(part[:-1] for part in offset),
+                                  tuple(part[1:] for part in offset))  # fmt: skip
+
     def reset(self, mask: np.ndarray, truth: Truth) -> None:
         self.acquired[mask] = False
         self.progress[mask] = 0.0
