@@ -6,8 +6,12 @@ Flies every task with seeded random actions: one env through ``gym.make`` (400 s
 when an episode ends), 8 native vector envs (150 steps), 300 native vector envs (120 steps),
 1024 clusters of the simulator sampling out of phase (a tenth of them reset on each of ten
 steps, then 40 steps), and every task's PettingZoo parallel env (150 steps, both controls, with
-and without the shared gradient). It prints one hash per part, of every observation, reward,
-termination and info, or of the simulator's state, measurement and commands. ``--missions``
+and without the shared gradient). The random actions never acquire a plume, so one more part
+flies PlumeFollowing with its scripted policy (``baselines.for_env``), one env through
+``gym.make`` and 4 native vector envs, under both progress rules (seeds 1 and 2: both acquire,
+follow and succeed, in about 2,800 steps each), so that the judge's follow phase is hashed too.
+It prints one hash per part, of every observation, reward, termination and info, or of the
+simulator's state, measurement and commands. ``--missions``
 instead flies the named shipped scenarios with their scripted policies as ``an-envs reproduce`` does
 (:func:`baselines.reproduce.fly_for_report`, seed 0: plume missions to the policy's own
 Transition B, every run ending 60 s after its mission's end), and prints one hash per
@@ -96,6 +100,44 @@ def pettingzoo_hash(backend: str, steps: int = 150) -> str:
     return h.hexdigest()[:16]
 
 
+def plume_follow_hash(backend: str) -> str:
+    """PlumeFollowing flown by its scripted policy through the follow phase, both progress rules.
+
+    One env through ``gym.make`` flies seeds 1 and 2 to their ends, and 4 native vector envs
+    (seed 1) 3,000 steps, resetting as they end (same-step autoreset): every step's observation, reward, ends and
+    info, the judge's ``outward_progress`` among them.
+    """
+    from baselines import for_env
+
+    h = hashlib.sha256()
+    for progress in ("potential", "tangent"):
+        env = gym.make("an_envs/PlumeFollowing-v0", backend=backend, progress=progress)
+        agent = for_env(env)
+        for seed in (1, 2):
+            obs, info = env.reset(seed=seed)
+            agent.reset()
+            _feed(h, obs, info)
+            done = False
+            while not done:
+                out_step = env.step(agent.predict(obs)[0])
+                _feed(h, *out_step)
+                obs, done = out_step[0], out_step[2] or out_step[3]
+        # Same-step autoreset: an observation after an episode's end is the next one's first,
+        # and the policy is told so.
+        env = gym.make_vec("an_envs/PlumeFollowing-v0", num_envs=4, backend=backend,
+                           progress=progress, autoreset_mode="SameStep",
+                           vectorization_mode="vector_entry_point")  # fmt: skip
+        agent = for_env(env)
+        obs, info = env.reset(seed=1)
+        _feed(h, obs, info)
+        starts = None
+        for _ in range(3000):
+            out_step = env.step(agent.predict(obs, episode_start=starts)[0])
+            _feed(h, *out_step)
+            obs, starts = out_step[0], out_step[2] | out_step[3]
+    return h.hexdigest()[:16]
+
+
 def out_of_phase_hash(backend: str, batch: int = 1024) -> str:
     """The simulator's trajectory with its clusters sampling on different steps."""
     sim = ClusterSim("tetrahedron", "seek_static", batch_size=batch, rng=0, backend=backend)
@@ -154,6 +196,7 @@ def main() -> None:
         print(f"{label:24s} {digest}")
     print(f"{'1024 clusters out of phase':24s} {out_of_phase_hash(args.backend)}")
     print(f"{'pettingzoo':24s} {pettingzoo_hash(args.backend)}")
+    print(f"{'plume follow, scripted':24s} {plume_follow_hash(args.backend)}")
 
 
 if __name__ == "__main__":
