@@ -104,8 +104,8 @@ def plume_follow_hash(backend: str) -> str:
     """PlumeFollowing flown by its scripted policy through the follow phase, both progress rules.
 
     One env through ``gym.make`` flies seeds 1 and 2 to their ends, and 4 native vector envs
-    (seed 1) 3,000 steps, resetting as they end (same-step autoreset): every step's observation, reward, ends and
-    info, the judge's ``outward_progress`` among them.
+    (seed 1) 3,000 steps, resetting as they end (same-step autoreset): every step's
+    observation, reward, ends and info, the judge's ``outward_progress`` among them.
     """
     from baselines import for_env
 
