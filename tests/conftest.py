@@ -51,8 +51,10 @@ def rows_of(truth):
 
 def assert_judged_alone_as_in_batch(batch, alone, truths, steps, dt, state) -> set[int]:
     """Judge the same truths with ``batch``, a task bound to B clusters, and ``alone``, B tasks
-    bound to one each: every cluster's reward, success, phase, info and ``state`` attributes
-    alone must be its batch row's, bit for bit and dtype for dtype.
+    bound to one each, as a single env judges (``evaluate_one``): every cluster's reward,
+    success, phase and info alone must be its batch row's, bit for bit, as the row's numbers
+    (a float, a bool, a NumPy integer and NumPy scalars of the row's dtypes), and its ``state``
+    attributes the batch's row, dtype for dtype.
 
     ``truths(k)`` is step ``k``'s batched truth. Returns the phases the batch judged.
     """
@@ -63,12 +65,16 @@ def assert_judged_alone_as_in_batch(batch, alone, truths, steps, dt, state) -> s
         rows = rows_of(now)
         reward, info, success, phase = batch.evaluate(now, prev, dt)
         for i, task in enumerate(alone):
-            r1, info1, s1, p1 = task.evaluate(rows[i], prev_rows[i], dt)
+            r1, info1, s1, p1 = task.evaluate_one(rows[i], prev_rows[i], dt)
             assert sorted(info1) == sorted(info)
-            pairs = [(r1, reward), (s1, success), (p1, phase)]
-            pairs += [(info1[key], info[key]) for key in info]
-            pairs += [(getattr(task, name), getattr(batch, name)) for name in state]
-            for one, whole in pairs:
+            assert type(r1) is float and type(s1) is bool, (k, i)
+            numbers = [(np.float64(r1), reward), (np.bool_(s1), success), (p1, phase)]
+            numbers += [(info1[key], info[key]) for key in info]
+            for one, whole in numbers:
+                assert type(one) is type(whole[i]), (k, i)
+                assert one.tobytes() == whole[i].tobytes(), (k, i)
+            for name in state:
+                one, whole = getattr(task, name), getattr(batch, name)
                 assert one.dtype == whole.dtype, (k, i)
                 assert one.tobytes() == whole[i : i + 1].tobytes(), (k, i)
         seen.update(phase.tolist())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -132,15 +133,7 @@ class ClusterEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         if not self._ready:
             raise gym.error.ResetNeeded("call reset() before step()")
-        a = as_numbers("action", action)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        bad = () if all_finite(a) else np.flatnonzero(~np.isfinite(a))
-        if len(bad):
-            raise ValueError(
-                f"action has a non-finite entry {a[bad[0]].item()!r} at index {bad[0]}"
-            )
-        step = self.engine.step_one(clip_unit(a))
+        step = self.engine.step_one(_unit_action(action, self.action_space.shape))
         self._renderer.on_step(self.engine)
         return step
 
@@ -149,6 +142,27 @@ class ClusterEnv(gym.Env):
 
     def close(self) -> None:
         self._renderer.close()
+
+
+def _unit_action(action, shape: tuple[int, ...]) -> np.ndarray:
+    """``action`` as float64 clipped to ``[-1, 1]``; ``ValueError`` naming a bad one.
+
+    A float array of the right shape with a finite sum (the action every policy sends) is
+    checked and clipped on Python floats: the same values as the general path's float64 array
+    and two ufuncs, without their per-call cost, which on a single env's few numbers is most of
+    the check's.
+    """
+    if type(action) is np.ndarray and action.dtype.char in "fd" and action.shape == shape:
+        values = action.tolist()
+        if math.isfinite(sum(values)):
+            return np.array([min(max(v, -1.0), 1.0) for v in values])
+    a = as_numbers("action", action)
+    if a.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got {a.shape}")
+    bad = () if all_finite(a) else np.flatnonzero(~np.isfinite(a))
+    if len(bad):
+        raise ValueError(f"action has a non-finite entry {a[bad[0]].item()!r} at index {bad[0]}")
+    return clip_unit(a)
 
 
 def _first(x):

@@ -20,7 +20,7 @@ from ..gradient import coplanar, gradient_unchecked
 from ..sensors import SensorConfig
 from ..sim import ClusterSetpoint, ClusterSim, make_cluster, sensor_config_for
 from ..wind import WindConfig
-from .tasks import OUT_OF_BOUNDS_PENALTY, TASKS, Evaluation, Task, Truth
+from .tasks import OUT_OF_BOUNDS_PENALTY, TASKS, Evaluation, RowEvaluation, Task, Truth
 
 ACTION_MODES = ("cluster", "cluster_full", "robot")
 OBS_MODES = ("flat", "dict")
@@ -473,39 +473,45 @@ class TaskEngine:
     def _advance_one(self, setpoint, robot_velocity, action, observe: bool = True):
         """:meth:`_advance` of a batch of one: the first row of each of its results, unbatched.
 
-        The physics, the judge and the observation are the batch's; the episode's end, the
-        reward's penalty and the info are taken on numbers, with the same values (and types) as
+        The physics and the observation are the batch's, the judge the task's row of numbers
+        (:meth:`Task.evaluate_one`); the episode's end, the reward's penalty and the info are
+        taken on numbers, with the same values (and types) as
         the batch's first row, where the batch's calls on ``(1,)`` arrays, and picking the row
         out of each after, cost more than their arithmetic (``docs/performance.md``, "A single
         env's glue on numbers"; ``tests/test_envs.py`` holds it to a native batch of one, step by
         step). Without ``observe`` the observation is None.
         """
-        truth, (reward, reward_info, success, phase) = self._judged(setpoint, robot_velocity)
+        truth, (reward, reward_info, success, phase) = self._judged(
+            setpoint, robot_velocity, one=True
+        )
         out = not truth.inside[0]
         # The batch's penalty times a bool, so that a reward of -0.0 keeps its sign as there.
-        reward = float(reward[0]) + OUT_OF_BOUNDS_PENALTY * out
-        success = success[0]
+        reward = reward + OUT_OF_BOUNDS_PENALTY * out
         self.steps = self.steps + self._one
         # max_time truncates as TimeLimit does, terminated or not, as in _advance.
         truncated = self.max_steps is not None and bool(self.steps[0] >= self.max_steps)
         self.truth = truth
         self.prev_action = action
-        info = self.info_row(success, phase[0], reward_info, out)
+        info = self.info_row(success, phase, reward_info, out)
         obs = None
         if observe:
             obs = self.observe()
             obs = {k: v[0] for k, v in obs.items()} if self.obs_mode == "dict" else obs[0]
         return obs, reward, bool(success) or out, truncated, info
 
-    def _judged(self, setpoint, robot_velocity) -> tuple[Truth, Evaluation]:
+    def _judged(
+        self, setpoint, robot_velocity, one: bool = False
+    ) -> tuple[Truth, Evaluation | RowEvaluation]:
         """The step's physics and the task's judgement of it against the last step's truth.
 
-        Returns ``(truth, task.evaluate(truth, previous truth, dt))``; the caller stores the truth.
+        Returns ``(truth, task.evaluate(truth, previous truth, dt))``, or with ``one`` (a batch
+        of one) ``task.evaluate_one``'s row of numbers; the caller stores the truth.
         """
         self.sim.step(setpoint, robot_velocity, checked=True)
         self._refresh_measured()
         truth = self._truth()
-        return truth, self.task.evaluate(truth, self.truth, self.dt)
+        judge = self.task.evaluate_one if one else self.task.evaluate
+        return truth, judge(truth, self.truth, self.dt)
 
     def _advance(self, setpoint, robot_velocity, action):
         truth, (reward, reward_info, success, phase) = self._judged(setpoint, robot_velocity)
@@ -680,14 +686,17 @@ class TaskEngine:
         return info
 
     def info_row(self, success, phase, reward_info, out: bool) -> dict:
-        """:meth:`info`'s first row, for :meth:`step_one`: ``success`` and ``phase`` that row's."""
+        """:meth:`info`'s first row, for :meth:`step_one`.
+
+        ``success``, ``phase`` and ``reward_info`` are that row's, as :meth:`Task.evaluate_one`
+        gives them.
+        """
         truth = self.truth
         info = {
             "is_success": np.bool_(success), "out_of_bounds": np.bool_(out), "sim_time": truth.t[0],
             "phase": phase, "true_cluster": truth.cluster[0], "true_readings": truth.readings[0],
         }  # fmt: skip
-        for key, value in reward_info.items():
-            info[key] = value[0]
+        info.update(reward_info)
         return info
 
     def reset_info(self) -> dict[str, np.ndarray]:

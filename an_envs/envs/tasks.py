@@ -34,6 +34,8 @@ SUCCESS_BONUS = 10.0
 MIN_FOLLOW = 50.0
 #: What :meth:`Task.evaluate` returns: ``(reward, reward_info, success, phase)``, batched.
 Evaluation = tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]
+#: One cluster's evaluation: reward, reward info, success and phase as numbers.
+RowEvaluation = tuple[float, dict[str, np.generic], bool, np.integer]
 #: Largest ``speed`` (m/s) and ``rot_speed`` (rad/s) a task accepts.
 MAX_SPEED, MAX_ROT_SPEED = 1000.0, 100.0
 #: PlumeFollowing's rules for a step's outward progress (its ``progress`` argument).
@@ -197,6 +199,17 @@ class Task:
         """``(reward, reward_info, success, phase)`` for one step, each (B,) or dict of (B,)."""
         raise NotImplementedError
 
+    def evaluate_one(self, truth: Truth, prev: Truth, dt: float) -> RowEvaluation:
+        """:meth:`evaluate` of a task bound to one cluster, as that row's numbers.
+
+        ``(reward, reward_info, success, phase)``: a float, a dict of NumPy scalars, a bool
+        and a NumPy integer, the values and types of the first row of :meth:`evaluate`'s
+        arrays (a single env's step takes them so). A task may judge one cluster on floats
+        here, with the same bits, and spare the ufunc calls on ``(1,)`` arrays.
+        """
+        reward, info, success, phase = self.evaluate(truth, prev, dt)
+        return float(reward[0]), {k: v[0] for k, v in info.items()}, bool(success[0]), phase[0]
+
 
 class SourceSeeking(Task):
     """Reach the source maximum: the cluster point within ``arrival_radius`` of it (Sec. IV.D.1)."""
@@ -264,14 +277,17 @@ class SourceSeeking(Task):
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         d_prev, d = self.distance(prev), self.distance(truth)
-        if d.shape == (1,):
-            # One cluster (a single env, every step): the judge on floats, the same bits,
-            # without six ufunc calls on (1,) arrays.
-            progress, success, reward = map(_row, self._judge(d_prev.item(), d.item(), dt))
-        else:
-            progress, success, reward = self._judge(d_prev, d, dt)
+        progress, success, reward = self._judge(d_prev, d, dt)
         info = {"reward_progress": progress, "distance_to_source": d}
         return reward, info, success, success.astype(int)  # phase 1 on success, else 0
+
+    def evaluate_one(self, truth: Truth, prev: Truth, dt: float) -> RowEvaluation:
+        # A single env, every step: the judge on floats, the same bits, without six ufunc calls
+        # on (1,) arrays and their rows taken again.
+        d_prev, d = self.distance(prev), self.distance(truth)
+        progress, success, reward = self._judge(d_prev.item(), d.item(), dt)
+        info = {"reward_progress": np.float64(progress), "distance_to_source": d[0]}
+        return float(reward), info, bool(success), np.int64(success)  # phase 1 on success
 
     def _judge(self, d_prev, d, dt):
         # The progress toward the source, success and reward, on numbers or arrays alike.
@@ -309,6 +325,9 @@ class MovingSourceSeeking(SourceSeeking):
         phase = np.where(success, 2, np.where(self.hold > 0, 1, 0))
         info["time_near_source"] = self.hold.copy()
         return reward, info, success, phase
+
+    # The hold is kept as an array: one cluster's row of the batch's arithmetic.
+    evaluate_one = Task.evaluate_one
 
 
 class IsosurfaceNavigation(Task):
@@ -484,19 +503,20 @@ class PlumeFollowing(Task):
         """
         return self.plume._axis_offset(point, t)
 
-    _last_offset: tuple[Truth, tuple] | None = None
+    _last_offset: tuple[Truth, bool, tuple] | None = None
 
-    def _truth_offset(self, truth: Truth) -> tuple:
-        # This step's offset is the next step's previous one: keep the last. One cluster's is
-        # kept as floats (r, tx, ty, tz, along), a batch's as arrays (r, tangent, along).
-        if self._last_offset is None or self._last_offset[0] is not truth:
-            if truth.point.shape[0] == 1:
+    def _truth_offset(self, truth: Truth, one: bool = False) -> tuple:
+        # This step's offset is the next step's previous one: keep the last. For evaluate_one
+        # it is one cluster's floats (r, tx, ty, tz, along), else arrays (r, tangent, along).
+        last = self._last_offset
+        if last is None or last[0] is not truth or last[1] is not one:
+            if one:
                 point, t = truth.point[0].tolist(), truth.t.item()
                 offset = tuple(map(float, self.plume._axis_offset_one(point, t)))
             else:
                 offset = self.axis_offset(truth.point, truth.t)
-            self._last_offset = (truth, offset)
-        return self._last_offset[1]
+            self._last_offset = last = (truth, one, offset)
+        return last[2]
 
     def outward_moves(self, before, after, offset_before, offset_after) -> np.ndarray:
         """Each move's outward progress along the axis ``(K,)``, by the task's ``progress`` rule.
@@ -526,34 +546,44 @@ class PlumeFollowing(Task):
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         offset_prev, offset = self._truth_offset(prev), self._truth_offset(truth)
-        r_prev = offset_prev[0]
-        if truth.point.shape[0] == 1:
-            # One cluster (a single env, every step): the judge on floats, the same bits,
-            # without some thirty ufunc calls on (1,) arrays.
-            r, tx, ty, tz, along = offset
-            (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
-            if self.progress_rule == "tangent":
-                moved = dot_of((x - x0, y - y0, z - z0), (tx, ty, tz))
-            else:
-                moved = float(self.plume._axis_arc(z0, z)) + along - offset_prev[4]
-            prom = plume_prominence(truth.readings[0].tolist())
-            acquired, progress = bool(self.acquired[0]), self.progress.item()
-        else:
-            r = offset[0]
-            moved = self.outward_moves(prev.point, truth.point, offset_prev, offset)
-            prom = plume_prominence(truth.readings)
-            acquired, progress = self.acquired, self.progress
+        r = offset[0]
+        moved = self.outward_moves(prev.point, truth.point, offset_prev, offset)
+        prom = plume_prominence(truth.readings)
         reward, acquired, progress, success = self._judge(
-            prom, r_prev, r, moved, acquired, progress, self.speed * dt
+            prom, offset_prev[0], r, moved, self.acquired, self.progress, self.speed * dt
         )
         self.acquired[:], self.progress[:] = acquired, progress
         info = {
-            "prominence": _row(prom),
-            "distance_to_axis": _row(r),
-            "acquired": _row(acquired * 1.0),
+            "prominence": prom,
+            "distance_to_axis": r,
+            "acquired": acquired * 1.0,
             "outward_progress": self.progress.copy(),
         }
-        return _row(reward), info, _row(success), _row(acquired * 1 + success)  # 0, 1 or 2
+        return reward, info, success, acquired * 1 + success  # 0, 1 or 2
+
+    def evaluate_one(self, truth: Truth, prev: Truth, dt: float) -> RowEvaluation:
+        # A single env, every step: the judge on floats, the same bits, without some thirty
+        # ufunc calls on (1,) arrays.
+        offset_prev, offset = self._truth_offset(prev, True), self._truth_offset(truth, True)
+        r, tx, ty, tz, along = offset
+        (x, y, z), (x0, y0, z0) = truth.point[0].tolist(), prev.point[0].tolist()
+        if self.progress_rule == "tangent":
+            moved = dot_of((x - x0, y - y0, z - z0), (tx, ty, tz))
+        else:
+            moved = float(self.plume._axis_arc(z0, z)) + along - offset_prev[4]
+        prom = plume_prominence(truth.readings[0].tolist())
+        reward, acquired, progress, success = self._judge(
+            prom, offset_prev[0], r, moved, bool(self.acquired[0]), self.progress.item(),
+            self.speed * dt,
+        )  # fmt: skip
+        self.acquired[:], self.progress[:] = acquired, progress
+        info = {
+            "prominence": np.float64(prom),
+            "distance_to_axis": np.float64(r),
+            "acquired": np.float64(acquired * 1.0),
+            "outward_progress": self.progress[0],
+        }
+        return float(reward), info, bool(success), np.int64(acquired * 1 + success)  # 0, 1 or 2
 
     def _judge(self, prom, r_prev, r, moved, was_acquired, progress, step):
         # Eqs 27 and 36 (as read) for each cluster, on numbers or arrays alike: acquisition
@@ -577,11 +607,6 @@ def _where(cond, a, b):
     if isinstance(cond, bool | np.bool_):
         return a if cond else b
     return np.where(cond, a, b)
-
-
-def _row(x) -> np.ndarray:
-    """One cluster's number as the ``(1,)`` array a batch of one gives; an array as it is."""
-    return x if isinstance(x, np.ndarray) and x.ndim else np.array([x])
 
 
 TASKS = {
