@@ -430,8 +430,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/bench.py", '(r["ratio"], r["mpe2_steps_per_s"])',
      '(r["ratio"], r["gym_make_steps_per_s"])', BENCH),
     # One cluster's step on numbers (TaskEngine._advance_one: the single env and PettingZoo).
-    ("an_envs/envs/engine.py", "reward = float(reward[0]) + OUT_OF_BOUNDS_PENALTY * out",
-     "reward = float(reward[0])", f"{ENVS} {ZOO}"),
+    ("an_envs/envs/engine.py", "reward = reward + OUT_OF_BOUNDS_PENALTY * out",
+     "reward = reward", f"{ENVS} {ZOO}"),
     ("an_envs/envs/engine.py", "return obs, reward, bool(success) or out, truncated, info",
      "return obs, reward, bool(success), truncated, info", f"{ENVS} {ZOO}"),
     ("an_envs/envs/engine.py", "and bool(self.steps[0] >= self.max_steps)",
@@ -443,7 +443,7 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/envs/engine.py", '"true_readings": truth.readings[0],',
      '"true_readings": truth.readings[0] * 0.0,', f"{ENVS} {ZOO}"),
     ("an_envs/envs/engine.py",
-     "        for key, value in reward_info.items():\n            info[key] = value[0]\n", "",
+     "}  # fmt: skip\n        info.update(reward_info)\n", "}  # fmt: skip\n",
      f"{ENVS} {ZOO}"),
     ("an_envs/multiagent/parallel.py", "rewards = {a: reward + per_agent[i] for i, a in",
      "rewards = {a: per_agent[i] for i, a in", ZOO),
@@ -519,8 +519,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      SENSORS),
     ("an_envs/sim.py", "            self._pose_stale |= due\n", "            pass\n",
      f"{SIM} {CONTROLLER}"),
-    ("an_envs/envs/cluster_env.py", "if a.shape != self.action_space.shape:",
-     "if a.size != self.action_space.shape[0]:", f"{ENVS} tests/test_render_and_fuzz.py"),
+    ("an_envs/envs/cluster_env.py", "if a.shape != shape:",
+     "if a.size != shape[0]:", f"{ENVS} tests/test_render_and_fuzz.py"),
     # The observation's decoder, which the scripted baselines read their observations through.
     ("an_envs/envs/spaces.py", "return o[..., mission.start + 1 : mission.start + 4]",
      "return o[..., mission.start : mission.start + 3]", f"{BASELINES} {ENVS}"),
@@ -1324,8 +1324,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     # PlumeFollowing's potential progress (555-560; 557 and 559 rewritten when it became the
     # default).
     ("an_envs/envs/tasks.py",
-     '            if self.progress_rule == "tangent":\n                moved = dot_of(',
-     '            if True:\n                moved = dot_of(', MISSIONS),
+     '        if self.progress_rule == "tangent":\n            moved = dot_of(',
+     '        if True:\n            moved = dot_of(', MISSIONS),
     ("an_envs/envs/tasks.py",
      '        if self.progress_rule == "tangent":\n            return np.add.reduce(',
      '        if True:\n            return np.add.reduce(', MISSIONS),
@@ -1345,6 +1345,21 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "float(self.plume._axis_arc(z, z0))", MISSIONS),
     ("an_envs/envs/tasks.py", "return arc + offset_after[2] - offset_before[2]",
      "return arc + offset_after[2]", MISSIONS),
+    # A single env's action checked on floats, and its judge's row as numbers (565-572).
+    ("an_envs/envs/cluster_env.py", "return np.array([min(max(v, -1.0), 1.0) for v in values])",
+     "return np.array(values)", ENVS),
+    ("an_envs/envs/cluster_env.py", "if math.isfinite(sum(values)):", "if True:", ENVS),
+    ("an_envs/envs/cluster_env.py", 'action.dtype.char in "fd" and action.shape == shape',
+     'action.dtype.char in "fd"', f"{ENVS} {RENDER}"),
+    ("an_envs/envs/tasks.py", "return float(reward), info, bool(success), np.int64(success)",
+     "return float(reward), info, bool(success), np.int64(0)", ENVS),
+    ("an_envs/envs/tasks.py", "    evaluate_one = Task.evaluate_one\n", "", ENVS),
+    ("an_envs/envs/tasks.py", '"acquired": np.float64(acquired * 1.0),',
+     '"acquired": np.float64(success * 1.0),', MISSIONS),
+    ("an_envs/envs/tasks.py", "if last is None or last[0] is not truth or last[1] is not one:",
+     "if last is None or last[0] is not truth:", MISSIONS),
+    ("an_envs/envs/engine.py", "judge = self.task.evaluate_one if one else self.task.evaluate",
+     "judge = self.task.evaluate", f"{ENVS} {ZOO}"),
 )  # fmt: skip
 
 

@@ -82,7 +82,8 @@ def breakdown(task: str, backend: str, steps: int, num_envs: int = 1,
     sim = engine.sim
     action = np.zeros(env.action_space.shape, env.action_space.dtype)
     stages = {"simulator": (sim, "step"), "refresh": (engine, "_refresh_measured"),
-              "truth": (engine, "_truth"), "reward": (engine.task, "evaluate"),
+              "truth": (engine, "_truth"),
+              "reward": (engine.task, "evaluate_one" if num_envs == 1 else "evaluate"),
               "info": (engine, "info_row" if num_envs == 1 else "info"),
               "observation": (engine, "observe")}  # fmt: skip
     if backend == "numpy":

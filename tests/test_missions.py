@@ -477,6 +477,39 @@ def test_one_cluster_is_judged_with_the_bits_of_its_row_in_a_batch(field, progre
     assert seen == {0, 1, 2}  # locating, following and success all judged
 
 
+def test_a_task_of_one_cluster_judges_alike_by_evaluate_and_evaluate_one_in_turn():
+    # A single env judges through evaluate_one (floats), a native env of one through evaluate
+    # (arrays); each keeps the step's axis offset for the next. One task object asked both ways
+    # in turn, as a user's own loop may, judges every step as a twin asked one way only.
+    field = paper_field("plume_1")
+    mixed, twin = PlumeFollowing(min_follow=5.0), PlumeFollowing(min_follow=5.0)
+    mixed.bind(field, 1)
+    twin.bind(field, 1)
+    rng = np.random.default_rng(3)
+    z = np.array([60.0])
+
+    def truth(k):
+        z[:] += rng.uniform(-1.0, 4.0)
+        t = np.array([k * 0.1])
+        point = _near_axis(field, z, t, rng.normal(0.0, 3.0, (1, 3)))
+        readings = np.concatenate([[30.0], np.full(8, 5.0)])[None]
+        return Truth(t=t, cluster=np.zeros((1, 36)), point=point, readings=readings,
+                     gradient=np.zeros((1, 3)), inside=np.ones(1, bool))  # fmt: skip
+
+    prev = truth(0)
+    for k in range(1, 40):
+        now = truth(k)
+        judge = mixed.evaluate if k % 2 else mixed.evaluate_one
+        reward, info, success, phase = judge(now, prev, 0.1)
+        want = twin.evaluate(now, prev, 0.1)
+        assert np.float64(reward).tobytes() == want[0].tobytes(), k
+        assert bool(np.squeeze(success)) == bool(want[2][0]) and np.squeeze(phase) == want[3][0]
+        for key, value in info.items():
+            assert np.asarray(value).reshape(1).tobytes() == want[1][key].tobytes(), (k, key)
+        prev = now
+    assert twin.acquired[0] and twin.progress[0] > 5.0  # followed, and counted
+
+
 def test_a_fire_moves_each_env_once_from_the_state_it_was_in_and_says_who_moved():
     # fire(cause, mask, t): every env in mask whose current state has an entry for cause moves
     # along it, once, and is logged at its own time; what fire returns is every env that moved.
