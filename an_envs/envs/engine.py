@@ -475,11 +475,11 @@ class TaskEngine:
 
         The physics and the observation are the batch's, the judge the task's row of numbers
         (:meth:`Task.evaluate_one`); the episode's end, the reward's penalty and the info are
-        taken on numbers, with the same values (and types) as
-        the batch's first row, where the batch's calls on ``(1,)`` arrays, and picking the row
-        out of each after, cost more than their arithmetic (``docs/performance.md``, "A single
-        env's glue on numbers"; ``tests/test_envs.py`` holds it to a native batch of one, step by
-        step). Without ``observe`` the observation is None.
+        taken on numbers, with the same values (and types) as the batch's first row, where the
+        batch's calls on ``(1,)`` arrays, and picking the row out of each after, cost more than
+        their arithmetic (``docs/performance.md``, "A single env's glue on numbers" and "A
+        single env's action and judge on numbers"; ``tests/test_envs.py`` holds it to a native
+        batch of one, step by step). Without ``observe`` the observation is None.
         """
         truth, (reward, reward_info, success, phase) = self._judged(
             setpoint, robot_velocity, one=True
