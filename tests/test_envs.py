@@ -1244,6 +1244,27 @@ def test_an_out_of_phase_batch_observes_what_a_whole_rebuild_would(task):
     assert partial >= 5  # steps on which some clusters sampled and others did not
 
 
+@pytest.mark.parametrize("obs_mode", ["flat", "dict"])
+def test_readings_past_float32s_range_are_clipped_before_their_cast(obs_mode):
+    # A field whose amplitude grows without bound (a Profile's rate is not bounded) reads past
+    # float32's range within a second. The observation is clipped to its box in float64 and
+    # then cast, so no overflow warning (an exception under -W error) comes from the cast.
+    from an_envs.envs.engine import OBS_BOUND
+    from an_envs.fields import D1Plume, Profile
+
+    field = D1Plume(p1=Profile(offset=1.0, rate=1e300))
+    env = gym.make("an_envs/SourceSeeking-v0", field=field, source=(0.0, 0.0, 0.0),
+                   obs_mode=obs_mode)  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env.reset(seed=0)
+        for _ in range(12):  # past the first 1 Hz sample after t = 0
+            obs = env.step(np.zeros(3, np.float32))[0]
+    readings = obs["readings"] if obs_mode == "dict" else obs
+    assert env.observation_space.contains(obs)
+    assert (readings == np.float32(OBS_BOUND)).any()  # the readings, past 3.4e38, at the bound
+
+
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("task", [env_id.split("/")[1][:-3] for env_id in ENV_IDS])
 def test_a_partial_reset_draws_and_computes_the_reset_clusters_alone(task, backend):

@@ -638,7 +638,7 @@ class TaskEngine:
     def observe(self) -> Observation:
         """The clusters' observations now, from measurements only (``obs_mode``'s layout)."""
         if self.obs_mode == "dict":
-            return {k: _bounded(v.astype(np.float32)) for k, v in self.observation_parts().items()}
+            return {k: _bounded(v) for k, v in self.observation_parts().items()}
         # Every part but the previous action derives from the sensor samples (1 Hz by default)
         # and the targets, so the joined vector is rebuilt only when a sample, a reset or the
         # mission changed it, and then only the rows of the clusters that sampled or reset
@@ -651,21 +651,17 @@ class TaskEngine:
             old = self._observed_key  # (sample epoch, *mission), as observed_key builds it
             mission_changed = old is None or old[1:] != key[1:]
             if mission_changed or n_stale == stale.size:  # every row
-                # One cast and one clip of the joined vector: done per part, their per-call
+                # One clip and one cast of the joined vector: done per part, their per-call
                 # overhead cost more than the arithmetic at small batches.
                 parts = self.observation_parts()
-                self._observed = _bounded(
-                    np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
-                )
+                self._observed = _bounded(np.concatenate(list(parts.values()), axis=-1), True)
                 self._observed_key = key
                 stale[:] = False
                 return self._observed.copy()
             if n_stale:  # a reset of no cluster advances the epoch and changes no row
                 rows = np.flatnonzero(stale)
                 parts = self.observation_parts(rows)
-                self._observed[rows] = _bounded(
-                    np.concatenate(list(parts.values()), axis=-1, dtype=np.float32)
-                )
+                self._observed[rows] = _bounded(np.concatenate(list(parts.values()), axis=-1), True)
                 stale[:] = False
             self._observed_key = key
         obs = self._observed.copy()
@@ -708,10 +704,17 @@ class TaskEngine:
         }  # fmt: skip
 
 
-def _bounded(obs: np.ndarray) -> np.ndarray:
-    """``obs`` clipped to the observation box in place (ufuncs: ``np.clip``'s wrapper is slow)."""
-    np.maximum(obs, -OBS_BOUND, out=obs)
-    return np.minimum(obs, OBS_BOUND, out=obs)
+def _bounded(obs: np.ndarray, fresh: bool = False) -> np.ndarray:
+    """``obs`` (float64) clipped to the observation box, then cast to float32.
+
+    Clipped before the cast: a value past float32's range (a field whose amplitude grows without
+    bound) overflowed in the cast, a ``RuntimeWarning`` and under ``-W error`` an exception,
+    before the clip could bound it. The float32 values are a cast-then-clip's, since rounding to
+    float32 keeps order and the bound is a float32. ``fresh`` arrays are clipped in place. Two
+    ufuncs, since ``np.clip``'s wrapper is slow.
+    """
+    out = obs if fresh else None
+    return np.minimum(np.maximum(obs, -OBS_BOUND, out=out), OBS_BOUND, out=out).astype(np.float32)
 
 
 def _merge_rows(old: Truth, new: Truth, rows: np.ndarray) -> Truth:
