@@ -1360,6 +1360,10 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "if last is None or last[0] is not truth:", MISSIONS),
     ("an_envs/envs/engine.py", "judge = self.task.evaluate_one if one else self.task.evaluate",
      "judge = self.task.evaluate", f"{ENVS} {ZOO}"),
+    # The observation clipped before its float32 cast (573).
+    ("an_envs/envs/engine.py",
+     "np.maximum(obs, -OBS_BOUND, out=out)", "np.maximum(obs.astype(np.float32), -OBS_BOUND)",
+     ENVS),
 )  # fmt: skip
 
 
