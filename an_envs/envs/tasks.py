@@ -242,13 +242,25 @@ class SourceSeeking(Task):
         xy = _single_plume(self.field).axis(np.zeros_like(t), t)
         return np.concatenate([xy, np.zeros_like(t)[..., None]], axis=-1)
 
+    def _moving_source_one(self, t: float) -> np.ndarray:
+        # One cluster's moving source (a single env, every step): the D1 axis at z = 0 on
+        # numbers, the arithmetic source() does on (1,) arrays, without its checks and stacking.
+        plume = _single_plume(self.field)
+        ax, ay = plume._axis_xy(plume._clip_z(0.0), t)
+        return np.array([ax, ay, 0.0])
+
     _last_distance: tuple[Truth, np.ndarray] | None = None
 
     def distance(self, truth: Truth) -> np.ndarray:
         # Each step's distance is needed again as the next step's previous one: keep the last.
         if self._last_distance is not None and self._last_distance[0] is truth:
             return self._last_distance[1]
-        source = self._static_source if self._static_source is not None else self.source(truth.t)
+        if self._static_source is not None:
+            source = self._static_source
+        elif truth.t.shape == (1,):
+            source = self._moving_source_one(truth.t.item())
+        else:
+            source = self.source(truth.t)
         d = distance(truth.point, source)
         self._last_distance = (truth, d)
         return d
@@ -326,8 +338,19 @@ class MovingSourceSeeking(SourceSeeking):
         info["time_near_source"] = self.hold.copy()
         return reward, info, success, phase
 
-    # The hold is kept as an array: one cluster's row of the batch's arithmetic.
-    evaluate_one = Task.evaluate_one
+    def evaluate_one(self, truth: Truth, prev: Truth, dt: float) -> RowEvaluation:
+        # A single env, every step: the judge and the hold on floats, the arithmetic and
+        # comparisons of evaluate's row.
+        d_prev, d = self.distance(prev).item(), self.distance(truth)
+        arrived = d.item() < self.arrival_radius
+        hold = self.hold.item() + dt if arrived else 0.0
+        self.hold[0] = hold
+        success = arrived and hold >= self.hold_time - 1e-9
+        progress = (d_prev - d.item()) / (self.speed * dt)
+        info = {"reward_progress": np.float64(progress), "distance_to_source": d[0],
+                "time_near_source": np.float64(hold)}  # fmt: skip
+        phase = 2 if success else 1 if hold > 0 else 0
+        return float(progress + SUCCESS_BONUS * success), info, success, np.int64(phase)
 
 
 class IsosurfaceNavigation(Task):
