@@ -1353,7 +1353,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      'action.dtype.char in "fd"', f"{ENVS} {RENDER}"),
     ("an_envs/envs/tasks.py", "return float(reward), info, bool(success), np.int64(success)",
      "return float(reward), info, bool(success), np.int64(0)", ENVS),
-    ("an_envs/envs/tasks.py", "    evaluate_one = Task.evaluate_one\n", "", ENVS),
+    ("an_envs/envs/tasks.py", '"time_near_source": np.float64(hold)}',
+     '"time_near_source": np.float64(0.0)}', ENVS),
     ("an_envs/envs/tasks.py", '"acquired": np.float64(acquired * 1.0),',
      '"acquired": np.float64(success * 1.0),', MISSIONS),
     ("an_envs/envs/tasks.py", "if last is None or last[0] is not truth or last[1] is not one:",
@@ -1364,6 +1365,15 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/envs/engine.py",
      "np.maximum(obs, -OBS_BOUND, out=out)", "np.maximum(obs.astype(np.float32), -OBS_BOUND)",
      ENVS),
+    # A single env's moving source and hold on numbers (574-577).
+    ("an_envs/envs/tasks.py", "ax, ay = plume._axis_xy(plume._clip_z(0.0), t)",
+     "ax, ay = plume._axis_xy(plume._clip_z(0.0), 0.0)", ENVS),
+    ("an_envs/envs/tasks.py", "hold = self.hold.item() + dt if arrived else 0.0",
+     "hold = self.hold.item() + dt", ENVS),
+    ("an_envs/envs/tasks.py", "success = arrived and hold >= self.hold_time - 1e-9",
+     "success = hold >= self.hold_time - 1e-9", ENVS),
+    ("an_envs/envs/tasks.py", "phase = 2 if success else 1 if hold > 0 else 0",
+     "phase = 2 if success else 0", ENVS),
 )  # fmt: skip
 
 
