@@ -328,9 +328,13 @@ class MovingSourceSeeking(SourceSeeking):
         return np.array([[100.0, 300.0], [-200.0, 200.0], [100.0, 300.0]])
 
     def _success(self, arrived, dt):
-        self.hold = np.where(arrived, self.hold + dt, 0.0)
+        # On a batch's arrays, or on one cluster's bool (evaluate_one): the same sum and test.
+        if isinstance(arrived, bool):
+            self.hold[0] = hold = self.hold.item() + dt if arrived else 0.0
+        else:
+            self.hold = hold = np.where(arrived, self.hold + dt, 0.0)
         # Arrived, too: with hold_time 0 the hold of a cluster far off (0) had been enough.
-        return arrived & (self.hold >= self.hold_time - 1e-9)
+        return arrived & (hold >= self.hold_time - 1e-9)
 
     def evaluate(self, truth: Truth, prev: Truth, dt: float) -> Evaluation:
         reward, info, success, _ = super().evaluate(truth, prev, dt)
@@ -339,18 +343,11 @@ class MovingSourceSeeking(SourceSeeking):
         return reward, info, success, phase
 
     def evaluate_one(self, truth: Truth, prev: Truth, dt: float) -> RowEvaluation:
-        # A single env, every step: the judge and the hold on floats, the arithmetic and
-        # comparisons of evaluate's row.
-        d_prev, d = self.distance(prev).item(), self.distance(truth)
-        arrived = d.item() < self.arrival_radius
-        hold = self.hold.item() + dt if arrived else 0.0
-        self.hold[0] = hold
-        success = arrived and hold >= self.hold_time - 1e-9
-        progress = (d_prev - d.item()) / (self.speed * dt)
-        info = {"reward_progress": np.float64(progress), "distance_to_source": d[0],
-                "time_near_source": np.float64(hold)}  # fmt: skip
-        phase = 2 if success else 1 if hold > 0 else 0
-        return float(progress + SUCCESS_BONUS * success), info, success, np.int64(phase)
+        # A single env, every step: SourceSeeking's judge and the hold on floats.
+        reward, info, success, _ = super().evaluate_one(truth, prev, dt)
+        hold = self.hold.item()
+        info["time_near_source"] = np.float64(hold)
+        return reward, info, success, np.int64(2 if success else 1 if hold > 0 else 0)
 
 
 class IsosurfaceNavigation(Task):
