@@ -253,8 +253,25 @@ def _sqrt(v):
 
 
 def _at(profile, u):
-    """A D1 parameter at ``u``: a constant one is already a number (``D1Plume._c``)."""
-    return profile if isinstance(profile, float) else profile(u)
+    """A D1 parameter at ``u``: a constant one is already a number (``D1Plume._c``).
+
+    At one float ``u`` (a single env's judge) a profile's value is a Python float: NumPy's
+    ``sin`` and ``exp`` give a NumPy scalar, and every operation on one after it cost a few
+    times a float's, with the same bits.
+    """
+    if isinstance(profile, float):
+        return profile
+    return float(profile(u)) if isinstance(u, float) else profile(u)
+
+
+def _slope_at(profile, z):
+    """``d profile / dz`` at ``z``: 0 for a constant one (a number in ``D1Plume._c``).
+
+    As :func:`_at`, a Python float at one float ``z``.
+    """
+    if isinstance(profile, float):
+        return 0.0
+    return float(profile.derivative(z)) if isinstance(z, float) else profile.derivative(z)
 
 
 #: 3-point Gauss-Legendre nodes on [-1, 1] and their weights.
@@ -344,9 +361,8 @@ class D1Plume(Field):
 
     def _axis_slopes(self, z):
         # d(axis x)/dz and d(axis y)/dz at the (clipped) altitude z.
-        _, p2, p3, _, _ = self._p
-        return (0.0 if p2.is_constant else p2.derivative(z),
-                0.0 if p3.is_constant else p3.derivative(z))  # fmt: skip
+        _, p2, p3, _, _ = self._c
+        return _slope_at(p2, z), _slope_at(p3, z)
 
     def axis(self, z, t=0.0) -> np.ndarray:
         """The plume axis's horizontal position ``(..., 2)`` at altitude ``z`` and time ``t``."""
