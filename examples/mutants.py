@@ -1374,6 +1374,12 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "self.hold.item() + 2 * dt if arrived", ENVS),
     ("an_envs/envs/tasks.py", "np.int64(2 if success else 1 if hold > 0 else 0)",
      "np.int64(2 if success else 0)", ENVS),
+    ("an_envs/fields.py",
+     "return float(profile.derivative(z)) if isinstance(z, float) else profile.derivative(z)",
+     "return float(profile(z)) if isinstance(z, float) else profile.derivative(z)",
+     f"{ENVS} {FIELDS}"),
+    ("an_envs/fields.py", "return float(profile(u)) if isinstance(u, float) else profile(u)",
+     "return float(profile(0.0)) if isinstance(u, float) else profile(u)", f"{ENVS} {FIELDS}"),
 )  # fmt: skip
 
 
