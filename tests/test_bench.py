@@ -677,6 +677,22 @@ def test_every_hand_made_mutant_still_applies_to_the_code():
     assert unparsable == [], f"mutants {unparsable} leave their file unparsable"
 
 
+def test_every_hand_made_mutant_has_a_recorded_killer_among_its_tests():
+    # docs/testing.md says every mutant is killed, and examples/mutant_killers.json is the record
+    # of it: a mutant added or rewritten without its killer run copied back has no entry (six
+    # had none after session 45, found in session 46), and a killer from outside the mutant's
+    # own test files would not be run by its next run.
+    module = _example("mutants")
+    if module.MUTATED in os.environ:
+        pytest.skip("a mutant is in place: the run in progress records its killer")
+    killers = module.read_killers(module.ROOT / "examples" / "mutant_killers.json")
+    missing = [i for i in range(len(module.MUTANTS)) if i not in killers]
+    assert missing == [], f"mutants {missing} have no recorded killer: run them with --killers"
+    outside = [i for i, test in killers.items()
+               if test.split("::")[0] not in module.MUTANTS[i][3].split()]  # fmt: skip
+    assert outside == [], f"mutants {outside} were killed by a test outside their test files"
+
+
 def test_mutants_only_takes_indices_and_ranges():
     indices = _example("mutants")._indices
     assert indices("0,3,7-9") == [0, 3, 7, 8, 9]
