@@ -411,8 +411,12 @@ class VehicleModel:
         px, py, pz = split(state.pos)
         vx, vy, vz = split(state.vel)
         x = (px, py, pz, state.yaw, vx, vy, vz, state.yaw_rate)
-        for _ in range(substeps):
-            x = substep_channels(*sincos(x[3]), *x, *held)
+        # A command past what eq 2 can carry (1e308 with the saturation off) overflows to inf
+        # and then NaN: the caller refuses the state by name (ClusterSim's FloatingPointError),
+        # which NumPy's RuntimeWarnings would only precede, or under -W error replace.
+        with np.errstate(over="ignore", invalid="ignore"):
+            for _ in range(substeps):
+                x = substep_channels(*sincos(x[3]), *x, *held)
         # Stored channel by channel, seen as (B, n, 3): the next period's split is then free.
         return DroneState(pos=np.stack(x[0:3]).transpose(1, 2, 0), yaw=x[3],
                           vel=np.stack(x[4:7]).transpose(1, 2, 0), yaw_rate=x[7])  # fmt: skip

@@ -222,6 +222,9 @@ def test_velocity_tracking_keeps_the_stage_by_stage_step():
     assert np.all(np.isfinite(sim.state.pos))
 
 
+# The error is the answer, alone: NumPy's overflow warnings from the batch's arrays preceded it,
+# and under -W error replaced it.
+@pytest.mark.filterwarnings("error")
 @pytest.mark.parametrize("batch", [1, 8])  # a cluster's state on floats, a batch's on arrays
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend, batch):
