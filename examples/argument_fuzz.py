@@ -10,7 +10,9 @@ step. Each case prints as one of:
 
 - ``ACCEPT``: built and stepped with finite observations and reward (``NONFINITE`` if not);
 - ``UNNAMED``: a ``ValueError`` or ``TypeError`` whose message does not name the argument;
-- ``CRASH``: any other exception (an ``AttributeError`` or ``OverflowError`` from deep inside);
+- ``CRASH``: any other exception (an ``AttributeError`` or ``OverflowError`` from deep inside),
+  NumPy's ``RuntimeWarning`` among them: it runs as an error, as under ``python -W error``,
+  where a step that overflowed inside raised it in place of its answer;
 - ``HANG``: no answer in 5 s.
 
 A ``ValueError`` naming the argument prints nothing: that is the wanted answer. The last line
@@ -94,6 +96,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
+    warnings.simplefilter("error", RuntimeWarning)
     signal.signal(signal.SIGALRM, _alarm)
     counts: collections.Counter = collections.Counter()
 

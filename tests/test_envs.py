@@ -1052,6 +1052,9 @@ def test_a_sum_of_one_plume_is_that_plume_to_the_tasks_that_need_one():
     # A sampler that is no callable (its message had also asked a single env for one cluster).
     ("SourceSeeking", {"field_sampler": 3},
      "^field_sampler must be a callable rng -> field, got 3$"),
+    # Accepted, and every step's observation divided by it with NumPy's overflow warning.
+    ("PlumeFollowing", {"reading_scale": 5e-324},
+     "^reading_scale must be at least 1e-100, got 5e-324$"),
 ])  # fmt: skip
 def test_bad_constructor_arguments_raise_value_error_naming_them(task, kwargs, match):
     # Each of these once crashed deep inside (AttributeError, OverflowError, ZeroDivisionError,

@@ -33,7 +33,7 @@ _COMMON_ARGS = """
     | ``action_mode`` | ``"cluster"`` | ``"cluster"``, ``"cluster_full"`` or ``"robot"`` (Action Space) |
     | ``obs_mode`` | ``"flat"`` | ``"flat"`` (Box) or ``"dict"`` (Dict of the parts below) |
     | ``controller``, ``vehicle`` | paper | ``ControllerConfig``, ``VehicleParams`` (or a dict of its fields) of the core |
-    | ``reading_scale`` | field peak | readings are divided by this (> 0) in observations; for a paper field its plumes' amplitudes p1 at t = 0, summed (the task's own for any other field) |
+    | ``reading_scale`` | field peak | readings are divided by this (at least 1e-100) in observations; for a paper field its plumes' amplitudes p1 at t = 0, summed (the task's own for any other field) |
     | ``field_sampler`` | None | a callable ``rng -> field`` drawn at every reset, from the env's generator (domain randomisation; single env only) |
     | ``backend`` | ``"numpy"`` | ``"numba"`` runs the control period and the field values compiled (the ``fast`` extra); same definitions, tested equal |
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |

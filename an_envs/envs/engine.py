@@ -39,6 +39,10 @@ READING_SCALES = {
     "seek_static": 250.0, "seek_moving": 250.0, "iso_symmetric": 30.0, "iso_asymmetric": 300.0,
     "iso_overlapping": 30.0, "plume_1": 300.0, "plume_2": 1000.0,
 }  # fmt: skip
+#: Smallest ``reading_scale`` accepted. The observation divides readings and the gradient by it:
+#: at 5e-324 the division overflowed to inf, clipped in the observation but a NumPy
+#: ``RuntimeWarning`` every step, and under ``-W error`` an exception from deep inside the step.
+MIN_READING_SCALE = 1e-100
 
 
 def _config(name: str, kind, value, off, names: dict):
@@ -202,6 +206,9 @@ class TaskEngine:
                 else self.task.reading_scale
             )  # fmt: skip
         self.reading_scale = positive("reading_scale", reading_scale)
+        if self.reading_scale < MIN_READING_SCALE:
+            raise ValueError(f"reading_scale must be at least {MIN_READING_SCALE:g}, got "
+                             f"{reading_scale!r}")  # fmt: skip
         self.nominal = self.kin.nominal(shape=shape)
         try:  # the random starts take this formation: checked once, here
             self._formation(self.nominal)
