@@ -1380,6 +1380,9 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      f"{ENVS} {FIELDS}"),
     ("an_envs/fields.py", "return float(profile(u)) if isinstance(u, float) else profile(u)",
      "return float(profile(0.0)) if isinstance(u, float) else profile(u)", f"{ENVS} {FIELDS}"),
+    ("an_envs/dynamics.py", 'with np.errstate(over="ignore", invalid="ignore"):',
+     "with np.errstate():", "tests/test_backends.py"),
+    ("an_envs/envs/engine.py", "if self.reading_scale < MIN_READING_SCALE:", "if False:", ENVS),
 )  # fmt: skip
 
 
