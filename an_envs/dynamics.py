@@ -269,6 +269,18 @@ def _held_series(x):
     return phi1, phi2
 
 
+def _tan_list(halves: list[float]) -> list[float]:
+    """NumPy's ``tan`` of each float (its bits, which ``math.tan`` may not share), as floats.
+
+    A runaway heading (an overflowed yaw command, refused with the state after the substeps)
+    gives NaN without NumPy's warning, as the batch's substeps do under ``np.errstate``.
+    """
+    if math.isfinite(sum(halves)):
+        return np.tan(np.array(halves)).tolist()
+    with np.errstate(invalid="ignore"):
+        return np.tan(np.array(halves)).tolist()
+
+
 def substep_channels(c, s, px, py, pz, yaw, vx, vy, vz, r, ux, uy, uz, ur, wx, wy, wz, k):
     """Eq 2 over one substep, channel by channel, on numbers or on equal-shaped arrays.
 
@@ -392,12 +404,16 @@ class VehicleModel:
         """
         if state.pos.shape[0] == 1 and self._compiled is None:
             return self._step_one(state, u_body, wind, substeps, wrap_yaw)
-        if self._compiled is not None:
-            new = self._step_compiled(state, u_body, wind, substeps)
-        else:
-            new = self._step_batch(state, u_body, wind, substeps)
-        if wrap_yaw:
-            new.yaw = wrap_angle(new.yaw)
+        # A command past what eq 2 can carry (1e308 with the saturation off) overflows to inf
+        # and then NaN: the caller refuses the state by name (ClusterSim's FloatingPointError),
+        # which NumPy's RuntimeWarnings would only precede, or under -W error replace.
+        with np.errstate(over="ignore", invalid="ignore"):
+            if self._compiled is not None:
+                new = self._step_compiled(state, u_body, wind, substeps)
+            else:
+                new = self._step_batch(state, u_body, wind, substeps)
+            if wrap_yaw:
+                new.yaw = wrap_angle(new.yaw)
         return new
 
     def _step_batch(self, state: DroneState, u_body: np.ndarray, wind: np.ndarray,
@@ -411,12 +427,8 @@ class VehicleModel:
         px, py, pz = split(state.pos)
         vx, vy, vz = split(state.vel)
         x = (px, py, pz, state.yaw, vx, vy, vz, state.yaw_rate)
-        # A command past what eq 2 can carry (1e308 with the saturation off) overflows to inf
-        # and then NaN: the caller refuses the state by name (ClusterSim's FloatingPointError),
-        # which NumPy's RuntimeWarnings would only precede, or under -W error replace.
-        with np.errstate(over="ignore", invalid="ignore"):
-            for _ in range(substeps):
-                x = substep_channels(*sincos(x[3]), *x, *held)
+        for _ in range(substeps):
+            x = substep_channels(*sincos(x[3]), *x, *held)
         # Stored channel by channel, seen as (B, n, 3): the next period's split is then free.
         return DroneState(pos=np.stack(x[0:3]).transpose(1, 2, 0), yaw=x[3],
                           vel=np.stack(x[4:7]).transpose(1, 2, 0), yaw_rate=x[7])  # fmt: skip
@@ -450,7 +462,7 @@ class VehicleModel:
             # NumPy's tan, not math.tan (they can differ in the last bit), so that a cluster
             # steps bit for bit as it would in a batch; the rest, the halving included, is IEEE
             # arithmetic either way.
-            half_tan = np.tan(np.array([0.5 * row[3] for row in rows])).tolist()
+            half_tan = _tan_list([0.5 * row[3] for row in rows])
             rows = [
                 substep_channels(*half_angle(t), *row, *command, k)
                 for t, row, command in zip(half_tan, rows, commands)

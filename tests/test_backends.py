@@ -236,11 +236,15 @@ def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend, batch):
     sim.reset(sim.kin.inverse(C0))
     before, stream = sim.state.pos.copy(), sim.rng.bit_generator.state
     # A robot-space command (action_mode="robot") of 1e308 is finite, but eq 2 overflows with
-    # the saturation off. (A setpoint that large is refused before eq 8, by name.)
+    # the saturation off, on any channel: a yaw rate's runs the heading away, which NumPy's tan
+    # and the wrap of the batch's headings had warned of. (A setpoint that large is refused
+    # before eq 8, by name.)
+    for channel in range(4):
+        command = np.zeros((batch, sim.kin.n_robots, 4))
+        command[-1, 0, channel] = 1e308
+        with pytest.raises(FloatingPointError, match="non-finite drone pos"):
+            sim.step(None, command)
     command = np.zeros((batch, sim.kin.n_robots, 4))
-    command[-1, 0, 0] = 1e308
-    with pytest.raises(FloatingPointError, match="non-finite drone pos"):
-        sim.step(None, command)
     # One of 1e30 carries the drone some 1e28 m in one step, finite, where the kinematics'
     # squares are not: the step is refused by how far it went, naming what accelerates it.
     for sign in (1.0, -1.0):
