@@ -1383,6 +1383,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/dynamics.py", 'with np.errstate(over="ignore", invalid="ignore"):',
      "with np.errstate():", "tests/test_backends.py"),
     ("an_envs/envs/engine.py", "if self.reading_scale < MIN_READING_SCALE:", "if False:", ENVS),
+    ("an_envs/dynamics.py", '    with np.errstate(invalid="ignore"):\n        return np.tan(',
+     '    with np.errstate():\n        return np.tan(', "tests/test_backends.py"),
 )  # fmt: skip
 
 
