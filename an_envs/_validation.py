@@ -20,6 +20,12 @@ MAX_LENGTH = 1e12
 #: past it has run away (eq 2 under accelerations past about 2e17 m/s^2 over a 0.1 s step), and
 #: what is computed from such a state (the kinematics' squares) stops being finite soon after.
 MAX_POSITION = 1e3 * MAX_LENGTH
+#: Fastest a drone may spin at the end of a step (rad/s), so that no step (of at most 10 s)
+#: carries a heading past :data:`MAX_POSITION` radians: past about 1e15 rad float64 keeps no
+#: fraction of a turn, and the wrapped heading is no angle (R0's headings stop there too). A
+#: step past it has run away (a yaw command of 1e30 with the saturation off spun a drone at
+#: 1.8e29 rad/s and left its "wrapped" heading at 1.1e12 rad).
+MAX_YAW_RATE = MAX_POSITION / 10.0
 
 
 def real_numbers(value: object, dtype=float) -> np.ndarray:

@@ -29,6 +29,7 @@ import numpy as np
 
 from ._validation import (
     MAX_POSITION,
+    MAX_YAW_RATE,
     choice,
     flag,
     non_negative,
@@ -71,6 +72,19 @@ def overflow_message(pos: np.ndarray) -> str:
     return (
         f"simulation {what}: eq 2's accelerations ran away (VehicleParams.ku times the command, "
         "unbounded with saturate=False, and eq 3's drag_coefficient / mass times the wind)"
+    )
+
+
+def spin_message(rate: np.ndarray) -> str:
+    """Why a step's new yaw rates ``rate`` were refused: one past ``MAX_YAW_RATE``.
+
+    Both backends check each step's new rates after its positions and velocities, and raise
+    ``FloatingPointError`` with this.
+    """
+    return (
+        f"simulation spun a drone at {np.abs(rate).max():.3g} rad/s in one step, past "
+        f"{MAX_YAW_RATE:g} rad/s, where its heading is no angle: eq 2's yaw ran away "
+        "(VehicleParams.ku times the yaw command, unbounded with saturate=False)"
     )
 
 

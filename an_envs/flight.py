@@ -115,12 +115,14 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
                 X[b, 4 * i + j] = new_pos[b, i, j]
             X[b, 4 * i + 3] = new_yaw[b, i]
     forward_value(X, true_cluster)
-    # 0 if the state is finite and every drone within MAX_POSITION, else which part is not (a
-    # sum is non-finite if any entry is).
+    # 0 if the state is finite, every drone within MAX_POSITION and spinning within
+    # MAX_YAW_RATE, else which part is not (a sum is non-finite if any entry is).
     if not np.isfinite(new_pos.sum()) or max(new_pos.max(), -new_pos.min()) > MAX_POSITION:
         return 1
     if not np.isfinite(new_vel.sum()):
         return 2
+    if max(new_rate.max(), -new_rate.min()) > MAX_YAW_RATE:
+        return 3
     return 0
 
 
@@ -178,7 +180,7 @@ def control_period_chunks(chunk, measured, has_setpoint, setpoint, extra, has_ex
             (u_out[lo:hi], new_pos[lo:hi], new_yaw[lo:hi], new_vel[lo:hi], new_rate[lo:hi],
              true_cluster[lo:hi], wind[lo:hi]),
         )
-    for bad in (1, 2):  # as the serial call reports: a position before a velocity
+    for bad in (1, 2, 3):  # as the serial call reports: a position, a velocity, a spin
         for c in range(chunks):
             if flags[c] == bad:
                 return bad
@@ -219,6 +221,7 @@ def compiled_period(kin: ClusterKinematics) -> tuple[Callable[..., Any], ...]:
         "value as forward_value\n"
         f"from {_loop_module(kin, 'inverse', 'tangent')} import tangent as inverse_tangent\n"
         f"_TWO_PI = {_validation._TWO_PI!r}\nMAX_POSITION = {_validation.MAX_POSITION!r}\n"
+        f"MAX_YAW_RATE = {_validation.MAX_YAW_RATE!r}\n"
         + "".join("\n\n@njit(cache=True)\n" + inspect.getsource(fn) for fn in SHARED)
         + _PERIOD_LOOP
     )
@@ -333,6 +336,8 @@ class CompiledPeriod:
         bad = _numba.for_batch(self._fn, self._chunks_fn, B)(*args)
         if bad == 1:
             raise FloatingPointError(dynamics.overflow_message(new.pos))
+        if bad == 3:
+            raise FloatingPointError(dynamics.spin_message(new.yaw_rate))
         if bad:
             raise FloatingPointError("simulation produced a non-finite drone vel")
         return new, u, wind_now, cluster

@@ -225,7 +225,8 @@ def test_velocity_tracking_keeps_the_stage_by_stage_step():
 # The error is the answer, alone: NumPy's overflow warnings from the batch's arrays preceded it,
 # and under -W error replaced it.
 @pytest.mark.filterwarnings("error")
-@pytest.mark.parametrize("batch", [1, 8])  # a cluster's state on floats, a batch's on arrays
+# A cluster's state on floats, a batch's on arrays, and with numba a batch in chunks.
+@pytest.mark.parametrize("batch", [1, 8, PARALLEL_MIN])
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend, batch):
     from an_envs.dynamics import VehicleParams
@@ -251,6 +252,14 @@ def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend, batch):
         command[-1, 0, 0] = sign * 1e30
         with pytest.raises(FloatingPointError, match=r"carried a drone \S+e\+2\d m from the "
                            r"origin in one step, past 1e\+15 m: .*VehicleParams.ku"):  # fmt: skip
+            sim.step(None, command)
+    # A yaw command of 1e30 left every position finite, and the drone spinning at 1.8e29 rad/s
+    # with its "wrapped" heading at 1.1e12 rad: refused by its spin.
+    command = np.zeros((batch, sim.kin.n_robots, 4))
+    for sign in (1.0, -1.0):
+        command[-1, 0, 3] = sign * 1e30
+        with pytest.raises(FloatingPointError, match=r"spun a drone at 1.84e\+29 rad/s in one "
+                           r"step, past 1e\+14 rad/s, .*VehicleParams.ku"):  # fmt: skip
             sim.step(None, command)
     v, mask = np.zeros(sim.kin.dim), np.zeros(sim.kin.dim, bool)
     v[0], mask[0] = 1e308, True
