@@ -1385,6 +1385,11 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/envs/engine.py", "if self.reading_scale < MIN_READING_SCALE:", "if False:", ENVS),
     ("an_envs/dynamics.py", '    with np.errstate(invalid="ignore"):\n        return np.tan(',
      '    with np.errstate():\n        return np.tan(', "tests/test_backends.py"),
+    ("an_envs/flight.py", "    if max(new_rate.max(), -new_rate.min()) > MAX_YAW_RATE:\n",
+     "    if False:\n", "tests/test_backends.py"),
+    ("an_envs/sim.py", "            if not all_within(state.yaw_rate, MAX_YAW_RATE):\n",
+     "            if False:\n", "tests/test_backends.py"),
+    ("an_envs/flight.py", "for bad in (1, 2, 3):", "for bad in (1, 2):", "tests/test_backends.py"),
 )  # fmt: skip
 
 
