@@ -1,5 +1,7 @@
 """The optional numba backend computes the same kinematics and the same flights as NumPy."""
 
+import itertools
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -245,21 +247,16 @@ def test_a_state_that_overflows_is_an_error_and_changes_nothing(backend, batch):
         command[-1, 0, channel] = 1e308
         with pytest.raises(FloatingPointError, match="non-finite drone pos"):
             sim.step(None, command)
-    command = np.zeros((batch, sim.kin.n_robots, 4))
     # One of 1e30 carries the drone some 1e28 m in one step, finite, where the kinematics'
-    # squares are not: the step is refused by how far it went, naming what accelerates it.
-    for sign in (1.0, -1.0):
-        command[-1, 0, 0] = sign * 1e30
-        with pytest.raises(FloatingPointError, match=r"carried a drone \S+e\+2\d m from the "
-                           r"origin in one step, past 1e\+15 m: .*VehicleParams.ku"):  # fmt: skip
-            sim.step(None, command)
-    # A yaw command of 1e30 left every position finite, and the drone spinning at 1.8e29 rad/s
-    # with its "wrapped" heading at 1.1e12 rad: refused by its spin.
-    command = np.zeros((batch, sim.kin.n_robots, 4))
-    for sign in (1.0, -1.0):
-        command[-1, 0, 3] = sign * 1e30
-        with pytest.raises(FloatingPointError, match=r"spun a drone at 1.84e\+29 rad/s in one "
-                           r"step, past 1e\+14 rad/s, .*VehicleParams.ku"):  # fmt: skip
+    # squares are not: the step is refused by how far it went, naming what accelerates it. On
+    # the yaw channel it left every position finite, the drone spinning at 1.8e29 rad/s and its
+    # "wrapped" heading at 1.1e12 rad: refused by its spin.
+    refusals = {0: r"carried a drone \S+e\+2\d m from the origin in one step, past 1e\+15 m: ",
+                3: r"spun a drone at 1.84e\+29 rad/s in one step, past 1e\+14 rad/s, "}  # fmt: skip
+    for (channel, refusal), sign in itertools.product(refusals.items(), (1.0, -1.0)):
+        command = np.zeros((batch, sim.kin.n_robots, 4))
+        command[-1, 0, channel] = sign * 1e30
+        with pytest.raises(FloatingPointError, match=refusal + ".*VehicleParams.ku"):
             sim.step(None, command)
     v, mask = np.zeros(sim.kin.dim), np.zeros(sim.kin.dim, bool)
     v[0], mask[0] = 1e308, True
