@@ -1,6 +1,6 @@
 """Every env constructor argument given a bad value: is it rejected by name, or accepted safely?
 
-    python examples/argument_fuzz.py [--task SourceSeeking ...] [--shapes]
+    python examples/argument_fuzz.py [--task SourceSeeking ...] [--shapes] [--steps N]
 
 For each task and each argument (the engine's and the task's own), it builds the env through
 ``gymnasium.make`` with NaN, inf, -1, 0, a string, None, True, a 2-list, a 1-element table,
@@ -18,6 +18,13 @@ step. Each case prints as one of:
 A ``ValueError`` naming the argument prints nothing: that is the wanted answer. The last line
 counts each kind. Many ACCEPTs are right (0 for a tolerance, a negative ``delta_n``, None for a
 default); the others are bugs.
+
+``--steps N`` flies each case N steps instead of one (a new episode after each end), and then
+N steps of the native vector env of 4 clusters (``gym.make_vec``) and N of the PettingZoo
+parallel env (``ClusterParallelEnv``, random actions per agent): the batch's arrays and the
+agents' observations are other code than the single env's, and a bound can hold on the first
+step and not on the hundredth. ``ACCEPT`` then means every front flew finite; ``NONFINITE``,
+``CRASH`` and ``HANG`` (now 5 s per front) name the front.
 
 ``--shapes`` instead gives each shape variable of the task's cluster (``shape={name: value}``)
 the values of :data:`SHAPE_BAD`, lengths from 1e-300 m to 1e300 m among them, and wants a
@@ -39,6 +46,7 @@ import numpy as np
 import an_envs  # noqa: F401  (registers the envs)
 from an_envs.envs.engine import ENGINE_KWARGS, TaskEngine
 from an_envs.envs.tasks import TASKS
+from an_envs.multiagent import ClusterParallelEnv
 
 BAD = {
     "nan": np.nan, "inf": np.inf, "neg": -1.0, "zero": 0.0, "str": "abc", "none": None,
@@ -64,26 +72,72 @@ def _alarm(*_):
     raise _Hang
 
 
-def outcome(task: str, arg: str, value, name: str | None = None) -> str | None:
+def _finite(*parts) -> bool:
+    return all(np.all(np.isfinite(np.asarray(list(p.values()) if isinstance(p, dict) else p)))
+               for p in parts)  # fmt: skip
+
+
+def _fly_single(env, steps: int) -> bool:
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+        if not _finite(obs, reward):
+            return False
+        if terminated or truncated:
+            env.reset()
+    return True
+
+
+def _fly_vector(env, steps: int) -> bool:
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    return all(_finite(*env.step(env.action_space.sample())[:2]) for _ in range(steps))
+
+
+def _fly_zoo(env, steps: int) -> bool:
+    env.reset(seed=0)
+    for i, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(i)
+    for _ in range(steps):
+        if not env.agents:
+            env.reset()
+        actions = {a: env.action_space(a).sample() for a in env.agents}
+        obs, rewards, *_ = env.step(actions)
+        if not _finite(np.concatenate(list(obs.values())), rewards):
+            return False
+    return True
+
+
+def outcome(task: str, arg: str, value, name: str | None = None, steps: int = 1) -> str | None:
     """The case's kind (see the module docstring), or None for a ValueError naming ``name``.
 
-    ``name`` is ``arg`` unless given (a shape variable's, for ``shape={name: value}``).
+    ``name`` is ``arg`` unless given (a shape variable's, for ``shape={name: value}``). With
+    ``steps`` above 1 the native vector env and the PettingZoo env fly too.
     """
     name = arg if name is None else name
-    signal.alarm(5)
-    try:
-        env = gym.make(f"an_envs/{task}-v0", **{arg: value})
-        env.reset(seed=0)
-        obs, reward, *_ = env.step(env.action_space.sample())
-        return "ACCEPT" if np.all(np.isfinite(obs)) and np.isfinite(reward) else "NONFINITE"
-    except (ValueError, TypeError) as exc:
-        return None if name in str(exc) else f"UNNAMED: {type(exc).__name__}: {exc}"
-    except _Hang:
-        return "HANG"
-    except Exception as exc:  # noqa: BLE001 - the point is to catch what should not happen
-        return f"CRASH: {type(exc).__name__}: {exc}"
-    finally:
-        signal.alarm(0)
+    fronts = [("", lambda: gym.make(f"an_envs/{task}-v0", **{arg: value}), _fly_single)]
+    if steps > 1:
+        fronts += [
+            (" (vector)", lambda: gym.make_vec(f"an_envs/{task}-v0", num_envs=4,
+                                               vectorization_mode="vector_entry_point",
+                                               **{arg: value}), _fly_vector),
+            (" (pettingzoo)", lambda: ClusterParallelEnv(task=task, **{arg: value}), _fly_zoo),
+        ]  # fmt: skip
+    for front, make, fly in fronts:
+        signal.alarm(5)
+        try:
+            if not fly(make(), steps):
+                return f"NONFINITE{front}"
+        except (ValueError, TypeError) as exc:
+            return None if name in str(exc) else f"UNNAMED{front}: {type(exc).__name__}: {exc}"
+        except _Hang:
+            return f"HANG{front}"
+        except Exception as exc:  # noqa: BLE001 - the point is to catch what should not happen
+            return f"CRASH{front}: {type(exc).__name__}: {exc}"
+        finally:
+            signal.alarm(0)
+    return "ACCEPT"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -94,7 +148,15 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="fuzz each shape variable instead of the constructor arguments",
     )
+    parser.add_argument(
+        "--steps",
+        type=int,
+        default=1,
+        help="steps per case; above 1 the vector and PettingZoo envs fly too",
+    )
     args = parser.parse_args(argv)
+    if args.steps < 1:
+        parser.error(f"--steps must be at least 1, got {args.steps}")
     warnings.simplefilter("ignore")
     warnings.simplefilter("error", RuntimeWarning)
     signal.signal(signal.SIGALRM, _alarm)
@@ -112,13 +174,13 @@ def main(argv: list[str] | None = None) -> None:
             for var in kin.nominal_shape:
                 for label, value in SHAPE_BAD.items():
                     odd = label in SHAPE_ODD and var in kin.length_names
-                    record(outcome(task, "shape", {var: value}, name=var),
+                    record(outcome(task, "shape", {var: value}, name=var, steps=args.steps),
                            f"{task}.shape[{var}]={label}", show_accept=odd)  # fmt: skip
             continue
         own = [p for p in inspect.signature(TASKS[task].__init__).parameters if p != "self"]
         for arg in dict.fromkeys([*ENGINE_KWARGS, *TASK_ARGS, *own]):
             for label, value in BAD.items():
-                record(outcome(task, arg, value), f"{task}.{arg}={label}")
+                record(outcome(task, arg, value, steps=args.steps), f"{task}.{arg}={label}")
     print("; ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
 
 

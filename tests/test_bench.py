@@ -611,7 +611,7 @@ def test_phase_drift_reports_each_block_from_one_reset():
     assert module.first_end("tetrahedron", 4, "numpy", max_steps=3) == "none within 3 steps"
 
 
-def test_argument_fuzz_judges_a_shape_variable_by_its_own_name():
+def test_argument_fuzz_judges_a_shape_variable_by_its_own_name(monkeypatch):
     """examples/argument_fuzz.py --shapes: a shape entry's bad value is wanted refused naming the
     entry; a finite length is an ACCEPT, which it prints when no formation takes it."""
     import signal
@@ -621,6 +621,13 @@ def test_argument_fuzz_judges_a_shape_variable_by_its_own_name():
     previous = signal.signal(signal.SIGALRM, module._alarm)
     try:
         _shape_outcomes(module)
+        # --steps: the vector and PettingZoo envs fly too, each named in what it found.
+        assert module.outcome("SourceSeeking", "reading_scale", 1e300, steps=3) == "ACCEPT"
+        monkeypatch.setattr(module, "_fly_zoo", lambda env, steps: False)
+        assert module.outcome("SourceSeeking", "reading_scale", 1e300, steps=3) == (
+            "NONFINITE (pettingzoo)"
+        )
+        assert module.outcome("SourceSeeking", "reading_scale", 1e300) == "ACCEPT"  # 1 step
     finally:
         signal.signal(signal.SIGALRM, previous)
 
