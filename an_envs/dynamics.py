@@ -30,6 +30,8 @@ import numpy as np
 from ._validation import (
     MAX_POSITION,
     MAX_YAW_RATE,
+    all_finite,
+    all_within,
     choice,
     flag,
     non_negative,
@@ -58,31 +60,43 @@ def ram_drag_coefficient(
     return propellers * k * rho * area * math.sqrt(thrust / (2.0 * rho * area))
 
 
-def overflow_message(pos: np.ndarray) -> str:
-    """Why a step's new drone positions ``pos`` were refused: non-finite, or one too far.
+def runaway(state: DroneState) -> int:
+    """Which part of a step's new ``state`` ran away: 0 if none, else its code for :func:`refusal`.
 
-    Both backends check each step's new positions against ``MAX_POSITION`` before the step
-    takes effect, and raise ``FloatingPointError`` with this.
+    1: a position not finite or past ``MAX_POSITION``; 2: a velocity not finite; 3: a yaw rate
+    past ``MAX_YAW_RATE``, where the heading is no angle. Tested in this order. The NumPy step
+    asks this; numba's control period (:mod:`an_envs.flight`) makes the same tests in the same
+    order and returns the same codes.
     """
-    far = np.abs(pos).max()  # NaN if any is
-    what = (
-        "produced a non-finite drone pos" if not np.isfinite(far)
-        else f"carried a drone {far:.3g} m from the origin in one step, past {MAX_POSITION:g} m"
-    )  # fmt: skip
-    return (
-        f"simulation {what}: eq 2's accelerations ran away (VehicleParams.ku times the command, "
-        "unbounded with saturate=False, and eq 3's drag_coefficient / mass times the wind)"
-    )
+    if not all_within(state.pos, MAX_POSITION):
+        return 1
+    if not all_finite(state.vel):
+        return 2
+    if not all_within(state.yaw_rate, MAX_YAW_RATE):
+        return 3
+    return 0
 
 
-def spin_message(rate: np.ndarray) -> str:
-    """Why a step's new yaw rates ``rate`` were refused: one past ``MAX_YAW_RATE``.
+def refusal(code: int, state: DroneState) -> str:
+    """The ``FloatingPointError`` message of a step refused by :func:`runaway`'s ``code``.
 
-    Both backends check each step's new rates after its positions and velocities, and raise
-    ``FloatingPointError`` with this.
+    Both backends raise it before the step takes effect.
     """
+    if code == 1:
+        far = np.abs(state.pos).max()  # NaN if any is
+        what = (
+            "produced a non-finite drone pos" if not np.isfinite(far)
+            else f"carried a drone {far:.3g} m from the origin in one step, past {MAX_POSITION:g} m"
+        )  # fmt: skip
+        return (
+            f"simulation {what}: eq 2's accelerations ran away (VehicleParams.ku times the "
+            "command, unbounded with saturate=False, and eq 3's drag_coefficient / mass times "
+            "the wind)"
+        )
+    if code == 2:
+        return "simulation produced a non-finite drone vel"
     return (
-        f"simulation spun a drone at {np.abs(rate).max():.3g} rad/s in one step, past "
+        f"simulation spun a drone at {np.abs(state.yaw_rate).max():.3g} rad/s in one step, past "
         f"{MAX_YAW_RATE:g} rad/s, where its heading is no angle: eq 2's yaw ran away "
         "(VehicleParams.ku times the yaw command, unbounded with saturate=False)"
     )

@@ -115,8 +115,8 @@ def control_period(measured, has_setpoint, setpoint, extra, has_extra, gains, sa
                 X[b, 4 * i + j] = new_pos[b, i, j]
             X[b, 4 * i + 3] = new_yaw[b, i]
     forward_value(X, true_cluster)
-    # 0 if the state is finite, every drone within MAX_POSITION and spinning within
-    # MAX_YAW_RATE, else which part is not (a sum is non-finite if any entry is).
+    # 0 if the state may stand, else which part ran away: dynamics.runaway's tests and codes,
+    # in its order (a sum is non-finite if any entry is).
     if not np.isfinite(new_pos.sum()) or max(new_pos.max(), -new_pos.min()) > MAX_POSITION:
         return 1
     if not np.isfinite(new_vel.sum()):
@@ -334,12 +334,8 @@ class CompiledPeriod:
             (u, new.pos, new.yaw, new.vel, new.yaw_rate, cluster, wind_now),
         )  # fmt: skip
         bad = _numba.for_batch(self._fn, self._chunks_fn, B)(*args)
-        if bad == 1:
-            raise FloatingPointError(dynamics.overflow_message(new.pos))
-        if bad == 3:
-            raise FloatingPointError(dynamics.spin_message(new.yaw_rate))
         if bad:
-            raise FloatingPointError("simulation produced a non-finite drone vel")
+            raise FloatingPointError(dynamics.refusal(bad, new))
         return new, u, wind_now, cluster
 
     def draws(self, rng: np.random.Generator, wind_state, state: dynamics.DroneState):

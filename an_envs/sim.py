@@ -24,9 +24,7 @@ from ._blas import OneBlasThread
 from ._validation import (
     MAX_LENGTH,
     MAX_POSITION,
-    MAX_YAW_RATE,
     all_finite,
-    all_within,
     as_array,
     bool_mask,
     check_bounded,
@@ -42,7 +40,7 @@ from .cluster import ClusterKinematics, Prism, Tetrahedron
 from .cluster._trace import BACKENDS
 from .cluster.base import HeldPose
 from .controller import ClusterController, ControllerConfig
-from .dynamics import DroneState, VehicleModel, VehicleParams, overflow_message, spin_message
+from .dynamics import DroneState, VehicleModel, VehicleParams, refusal, runaway
 from .fields import as_field, default_sensor_sigma, raw_value
 from .sensors import Measurement, SensorConfig, Sensors, rate_estimates
 from .wind import WindConfig, WindField
@@ -378,12 +376,9 @@ class ClusterSim:
             wind = self.wind.velocity(self.wind_state)
             state = self.vehicle.advance(self.state, u, wind, self.substeps, wrap_yaw=True)
             true_cluster = None
-            if not all_within(state.pos, MAX_POSITION):
-                raise FloatingPointError(overflow_message(state.pos))
-            if not all_finite(state.vel):
-                raise FloatingPointError("simulation produced a non-finite drone vel")
-            if not all_within(state.yaw_rate, MAX_YAW_RATE):
-                raise FloatingPointError(spin_message(state.yaw_rate))
+            bad = runaway(state)
+            if bad:
+                raise FloatingPointError(refusal(bad, state))
         true_values = self._field_values(state.pos, t) if n_due else None
         draws = self.rng if ahead is None else ahead.normals()
         if self._period is not None:

@@ -1262,8 +1262,8 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
     ("an_envs/controller.py", "    return math.log1p(2.0 / (r - 1.0)) / k if r > 1.0 else math.inf",
      "    return math.log((r + 1.0) / (r - 1.0)) / k if r > 1.0 else math.inf", CONTROLLER),
     # No finite input overflows into NaN (529-537).
-    ("an_envs/sim.py", "            if not all_within(state.pos, MAX_POSITION):",
-     "            if not all_finite(state.pos):", BACKENDS),
+    ("an_envs/dynamics.py", "    if not all_within(state.pos, MAX_POSITION):",
+     "    if not all_finite(state.pos):", BACKENDS),
     ("an_envs/flight.py",
      "    if not np.isfinite(new_pos.sum()) or max(new_pos.max(), -new_pos.min()) > MAX_POSITION:",
      "    if not np.isfinite(new_pos.sum()):", BACKENDS),
@@ -1382,13 +1382,14 @@ MUTANTS: tuple[tuple[str, str, str, str], ...] = (
      "return float(profile(0.0)) if isinstance(u, float) else profile(u)", f"{ENVS} {FIELDS}"),
     ("an_envs/dynamics.py", 'with np.errstate(over="ignore", invalid="ignore"):',
      "with np.errstate():", "tests/test_backends.py"),
-    ("an_envs/envs/engine.py", "if self.reading_scale < MIN_READING_SCALE:", "if False:", ENVS),
+    ("an_envs/envs/engine.py", 'positive("reading_scale", reading_scale), MIN_READING_SCALE',
+     'positive("reading_scale", reading_scale), 0.0', ENVS),
     ("an_envs/dynamics.py", '    with np.errstate(invalid="ignore"):\n        return np.tan(',
      '    with np.errstate():\n        return np.tan(', "tests/test_backends.py"),
     ("an_envs/flight.py", "    if max(new_rate.max(), -new_rate.min()) > MAX_YAW_RATE:\n",
      "    if False:\n", "tests/test_backends.py"),
-    ("an_envs/sim.py", "            if not all_within(state.yaw_rate, MAX_YAW_RATE):\n",
-     "            if False:\n", "tests/test_backends.py"),
+    ("an_envs/dynamics.py", "    if not all_within(state.yaw_rate, MAX_YAW_RATE):\n",
+     "    if False:\n", "tests/test_backends.py"),
     ("an_envs/flight.py", "for bad in (1, 2, 3):", "for bad in (1, 2):", "tests/test_backends.py"),
 )  # fmt: skip
 

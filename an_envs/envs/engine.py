@@ -12,7 +12,7 @@ from dataclasses import fields as dataclass_fields
 
 import numpy as np
 
-from .._validation import as_numbers, bool_mask, check_finite, choice, count, positive
+from .._validation import as_numbers, at_least, bool_mask, check_finite, choice, count, positive
 from ..controller import ControllerConfig
 from ..dynamics import VehicleParams, clip_unit
 from ..fields import PAPER_FIELD_NAMES, as_field, raw_gradient
@@ -205,10 +205,9 @@ class TaskEngine:
                 READING_SCALES[field_spec] if field_spec in PAPER_FIELD_NAMES
                 else self.task.reading_scale
             )  # fmt: skip
-        self.reading_scale = positive("reading_scale", reading_scale)
-        if self.reading_scale < MIN_READING_SCALE:
-            raise ValueError(f"reading_scale must be at least {MIN_READING_SCALE:g}, got "
-                             f"{reading_scale!r}")  # fmt: skip
+        self.reading_scale = at_least(
+            "reading_scale", positive("reading_scale", reading_scale), MIN_READING_SCALE
+        )
         self.nominal = self.kin.nominal(shape=shape)
         try:  # the random starts take this formation: checked once, here
             self._formation(self.nominal)
